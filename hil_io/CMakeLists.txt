@@ -1,0 +1,1 @@
+# hil_io — filled in by its owner

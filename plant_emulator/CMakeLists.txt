@@ -1,0 +1,1 @@
+# plant_emulator — filled in by its owner
