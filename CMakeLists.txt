@@ -44,14 +44,16 @@ if(FINHIL_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()
 
-# One library target per top-level folder.
-add_subdirectory(plant_emulator)   # finhil::plant
-add_subdirectory(controller)       # finhil::controller
-add_subdirectory(hil_io)           # finhil::hil_io
-add_subdirectory(idl)              # finhil::dds
-add_subdirectory(reports)          # finhil::reports
-add_subdirectory(bench)            # finhil::bench
-add_subdirectory(apps)             # the umbrella CLI `finhil`
+# One library target per top-level folder. FINHIL_COMPONENTS may restrict the set while developing
+# (e.g. -DFINHIL_COMPONENTS="plant_emulator;controller"); the default builds everything.
+set(FINHIL_ALL_COMPONENTS plant_emulator controller hil_io idl reports bench)
+set(FINHIL_COMPONENTS "${FINHIL_ALL_COMPONENTS}" CACHE STRING "Top-level folders to build")
+foreach(c IN LISTS FINHIL_ALL_COMPONENTS)   # order matters: dependencies first
+  if(c IN_LIST FINHIL_COMPONENTS)
+    add_subdirectory(${c})
+  endif()
+endforeach()
+add_subdirectory(apps)             # the umbrella CLI `finhil` (subcommands of the components present)
 add_subdirectory(tools)            # test helpers, stand-in actuator
 
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/finhil/config)

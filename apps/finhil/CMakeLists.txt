@@ -1,5 +1,5 @@
 # The umbrella CLI `finhil`. Each subcommand is one cmd_*.cpp that registers itself (see subcommand.hpp).
-# Add a subcommand: add its file and the library it needs here (explicit lists).
+# A subcommand is compiled in when the library it needs is part of the build (FINHIL_COMPONENTS).
 finhil_executable(NAME finhil
   SOURCES
     main.cpp
@@ -7,3 +7,16 @@ finhil_executable(NAME finhil
     CLI11::CLI11)
 target_include_directories(finhil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(finhil PRIVATE FINHIL_VERSION="${PROJECT_VERSION}")
+
+# finhil_subcommand(<file> <library>...)
+function(finhil_subcommand file)
+  foreach(lib IN LISTS ARGN)
+    if(NOT TARGET ${lib})
+      return()
+    endif()
+  endforeach()
+  target_sources(finhil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/${file})
+  target_link_libraries(finhil PRIVATE ${ARGN})
+endfunction()
+
+# One line per subcommand file (owners add theirs):
