@@ -1,0 +1,118 @@
+// finhil::dds::Participant — participant from the finhil XML profile, one publisher and one subscriber in
+// the run-group partition, topics created on demand.
+#include <finhil/dds/participant.hpp>
+#include <finhil/dds/topics.hpp>
+
+#include <map>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/PublisherQos.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+namespace fdds = eprosima::fastdds::dds;
+
+namespace finhil::dds {
+
+struct Participant::TopicTable {
+  std::mutex mutex;
+  std::map<std::string, fdds::Topic*, std::less<>> topics;
+};
+
+namespace {
+// Loads `path` into Fast DDS's profile manager once per process; throws naming the file otherwise.
+void load_profile_file(const std::string& path) {
+  static std::mutex mutex;
+  static std::set<std::string> loaded;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (loaded.count(path) != 0) return;
+  if (!loaded.empty()) {
+    throw std::runtime_error("finhil::dds: DDS profile file " + path + " requested, but this process already " +
+                             "loaded " + *loaded.begin() + " (one profile file per process)");
+  }
+  const std::string text = read_profile_text(path);
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  // Load Fast DDS's own default file first (pitfall: XML is otherwise silently ignored), then ours explicitly.
+  factory->load_profiles();
+  if (factory->load_XML_profiles_string(text.c_str(), text.size()) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("finhil::dds: Fast DDS could not load the DDS profile file " + path +
+                             " (XML error, see the Fast DDS log above)");
+  }
+  loaded.insert(path);
+}
+}  // namespace
+
+Participant::Participant(const ParticipantOptions& options)
+    : domain_id_(resolve_domain_id(options.domain_id)),
+      profile_file_(resolve_profile_file(options.profile_file)),
+      partition_(resolve_partition(options.partition)),
+      name_(options.name),
+      topics_(std::make_unique<TopicTable>()) {
+  load_profile_file(profile_file_);
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile(std::string(kParticipantProfile), qos) !=
+      ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("finhil::dds: DDS profile file " + profile_file_ + " has no participant profile \"" +
+                             std::string(kParticipantProfile) + "\"");
+  }
+  if (qos.transport().use_builtin_transports || qos.transport().user_transports.empty()) {
+    throw std::runtime_error("finhil::dds: DDS profile file " + profile_file_ + ": participant profile \"" +
+                             std::string(kParticipantProfile) +
+                             "\" must set useBuiltinTransports=false and list its own transports "
+                             "(finhil never runs on Fast DDS's builtin transports)");
+  }
+  qos.name(name_);
+  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id_), qos);
+  if (participant_ == nullptr) {
+    throw std::runtime_error("finhil::dds: cannot create a participant on domain " + std::to_string(domain_id_) +
+                             " with profile file " + profile_file_);
+  }
+  fdds::PublisherQos pub_qos = participant_->get_default_publisher_qos();
+  pub_qos.partition().clear();
+  pub_qos.partition().push_back(partition_.c_str());
+  fdds::SubscriberQos sub_qos = participant_->get_default_subscriber_qos();
+  sub_qos.partition().clear();
+  sub_qos.partition().push_back(partition_.c_str());
+  publisher_ = participant_->create_publisher(pub_qos);
+  subscriber_ = participant_->create_subscriber(sub_qos);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    participant_->delete_contained_entities();
+    factory->delete_participant(participant_);
+    participant_ = nullptr;
+    throw std::runtime_error("finhil::dds: cannot create publisher/subscriber in partition \"" + partition_ + "\"");
+  }
+}
+
+Participant::~Participant() {
+  if (participant_ == nullptr) return;
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::topic(std::string_view topic_name, fdds::TopicDataType* (*make_type)()) {
+  std::lock_guard<std::mutex> lock(topics_->mutex);
+  if (auto it = topics_->topics.find(topic_name); it != topics_->topics.end()) return it->second;
+  fdds::TypeSupport type(make_type());
+  const std::string type_name = type.get_type_name();
+  if (participant_->find_type(type_name).empty() && type.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("finhil::dds: cannot register type " + type_name);
+  }
+  const std::string name(topic_name);
+  fdds::Topic* t = participant_->create_topic(name, type_name, participant_->get_default_topic_qos());
+  if (t == nullptr) {
+    throw std::runtime_error("finhil::dds: cannot create topic " + name + " of type " + type_name);
+  }
+  topics_->topics.emplace(name, t);
+  return t;
+}
+
+}  // namespace finhil::dds
