@@ -1,6 +1,7 @@
 #pragma once
 // finhil::plant — the fin actuator model (Drake-style: the model holds parameters and is const;
 // the state lives in a separate struct the caller owns). Pure: no I/O, no threads, no allocation in step().
+#include <array>
 #include <cstdint>
 
 #include "finhil/plant/plant_params.hpp"
@@ -38,7 +39,10 @@ struct PlantOutputs {
   double e_copper = 0.0;      ///< ∫ R_c i_a² dt
   double e_friction = 0.0;    ///< ∫ (friction torque · ω_m) dt, ≥ 0
   double e_load = 0.0;        ///< ∫ K1K2 T_L ω_m dt (work done against the load)
-  double e_stop = 0.0;        ///< ∫ end-stop power dt
+  double e_stop = 0.0;        ///< ∫ end-stop dissipated power dt (damping part; the spring part is stored)
+  double e_backlash = 0.0;    ///< ∫ gear-mesh dissipated power dt (backlash model only)
+  // Energy balance (K_t = K_e): e_electrical = e_copper + e_friction + e_load + e_stop + e_backlash
+  //                                           + Δ stored_energy()   (within the RK4 error).
 };
 
 /// The actuator model. Construct from validated PlantParams.
@@ -60,15 +64,35 @@ class FinActuator {
                PlantOutputs* out = nullptr) const noexcept;
 
   /// Stored energy: ½ I_eq ω_m² + ½ L i_a² (+ end-stop spring energy) [J].
+  /// With backlash: ½ I_ms ω_m² + ½ I_fin ω_L² + ½ L i_a² + gear-mesh and end-stop spring energy.
   [[nodiscard]] double stored_energy(const PlantState& x) const noexcept;
+
+  /// Instantaneous outputs (T_L, u, saturation, end stop) at state x for command u_c; energies are zero.
+  [[nodiscard]] PlantOutputs evaluate(const PlantState& x, double u_c, const Disturbance& dist) const noexcept;
+
+  /// The disturbance that corresponds to the card's nominal load (model, d, U; no extra torque).
+  [[nodiscard]] Disturbance nominal_disturbance() const noexcept;
+
+  /// Amplifier target voltage for command u_c: clamp(K_a·clamp(u_c, ±u_c_max), ±V_supply).
+  [[nodiscard]] double amplifier_target(double u_c, bool* saturated = nullptr) const noexcept;
+
+  /// Integrate one step of length h (0 < h; used by advance() for a shortened last step). Real-time safe.
+  void step_h(PlantState& x, double u_c, const Disturbance& dist, double h, PlantOutputs* out) const noexcept;
 
  private:
   PlantParams p_;
+  // Derived constants (computed once in the constructor).
+  double gear_ = 0.0;       // K1 K2
+  double I_eq_ = 0.0;       // eq. (11)
+  double I_ms_ = 0.0;       // motor-side inertia I_m + I_s1 + (I_s2 + I_s3) K1² (backlash model)
+  double I_fin_ = 0.0;      // fin-side inertia I_s4 + I_L (backlash model)
+  double q_area_ = 0.0;     // ½ ρ_f A_R
+  bool has_L_ = false, has_lag_ = false, has_backlash_ = false, has_stops_ = false, has_coulomb_ = false;
 };
 
 /// One potentiometer reading.
 struct PotReading {
-  std::uint16_t counts = 0;  ///< raw ADC counts
+  std::uint32_t counts = 0;  ///< raw ADC counts, 0 … 2^adc_bits − 1 (adc_bits ≤ 24)
   double angle = 0.0;        ///< physical angle of the measured shaft after calibration [rad]
   double fin_angle = 0.0;    ///< the reading expressed as fin angle [rad]
   bool out_of_range = false;
@@ -76,9 +100,22 @@ struct PotReading {
 
 /// One tachometer reading.
 struct TachReading {
-  std::int16_t counts = 0;   ///< signed raw ADC counts
+  std::int32_t counts = 0;   ///< signed raw ADC counts, −2^(bits−1) … 2^(bits−1) − 1
   double omega_m = 0.0;      ///< motor speed [rad/s] from the counts
   bool out_of_range = false;
+  bool valid = true;         ///< false: tachometer absent or lost (fault); counts/omega_m are 0
+};
+
+/// Sensor faults a plant node injects (pure state on Sensors; the node switches them by schedule).
+/// Values are SI of the measured quantity, as finhil::msg::SensorFault carries them.
+struct SensorFaults {
+  bool pot_stuck = false;          ///< the pot reports pot_stuck_value instead of the shaft angle
+  double pot_stuck_value = 0.0;    ///< [rad] of the measured shaft (quantised like a real reading)
+  double pot_noise_burst_sigma = 0.0;   ///< [rad] extra white noise σ (0 = none)
+  bool tach_stuck = false;         ///< the tach reports tach_stuck_value instead of ω_m
+  double tach_stuck_value = 0.0;   ///< [rad/s] motor speed
+  double tach_noise_burst_sigma = 0.0;  ///< [rad/s] extra white noise σ on the speed (0 = none)
+  bool tach_loss = false;          ///< the tach delivers nothing (reading.valid = false)
 };
 
 /// Sensor models with their own seeded noise generator (reproducible bit for bit).
@@ -91,9 +128,34 @@ class Sensors {
   /// Sample the tachometer from the true state. Real-time safe.
   [[nodiscard]] TachReading sample_tach(const PlantState& x) noexcept;
 
-  /// Convert raw counts back to physical values (used by the controller side too).
-  [[nodiscard]] static double pot_counts_to_angle(const PotentiometerParams& pot, std::uint16_t counts) noexcept;
-  [[nodiscard]] static double tach_counts_to_omega(const TachometerParams& tach, std::int16_t counts) noexcept;
+  /// Convert raw counts back to physical values (used by the controller side too). The conversion is the
+  /// ideal calibration (it does not know the offset / gain error — those are what a real sensor has).
+  [[nodiscard]] static double pot_counts_to_angle(const PotentiometerParams& pot, std::uint32_t counts) noexcept;
+  [[nodiscard]] static double tach_counts_to_omega(const TachometerParams& tach, std::int32_t counts) noexcept;
+  /// Full-scale count of the pot (2^bits − 1) and the signed tach limits (2^(bits−1) − 1, −2^(bits−1)).
+  [[nodiscard]] static std::uint32_t pot_full_scale(const PotentiometerParams& pot) noexcept;
+  [[nodiscard]] static std::int32_t tach_max_counts(const TachometerParams& tach) noexcept;
+  /// One quantisation step: pot [rad of the measured shaft], tach [rad/s].
+  [[nodiscard]] static double pot_lsb(const PotentiometerParams& pot) noexcept;
+  [[nodiscard]] static double tach_lsb_omega(const TachometerParams& tach) noexcept;
+  /// Tach volts per rad/s: V_per_krpm · 60 / (2π · 1000).
+  [[nodiscard]] static double tach_volts_per_radps(const TachometerParams& tach) noexcept;
+
+  /// Fault hooks. Real-time safe (plain assignments). Noise draws continue while a fault is active, so the
+  /// noise stream after the fault clears is the same as in a run without the fault.
+  void set_faults(const SensorFaults& f) noexcept { faults_ = f; }
+  void clear_faults() noexcept { faults_ = SensorFaults{}; }
+  [[nodiscard]] const SensorFaults& faults() const noexcept { return faults_; }
+
+  /// Re-seed the generator (same seed → same sequence, bit for bit).
+  void reseed(std::uint64_t seed) noexcept;
+  /// Draws from the generator (exposed for tests / other pure models): uniform in [0, 1) with 53 bits,
+  /// and standard normal (Marsaglia polar method).
+  [[nodiscard]] double next_uniform() noexcept;
+  [[nodiscard]] double next_normal() noexcept { return next_gaussian(); }
+
+  [[nodiscard]] const PotentiometerParams& pot_params() const noexcept { return pot_; }
+  [[nodiscard]] const TachometerParams& tach_params() const noexcept { return tach_; }
 
  private:
   PotentiometerParams pot_;
@@ -101,6 +163,10 @@ class Sensors {
   double gear_;
   std::uint64_t rng_state_[4];
   double next_gaussian() noexcept;
+  std::uint64_t next_u64() noexcept;
+  double cached_gaussian_ = 0.0;
+  bool has_cached_gaussian_ = false;
+  SensorFaults faults_{};
 };
 
 }  // namespace finhil::plant

@@ -23,9 +23,11 @@ struct LoadParams {
 };
 
 /// Bounds the controllers may assume (Assumption 2): each d_i and U in an interval.
+/// Defaults = the reference card: d1, d2 within ±50 % of nominal; d3..d5 (absent from eq. 14) within small
+/// absolute bounds (docs/plant.md explains the choice).
 struct UncertaintyBox {
-  std::array<double, 5> d_min{};
-  std::array<double, 5> d_max{};
+  std::array<double, 5> d_min{0.0378, -1.0065, -0.002, -0.001, -0.001};
+  std::array<double, 5> d_max{0.1134, -0.3355, 0.002, 0.001, 0.001};
   double U_min = 10.0;  ///< [m/s]
   double U_max = 20.0;  ///< [m/s]
 };
@@ -59,7 +61,10 @@ struct TachometerParams {
 struct ExtrasParams {
   double viscous_friction = 0.0;   ///< b_v [N·m·s/rad] on the motor shaft (0 = off)
   double coulomb_friction = 0.0;   ///< T_c [N·m] on the motor shaft (0 = off)
+  double coulomb_velocity_scale = 0.1;  ///< ω_s [rad/s]: smooth Coulomb T_c·tanh(ω_m/ω_s)
   double backlash = 0.0;           ///< total gear backlash at the fin [rad] (0 = off)
+  double backlash_stiffness = 2.0e4;  ///< gear mesh stiffness at the fin when engaged [N·m/rad]
+  double backlash_damping = 2.0;      ///< gear mesh damping at the fin when engaged [N·m·s/rad]
   bool end_stops = false;          ///< mechanical stops at ±theta_L_max
   double end_stop_stiffness = 2.0e3;  ///< [N·m/rad] at the fin when in contact
   double end_stop_damping = 5.0;      ///< [N·m·s/rad] at the fin when in contact
