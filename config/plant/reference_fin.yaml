@@ -77,6 +77,6 @@ extras:             # what a real fin has; each off by default
   backlash_stiffness: 2.0e4      # gear mesh stiffness at the fin [N*m/rad]
   backlash_damping: 2.0          # gear mesh damping at the fin [N*m*s/rad]
   end_stops: false               # stops at +-theta_L_max
-  end_stop_stiffness: 2.0e3      # [N*m/rad] at the fin
-  end_stop_damping: 5.0          # [N*m*s/rad] at the fin
+  end_stop_stiffness: 1.0e5      # [N*m/rad] at the fin (stall torque 242 N*m -> 2.4 mrad)
+  end_stop_damping: 20.0         # [N*m*s/rad] at the fin
   amplifier_lag_tau: 0.0         # first-order lag [s]

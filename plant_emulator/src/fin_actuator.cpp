@@ -177,6 +177,9 @@ struct Model {
 
 void FinActuator::step(PlantState& x, double u_c, const Disturbance& dist, PlantOutputs* out) const noexcept {
   step_h(x, u_c, dist, p_.dt, out);
+  // Keep t on the grid k·dt (no drift from repeated addition) when it started on it.
+  const double k = std::nearbyint(x.t / p_.dt);
+  if (std::fabs(x.t - k * p_.dt) <= 1e-6 * p_.dt) x.t = k * p_.dt;
 }
 
 void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, double h,

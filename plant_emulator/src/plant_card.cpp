@@ -303,9 +303,9 @@ void check_all(const PlantParams& pc, const std::string& origin, const MarkMap* 
   const double I_fin = p.I_s4 + p.I_L;
   const bool backlash = p.extras.backlash > 0.0;
   const double I_motor = backlash ? I_ms : I_eq;  // inertia the motor-shaft torques act on
-  if (p.L > 0.0 && dt * p.R_c / p.L > 2.0)
+  if (p.L > 0.0 && dt * p.R_c / p.L > 1.0)
     bad("dt", fmt(dt), "too large for the electrical time constant L/R_c = " + fmt(p.L / p.R_c) +
-                           " s (RK4 needs dt <= 2 L/R_c; use <= L/(10 R_c) for accuracy)");
+                           " s (need dt <= L/R_c; use <= L/(10 R_c) for accuracy)");
   if (p.extras.viscous_friction * dt / I_motor > 2.0)
     bad("extras.viscous_friction", fmt(p.extras.viscous_friction),
         "too large for dt = " + fmt(dt) + " s (needs b_v dt / I <= 2)");

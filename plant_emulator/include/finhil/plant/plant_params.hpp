@@ -66,8 +66,8 @@ struct ExtrasParams {
   double backlash_stiffness = 2.0e4;  ///< gear mesh stiffness at the fin when engaged [N·m/rad]
   double backlash_damping = 2.0;      ///< gear mesh damping at the fin when engaged [N·m·s/rad]
   bool end_stops = false;          ///< mechanical stops at ±theta_L_max
-  double end_stop_stiffness = 2.0e3;  ///< [N·m/rad] at the fin when in contact
-  double end_stop_damping = 5.0;      ///< [N·m·s/rad] at the fin when in contact
+  double end_stop_stiffness = 1.0e5;  ///< [N·m/rad] at the fin when in contact
+  double end_stop_damping = 20.0;     ///< [N·m·s/rad] at the fin when in contact
   double amplifier_lag_tau = 0.0;  ///< first-order amplifier lag τ [s] (0 = off)
 };
 

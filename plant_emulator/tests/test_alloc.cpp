@@ -1,0 +1,76 @@
+// The real-time methods allocate nothing: a replaced global operator new counts allocations (Drake
+// LimitMalloc style). This binary holds only this test, so the replacement affects nothing else.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "finhil/plant/disturbance_schedule.hpp"
+#include "finhil/plant/fin_actuator.hpp"
+
+namespace {
+std::atomic<long> g_allocs{0};
+}
+
+void* operator new(std::size_t n) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace fp = finhil::plant;
+
+TEST(PlantAlloc, CounterWorks) {
+  const long before = g_allocs.load();
+  auto* v = new int(3);
+  EXPECT_EQ(g_allocs.load() - before, 1);
+  delete v;
+}
+
+TEST(PlantAlloc, StepSensorsAndScheduleAllocateNothing) {
+  fp::PlantParams p;
+  p.extras.viscous_friction = 1e-5;
+  p.extras.coulomb_friction = 1e-3;
+  p.extras.backlash = 0.005;
+  p.extras.end_stops = true;
+  p.extras.amplifier_lag_tau = 1e-4;
+  p.pot.noise_sigma = 1e-3;
+  p.tach.noise_sigma = 1e-2;
+  p.tach.ripple_amplitude = 0.01;
+  const fp::FinActuator plant(p);
+  const fp::FinActuator plant_eq12([] { fp::PlantParams q; q.L = 0.0; return q; }());
+  fp::Sensors sensors(p.pot, p.tach, p.gear(), 3);
+  const fp::DisturbanceSchedule sched(p.load, {{0.01, fp::LoadModel::kEq15, {0.1, 0, 0.001, 0, 0}, 1.0}},
+                                      {{0.005, 18.0, 0.01}});
+  fp::PlantState x = plant.initial_state(), y = plant_eq12.initial_state();
+  fp::PlantOutputs o;
+  fp::SensorFaults f;
+  f.pot_noise_burst_sigma = 0.01;
+  const long before = g_allocs.load();
+  for (int k = 0; k < 2000; ++k) {
+    const fp::Disturbance d = sched.at(x.t);
+    plant.step(x, 3.0, d, &o);
+    plant_eq12.step(y, 3.0, d, nullptr);
+    if (k % 50 == 0) {
+      if (k == 1000) sensors.set_faults(f);
+      const fp::PotReading r = sensors.sample_pot(x);
+      const fp::TachReading t = sensors.sample_tach(x);
+      ASSERT_GE(r.angle + t.omega_m, -1e9);
+    }
+  }
+  plant.advance(x, 1.05e-3, -2.0, sched.at(x.t), &o);
+  (void)plant.evaluate(x, 1.0, sched.at(x.t));
+  const long n = g_allocs.load() - before;
+  EXPECT_EQ(n, 0) << "real-time path allocated " << n << " times";
+  EXPECT_GT(x.t, 0.04);
+}
