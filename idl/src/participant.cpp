@@ -92,6 +92,16 @@ Participant::Participant(const ParticipantOptions& options)
   }
 }
 
+namespace {
+ParticipantOptions named(std::string_view name) {
+  ParticipantOptions o;
+  o.name = std::string(name);
+  return o;
+}
+}  // namespace
+
+Participant::Participant(std::string_view name) : Participant(named(name)) {}
+
 Participant::~Participant() {
   if (participant_ == nullptr) return;
   participant_->delete_contained_entities();

@@ -56,6 +56,8 @@ class Participant {
   // Throws std::runtime_error (message names the profile file) when the profile cannot be read or parsed,
   // lacks the "finhil_participant" profile, keeps builtin transports, or the participant cannot be created.
   explicit Participant(const ParticipantOptions& options = {});
+  // Defaults for everything but the participant name (domain, profile, partition from env / defaults).
+  explicit Participant(std::string_view name);
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;
