@@ -20,3 +20,4 @@ function(finhil_subcommand file)
 endfunction()
 
 # One line per subcommand file (owners add theirs):
+finhil_subcommand(cmd_plant.cpp finhil::plant)
