@@ -40,12 +40,14 @@ void load_profile_file(const std::string& path) {
   }
   const std::string text = read_profile_text(path);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
-  // Load Fast DDS's own default file first (pitfall: XML is otherwise silently ignored), then ours explicitly.
-  factory->load_profiles();
+  // Ours FIRST: Fast DDS keeps the first profile of a name, so a DEFAULT_FASTRTPS_PROFILES.xml in the working
+  // dir or $FASTRTPS_DEFAULT_PROFILES_FILE cannot shadow finhil's profiles. Then Fast DDS's own default file
+  // explicitly (create_participant would do it anyway; duplicates it holds are rejected with a logged error).
   if (factory->load_XML_profiles_string(text.c_str(), text.size()) != ReturnCode_t::RETCODE_OK) {
     throw std::runtime_error("finhil::dds: Fast DDS could not load the DDS profile file " + path +
                              " (XML error, see the Fast DDS log above)");
   }
+  factory->load_profiles();
   loaded.insert(path);
 }
 }  // namespace

@@ -2,6 +2,7 @@
 // (CTest runs each TEST in its own process — gtest_discover_tests — so each may load its own profile file.)
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +10,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 #include <finhil/dds/dds.hpp>
 
@@ -284,4 +286,39 @@ TEST(DdsEndpoints, OnDataCallbackAndMatchHooks) {
   for (std::uint32_t i = 0; i < 10; ++i) EXPECT_EQ(indices[i], i);
   EXPECT_EQ(matched_now, 1);
   EXPECT_TRUE(r.take_all().empty());  // the callback consumed everything
+}
+
+TEST(DdsProfile, FastDdsDefaultProfileFileCannotShadowFinhilProfiles) {
+  // A stray Fast DDS default file defining "finhil_participant" with builtin transports must not win.
+  std::string text = slurp(kRepoProfile);
+  const std::string off = "<useBuiltinTransports>false</useBuiltinTransports>";
+  text.replace(text.find(off), off.size(), "<useBuiltinTransports>true</useBuiltinTransports>");
+  const auto f = temp_file("stray-default", text);
+  ::setenv("FASTRTPS_DEFAULT_PROFILES_FILE", f.c_str(), 1);
+  EXPECT_NO_THROW({
+    fd::Participant p(opts(unique("shadow")));
+    fd::PlanWriter w(p);
+  });
+  ::unsetenv("FASTRTPS_DEFAULT_PROFILES_FILE");
+  std::filesystem::remove(f);
+}
+
+TEST(DdsEndpoints, StatusDeadlineMissedIsReportedOnBothSides) {
+  // Status: offered deadline 500 ms, requested 1 s. One sample then silence: both hooks must fire.
+  std::atomic<std::uint32_t> offered{0}, requested{0};
+  fd::Participant p(opts(unique("deadline")));
+  fd::WriterHooks wh;
+  wh.on_offered_deadline_missed = [&](const fd::DeadlineStatus& s) { offered = s.total_count; };
+  fd::ReaderHooks<finhil::msg::NodeStatus> rh;
+  rh.on_requested_deadline_missed = [&](const fd::DeadlineStatus& s) { requested = s.total_count; };
+  rh.on_data = [](const finhil::msg::NodeStatus&, const fd::SampleMeta&) {};
+  fd::StatusReader r(p, std::move(rh));
+  fd::StatusWriter w(p, std::move(wh));
+  ASSERT_TRUE(w.wait_for_matched(1, 5s));
+  finhil::msg::NodeStatus s;
+  s.node_name("stalled-node");
+  ASSERT_TRUE(w.write(s));
+  for (int i = 0; i < 500 && (offered == 0 || requested == 0); ++i) std::this_thread::sleep_for(10ms);
+  EXPECT_GE(offered.load(), 1u);
+  EXPECT_GE(requested.load(), 1u);
 }
