@@ -1,0 +1,56 @@
+// Controller update cost and in-process closed-loop speed (Google Benchmark).
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+
+#include "finhil/controller/closed_loop.hpp"
+#include "finhil/plant/plant_card.hpp"
+
+using namespace finhil::controller;
+namespace plant = finhil::plant;
+
+namespace {
+plant::PlantParams card() { return plant::load_plant_card("config/plant/reference_fin.yaml"); }
+
+void BM_Update(benchmark::State& st, const std::string& name, const ParamMap& params) {
+  const auto pp = card();
+  auto c = make_controller(name, pp, params, 1e-3, paper_reference(RefAxis::kFin));
+  const ReferenceGenerator gen(paper_reference(RefAxis::kFin), pp.gear());
+  int k = 0;
+  for (auto _ : st) {
+    const double t = (k % 2000) * 1e-3;
+    Measurement m{t, 8.0 * std::sin(18.85 * t), true, 150.0 * std::cos(18.85 * t), true};
+    const RefSample r = gen.motor(t);
+    benchmark::DoNotOptimize(c->update(m, r));
+    ++k;
+  }
+}
+
+void BM_PaperLoop(benchmark::State& st, const std::string& name) {
+  auto pp = card();
+  pp.dt = 1e-5;  // 10 µs plant step
+  const Reference ref = paper_reference(RefAxis::kFin);
+  const ReferenceGenerator gen(ref, pp.gear());
+  auto c = make_controller(name, pp, {}, 1e-3, ref);
+  LoopConfig cfg;
+  cfg.duration = 2.0;
+  cfg.record = false;
+  double sim = 0.0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(run_closed_loop(pp, *c, gen, cfg));
+    sim += cfg.duration;
+  }
+  st.counters["sim_s_per_wall_s"] = benchmark::Counter(sim, benchmark::Counter::kIsRate);
+}
+}  // namespace
+
+BENCHMARK_CAPTURE(BM_Update, pid, std::string("pid"), ParamMap{});
+BENCHMARK_CAPTURE(BM_Update, robust_full_state, std::string("robust_full_state"), ParamMap{});
+BENCHMARK_CAPTURE(BM_Update, robust_output, std::string("robust_output"), ParamMap{});
+BENCHMARK_CAPTURE(BM_Update, robust_observer_full, std::string("robust_observer"), ParamMap{});
+BENCHMARK_CAPTURE(BM_Update, robust_observer_reduced, std::string("robust_observer"), ParamMap{{"variant", "reduced"}});
+BENCHMARK_CAPTURE(BM_PaperLoop, pid, std::string("pid"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_full_state, std::string("robust_full_state"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_output, std::string("robust_output"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_observer, std::string("robust_observer"))->Unit(benchmark::kMillisecond);
+BENCHMARK_MAIN();

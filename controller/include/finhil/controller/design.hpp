@@ -1,0 +1,114 @@
+#pragma once
+// The design of a controller: every derived quantity (the certificate), computed by ONE function that both
+// `finhil design` and the controller node call. Pure; may allocate; throws DesignError on bad parameters.
+#include <Eigen/Dense>
+#include <array>
+#include <complex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "finhil/controller/bounding.hpp"
+#include "finhil/controller/reference.hpp"
+#include "finhil/controller/types.hpp"
+#include "finhil/plant/plant_params.hpp"
+
+namespace finhil::controller {
+
+enum class ControllerKind : std::uint8_t { kPid, kRobustFullState, kRobustOutput, kRobustObserver };
+enum class CertificateKind : std::uint8_t { kNone, kLyapunovBall, kOutputBall };
+enum class ObserverVariant : std::uint8_t { kNone, kFullOrder, kReducedOrder };
+enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kLipschitz46 };
+
+[[nodiscard]] const char* to_string(ControllerKind k) noexcept;
+[[nodiscard]] const char* to_string(CertificateKind k) noexcept;
+[[nodiscard]] const char* to_string(ObserverVariant v) noexcept;
+[[nodiscard]] const char* to_string(GammaRule g) noexcept;
+/// "pid|robust_full_state|robust_output|robust_observer" → kind; throws DesignError listing the names.
+[[nodiscard]] ControllerKind parse_controller_kind(const std::string& name);
+/// The four controller names, in the order of the paper's scenario table.
+[[nodiscard]] const std::vector<std::string>& controller_names();
+
+using Poles2 = std::array<std::complex<double>, 2>;
+
+struct Design {
+  std::string controller;                 ///< name as given to make_design
+  ControllerKind kind = ControllerKind::kPid;
+  double control_period = 1e-3;           ///< [s]
+  ParamMap params;                        ///< every parameter, resolved (defaults filled in), as strings
+
+  // Plant coefficients, eq. (16)–(17)
+  double I_eq = 0.0, a1 = 0.0, b1 = 0.0, c1 = 0.0, gear = 0.0, u_c_max = 0.0;
+  Eigen::Matrix2d A = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d B = Eigen::Vector2d::Zero();
+
+  // Linear part: u = −K x̃ (+ p). Output control: K = W + γC (the effective gains on [θ̃, θ̃̇]).
+  Eigen::RowVector2d K = Eigen::RowVector2d::Zero();
+  Poles2 poles{};                          ///< eig(A − BK) (PID: the dominant pair of its 3rd-order loop)
+  Eigen::Matrix2d Q = Eigen::Matrix2d::Zero();  ///< Lyapunov Q (output control: QᵀQ of eq. 37)
+  Eigen::Matrix2d P = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d P_eig = Eigen::Vector2d::Zero();
+  double lyapunov_residual = 0.0;          ///< ‖ĀᵀP + PĀ + Q‖/‖Q‖
+
+  // Robust full state / observer (eq. 27–28)
+  std::optional<double> epsilon;
+  // Robust output (eq. 30–46)
+  std::optional<double> gamma, gamma_min, C1, C2, m1, m2;
+  GammaRule gamma_rule = GammaRule::kCone44;
+  Eigen::RowVector2d W = Eigen::RowVector2d::Zero();  ///< [w1 0]
+  Eigen::RowVector2d C = Eigen::RowVector2d::Zero();  ///< C = BᵀP (output of eq. 31)
+  double spr_lambda = 0.0;                 ///< C ∝ [λ 1]: the output is y = λθ̃ + θ̃̇
+  double deriv_tau = 0.0;                  ///< [s] filter of the angle derivative (output control, PID)
+
+  // Observer (eq. 53–66)
+  ObserverVariant observer = ObserverVariant::kNone;
+  Eigen::Vector2d G = Eigen::Vector2d::Zero();
+  std::vector<std::complex<double>> observer_poles;
+  std::string observer_placement;          ///< "poles" | "butterworth"
+  plant::LoadParams load_nominal;          ///< the card's nominal load: the observer's model term g(x̂)
+
+  // PID (Fig. 2 baseline): u = kp e + ki ∫e + kd ė_f, e = θ^d − θ
+  double kp = 0.0, ki = 0.0, kd = 0.0;
+  bool pid_use_tach = false;
+  std::vector<std::complex<double>> pid_poles;  ///< the three closed-loop poles the PID was tuned to
+
+  // Bounding function (Assumption 2)
+  BoundingFunction rho_fn;
+  Lumping lumping = Lumping::kFeedforward;
+  double rho_margin = 1.0, rho_extra = 0.0;
+  double rho_min = 0.0, rho_max = 0.0;     ///< ρ range along the reference (x̃ = 0) [V]
+  double feedforward_max = 0.0;            ///< max |u_ff| along the reference [V]
+  double reference_horizon = 0.0;          ///< [s] horizon the ranges were computed on
+  std::string reference_summary;
+
+  // Certificate
+  CertificateKind certificate = CertificateKind::kNone;
+  double V_bound = 0.0;                    ///< V = x̃ᵀPx̃ ≤ V_bound (full state)
+  double R = 0.0;                          ///< ‖x̃‖ ≤ R (output control, eq. 42)
+  double theta_m_bound_rad = 0.0, theta_m_bound_deg = 0.0, theta_L_bound_deg = 0.0;
+  std::string certificate_note;
+
+  // SPR / KYP (eq. 36–38)
+  bool spr_holds = false;
+  std::string spr_detail;
+
+  bool uses_tachometer = false;
+};
+
+/// Compute the design. `reference` sets the horizon over which ρ's range, m1 and ε's default are computed
+/// (defaults to the paper's reference on the motor axis). Throws DesignError (message: controller, key,
+/// value, why) for an unknown controller or parameter key, unparsable value, non-Hurwitz K, ε ≤ 0,
+/// γ below its bound, observer poles not in the open left half plane, Q not positive definite, …
+[[nodiscard]] Design make_design(const std::string& controller, const plant::PlantParams& plant,
+                                 const ParamMap& params, double control_period,
+                                 const std::optional<Reference>& reference = std::nullopt);
+
+/// design.json (docs/records.md). One code path for `finhil design --json` and the controller node.
+[[nodiscard]] std::string design_to_json(const Design& d, int indent = 2);
+/// Human-readable table of every derived quantity (what `finhil design` prints).
+[[nodiscard]] std::string design_to_text(const Design& d);
+
+/// Parameter keys each controller accepts (for --help and error messages).
+[[nodiscard]] std::vector<std::string> parameter_keys(ControllerKind kind);
+
+}  // namespace finhil::controller

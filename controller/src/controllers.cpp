@@ -1,0 +1,307 @@
+// The four controllers. Everything is precomputed in the constructors; update() only does arithmetic on
+// fixed-size members (no allocation, no exceptions).
+#include <algorithm>
+#include <cmath>
+
+#include "finhil/controller/controller.hpp"
+#include "finhil/controller/linalg.hpp"
+#include "finhil/plant/plant_params.hpp"
+
+namespace finhil::controller {
+
+namespace {
+
+/// First-order filtered derivative ("dirty derivative") of a sampled signal, exact for a held difference:
+/// v_k = α v_{k−1} + (1 − α)(s_k − s_{k−1})/T, α = e^{−T/τ}.
+struct DirtyDerivative {
+  double alpha = 0.0, T = 1e-3, prev = 0.0, v = 0.0;
+  bool init = false;
+  void configure(double tau, double period) noexcept {
+    T = period;
+    alpha = std::exp(-period / tau);
+  }
+  void reset(double s0, double v0) noexcept {
+    prev = s0;
+    v = v0;
+    init = true;
+  }
+  double step(double s) noexcept {
+    if (!init) reset(s, 0.0);
+    v = alpha * v + (1.0 - alpha) * (s - prev) / T;
+    prev = s;
+    return v;
+  }
+};
+
+inline double clip(double u, double umax, ControlResult& res) noexcept {
+  if (u > umax) {
+    res = ControlResult::kSaturated;
+    return umax;
+  }
+  if (u < -umax) {
+    res = ControlResult::kSaturated;
+    return -umax;
+  }
+  return u;
+}
+
+/// p of eq. (27)/(66) and μ of eq. (28)/(64) for error (e1, e2).
+struct RobustTerm {
+  double mu, p;
+};
+inline RobustTerm robust_term(const Design& d, double e1, double e2, double rho) noexcept {
+  const double PB1 = d.P(0, 1) * d.b1, PB2 = d.P(1, 1) * d.b1;  // P B with B = [0 b1]ᵀ
+  const double mu = (e1 * PB1 + e2 * PB2) * rho;
+  const double eps = *d.epsilon;
+  const double p = std::abs(mu) > eps ? -(mu / std::abs(mu)) * rho : -mu * rho / eps;
+  return {mu, p};
+}
+
+// ---------------------------------------------------------------------------------------------------------
+class PidController final : public Controller {
+ public:
+  explicit PidController(Design d) : Controller(std::move(d)) {
+    deriv_.configure(design_.deriv_tau, design_.control_period);
+    reset(0.0, 0.0);
+  }
+  void reset(double theta_m0, double omega_m0) noexcept override {
+    integ_ = 0.0;
+    theta_ = theta_m0;
+    omega_ = omega_m0;
+    first_ = true;
+    last_u_ = 0.0;
+  }
+  Command update(const Measurement& m, const RefSample& r) noexcept override {
+    Command c;
+    const double T = design_.control_period;
+    if (m.theta_m_valid) theta_ = m.theta_m; else c.result = ControlResult::kStaleAngle;
+    const double e = r.x1 - theta_;
+    if (first_) {
+      deriv_.reset(e, 0.0);
+      first_ = false;
+    }
+    double edot = 0.0;
+    if (design_.pid_use_tach) {
+      if (m.omega_m_valid) {
+        omega_ = m.omega_m;
+      } else if (c.result == ControlResult::kOk) {
+        c.result = ControlResult::kNoVelocity;
+      }
+      edot = m.omega_m_valid ? r.x2 - omega_ : deriv_.v;
+      if (m.theta_m_valid) deriv_.step(e);
+    } else {
+      edot = m.theta_m_valid ? deriv_.step(e) : deriv_.v;
+    }
+    const double u_p = design_.kp * e + design_.kd * edot;
+    // Anti-windup by conditional integration: integrate unless that drives a saturated output further out.
+    const double integ_try = integ_ + e * T;
+    const double u_try = u_p + design_.ki * integ_try;
+    if (!(std::abs(u_try) > design_.u_c_max && e * u_try > 0.0)) integ_ = integ_try;
+    const double u = u_p + design_.ki * integ_;
+    c.u_unsat = u;
+    c.u_c = clip(u, design_.u_c_max, c.result);
+    c.xhat1 = theta_;
+    c.xhat2 = r.x2 - edot;
+    c.mu = e;
+    c.p = design_.ki * integ_;
+    last_u_ = c.u_c;
+    return c;
+  }
+
+ private:
+  DirtyDerivative deriv_;
+  double integ_ = 0.0, theta_ = 0.0, omega_ = 0.0, last_u_ = 0.0;
+  bool first_ = true;
+};
+
+// ---------------------------------------------------------------------------------------------------------
+class RobustFullStateController final : public Controller {
+ public:
+  explicit RobustFullStateController(Design d) : Controller(std::move(d)) {
+    const double tau = design_.deriv_tau > 0.0 ? design_.deriv_tau : 2.0 * design_.control_period;
+    fallback_.configure(tau, design_.control_period);
+  }
+  void reset(double theta_m0, double omega_m0) noexcept override {
+    x1_ = theta_m0;
+    x2_ = omega_m0;
+    fallback_.reset(theta_m0, omega_m0);
+  }
+  Command update(const Measurement& m, const RefSample& r) noexcept override {
+    Command c;
+    if (m.theta_m_valid) {
+      x1_ = m.theta_m;
+      fallback_.step(x1_);
+    } else {
+      c.result = ControlResult::kStaleAngle;
+      x1_ += x2_ * design_.control_period;
+    }
+    if (m.omega_m_valid) {
+      x2_ = m.omega_m;
+    } else {
+      x2_ = fallback_.v;
+      if (c.result == ControlResult::kOk) c.result = ControlResult::kNoVelocity;
+    }
+    const double e1 = x1_ - r.x1, e2 = x2_ - r.x2;
+    const double rho = design_.rho_fn(x1_, x2_, r);
+    const RobustTerm rt = robust_term(design_, e1, e2, rho);
+    const double u = -(design_.K(0) * e1 + design_.K(1) * e2) + design_.rho_fn.feedforward(r) + rt.p;
+    c.u_unsat = u;
+    c.u_c = clip(u, design_.u_c_max, c.result);
+    c.xhat1 = x1_;
+    c.xhat2 = x2_;
+    c.mu = rt.mu;
+    c.p = rt.p;
+    c.rho = rho;
+    return c;
+  }
+
+ private:
+  DirtyDerivative fallback_;
+  double x1_ = 0.0, x2_ = 0.0;
+};
+
+// ---------------------------------------------------------------------------------------------------------
+class RobustOutputController final : public Controller {
+ public:
+  explicit RobustOutputController(Design d) : Controller(std::move(d)) {
+    deriv_.configure(design_.deriv_tau, design_.control_period);
+  }
+  void reset(double theta_m0, double omega_m0) noexcept override {
+    theta_ = theta_m0;
+    deriv_.reset(theta_m0, omega_m0);
+  }
+  Command update(const Measurement& m, const RefSample& r) noexcept override {
+    Command c;
+    double v = deriv_.v;
+    if (m.theta_m_valid) {
+      theta_ = m.theta_m;
+      v = deriv_.step(theta_);  // θ̇_m from the angle only (no tachometer)
+    } else {
+      c.result = ControlResult::kStaleAngle;
+    }
+    const double e1 = theta_ - r.x1, e2 = v - r.x2;
+    const double y = design_.C(0) * e1 + design_.C(1) * e2;  // ỹ = C x̃, C = BᵀP (eq. 31, 38)
+    const double p2 = -(*design_.gamma) * y;
+    const double u = -design_.W(0) * e1 + p2 + design_.rho_fn.feedforward(r);
+    c.u_unsat = u;
+    c.u_c = clip(u, design_.u_c_max, c.result);
+    c.xhat1 = theta_;
+    c.xhat2 = v;
+    c.mu = y;
+    c.p = p2;
+    c.rho = design_.rho_fn(theta_, v, r);
+    return c;
+  }
+
+ private:
+  DirtyDerivative deriv_;
+  double theta_ = 0.0;
+};
+
+// ---------------------------------------------------------------------------------------------------------
+/// Nominal load term g2(x) = c1 T_L(K1K2 x1, K1K2 x2; nominal d, U) of the observer model.
+struct NominalLoad {
+  plant::LoadModel model = plant::LoadModel::kEq14;
+  std::array<double, 5> d{};
+  double rho_f = 0.0, A_R = 0.0, U = 0.0, c1 = 0.0, gear = 1.0;
+  double operator()(double x1, double x2) const noexcept {
+    return c1 * plant::load_torque(model, d, gear * x1, gear * x2, rho_f, A_R, U);
+  }
+};
+
+class RobustObserverController final : public Controller {
+ public:
+  RobustObserverController(Design d, const NominalLoad& load) : Controller(std::move(d)), load_(load) {
+    const double T = design_.control_period;
+    if (design_.observer == ObserverVariant::kFullOrder) {
+      // x̂̇ = (A − G C) x̂ + B u + e2 g2(x̂) + G y, inputs held over T → exact ZOH.
+      Eigen::Matrix2d F = design_.A - design_.G * Eigen::RowVector2d(1.0, 0.0);
+      Eigen::Matrix<double, 2, 3> E;
+      E.col(0) = design_.B;
+      E.col(1) = Eigen::Vector2d(0.0, 1.0);
+      E.col(2) = design_.G;
+      const Discrete dz = discretize_zoh(F, E, T);
+      Phi_ = dz.Phi;
+      Gam_ = dz.Gamma;
+    } else {
+      l_ = design_.G(1);
+      f_ = design_.a1 - l_;
+      ef_ = std::exp(f_ * T);
+      gf_ = (ef_ - 1.0) / f_;
+    }
+  }
+  void reset(double theta_m0, double omega_m0) noexcept override {
+    xh_ = Eigen::Vector2d(theta_m0, omega_m0);
+    z_ = omega_m0 - l_ * theta_m0;
+    y_ = theta_m0;
+  }
+  Command update(const Measurement& m, const RefSample& r) noexcept override {
+    Command c;
+    const bool full = design_.observer == ObserverVariant::kFullOrder;
+    if (m.theta_m_valid) y_ = m.theta_m; else c.result = ControlResult::kStaleAngle;
+    double x1 = 0.0, x2 = 0.0;
+    if (full) {
+      x1 = xh_(0);
+      x2 = xh_(1);
+    } else {
+      x1 = m.theta_m_valid ? y_ : y_ + 0.0;  // reduced: θ_m is measured
+      x2 = z_ + l_ * y_;
+    }
+    const double e1 = x1 - r.x1, e2 = x2 - r.x2;
+    const double rho = design_.rho_fn(x1, x2, r);
+    const RobustTerm rt = robust_term(design_, e1, e2, rho);
+    const double u = -(design_.K(0) * e1 + design_.K(1) * e2) + design_.rho_fn.feedforward(r) + rt.p;
+    c.u_unsat = u;
+    c.u_c = clip(u, design_.u_c_max, c.result);
+    const double g2 = load_(x1, x2);
+    if (full) {
+      const double y = m.theta_m_valid ? y_ : xh_(0);  // no innovation without a sample
+      xh_ = Phi_ * xh_ + Gam_.col(0) * c.u_c + Gam_.col(1) * g2 + Gam_.col(2) * y;
+    } else {
+      z_ = ef_ * z_ + gf_ * (f_ * l_ * y_ + design_.b1 * c.u_c + g2);
+    }
+    c.xhat1 = x1;
+    c.xhat2 = x2;
+    c.mu = rt.mu;
+    c.p = rt.p;
+    c.rho = rho;
+    return c;
+  }
+
+ private:
+  NominalLoad load_;
+  Eigen::Matrix2d Phi_ = Eigen::Matrix2d::Identity();
+  Eigen::Matrix<double, 2, 3> Gam_ = Eigen::Matrix<double, 2, 3>::Zero();
+  Eigen::Vector2d xh_ = Eigen::Vector2d::Zero();
+  double l_ = 0.0, f_ = 0.0, ef_ = 0.0, gf_ = 0.0, z_ = 0.0, y_ = 0.0;
+};
+
+}  // namespace
+
+std::unique_ptr<Controller> make_controller(const Design& design) {
+  switch (design.kind) {
+    case ControllerKind::kPid: return std::unique_ptr<Controller>(new PidController(design));
+    case ControllerKind::kRobustFullState: return std::unique_ptr<Controller>(new RobustFullStateController(design));
+    case ControllerKind::kRobustOutput: return std::unique_ptr<Controller>(new RobustOutputController(design));
+    case ControllerKind::kRobustObserver: {
+      NominalLoad nl;
+      nl.model = design.load_nominal.model;
+      nl.d = design.load_nominal.d;
+      nl.rho_f = design.load_nominal.rho_f;
+      nl.A_R = design.load_nominal.A_R;
+      nl.U = design.load_nominal.U;
+      nl.c1 = design.c1;
+      nl.gear = design.gear;
+      return std::unique_ptr<Controller>(new RobustObserverController(design, nl));
+    }
+  }
+  throw DesignError("make_controller: unknown controller kind");
+}
+
+std::unique_ptr<Controller> make_controller(const std::string& name, const plant::PlantParams& plant,
+                                            const ParamMap& params, double control_period,
+                                            const std::optional<Reference>& reference) {
+  return make_controller(make_design(name, plant, params, control_period, reference));
+}
+
+}  // namespace finhil::controller

@@ -1,0 +1,591 @@
+#include "finhil/controller/design.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "finhil/controller/linalg.hpp"
+
+namespace finhil::controller {
+
+namespace {
+constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+/// Reads parameters, records resolved values, rejects unknown keys at the end.
+class Params {
+ public:
+  Params(const std::string& ctl, const ParamMap& m, ParamMap& resolved) : ctl_(ctl), m_(m), out_(resolved) {}
+
+  [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) const {
+    throw DesignError(ctl_ + ": parameter '" + key + "': value '" + value + "': " + why);
+  }
+  bool has(const std::string& k) {
+    known_.insert(k);
+    return m_.count(k) != 0;
+  }
+  double number(const std::string& k, double def) {
+    known_.insert(k);
+    const auto it = m_.find(k);
+    if (it == m_.end()) {
+      out_[k] = num(def);
+      return def;
+    }
+    const double v = parse(k, it->second);
+    out_[k] = it->second;
+    return v;
+  }
+  double required_after_default(const std::string& k) {  // only call when has(k)
+    known_.insert(k);
+    out_[k] = m_.at(k);
+    return parse(k, m_.at(k));
+  }
+  void record(const std::string& k, double v) { out_[k] = num(v); }
+  void record(const std::string& k, const std::string& v) { out_[k] = v; }
+  std::string choice(const std::string& k, const std::string& def, const std::vector<std::string>& allowed) {
+    known_.insert(k);
+    const auto it = m_.find(k);
+    const std::string v = it == m_.end() ? def : it->second;
+    if (std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : "|") + a;
+      fail(k, v, "must be one of " + list);
+    }
+    out_[k] = v;
+    return v;
+  }
+  const std::string& raw(const std::string& k) const { return m_.at(k); }
+  void check_unknown() const {
+    for (const auto& [k, v] : m_)
+      if (!known_.count(k)) {
+        std::string list;
+        for (const auto& a : known_) list += (list.empty() ? "" : ", ") + a;
+        fail(k, v, "unknown parameter key (accepted: " + list + ")");
+      }
+  }
+  const std::set<std::string>& known() const { return known_; }
+
+ private:
+  double parse(const std::string& k, const std::string& s) const {
+    std::size_t pos = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(s, &pos);
+    } catch (const std::exception&) {
+      fail(k, s, "not a number");
+    }
+    if (pos != s.size() || !std::isfinite(v)) fail(k, s, "not a finite number");
+    return v;
+  }
+  std::string ctl_;
+  const ParamMap& m_;
+  ParamMap& out_;
+  std::set<std::string> known_;
+};
+
+std::complex<double> parse_complex(Params& P, const std::string& key, const std::string& tok) {
+  // "-150" | "-100+80j" | "-100-80j"
+  std::string s = tok;
+  s.erase(std::remove(s.begin(), s.end(), ' '), s.end());
+  if (s.empty()) P.fail(key, tok, "empty pole");
+  if (s.back() == 'j' || s.back() == 'i') {
+    std::size_t split = std::string::npos;
+    for (std::size_t i = 1; i + 1 < s.size(); ++i)
+      if ((s[i] == '+' || s[i] == '-') && s[i - 1] != 'e' && s[i - 1] != 'E') split = i;
+    try {
+      if (split == std::string::npos) return {0.0, std::stod(s.substr(0, s.size() - 1))};
+      return {std::stod(s.substr(0, split)), std::stod(s.substr(split, s.size() - 1 - split))};
+    } catch (const std::exception&) {
+      P.fail(key, tok, "cannot parse complex pole (use e.g. -100+80j)");
+    }
+  }
+  try {
+    std::size_t pos = 0;
+    const double v = std::stod(s, &pos);
+    if (pos != s.size()) P.fail(key, tok, "cannot parse pole");
+    return {v, 0.0};
+  } catch (const DesignError&) {
+    throw;
+  } catch (const std::exception&) {
+    P.fail(key, tok, "cannot parse pole");
+  }
+}
+
+/// poles=a[,b]  (one real → double pole; one complex → with its conjugate)
+Poles2 parse_poles(Params& P, const std::string& key) {
+  const std::string& s = P.raw(key);
+  std::vector<std::complex<double>> v;
+  std::stringstream ss(s);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) v.push_back(parse_complex(P, key, tok));
+  if (v.size() == 1) v.push_back(v[0].imag() != 0.0 ? std::conj(v[0]) : v[0]);
+  if (v.size() != 2) P.fail(key, s, "give one or two poles, e.g. -150 or -120,-200 or -100+80j");
+  return {v[0], v[1]};
+}
+
+void require_lhp(Params& P, const std::string& key, const std::string& val, const Poles2& p, const char* what) {
+  for (const auto& z : p)
+    if (!(z.real() < 0.0))
+      P.fail(key, val, std::string(what) + " pole " + num(z.real()) + (z.imag() >= 0 ? "+" : "") + num(z.imag()) +
+                           "j is not in the open left half plane (must be Hurwitz)");
+}
+
+std::string poles_str(const Poles2& p) {
+  std::ostringstream os;
+  for (std::size_t i = 0; i < 2; ++i) {
+    if (i) os << ",";
+    os << num(p[i].real());
+    if (p[i].imag() != 0.0) os << (p[i].imag() > 0 ? "+" : "") << num(p[i].imag()) << "j";
+  }
+  return os.str();
+}
+
+/// Target poles of the linear part, shared by every controller (fair comparison): poles=… or
+/// bandwidth ω_n [rad/s] and damping ζ (default 150 rad/s, ζ = 1: a double pole at −150).
+Poles2 target_poles(Params& P) {
+  Poles2 poles{};
+  const double wn = P.number("bandwidth", 150.0);
+  const double zeta = P.number("zeta", 1.0);
+  if (P.has("poles")) {
+    poles = parse_poles(P, "poles");
+    require_lhp(P, "poles", P.raw("poles"), poles, "closed-loop");
+    P.record("poles", P.raw("poles"));
+  } else {
+    if (!(wn > 0.0)) P.fail("bandwidth", num(wn), "must be > 0");
+    if (!(zeta > 0.0)) P.fail("zeta", num(zeta), "must be > 0");
+    if (zeta >= 1.0) {
+      const double r = wn * std::sqrt(zeta * zeta - 1.0);
+      poles = {std::complex<double>(-zeta * wn + r, 0.0), std::complex<double>(-zeta * wn - r, 0.0)};
+    } else {
+      const double wd = wn * std::sqrt(1.0 - zeta * zeta);
+      poles = {std::complex<double>(-zeta * wn, wd), std::complex<double>(-zeta * wn, -wd)};
+    }
+    P.record("poles", poles_str(poles));
+  }
+  return poles;
+}
+
+Lumping parse_lumping(Params& P) {
+  return P.choice("lumping", "feedforward", {"feedforward", "paper"}) == "paper" ? Lumping::kPaper
+                                                                                : Lumping::kFeedforward;
+}
+
+void make_bounding(Params& P, Design& d, const plant::PlantParams& plant) {
+  d.lumping = parse_lumping(P);
+  d.rho_margin = P.number("rho_margin", 1.0);
+  d.rho_extra = P.number("rho_extra", 0.0);
+  if (!(d.rho_margin >= 1.0)) P.fail("rho_margin", num(d.rho_margin), "must be >= 1 (ρ must bound |e|)");
+  if (!(d.rho_extra >= 0.0)) P.fail("rho_extra", num(d.rho_extra), "must be >= 0");
+  d.rho_fn = BoundingFunction(plant, d.lumping, d.rho_margin, d.rho_extra);
+}
+
+/// ρ range and |u_ff| range along the reference (x̃ = 0).
+void reference_ranges(Design& d, const ReferenceGenerator& ref) {
+  d.reference_horizon = ref.natural_horizon();
+  const auto n = static_cast<long>(std::ceil(d.reference_horizon / d.control_period));
+  d.rho_min = std::numeric_limits<double>::infinity();
+  d.rho_max = 0.0;
+  d.feedforward_max = 0.0;
+  for (long k = 0; k <= n; ++k) {
+    const RefSample r = ref.motor(static_cast<double>(k) * d.control_period);
+    const double rho = d.rho_fn(r.x1, r.x2, r);
+    d.rho_min = std::min(d.rho_min, rho);
+    d.rho_max = std::max(d.rho_max, rho);
+    d.feedforward_max = std::max(d.feedforward_max, std::abs(d.rho_fn.feedforward(r)));
+  }
+  const auto& def = ref.definition();
+  std::ostringstream os;
+  os << to_string(def.kind) << " on " << to_string(def.axis) << " axis, amplitude " << def.amplitude_rad * kRad2Deg
+     << " deg, offset " << def.offset_rad * kRad2Deg << " deg, f " << def.frequency_hz << " Hz";
+  d.reference_summary = os.str();
+}
+
+Eigen::Matrix2d parse_Q(Params& P) {
+  const double q11 = P.number("q11", 1.0), q22 = P.number("q22", 1.0), q12 = P.number("q12", 0.0);
+  Eigen::Matrix2d Q;
+  Q << q11, q12, q12, q22;
+  if (!(q11 > 0.0 && q11 * q22 - q12 * q12 > 0.0))
+    P.fail("q11/q12/q22", num(q11) + "/" + num(q12) + "/" + num(q22), "Q must be symmetric positive definite");
+  return Q;
+}
+
+/// Numerical SPR check of H(s) = C (sI − Ā)⁻¹ B (Ā Hurwitz, Re H(jω) > 0 ∀ω, lim ω² Re H(jω) > 0).
+void spr_check(Design& d, const Eigen::Matrix2d& Abar, const Eigen::RowVector2d& C) {
+  const auto ev = eig2(Abar);
+  const bool hurwitz = ev[0].real() < 0.0 && ev[1].real() < 0.0;
+  double min_re = std::numeric_limits<double>::infinity(), w_at = 0.0;
+  const std::complex<double> j(0.0, 1.0);
+  for (int k = 0; k <= 1200; ++k) {
+    const double w = std::pow(10.0, -3.0 + 10.0 * k / 1200.0);
+    Eigen::Matrix2cd M = (j * w) * Eigen::Matrix2cd::Identity() - Abar.cast<std::complex<double>>();
+    const std::complex<double> H = (C.cast<std::complex<double>>() * M.inverse() * d.B.cast<std::complex<double>>())(0);
+    const double re = H.real() * (1.0 + w * w);  // scaled so the high-frequency condition shows
+    if (re < min_re) {
+      min_re = re;
+      w_at = w;
+    }
+  }
+  const double H0 = (C * (-Abar).inverse() * d.B)(0);
+  d.spr_holds = hurwitz && min_re > 0.0 && H0 > 0.0;
+  std::ostringstream os;
+  os << (hurwitz ? "A-BK Hurwitz" : "A-BK NOT Hurwitz") << "; min over w in [1e-3,1e7] rad/s of (1+w^2) Re H(jw) = "
+     << num(min_re) << " at w = " << num(w_at) << " rad/s; H(0) = " << num(H0) << "; C = [" << num(C(0)) << " "
+     << num(C(1)) << "]";
+  d.spr_detail = os.str();
+}
+
+void lyapunov_certificate(Design& d) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eq(d.Q);
+  const double lq = eq.eigenvalues()(0);
+  const double lpmax = d.P_eig(1);
+  d.certificate = CertificateKind::kLyapunovBall;
+  d.V_bound = lpmax * (*d.epsilon) / (2.0 * lq);
+  const double Pinv11 = d.P.inverse()(0, 0);
+  d.theta_m_bound_rad = std::sqrt(d.V_bound * Pinv11);
+  d.theta_m_bound_deg = d.theta_m_bound_rad * kRad2Deg;
+  d.theta_L_bound_deg = d.theta_m_bound_deg * d.gear;
+  d.certificate_note =
+      "Vdot <= -x~'Qx~ + eps/2 (boundary layer) => Vdot < 0 outside ||x~||^2 = eps/(2 lmin(Q)); the smallest "
+      "V-level set containing that ball is V <= lmax(P) eps/(2 lmin(Q)); |x~1| <= sqrt(V_bound (P^-1)_11)";
+}
+
+void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
+  const Poles2 target = target_poles(P);
+  if (P.has("k1") || P.has("k2")) {
+    if (!(P.has("k1") && P.has("k2"))) P.fail(P.has("k1") ? "k2" : "k1", "(missing)", "give both k1 and k2");
+    d.K << P.required_after_default("k1"), P.required_after_default("k2");
+    d.poles = eig2(d.A - d.B * d.K);
+    require_lhp(P, "k1,k2", num(d.K(0)) + "," + num(d.K(1)), d.poles, "A-BK closed-loop");
+  } else {
+    d.K = place_state_feedback(d.a1, d.b1, target);
+    d.poles = eig2(d.A - d.B * d.K);
+    P.record("k1", d.K(0));
+    P.record("k2", d.K(1));
+  }
+  d.Q = parse_Q(P);
+  const Eigen::Matrix2d Abar = d.A - d.B * d.K;
+  d.P = solve_lyapunov(Abar, d.Q);
+  d.lyapunov_residual = lyapunov_residual(Abar, d.P, d.Q);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(d.P);
+  d.P_eig = es.eigenvalues();
+  if (!(d.P_eig(0) > 0.0)) throw DesignError(d.controller + ": Lyapunov solution P is not positive definite");
+  make_bounding(P, d, plant);
+  reference_ranges(d, ref);
+  // ε: default so that the boundary layer's velocity gain at ρ_max, (ρ_max²/ε)·b1·P22, equals κ/(b1 T).
+  const double kappa = P.number("kappa", 0.3);
+  if (!(kappa > 0.0)) P.fail("kappa", num(kappa), "must be > 0");
+  const double eps_default =
+      std::max(1e-12, d.rho_max * d.rho_max * d.b1 * d.b1 * d.P(1, 1) * d.control_period / kappa);
+  const double eps = P.number("epsilon", eps_default);
+  if (!(eps > 0.0)) P.fail("epsilon", num(eps), "must be > 0 (boundary-layer width of eq. 27)");
+  d.epsilon = eps;
+  lyapunov_certificate(d);
+  spr_check(d, Abar, d.B.transpose() * d.P);
+  d.C = d.B.transpose() * d.P;
+}
+
+}  // namespace
+
+const char* to_string(ControllerKind k) noexcept {
+  switch (k) {
+    case ControllerKind::kPid: return "pid";
+    case ControllerKind::kRobustFullState: return "robust_full_state";
+    case ControllerKind::kRobustOutput: return "robust_output";
+    case ControllerKind::kRobustObserver: return "robust_observer";
+  }
+  return "?";
+}
+const char* to_string(CertificateKind k) noexcept {
+  switch (k) {
+    case CertificateKind::kNone: return "none";
+    case CertificateKind::kLyapunovBall: return "lyapunov_ball";
+    case CertificateKind::kOutputBall: return "output_ball";
+  }
+  return "?";
+}
+const char* to_string(ObserverVariant v) noexcept {
+  switch (v) {
+    case ObserverVariant::kNone: return "none";
+    case ObserverVariant::kFullOrder: return "full";
+    case ObserverVariant::kReducedOrder: return "reduced";
+  }
+  return "?";
+}
+const char* to_string(GammaRule g) noexcept {
+  switch (g) {
+    case GammaRule::kGeneral33: return "general";
+    case GammaRule::kCone44: return "cone";
+    case GammaRule::kLipschitz46: return "lipschitz";
+  }
+  return "?";
+}
+
+const std::vector<std::string>& controller_names() {
+  static const std::vector<std::string> n{"pid", "robust_full_state", "robust_output", "robust_observer"};
+  return n;
+}
+
+ControllerKind parse_controller_kind(const std::string& name) {
+  for (ControllerKind k : {ControllerKind::kPid, ControllerKind::kRobustFullState, ControllerKind::kRobustOutput,
+                           ControllerKind::kRobustObserver})
+    if (name == to_string(k)) return k;
+  throw DesignError("controller '" + name + "' unknown (pid|robust_full_state|robust_output|robust_observer)");
+}
+
+Design make_design(const std::string& controller, const plant::PlantParams& plant, const ParamMap& params,
+                   double control_period, const std::optional<Reference>& reference) {
+  Design d;
+  d.controller = controller;
+  d.kind = parse_controller_kind(controller);
+  if (!(control_period > 0.0) || !std::isfinite(control_period))
+    throw DesignError(controller + ": control period '" + num(control_period) + "' must be > 0");
+  d.control_period = control_period;
+  d.I_eq = plant.I_eq();
+  d.a1 = plant.a1();
+  d.b1 = plant.b1();
+  d.c1 = plant.c1();
+  d.gear = plant.gear();
+  d.u_c_max = plant.u_c_max;
+  d.load_nominal = plant.load;
+  if (!(d.b1 > 0.0) || !(d.a1 < 0.0))
+    throw DesignError(controller + ": plant gives a1 = " + num(d.a1) + ", b1 = " + num(d.b1) +
+                      " (need a1 < 0 < b1: check K_t, K_e, K_a, R_c, inertias)");
+  d.A << 0.0, 1.0, 0.0, d.a1;
+  d.B << 0.0, d.b1;
+  const ReferenceGenerator ref(reference ? *reference : paper_reference(RefAxis::kMotor), d.gear);
+  Params P(controller, params, d.params);
+
+  switch (d.kind) {
+    case ControllerKind::kPid: {
+      const Poles2 pair = target_poles(P);
+      const double ratio = P.number("integrator_ratio", 1.0);
+      if (!(ratio > 0.0)) P.fail("integrator_ratio", num(ratio), "must be > 0");
+      const double slow = std::min(std::abs(pair[0]), std::abs(pair[1]));
+      const std::complex<double> p3(-ratio * slow, 0.0);
+      // (s − p1)(s − p2)(s − p3) = s³ + c2 s² + c1 s + c0  vs  s³ + (b1 kd − a1) s² + b1 kp s + b1 ki
+      const std::complex<double> c2 = -(pair[0] + pair[1] + p3);
+      const std::complex<double> c1 = pair[0] * pair[1] + pair[0] * p3 + pair[1] * p3;
+      const std::complex<double> c0 = -(pair[0] * pair[1] * p3);
+      d.kp = P.number("kp", c1.real() / d.b1);
+      d.ki = P.number("ki", c0.real() / d.b1);
+      d.kd = P.number("kd", (c2.real() + d.a1) / d.b1);
+      const double wn = std::sqrt(std::abs((pair[0] * pair[1]).real()));
+      d.deriv_tau = P.number("deriv_tau", std::max(control_period, 1.0 / (5.0 * wn)));
+      d.pid_use_tach = P.number("use_tach", 0.0) != 0.0;
+      if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
+      if (!(d.kp >= 0.0 && d.ki >= 0.0 && d.kd >= 0.0))
+        P.fail("kp/ki/kd", num(d.kp) + "/" + num(d.ki) + "/" + num(d.kd),
+               "gains must be >= 0 (poles too slow for the motor's own damping?)");
+      // Closed loop (ideal derivative) must be stable: Routh for s³ + α2 s² + α1 s + α0.
+      const double a2 = d.b1 * d.kd - d.a1, al1 = d.b1 * d.kp, a0 = d.b1 * d.ki;
+      if (!(a2 > 0 && al1 > 0 && a0 >= 0 && a2 * al1 > a0))
+        P.fail("kp/ki/kd", num(d.kp) + "/" + num(d.ki) + "/" + num(d.kd), "closed loop is not Hurwitz (Routh)");
+      d.pid_poles = {pair[0], pair[1], p3};
+      d.poles = pair;
+      d.K << d.kp, d.kd;
+      d.uses_tachometer = d.pid_use_tach;
+      make_bounding(P, d, plant);  // only reported (the PID does not use ρ)
+      reference_ranges(d, ref);
+      d.certificate = CertificateKind::kNone;
+      d.certificate_note = "PID baseline: no certificate";
+      d.spr_detail = "not applicable";
+      break;
+    }
+    case ControllerKind::kRobustFullState: {
+      state_feedback_part(P, d, plant, ref);
+      d.uses_tachometer = true;
+      d.spr_detail = "by construction (A-BK Hurwitz, C = B'P from the Lyapunov equation); numeric: " + d.spr_detail;
+      break;
+    }
+    case ControllerKind::kRobustObserver: {
+      state_feedback_part(P, d, plant, ref);
+      d.uses_tachometer = false;
+      const std::string var = P.choice("variant", "full", {"full", "reduced"});
+      d.observer = var == "full" ? ObserverVariant::kFullOrder : ObserverVariant::kReducedOrder;
+      d.observer_placement = P.choice("observer_placement", "poles", {"poles", "butterworth"});
+      // Linearisation of g(x) = [0, c1 T_L(x)] at rest with the nominal load: ∂g2/∂x1, ∂g2/∂x2.
+      const double qU2 = 0.5 * plant.load.rho_f * plant.load.A_R * plant.load.U * plant.load.U;
+      const double dg1 = d.c1 * qU2 * plant.load.d[0] * d.gear;
+      const double dg2 = plant.load.model == plant::LoadModel::kEq15 ? d.c1 * qU2 * plant.load.d[2] * d.gear : 0.0;
+      Eigen::Matrix2d Alin = d.A;
+      Alin(1, 0) += dg1;
+      Alin(1, 1) += dg2;
+      const double ratio = P.number("observer_ratio", 3.0);
+      const double slow = std::max(std::abs(d.poles[0]), std::abs(d.poles[1]));
+      Poles2 op{};
+      if (P.has("observer_poles")) {
+        op = parse_poles(P, "observer_poles");
+        require_lhp(P, "observer_poles", P.raw("observer_poles"), op, "observer");
+        P.record("observer_poles", P.raw("observer_poles"));
+      } else if (d.observer_placement == "butterworth") {
+        const double r = P.number("observer_radius", ratio * slow);
+        if (!(r > 0.0)) P.fail("observer_radius", num(r), "must be > 0");
+        op = {std::polar(r, 0.75 * std::numbers::pi), std::polar(r, -0.75 * std::numbers::pi)};
+        P.record("observer_poles", poles_str(op));
+      } else {
+        if (!(ratio > 0.0)) P.fail("observer_ratio", num(ratio), "must be > 0");
+        op = {std::complex<double>(-ratio * slow, 0.0), std::complex<double>(-ratio * slow, 0.0)};
+        P.record("observer_poles", poles_str(op));
+      }
+      if (d.observer == ObserverVariant::kFullOrder) {
+        d.G = place_observer(Alin, op);
+        d.observer_poles = {op[0], op[1]};
+        const auto chk = eig2(Alin - d.G * Eigen::RowVector2d(1.0, 0.0));
+        for (const auto& z : chk)
+          if (!(z.real() < 0.0)) throw DesignError(controller + ": observer placement failed (A - GC not Hurwitz)");
+      } else {
+        if (op[0].imag() != 0.0)
+          P.fail("observer_poles", poles_str(op), "reduced-order observer has one real pole");
+        const double wo = -op[0].real();
+        d.G << 0.0, Alin(1, 1) + wo;  // z = x̂2 − l y, ż = (a22 − l) x̂2 + b1 u + g2 → pole a22 − l = −wo
+        d.observer_poles = {op[0]};
+      }
+      break;
+    }
+    case ControllerKind::kRobustOutput: {
+      const Poles2 target = target_poles(P);
+      const Poly2 cp = poly_from_roots(target);
+      const double gamma_def = (cp.c1 + d.a1) / d.b1;
+      double gamma = P.has("gamma") ? P.required_after_default("gamma") : gamma_def;
+      if (!(gamma > 0.0))
+        P.fail(P.has("gamma") ? "gamma" : "poles", num(gamma),
+               "gamma must be > 0 (target poles slower than the motor's own pole a1 = " + num(d.a1) + ")");
+      const double abs_a1 = -d.a1;
+      double lam = 0.0;
+      if (P.has("lambda")) {
+        lam = P.required_after_default("lambda");
+      } else {
+        // maximise λmin(QᵀQ) = min(2 b1 w1 λ, 2(|a1| − λ))/b1 with w1 = c0/b1 − γλ over λ ∈ (0, λmax)
+        const double lmax = std::min(abs_a1, cp.c0 / (d.b1 * gamma));
+        double best = -1.0;
+        for (int k = 1; k < 4000; ++k) {
+          const double l = lmax * k / 4000.0;
+          const double w1 = cp.c0 / d.b1 - gamma * l;
+          const double v = std::min(2.0 * d.b1 * w1 * l, 2.0 * (abs_a1 - l));
+          if (v > best) {
+            best = v;
+            lam = l;
+          }
+        }
+        P.record("lambda", lam);
+      }
+      if (!(lam > 0.0 && lam < abs_a1))
+        P.fail("lambda", num(lam), "SPR needs 0 < lambda < |a1| = " + num(abs_a1) + " (zero of H(s) at -lambda)");
+      const double w1 = P.has("w1") ? P.required_after_default("w1") : cp.c0 / d.b1 - gamma * lam;
+      if (!P.has("w1")) P.record("w1", w1);
+      if (!(w1 > 0.0)) P.fail("w1", num(w1), "must be > 0 (A - BW Hurwitz); lower lambda or gamma");
+      P.record("gamma", gamma);
+      d.W << w1, 0.0;
+      d.spr_lambda = lam;
+      // KYP: P = p22 [[b1 w1 + |a1| λ, λ],[λ, 1]], p22 = 1/b1 → C = BᵀP = [λ 1]; ĀᵀP + PĀ = −QᵀQ with
+      // QᵀQ = diag(2 b1 w1 λ, 2(|a1| − λ))/b1 (Ā = A − BW).
+      const double beta = d.b1 * w1, p22 = 1.0 / d.b1;
+      d.P << p22 * (beta + abs_a1 * lam), p22 * lam, p22 * lam, p22;
+      d.Q << 2.0 * beta * lam * p22, 0.0, 0.0, 2.0 * (abs_a1 - lam) * p22;
+      const Eigen::Matrix2d Abar = d.A - d.B * d.W;
+      d.lyapunov_residual = lyapunov_residual(Abar, d.P, d.Q);
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(d.P);
+      d.P_eig = es.eigenvalues();
+      d.C = d.B.transpose() * d.P;
+      d.gamma = gamma;
+      d.K = d.W + gamma * d.C;
+      d.poles = eig2(d.A - d.B * d.K);
+      spr_check(d, Abar, d.C);
+      make_bounding(P, d, plant);
+      reference_ranges(d, ref);
+      const double lq = std::min(d.Q(0, 0), d.Q(1, 1));  // λmin(QᵀQ)
+      const double omega_max = d.b1 * d.u_c_max / abs_a1;
+      const double m1 = P.number("m1", d.rho_max);
+      const double m2 = P.number("m2", d.rho_fn.lipschitz(plant.theta_L_max, d.gear * omega_max));
+      if (!(m1 >= 0.0)) P.fail("m1", num(m1), "must be >= 0");
+      if (!(m2 >= 0.0)) P.fail("m2", num(m2), "must be >= 0");
+      d.m1 = m1;
+      d.m2 = m2;
+      const double C1 = P.number("C1", 0.2);
+      if (!(C1 > 0.0 && C1 < 1.0)) P.fail("C1", num(C1), "must be in (0, 1) (eq. 33)");
+      d.C1 = C1;
+      const std::string rule = P.choice("gamma_rule", "cone", {"cone", "lipschitz", "general"});
+      d.gamma_rule = rule == "cone" ? GammaRule::kCone44 : rule == "lipschitz" ? GammaRule::kLipschitz46
+                                                                                : GammaRule::kGeneral33;
+      double C2 = 0.0;
+      if (d.gamma_rule == GammaRule::kLipschitz46 && m1 > 0.0)
+        P.fail("gamma_rule", rule, "Lipschitz bound (45) needs e(0,t) = 0 but m1 = " + num(m1) + " V along the reference");
+      const double g_lip = m2 * m2 / (2.0 * C1 * lq);  // corrected (46): the paper prints 4 C1
+      if (P.has("C2")) {
+        C2 = P.required_after_default("C2");
+        if (!(C2 > 0.0)) P.fail("C2", num(C2), "must be > 0 (eq. 33)");
+      } else if (d.gamma_rule == GammaRule::kLipschitz46) {
+        C2 = 1e-9;  // any C2 > 0 works; R → 0
+        P.record("C2", C2);
+      } else {
+        const double den = 2.0 * gamma - m2 * m2 / (C1 * lq);
+        if (!(den > 0.0))
+          P.fail("gamma", num(gamma), "below the bound: (44) needs gamma > m2^2/(2 C1 lmin(Q'Q)) = " +
+                                          num(m2 * m2 / (2.0 * C1 * lq)) + " for any C2 (raise gamma or C1)");
+        C2 = m1 * m1 / den;
+        if (d.gamma_rule == GammaRule::kGeneral33) C2 *= 1.0;  // (44) is tight for the cone bound; see below
+        C2 = std::max(C2, 1e-12);
+        P.record("C2", C2);
+      }
+      d.C2 = C2;
+      double gmin = 0.0;
+      if (d.gamma_rule == GammaRule::kCone44) {
+        gmin = 0.5 * (m2 * m2 / (C1 * lq) + m1 * m1 / C2);
+      } else if (d.gamma_rule == GammaRule::kLipschitz46) {
+        gmin = g_lip;
+      } else {  // (33): max over r of ρ(r)² / (2 (C2 + C1 λ r²)) with ρ(r) = m1 + m2 r
+        const double rstar = (m2 > 0.0) ? C2 * m2 / (C1 * lq * std::max(m1, 1e-300)) : 0.0;  // stationary point
+        auto f = [&](double r) { return (m1 + m2 * r) * (m1 + m2 * r) / (2.0 * (C2 + C1 * lq * r * r)); };
+        gmin = std::max({f(0.0), f(rstar), m2 * m2 / (2.0 * C1 * lq)});
+      }
+      d.gamma_min = gmin;
+      if (gamma < gmin * (1.0 - 1e-9))
+        P.fail("gamma", num(gamma), "below the bound gamma_min = " + num(gmin) + " (" + rule + " rule, C1 = " +
+                                        num(C1) + ", C2 = " + num(C2) + ", m1 = " + num(m1) + ", m2 = " + num(m2) + ")");
+      d.certificate = CertificateKind::kOutputBall;
+      d.R = std::sqrt(C2 / ((1.0 - C1) * lq));
+      d.theta_m_bound_rad = d.R;
+      d.theta_m_bound_deg = d.R * kRad2Deg;
+      d.theta_L_bound_deg = d.theta_m_bound_deg * d.gear;
+      d.certificate_note =
+          "eq. (41)-(42): Vdot < 0 for ||x~|| > R = sqrt(C2/((1-C1) lmin(Q'Q))); norm over (rad, rad/s); valid while "
+          "|theta_L| <= theta_L_max and |omega_m| <= b1 u_c_max/|a1| (region of m2)";
+      const double tau_def = std::max(control_period, 1.0 / (5.0 * std::sqrt(cp.c0)));
+      d.deriv_tau = P.number("deriv_tau", tau_def);
+      if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
+      d.uses_tachometer = false;
+      break;
+    }
+  }
+  P.check_unknown();
+  return d;
+}
+
+std::vector<std::string> parameter_keys(ControllerKind kind) {
+  switch (kind) {
+    case ControllerKind::kPid:
+      return {"bandwidth", "zeta", "poles", "integrator_ratio", "kp", "ki", "kd", "deriv_tau", "use_tach",
+              "lumping", "rho_margin", "rho_extra"};
+    case ControllerKind::kRobustFullState:
+      return {"bandwidth", "zeta", "poles", "k1", "k2", "q11", "q12", "q22", "epsilon", "kappa", "lumping",
+              "rho_margin", "rho_extra"};
+    case ControllerKind::kRobustObserver:
+      return {"bandwidth", "zeta", "poles", "k1", "k2", "q11", "q12", "q22", "epsilon", "kappa", "lumping",
+              "rho_margin", "rho_extra", "variant", "observer_placement", "observer_poles", "observer_ratio",
+              "observer_radius"};
+    case ControllerKind::kRobustOutput:
+      return {"bandwidth", "zeta", "poles", "gamma", "lambda", "w1", "C1", "C2", "m1", "m2", "gamma_rule",
+              "deriv_tau", "lumping", "rho_margin", "rho_extra"};
+  }
+  return {};
+}
+
+}  // namespace finhil::controller

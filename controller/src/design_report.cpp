@@ -1,0 +1,149 @@
+// design.json (docs/records.md) and the human table of `finhil design`.
+#include <cmath>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "finhil/controller/design.hpp"
+
+namespace finhil::controller {
+
+namespace {
+using nlohmann::json;
+
+json cplx_list(const std::vector<std::complex<double>>& v) {
+  json a = json::array();
+  for (const auto& z : v) a.push_back({z.real(), z.imag()});
+  return a;
+}
+json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+json mat(const Eigen::Matrix2d& M) { return json{{M(0, 0), M(0, 1)}, {M(1, 0), M(1, 1)}}; }
+}  // namespace
+
+std::string design_to_json(const Design& d, int indent) {
+  json j;
+  j["controller"] = d.controller;
+  j["control_period_s"] = d.control_period;
+  j["plant"] = {{"I_eq", d.I_eq}, {"a1", d.a1}, {"b1", d.b1}, {"c1", d.c1}, {"gear", d.gear}, {"u_c_max", d.u_c_max}};
+  j["A"] = mat(d.A);
+  j["B"] = {d.B(0), d.B(1)};
+  j["K"] = {d.K(0), d.K(1)};
+  j["poles"] = cplx_list({d.poles[0], d.poles[1]});
+  j["Q"] = mat(d.Q);
+  j["P"] = mat(d.P);
+  j["P_eig"] = {d.P_eig(0), d.P_eig(1)};
+  j["lyapunov_residual"] = d.lyapunov_residual;
+  j["epsilon"] = opt(d.epsilon);
+  j["gamma"] = opt(d.gamma);
+  j["C1"] = opt(d.C1);
+  j["C2"] = opt(d.C2);
+  j["W"] = {d.W(0), d.W(1)};
+  j["G"] = {d.G(0), d.G(1)};
+  j["observer_poles"] = cplx_list(d.observer_poles);
+  j["rho"] = {{"min", d.rho_min},
+              {"max", d.rho_max},
+              {"lumping", to_string(d.lumping)},
+              {"margin", d.rho_margin},
+              {"extra", d.rho_extra},
+              {"feedforward_max", d.feedforward_max},
+              {"horizon_s", d.reference_horizon},
+              {"reference", d.reference_summary}};
+  j["certificate"] = {{"kind", to_string(d.certificate)},
+                      {"V_bound", d.V_bound},
+                      {"R", d.R},
+                      {"theta_m_bound_rad", d.theta_m_bound_rad},
+                      {"theta_m_bound_deg", d.theta_m_bound_deg},
+                      {"theta_L_bound_deg", d.theta_L_bound_deg},
+                      {"note", d.certificate_note}};
+  j["spr"] = {{"holds", d.spr_holds}, {"detail", d.spr_detail}};
+  j["uses_tachometer"] = d.uses_tachometer;
+  // Additions beyond docs/records.md:
+  j["params"] = d.params;
+  j["C"] = {d.C(0), d.C(1)};
+  if (d.kind == ControllerKind::kRobustOutput)
+    j["output"] = {{"lambda", d.spr_lambda}, {"gamma_min", opt(d.gamma_min)}, {"gamma_rule", to_string(d.gamma_rule)},
+                   {"m1", opt(d.m1)},         {"m2", opt(d.m2)},               {"deriv_tau_s", d.deriv_tau}};
+  if (d.kind == ControllerKind::kRobustObserver)
+    j["observer"] = {{"variant", to_string(d.observer)}, {"placement", d.observer_placement}};
+  if (d.kind == ControllerKind::kPid)
+    j["pid"] = {{"kp", d.kp}, {"ki", d.ki}, {"kd", d.kd}, {"deriv_tau_s", d.deriv_tau},
+                {"use_tach", d.pid_use_tach}, {"poles", cplx_list(d.pid_poles)}};
+  return j.dump(indent);
+}
+
+std::string design_to_text(const Design& d) {
+  std::ostringstream os;
+  os << std::setprecision(6);
+  auto row = [&os](const std::string& k, const std::string& v) { os << "  " << std::left << std::setw(28) << k << v << "\n"; };
+  auto n = [](double v) {
+    std::ostringstream s;
+    s << std::setprecision(6) << v;
+    return s.str();
+  };
+  auto z = [&n](std::complex<double> c) { return c.imag() == 0.0 ? n(c.real()) : n(c.real()) + (c.imag() > 0 ? "+" : "") + n(c.imag()) + "j"; };
+  auto m2 = [&n](const Eigen::Matrix2d& M) {
+    return "[[" + n(M(0, 0)) + ", " + n(M(0, 1)) + "], [" + n(M(1, 0)) + ", " + n(M(1, 1)) + "]]";
+  };
+  os << "design: " << d.controller << "  (control period " << d.control_period * 1e3 << " ms)\n";
+  os << "plant (eq. 16-17)\n";
+  row("I_eq [kg m^2]", n(d.I_eq));
+  row("a1 [1/s]", n(d.a1));
+  row("b1 [rad/s^2/V]", n(d.b1));
+  row("c1 [rad/s^2/(N m)]", n(d.c1));
+  row("K1 K2", n(d.gear));
+  row("u_c,max [V]", n(d.u_c_max));
+  os << "linear part\n";
+  if (d.kind == ControllerKind::kPid) {
+    row("kp [V/rad]", n(d.kp));
+    row("ki [V/(rad s)]", n(d.ki));
+    row("kd [V s/rad]", n(d.kd));
+    row("derivative filter tau [s]", n(d.deriv_tau));
+    row("tuned poles", z(d.pid_poles[0]) + ", " + z(d.pid_poles[1]) + ", " + z(d.pid_poles[2]));
+    row("uses tachometer", d.pid_use_tach ? "yes" : "no (filtered derivative of the angle error)");
+  } else {
+    if (d.kind == ControllerKind::kRobustOutput) {
+      row("W = [w1 0]", "[" + n(d.W(0)) + " 0]");
+      row("C = B'P (y = C x~)", "[" + n(d.C(0)) + " " + n(d.C(1)) + "]  (lambda = " + n(d.spr_lambda) + ")");
+      row("gamma", n(d.gamma.value_or(0)) + "  (>= gamma_min " + n(d.gamma_min.value_or(0)) + ", rule " + to_string(d.gamma_rule) + ")");
+      row("C1, C2", n(d.C1.value_or(0)) + ", " + n(d.C2.value_or(0)));
+      row("m1 [V], m2 [V/|x~|]", n(d.m1.value_or(0)) + ", " + n(d.m2.value_or(0)));
+      row("derivative filter tau [s]", n(d.deriv_tau));
+      row("effective K = W + gamma C", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
+    } else {
+      row("K = [k1 k2]", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
+    }
+    row("closed-loop poles", z(d.poles[0]) + ", " + z(d.poles[1]));
+    row(d.kind == ControllerKind::kRobustOutput ? "Q'Q" : "Q", m2(d.Q));
+    row("P", m2(d.P));
+    row("eig(P)", n(d.P_eig(0)) + ", " + n(d.P_eig(1)));
+    row("Lyapunov residual (rel)", n(d.lyapunov_residual));
+    if (d.epsilon) row("epsilon", n(*d.epsilon));
+  }
+  if (d.kind == ControllerKind::kRobustObserver) {
+    os << "observer (" << to_string(d.observer) << "-order, " << d.observer_placement << ")\n";
+    row("G", "[" + n(d.G(0)) + " " + n(d.G(1)) + "]" + (d.observer == ObserverVariant::kReducedOrder ? "  (reduced: l = G[1])" : ""));
+    std::string ps;
+    for (const auto& p : d.observer_poles) ps += (ps.empty() ? "" : ", ") + z(p);
+    row("observer poles", ps);
+  }
+  os << "bounding function rho (Assumption 2)\n";
+  row("lumping", std::string(to_string(d.lumping)) + "  (margin " + n(d.rho_margin) + ", extra " + n(d.rho_extra) + " V)");
+  row("rho range on reference [V]", n(d.rho_min) + " .. " + n(d.rho_max));
+  row("max |u_ff| [V]", n(d.feedforward_max));
+  row("reference", d.reference_summary + " (horizon " + n(d.reference_horizon) + " s)");
+  os << "certificate: " << to_string(d.certificate) << "\n";
+  if (d.certificate == CertificateKind::kLyapunovBall) row("V = x~'Px~ <=", n(d.V_bound));
+  if (d.certificate == CertificateKind::kOutputBall) row("||x~|| <= R (eq. 42)", n(d.R));
+  if (d.certificate != CertificateKind::kNone) {
+    row("|theta_m error| <= [deg]", n(d.theta_m_bound_deg));
+    row("|theta_L error| <= [deg]", n(d.theta_L_bound_deg));
+  }
+  row("note", d.certificate_note);
+  os << "SPR / KYP\n";
+  row("holds", d.kind == ControllerKind::kPid ? "n/a" : (d.spr_holds ? "yes" : "NO"));
+  row("detail", d.spr_detail);
+  row("uses tachometer", d.uses_tachometer ? "yes" : "no");
+  return os.str();
+}
+
+}  // namespace finhil::controller

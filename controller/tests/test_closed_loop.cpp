@@ -1,0 +1,143 @@
+#include <gtest/gtest.h>
+
+#include "finhil/controller/closed_loop.hpp"
+#include "finhil/plant/plant_card.hpp"
+
+using namespace finhil::controller;
+namespace plant = finhil::plant;
+
+namespace {
+plant::PlantParams card() { return plant::load_plant_card("config/plant/reference_fin.yaml"); }
+
+const std::vector<ScenarioRow>& paper_rows() {
+  static const std::vector<ScenarioRow> rows = [] {
+    LoopConfig cfg;
+    return run_paper_scenario(card(), cfg);
+  }();
+  return rows;
+}
+const ScenarioRow& row(RefAxis axis, const std::string& name) {
+  for (const auto& r : paper_rows())
+    if (r.axis == axis && r.controller == name) return r;
+  throw std::runtime_error("no row");
+}
+}  // namespace
+
+TEST(PaperScenario, RobustControllersBeatPidOnRmsFinError) {
+  for (RefAxis axis : {RefAxis::kMotor, RefAxis::kFin}) {
+    const double pid = row(axis, "pid").metrics.rms_err_fin_deg;
+    EXPECT_GT(pid, 0.0);
+    for (const char* n : {"robust_full_state", "robust_output", "robust_observer"})
+      EXPECT_LT(row(axis, n).metrics.rms_err_fin_deg, pid) << to_string(axis) << " " << n;
+  }
+  std::cout << scenario_table(paper_rows());
+}
+
+TEST(PaperScenario, FullStateEntersAndStaysInItsCertifiedRegion) {
+  for (RefAxis axis : {RefAxis::kMotor, RefAxis::kFin}) {
+    const auto& m = row(axis, "robust_full_state").metrics;
+    EXPECT_TRUE(m.has_certificate);
+    EXPECT_TRUE(m.entered) << to_string(axis);
+    EXPECT_TRUE(m.stayed) << to_string(axis);
+    EXPECT_GE(m.entry_time, 0.0);
+    EXPECT_LT(m.entry_time, 1.0);
+    EXPECT_LE(m.V_final, m.bound);
+  }
+}
+
+TEST(PaperScenario, NoSaturationAndBoundedCommands) {
+  for (const auto& r : paper_rows()) {
+    EXPECT_LE(r.metrics.peak_u_c, card().u_c_max + 1e-12);
+    EXPECT_EQ(r.result.samples.size(), 2000u);
+  }
+}
+
+TEST(ClosedLoop, ObserverEstimationErrorDecays) {
+  const auto pp = card();
+  for (const char* variant : {"full", "reduced"}) {
+    const Design d = make_design("robust_observer", pp, {{"variant", variant}}, 1e-3, paper_reference(RefAxis::kFin));
+    auto c = make_controller(d);
+    LoopConfig cfg;
+    cfg.duration = 1.0;
+    cfg.estimate_offset = 0.5;  // the observer starts 0.5 rad (motor) off
+    const LoopResult r = run_closed_loop(pp, *c, ReferenceGenerator(paper_reference(RefAxis::kFin), pp.gear()), cfg);
+    const auto& m = r.metrics;
+    if (std::string(variant) == "full") {
+      EXPECT_GT(m.est_err_theta_first, 0.4);
+      EXPECT_LT(m.est_err_theta_last, 0.05 * m.est_err_theta_first) << variant;
+    }
+    EXPECT_LT(m.est_err_omega_last, 0.2 * std::max(m.est_err_omega_first, 1.0)) << variant;
+    // the error at the end is a small fraction of the initial one (decay, not just boundedness)
+    double late = 0.0;
+    for (std::size_t k = r.samples.size() - 100; k < r.samples.size(); ++k)
+      late = std::max(late, std::abs(r.samples[k].theta_m - r.samples[k].cmd.xhat1));
+    EXPECT_LT(late, 0.1) << variant;
+  }
+}
+
+TEST(ClosedLoop, TachometerAbsentOutputAndObserverRunUnchanged) {
+  auto pp = card();
+  const ReferenceGenerator gen(paper_reference(RefAxis::kFin), pp.gear());
+  for (const char* name : {"robust_output", "robust_observer"}) {
+    LoopConfig with, without;
+    with.duration = without.duration = 1.0;
+    without.tach_absent = true;
+    auto a = make_controller(name, pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+    auto b = make_controller(name, pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+    const LoopResult ra = run_closed_loop(pp, *a, gen, with), rb = run_closed_loop(pp, *b, gen, without);
+    ASSERT_EQ(ra.samples.size(), rb.samples.size());
+    for (std::size_t k = 0; k < ra.samples.size(); ++k) {
+      ASSERT_FALSE(rb.samples[k].y_omega_valid);
+      ASSERT_EQ(ra.samples[k].cmd.u_c, rb.samples[k].cmd.u_c) << name << " k=" << k;
+    }
+    EXPECT_LT(rb.metrics.rms_err_fin_deg, 1.0) << name;
+  }
+  // The card's own switch: tach.present = false
+  pp.tach.present = false;
+  for (const char* name : {"robust_output", "robust_observer"}) {
+    auto c = make_controller(name, pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+    LoopConfig cfg;
+    cfg.duration = 1.0;
+    const LoopResult r = run_closed_loop(pp, *c, gen, cfg);
+    for (const auto& s : r.samples) ASSERT_FALSE(s.y_omega_valid);
+    EXPECT_LT(r.metrics.rms_err_fin_deg, 1.0) << name;
+  }
+}
+
+TEST(ClosedLoop, FullStateWithoutTachometerFallsBackAndReportsIt) {
+  const auto pp = card();
+  const ReferenceGenerator gen(paper_reference(RefAxis::kFin), pp.gear());
+  auto c = make_controller("robust_full_state", pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+  LoopConfig cfg;
+  cfg.duration = 0.5;
+  cfg.tach_absent = true;
+  const LoopResult r = run_closed_loop(pp, *c, gen, cfg);
+  for (const auto& s : r.samples) ASSERT_NE(s.cmd.result, ControlResult::kOk);
+}
+
+TEST(ClosedLoop, DeterministicForASeedAndCsvShape) {
+  auto pp = card();
+  pp.pot.noise_sigma = 1e-4;
+  pp.tach.noise_sigma = 0.01;
+  const ReferenceGenerator gen(paper_reference(RefAxis::kMotor), pp.gear());
+  LoopConfig cfg;
+  cfg.duration = 0.3;
+  auto a = make_controller("robust_full_state", pp, {}, 1e-3);
+  auto b = make_controller("robust_full_state", pp, {}, 1e-3);
+  const std::string ca = loop_csv(run_closed_loop(pp, *a, gen, cfg)), cb = loop_csv(run_closed_loop(pp, *b, gen, cfg));
+  EXPECT_EQ(ca, cb);
+  cfg.seed = 2;
+  auto c = make_controller("robust_full_state", pp, {}, 1e-3);
+  EXPECT_NE(loop_csv(run_closed_loop(pp, *c, gen, cfg)), ca);
+  EXPECT_EQ(ca.substr(0, ca.find('\n')).find("t_s,theta_m_rad,omega_m_radps,theta_d_m_rad,omega_d_m_radps"), 0u);
+  EXPECT_EQ(std::count(ca.begin(), ca.end(), '\n'), 301);
+}
+
+TEST(ClosedLoop, RejectsPeriodNotMultipleOfPlantStep) {
+  const auto pp = card();
+  auto c = make_controller("pid", pp, {}, 1.00001e-3);
+  LoopConfig cfg;
+  cfg.duration = 0.01;
+  EXPECT_THROW((void)run_closed_loop(pp, *c, ReferenceGenerator(paper_reference(RefAxis::kMotor), pp.gear()), cfg),
+               DesignError);
+}

@@ -1,0 +1,200 @@
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "finhil/controller/design.hpp"
+#include "finhil/controller/linalg.hpp"
+#include "finhil/plant/plant_card.hpp"
+
+using namespace finhil::controller;
+namespace plant = finhil::plant;
+
+namespace {
+plant::PlantParams card() { return plant::load_plant_card("config/plant/reference_fin.yaml"); }
+
+std::string error_of(const std::string& name, const ParamMap& p) {
+  try {
+    (void)make_design(name, card(), p, 1e-3);
+  } catch (const DesignError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Design, PlantCoefficientsMatchHandComputation) {
+  const auto pp = card();
+  const double Ieq = 1.42e-5 + 2e-6 + (8e-6 + 2e-6) * 0.01 + (2e-5 + 5e-3) * 1e-4;
+  const Design d = make_design("robust_full_state", pp, {}, 1e-3);
+  EXPECT_NEAR(d.I_eq, Ieq, 1e-18);
+  EXPECT_NEAR(d.a1, -0.0302 * 0.0302 / (0.299 * Ieq), 1e-9);
+  EXPECT_NEAR(d.b1, 0.0302 * 2.4 / (0.299 * Ieq), 1e-6);
+  EXPECT_NEAR(d.c1, -0.01 / Ieq, 1e-9);
+}
+
+TEST(Design, FullStatePolesLyapunovAndUltimateBoundByHand) {
+  const auto pp = card();
+  const Design d = make_design("robust_full_state", pp, {{"poles", "-120,-200"}, {"epsilon", "0.01"}}, 1e-3);
+  // poles where asked
+  const Eigen::Matrix2d Acl = d.A - d.B * d.K;
+  EXPECT_NEAR(-Acl.trace(), 320.0, 1e-9);
+  EXPECT_NEAR(Acl.determinant(), 24000.0, 1e-6);
+  EXPECT_LT(d.lyapunov_residual, 1e-9);
+  // P by the companion-form closed form for Q = I: Ā = [[0,1],[−α0,−α1]]
+  const double al0 = d.b1 * d.K(0), al1 = d.b1 * d.K(1) - d.a1;
+  const double P11 = (al0 * al0 + al0 + al1 * al1) / (2 * al0 * al1), P12 = 1.0 / (2 * al0),
+               P22 = (1 + al0) / (2 * al0 * al1);
+  EXPECT_NEAR(d.P(0, 0), P11, 1e-9 * P11);
+  EXPECT_NEAR(d.P(0, 1), P12, 1e-9 * P12);
+  EXPECT_NEAR(d.P(1, 1), P22, 1e-9 * P22);
+  // UUB: V ≤ λmax(P) ε / (2 λmin(Q)), λmin(Q) = 1; λmax of a 2×2 by hand
+  const double tr = P11 + P22, det = P11 * P22 - P12 * P12;
+  const double lmax = tr / 2 + std::sqrt(tr * tr / 4 - det);
+  const double Vb = lmax * 0.01 / 2.0;
+  EXPECT_NEAR(d.V_bound, Vb, 1e-12 * Vb);
+  // projection on the angle: max x1 on {xᵀPx ≤ c} = sqrt(c (P⁻¹)11) = sqrt(c P22/det)
+  EXPECT_NEAR(d.theta_m_bound_rad, std::sqrt(Vb * P22 / det), 1e-12);
+  EXPECT_NEAR(d.theta_L_bound_deg, d.theta_m_bound_deg * 0.01, 1e-12);
+  EXPECT_NEAR(d.theta_m_bound_deg, d.theta_m_bound_rad * 180.0 / M_PI, 1e-12);
+  EXPECT_EQ(d.certificate, CertificateKind::kLyapunovBall);
+  EXPECT_TRUE(d.spr_holds);
+  EXPECT_TRUE(d.uses_tachometer);
+}
+
+TEST(Design, UltimateBoundScalesWithEpsilonAndQ) {
+  const auto pp = card();
+  const Design a = make_design("robust_full_state", pp, {{"epsilon", "0.01"}}, 1e-3);
+  const Design b = make_design("robust_full_state", pp, {{"epsilon", "0.04"}}, 1e-3);
+  EXPECT_NEAR(b.V_bound / a.V_bound, 4.0, 1e-9);
+  const Design c = make_design("robust_full_state", pp, {{"epsilon", "0.01"}, {"q11", "2"}, {"q22", "2"}}, 1e-3);
+  // P doubles with Q, λmin(Q) doubles → V_bound unchanged, angle bound unchanged in P-norm scaling
+  EXPECT_NEAR(c.V_bound, a.V_bound, 1e-9 * a.V_bound);
+}
+
+TEST(Design, BoundingFunctionIsExactMaxOverTheBox) {
+  for (const auto model : {plant::LoadModel::kEq14, plant::LoadModel::kEq15}) {
+    auto pp = card();
+    pp.load.model = model;
+    for (const Lumping l : {Lumping::kPaper, Lumping::kFeedforward}) {
+      const BoundingFunction rho(pp, l, 1.0, 0.0);
+      std::mt19937 rng(3);
+      std::uniform_real_distribution<double> th(-0.6, 0.6), thd(-8.0, 8.0), u01(0.0, 1.0);
+      for (int k = 0; k < 200; ++k) {
+        const double x1 = th(rng) / pp.gear(), x2 = thd(rng) / pp.gear();
+        const RefSample r{x1, 0.3 * x2, 2000.0 * (u01(rng) - 0.5)};
+        const double bound = rho.max_abs_e(x1, x2, r);
+        // brute force over every corner of the box (the max of an affine-in-each-d function is at a corner)
+        double corner_max = 0.0;
+        for (int mask = 0; mask < 64; ++mask) {
+          std::array<double, 5> d{};
+          for (int i = 0; i < 5; ++i) d[static_cast<std::size_t>(i)] = (mask >> i) & 1 ? pp.box.d_max[static_cast<std::size_t>(i)] : pp.box.d_min[static_cast<std::size_t>(i)];
+          const double U = (mask >> 5) & 1 ? pp.box.U_max : pp.box.U_min;
+          const double TL = plant::load_torque(model, d, pp.gear() * x1, pp.gear() * x2, pp.load.rho_f, pp.load.A_R, U);
+          const double k = l == Lumping::kPaper ? pp.a1() * r.x2 - r.x2_dot : 0.0;
+          corner_max = std::max(corner_max, std::abs(k + pp.c1() * TL) / pp.b1());
+          // random interior points never exceed the bound
+          std::array<double, 5> di{};
+          for (int i = 0; i < 5; ++i)
+            di[static_cast<std::size_t>(i)] = pp.box.d_min[static_cast<std::size_t>(i)] + u01(rng) * (pp.box.d_max[static_cast<std::size_t>(i)] - pp.box.d_min[static_cast<std::size_t>(i)]);
+          const double Ui = pp.box.U_min + u01(rng) * (pp.box.U_max - pp.box.U_min);
+          const double TLi = plant::load_torque(model, di, pp.gear() * x1, pp.gear() * x2, pp.load.rho_f, pp.load.A_R, Ui);
+          EXPECT_LE(std::abs(k + pp.c1() * TLi) / pp.b1(), bound * (1 + 1e-12) + 1e-15);
+        }
+        EXPECT_NEAR(bound, corner_max, 1e-12 * std::max(1.0, corner_max));
+      }
+    }
+  }
+}
+
+TEST(Design, OutputControllerKypSprAndGammaBound) {
+  const auto pp = card();
+  const Design d = make_design("robust_output", pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+  EXPECT_TRUE(d.spr_holds) << d.spr_detail;
+  EXPECT_LT(d.lyapunov_residual, 1e-9);
+  EXPECT_FALSE(d.uses_tachometer);
+  ASSERT_TRUE(d.gamma && d.gamma_min && d.C1 && d.C2 && d.m1 && d.m2);
+  EXPECT_GE(*d.gamma, *d.gamma_min * (1 - 1e-9));
+  // C = BᵀP (eq. 38)
+  const Eigen::RowVector2d C = d.B.transpose() * d.P;
+  EXPECT_NEAR((C - d.C).norm(), 0.0, 1e-12);
+  // KYP: ĀᵀP + PĀ = −QᵀQ with Ā = A − BW
+  const Eigen::Matrix2d Ab = d.A - d.B * d.W;
+  EXPECT_LT((Ab.transpose() * d.P + d.P * Ab + d.Q).norm() / d.Q.norm(), 1e-9);
+  // (44) makes ρ(r)²/(2γ) ≤ C1 λ r² + C2 for every r with ρ(r) = m1 + m2 r
+  const double lq = std::min(d.Q(0, 0), d.Q(1, 1));
+  for (double r = 0.0; r < 100.0 * d.R; r += d.R / 50.0) {
+    const double rho = *d.m1 + *d.m2 * r;
+    EXPECT_LE(rho * rho / (2.0 * *d.gamma), (*d.C1 * lq * r * r + *d.C2) * (1 + 1e-9));
+  }
+  EXPECT_NEAR(d.R, std::sqrt(*d.C2 / ((1 - *d.C1) * lq)), 1e-12 * d.R);
+  // effective closed-loop poles are the shared target (double pole at −150)
+  const Eigen::Matrix2d Acl = d.A - d.B * d.K;
+  EXPECT_NEAR(-Acl.trace(), 300.0, 1e-6);
+  EXPECT_NEAR(Acl.determinant(), 22500.0, 1e-4);
+}
+
+TEST(Design, ObserverPolesPlacedLeftOfController) {
+  const auto pp = card();
+  const Design d = make_design("robust_observer", pp, {}, 1e-3);
+  ASSERT_EQ(d.observer_poles.size(), 2u);
+  for (const auto& z : d.observer_poles) EXPECT_LT(z.real(), std::min(d.poles[0].real(), d.poles[1].real()));
+  EXPECT_FALSE(d.uses_tachometer);
+  const Design r = make_design("robust_observer", pp, {{"variant", "reduced"}, {"observer_poles", "-600"}}, 1e-3);
+  EXPECT_NEAR(d.a1 - r.G(1), -600.0, 1e-9);  // eq14: no velocity term in ∂g/∂x
+  const Design b = make_design("robust_observer", pp, {{"observer_placement", "butterworth"}, {"observer_radius", "500"}}, 1e-3);
+  EXPECT_NEAR(std::abs(b.observer_poles[0]), 500.0, 1e-9);
+  EXPECT_NEAR(b.observer_poles[0].real(), -500.0 / std::sqrt(2.0), 1e-9);
+}
+
+TEST(Design, PidTunedToTheSameBandwidth) {
+  const auto pp = card();
+  const Design d = make_design("pid", pp, {}, 1e-3);
+  // s³ + (b1 kd − a1) s² + b1 kp s + b1 ki = (s + 150)³
+  EXPECT_NEAR(d.b1 * d.kd - d.a1, 450.0, 1e-6);
+  EXPECT_NEAR(d.b1 * d.kp, 3 * 150.0 * 150.0, 1e-4);
+  EXPECT_NEAR(d.b1 * d.ki, 150.0 * 150.0 * 150.0, 1e-2);
+  EXPECT_FALSE(d.uses_tachometer);
+}
+
+TEST(Design, BadParametersRejectedWithClearMessages) {
+  auto has = [](const std::string& msg, const std::string& part) {
+    EXPECT_NE(msg.find(part), std::string::npos) << "message: '" << msg << "' lacks '" << part << "'";
+  };
+  has(error_of("robust_full_state", {{"k1", "-1"}, {"k2", "0.001"}}), "Hurwitz");
+  has(error_of("robust_full_state", {{"k1", "-1"}, {"k2", "0.001"}}), "k1,k2");
+  has(error_of("robust_full_state", {{"epsilon", "0"}}), "'epsilon'");
+  has(error_of("robust_full_state", {{"epsilon", "-0.5"}}), "must be > 0");
+  has(error_of("robust_observer", {{"observer_poles", "10"}}), "observer_poles");
+  has(error_of("robust_observer", {{"observer_poles", "-100+50j,20"}}), "observer_poles");
+  has(error_of("robust_output", {{"C2", "1e-9"}}), "below the bound");
+  has(error_of("robust_output", {{"gamma", "1e-7"}}), "gamma");
+  has(error_of("robust_output", {{"C1", "1.5"}}), "'C1'");
+  has(error_of("robust_full_state", {{"bogus", "1"}}), "unknown parameter key");
+  has(error_of("robust_full_state", {{"epsilon", "abc"}}), "not a number");
+  has(error_of("robust_full_state", {{"poles", "3,-4"}}), "left half plane");
+  has(error_of("robust_full_state", {{"lumping", "magic"}}), "feedforward|paper");
+  has(error_of("fuzzy", {}), "unknown");
+  has(error_of("robust_full_state", {{"q11", "-1"}}), "positive definite");
+  has(error_of("robust_full_state", {{"k1", "1"}}), "give both k1 and k2");
+}
+
+TEST(Design, JsonHasEveryRecordsKey) {
+  const auto pp = card();
+  for (const auto& name : controller_names()) {
+    const Design d = make_design(name, pp, {}, 1e-3);
+    const auto j = nlohmann::json::parse(design_to_json(d));
+    for (const char* k : {"controller", "plant", "A", "B", "K", "poles", "Q", "P", "P_eig", "lyapunov_residual",
+                          "epsilon", "gamma", "C1", "C2", "W", "G", "observer_poles", "rho", "certificate", "spr",
+                          "uses_tachometer"})
+      EXPECT_TRUE(j.contains(k)) << name << " lacks " << k;
+    for (const char* k : {"I_eq", "a1", "b1", "c1"}) EXPECT_TRUE(j["plant"].contains(k));
+    for (const char* k : {"min", "max", "lumping"}) EXPECT_TRUE(j["rho"].contains(k));
+    for (const char* k : {"kind", "V_bound", "R", "theta_m_bound_rad", "theta_m_bound_deg", "theta_L_bound_deg"})
+      EXPECT_TRUE(j["certificate"].contains(k));
+    EXPECT_TRUE(j["spr"].contains("holds"));
+    EXPECT_EQ(j["controller"], name);
+    EXPECT_EQ(j["uses_tachometer"], d.uses_tachometer);
+    EXPECT_FALSE(design_to_text(d).empty());
+  }
+}
