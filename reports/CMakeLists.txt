@@ -1,1 +1,51 @@
-# reports — filled in by its owner
+# finhil::reports — the practical-stability reporter: a pure function of run records on disk
+# (docs/records.md) → JUnit XML, JSON, self-contained HTML, Markdown (docs/reports.md). No DDS.
+
+set(FINHIL_REPORT_ASSETS_HPP ${CMAKE_CURRENT_BINARY_DIR}/generated/finhil_report_assets.hpp)
+add_custom_command(
+  OUTPUT ${FINHIL_REPORT_ASSETS_HPP}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/generated
+  COMMAND ${CMAKE_COMMAND} -DOUT=${FINHIL_REPORT_ASSETS_HPP}
+          -DCSS=${CMAKE_CURRENT_SOURCE_DIR}/assets/report.css -DJS=${CMAKE_CURRENT_SOURCE_DIR}/assets/report.js
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_assets.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/assets/report.css ${CMAKE_CURRENT_SOURCE_DIR}/assets/report.js
+          ${CMAKE_CURRENT_SOURCE_DIR}/embed_assets.cmake
+  COMMENT "Embedding HTML report assets"
+  VERBATIM)
+
+finhil_library(NAME finhil_reports ALIAS finhil::reports
+  SOURCES
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/records.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/atomic_file.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/score.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/report.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/html.cpp
+    ${FINHIL_REPORT_ASSETS_HPP})
+target_include_directories(finhil_reports PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json)
+
+# ---- tests ----
+finhil_gtest(NAME finhil_reports_tests
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_reports.cpp
+  LIBS finhil::reports
+  LABELS reports unit
+  TIMEOUT 60)
+
+if(FINHIL_BUILD_TESTS)
+  # Independent check: margin and entry time recomputed with NumPy from the CSV + design.json, compared with
+  # `finhil report`'s JSON.
+  add_test(NAME reports_independent_numpy
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_independent.py --finhil $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(reports_independent_numpy PROPERTIES LABELS "reports;integration" TIMEOUT 60 SKIP_RETURN_CODE 77)
+  # The HTML report in headless Chromium: screenshot non-trivial, plots rendered (DOM), titles present.
+  add_test(NAME reports_html_chromium
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_html_chromium.py --finhil $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(reports_html_chromium PROPERTIES LABELS "reports;integration" TIMEOUT 120 SKIP_RETURN_CODE 77)
+  # `finhil report` / `finhil report merge` exit codes and outputs.
+  add_test(NAME reports_cli
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_cli.py --finhil $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(reports_cli PROPERTIES LABELS "reports;integration" TIMEOUT 60)
+endif()

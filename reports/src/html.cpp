@@ -1,0 +1,419 @@
+// Self-contained HTML report: inline CSS/JS (reports/assets, embedded at build time) and inline SVG plots.
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "finhil/reports/report.hpp"
+#include "finhil_report_assets.hpp"  // generated: kReportCss, kReportJs
+
+namespace finhil::reports {
+
+namespace {
+
+std::string esc(std::string_view s) {
+  std::string o;
+  for (char ch : s) {
+    switch (ch) {
+      case '&': o += "&amp;"; break;
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '"': o += "&quot;"; break;
+      default: o += ch;
+    }
+  }
+  return o;
+}
+
+std::string f4(double v, int prec = 4) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "n/a" : (v > 0 ? "inf" : "-inf");
+  std::ostringstream o;
+  o << std::setprecision(prec) << v;
+  return o.str();
+}
+
+struct Trace {
+  std::string label, color;
+  const std::vector<double>* x;
+  const std::vector<double>* y;
+  bool dashed = false;
+};
+struct HLine {
+  double y;
+  std::string label, color;
+};
+struct PlotSpec {
+  std::string title, xlabel, ylabel;
+  std::vector<Trace> traces;
+  std::vector<HLine> hlines;
+  bool band = false;
+  double band_lo = 0, band_hi = 0;
+  std::string band_label;
+  double vline = std::nan("");
+  std::string vline_label;
+  bool logy = false;
+};
+
+double nice_step(double range, int target) {
+  if (!(range > 0)) return 1.0;
+  const double raw = range / target;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double f = raw / mag;
+  const double n = f < 1.5 ? 1 : (f < 3 ? 2 : (f < 7 ? 5 : 10));
+  return n * mag;
+}
+
+std::string num1(double v) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(1) << v;
+  return o.str();
+}
+
+std::string tick_label(double v, double step) {
+  if (std::fabs(v) < step * 1e-9) v = 0.0;
+  std::ostringstream o;
+  o << std::setprecision(std::max(1, static_cast<int>(std::ceil(-std::log10(step))) + 1) > 6 ? 3 : 4) << v;
+  return o.str();
+}
+
+std::string svg_plot(const PlotSpec& p) {
+  const double W = 720, H = 270, L = 72, R = 16, T = 30, B = 44;
+  const double pw = W - L - R, ph = H - T - B;
+  // Ranges.
+  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  auto ty = [&](double v) { return p.logy ? (v > 0 ? std::log10(v) : std::nan("")) : v; };
+  for (const auto& tr : p.traces)
+    for (std::size_t i = 0; i < tr.x->size() && i < tr.y->size(); ++i) {
+      const double xv = (*tr.x)[i], yv = ty((*tr.y)[i]);
+      if (!std::isfinite(xv) || !std::isfinite(yv)) continue;
+      x0 = std::min(x0, xv);
+      x1 = std::max(x1, xv);
+      y0 = std::min(y0, yv);
+      y1 = std::max(y1, yv);
+    }
+  for (const auto& h : p.hlines) {
+    const double yv = ty(h.y);
+    if (std::isfinite(yv)) {
+      y0 = std::min(y0, yv);
+      y1 = std::max(y1, yv);
+    }
+  }
+  if (p.band && std::isfinite(p.band_lo) && std::isfinite(p.band_hi)) {
+    y0 = std::min(y0, p.band_lo * 1.15);
+    y1 = std::max(y1, p.band_hi * 1.15);
+  }
+  if (!std::isfinite(x0)) {
+    x0 = 0;
+    x1 = 1;
+  }
+  if (!std::isfinite(y0)) {
+    y0 = 0;
+    y1 = 1;
+  }
+  if (x1 <= x0) x1 = x0 + 1;
+  if (y1 <= y0) {
+    y0 -= 0.5 * (std::fabs(y0) + 1e-12);
+    y1 += 0.5 * (std::fabs(y1) + 1e-12);
+  }
+  const double pad = 0.05 * (y1 - y0);
+  y0 -= pad;
+  y1 += pad;
+  if (p.logy) {
+    y0 = std::floor(y0);
+    y1 = std::ceil(y1);
+    if (y1 <= y0) y1 = y0 + 1;
+  }
+  auto X = [&](double v) { return L + (v - x0) / (x1 - x0) * pw; };
+  auto Y = [&](double v) { return T + (y1 - v) / (y1 - y0) * ph; };
+  std::ostringstream o;
+  static int plot_id = 0;
+  const int id = ++plot_id;
+  o << "<figure class=\"plot\" data-title=\"" << esc(p.title) << "\"><svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 "
+    << W << " " << H << "\" role=\"img\"><title>" << esc(p.title) << "</title>\n";
+  o << "<defs><clipPath id=\"clip" << id << "\"><rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << pw << "\" height=\"" << ph
+    << "\"/></clipPath></defs>\n";
+  o << "<text class=\"ptitle\" x=\"" << L << "\" y=\"18\">" << esc(p.title) << "</text>\n";
+  // Grid and ticks.
+  const double xs = nice_step(x1 - x0, 8);
+  for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9 * xs; v += xs) {
+    o << "<line class=\"grid\" x1=\"" << num1(X(v)) << "\" y1=\"" << T << "\" x2=\"" << num1(X(v)) << "\" y2=\"" << T + ph << "\"/>";
+    o << "<text class=\"tick\" text-anchor=\"middle\" x=\"" << num1(X(v)) << "\" y=\"" << T + ph + 14 << "\">" << tick_label(v, xs) << "</text>\n";
+  }
+  if (p.logy) {
+    for (double v = y0; v <= y1 + 1e-9; v += 1.0) {
+      o << "<line class=\"grid\" x1=\"" << L << "\" y1=\"" << num1(Y(v)) << "\" x2=\"" << L + pw << "\" y2=\"" << num1(Y(v)) << "\"/>";
+      o << "<text class=\"tick\" text-anchor=\"end\" x=\"" << L - 4 << "\" y=\"" << num1(Y(v) + 4) << "\">1e" << static_cast<int>(v) << "</text>\n";
+    }
+  } else {
+    const double ys = nice_step(y1 - y0, 6);
+    for (double v = std::ceil(y0 / ys) * ys; v <= y1 + 1e-9 * ys; v += ys) {
+      o << "<line class=\"grid\" x1=\"" << L << "\" y1=\"" << num1(Y(v)) << "\" x2=\"" << L + pw << "\" y2=\"" << num1(Y(v)) << "\"/>";
+      o << "<text class=\"tick\" text-anchor=\"end\" x=\"" << L - 4 << "\" y=\"" << num1(Y(v) + 4) << "\">" << tick_label(v, ys) << "</text>\n";
+    }
+  }
+  o << "<rect class=\"axis\" x=\"" << L << "\" y=\"" << T << "\" width=\"" << pw << "\" height=\"" << ph << "\"/>\n";
+  o << "<text class=\"tick\" text-anchor=\"middle\" x=\"" << L + pw / 2 << "\" y=\"" << H - 6 << "\">" << esc(p.xlabel) << "</text>\n";
+  o << "<text class=\"tick\" text-anchor=\"middle\" transform=\"translate(14 " << T + ph / 2 << ") rotate(-90)\">" << esc(p.ylabel)
+    << "</text>\n";
+  o << "<g clip-path=\"url(#clip" << id << ")\">\n";
+  if (p.band && std::isfinite(p.band_lo) && std::isfinite(p.band_hi)) {
+    o << "<rect class=\"band\" x=\"" << L << "\" y=\"" << num1(Y(p.band_hi)) << "\" width=\"" << pw << "\" height=\""
+      << num1(Y(p.band_lo) - Y(p.band_hi)) << "\" fill=\"#2da44e\" fill-opacity=\"0.15\" stroke=\"#2da44e\" stroke-dasharray=\"4 3\"/>\n";
+  }
+  for (const auto& h : p.hlines) {
+    const double yv = ty(h.y);
+    if (!std::isfinite(yv)) continue;
+    o << "<line x1=\"" << L << "\" x2=\"" << L + pw << "\" y1=\"" << num1(Y(yv)) << "\" y2=\"" << num1(Y(yv)) << "\" stroke=\""
+      << h.color << "\" stroke-width=\"1.5\" stroke-dasharray=\"6 4\"/>\n";
+  }
+  if (std::isfinite(p.vline) && p.vline >= x0 && p.vline <= x1) {
+    o << "<line x1=\"" << num1(X(p.vline)) << "\" x2=\"" << num1(X(p.vline)) << "\" y1=\"" << T << "\" y2=\"" << T + ph
+      << "\" stroke=\"#8250df\" stroke-width=\"1\" stroke-dasharray=\"3 3\"/>\n";
+  }
+  for (const auto& tr : p.traces) {
+    std::string d;
+    d.reserve(tr.x->size() * 14);
+    bool pen = false;
+    for (std::size_t i = 0; i < tr.x->size() && i < tr.y->size(); ++i) {
+      const double xv = (*tr.x)[i], yv = ty((*tr.y)[i]);
+      if (!std::isfinite(xv) || !std::isfinite(yv)) {
+        pen = false;
+        continue;
+      }
+      d += pen ? "L" : "M";
+      d += num1(X(xv));
+      d += ' ';
+      d += num1(std::clamp(Y(yv), T - 1000.0, T + ph + 1000.0));
+      pen = true;
+    }
+    if (d.empty()) continue;
+    o << "<path class=\"trace\" stroke=\"" << tr.color << "\"" << (tr.dashed ? " stroke-dasharray=\"5 3\"" : "") << " d=\"" << d
+      << "\"><title>" << esc(tr.label) << "</title></path>\n";
+  }
+  o << "</g>\n";
+  // Legend.
+  double lx = L + 8;
+  auto legend = [&](const std::string& label, const std::string& color, bool dashed) {
+    o << "<line x1=\"" << lx << "\" x2=\"" << lx + 18 << "\" y1=\"" << T + 10 << "\" y2=\"" << T + 10 << "\" stroke=\"" << color
+      << "\" stroke-width=\"2\"" << (dashed ? " stroke-dasharray=\"5 3\"" : "") << "/>";
+    o << "<text class=\"legend\" x=\"" << lx + 22 << "\" y=\"" << T + 14 << "\">" << esc(label) << "</text>\n";
+    lx += 30 + 6.5 * static_cast<double>(label.size());
+  };
+  for (const auto& tr : p.traces) legend(tr.label, tr.color, tr.dashed);
+  for (const auto& h : p.hlines) legend(h.label, h.color, true);
+  if (p.band) legend(p.band_label, "#2da44e", true);
+  if (std::isfinite(p.vline) && !p.vline_label.empty()) legend(p.vline_label, "#8250df", true);
+  o << "</svg></figure>\n";
+  return o.str();
+}
+
+const char* kPalette[] = {"#0969da", "#cf222e", "#1a7f37", "#8250df", "#bf8700", "#1b7c83", "#953800", "#57606a"};
+
+std::string badge(Verdict v) { return std::string("<span class=\"badge v-") + to_string(v) + "\">" + to_string(v) + "</span>"; }
+
+std::string run_anchor(std::size_t i) { return "run-" + std::to_string(i); }
+
+bool uses_log(const std::vector<double>& v, double bound) {
+  double mn = INFINITY, mx = 0;
+  for (double x : v)
+    if (std::isfinite(x) && x > 0) {
+      mn = std::min(mn, x);
+      mx = std::max(mx, x);
+    }
+  if (std::isfinite(bound) && bound > 0) {
+    mn = std::min(mn, bound);
+    mx = std::max(mx, bound);
+  }
+  return std::isfinite(mn) && mx / mn > 1e3;
+}
+
+void run_plots(std::ostringstream& o, const ScoredRun& r) {
+  const PlotData& d = r.plot;
+  if (d.t_s.empty()) {
+    o << "<p class=\"small\">No time series to plot.</p>\n";
+    return;
+  }
+  const bool fin = std::isfinite(r.gear_ratio);
+  const std::string ang = fin ? "fin angle" : "motor angle";
+  const std::string src = r.state_source == StateSource::measured ? " (measured, not true state)" : "";
+  o << "<div class=\"plots\">\n";
+  {
+    PlotSpec p;
+    p.title = "Fin angle: reference vs actual" + src;
+    p.xlabel = "t [s]";
+    p.ylabel = ang + " [deg]";
+    p.traces = {{"reference", "#57606a", &d.t_s, &d.ref_fin_deg, true}, {"actual", "#0969da", &d.t_s, &d.fin_deg, false}};
+    o << svg_plot(p);
+  }
+  {
+    PlotSpec p;
+    p.title = "Tracking error with certified band" + src;
+    p.xlabel = "t [s]";
+    p.ylabel = ang + " error [deg]";
+    p.traces = {{"error", "#cf222e", &d.t_s, &d.err_fin_deg, false}};
+    const double b = fin ? r.certificate.theta_L_bound_deg : r.certificate.theta_m_bound_deg;
+    if (std::isfinite(b) && b > 0) {
+      p.band = true;
+      p.band_lo = -b;
+      p.band_hi = b;
+      p.band_label = "certified bound ±" + f4(b) + " deg";
+    }
+    p.vline = r.settle_time_s;
+    p.vline_label = "T_settle";
+    o << svg_plot(p);
+  }
+  {
+    PlotSpec p;
+    p.title = "Control input u_c";
+    p.xlabel = "t [s]";
+    p.ylabel = "u_c [V]";
+    p.traces = {{"u_c", "#1a7f37", &d.t_s, &d.u_c_V, false}};
+    o << svg_plot(p);
+  }
+  const bool anyV = std::any_of(d.V.begin(), d.V.end(), [](double v) { return std::isfinite(v); });
+  if (anyV) {
+    PlotSpec p;
+    p.title = "Lyapunov function V(t) vs bound" + src;
+    p.xlabel = "t [s]";
+    p.ylabel = "V = x~' P x~";
+    p.traces = {{"V(t)", "#8250df", &d.t_s, &d.V, false}};
+    if (std::isfinite(r.certificate.V_bound)) p.hlines.push_back({r.certificate.V_bound, "V_bound", "#bf8700"});
+    p.logy = uses_log(d.V, r.certificate.V_bound);
+    p.vline = r.settle_time_s;
+    p.vline_label = "T_settle";
+    o << svg_plot(p);
+  }
+  o << "</div>\n";
+}
+
+void kv(std::ostringstream& o, const std::string& k, const std::string& v) {
+  o << "<tr><th>" << esc(k) << "</th><td>" << esc(v) << "</td></tr>\n";
+}
+
+}  // namespace
+
+std::string render_html(const SuiteReport& rep) {
+  std::ostringstream o;
+  const Summary& s = rep.summary;
+  o << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>finhil report</title>\n<style>\n"
+    << kReportCss << "\n</style></head>\n<body>\n";
+  o << "<h1>finhil report</h1>\n<p>" << (rep.all_met_expect() ? "<span class=\"met-yes\">All runs met their expect.</span>"
+                                                            : "<span class=\"met-no\">Some runs did not meet their expect.</span>")
+    << " " << s.runs << " runs: " << s.pass << " PASS, " << s.fail << " FAIL, " << s.outside_certificate
+    << " OUTSIDE_CERTIFICATE, " << s.error << " ERROR; " << s.met_expect << " met expect, " << s.not_met_expect << " not.</p>\n";
+  o << "<h2 id=\"summary\">Suite summary</h2>\n<table class=\"summary\"><tr><th>run</th><th>controller</th><th>verdict</th><th>expect</th>"
+       "<th>met</th><th>margin</th><th>entry time [s]</th><th>fin bound [deg]</th><th>rms fin err [deg]</th><th>peak fin err [deg]</th>"
+       "<th>u_rms [V]</th><th>sat.</th><th>assumption 2</th><th>state</th><th>reason</th></tr>\n";
+  for (std::size_t i = 0; i < rep.runs.size(); ++i) {
+    const auto& r = rep.runs[i];
+    std::string reason;
+    for (const auto& x : r.reasons) reason += (reason.empty() ? "" : "; ") + x;
+    o << "<tr><td><a href=\"#" << run_anchor(i) << "\">" << esc(r.suite + "/" + r.scenario + "/" + r.run_id) << "</a></td><td>"
+      << esc(r.controller) << "</td><td>" << badge(r.verdict) << "</td><td>" << to_string(r.expect) << "</td><td class=\""
+      << (r.met_expect ? "met-yes\">yes" : "met-no\">NO") << "</td><td class=\"num\">" << f4(r.stability.margin)
+      << "</td><td class=\"num\">" << f4(r.stability.entry_time_s) << "</td><td class=\"num\">"
+      << f4(r.certificate.theta_L_bound_deg) << "</td><td class=\"num\">" << f4(r.metrics.rms_fin_error_deg)
+      << "</td><td class=\"num\">" << f4(r.metrics.peak_fin_error_deg) << "</td><td class=\"num\">" << f4(r.metrics.u_rms_V)
+      << "</td><td class=\"num\">" << f4(r.metrics.saturation_fraction, 3) << "</td><td>" << to_string(r.assumption.status)
+      << "</td><td>" << esc(r.state_note) << "</td><td class=\"small\">" << esc(reason) << "</td></tr>\n";
+  }
+  o << "</table>\n";
+
+  if (!rep.comparisons.empty()) {
+    o << "<h2 id=\"comparison\">Controller comparison on the same scenario</h2>\n";
+    for (const auto& g : rep.comparisons) {
+      o << "<h3>" << esc(g.title) << "</h3>\n<table><tr><th>controller</th><th>run</th><th>verdict</th><th>margin</th>"
+           "<th>rms fin err [deg]</th><th>peak fin err [deg]</th><th>u_rms [V]</th><th>sat.</th></tr>\n";
+      for (auto i : g.runs) {
+        const auto& r = rep.runs[i];
+        o << "<tr><td>" << esc(r.controller) << "</td><td><a href=\"#" << run_anchor(i) << "\">" << esc(r.run_id) << "</a></td><td>"
+          << badge(r.verdict) << "</td><td class=\"num\">" << f4(r.stability.margin) << "</td><td class=\"num\">"
+          << f4(r.metrics.rms_fin_error_deg) << "</td><td class=\"num\">" << f4(r.metrics.peak_fin_error_deg)
+          << "</td><td class=\"num\">" << f4(r.metrics.u_rms_V) << "</td><td class=\"num\">" << f4(r.metrics.saturation_fraction, 3)
+          << "</td></tr>\n";
+      }
+      o << "</table>\n<div class=\"plots\">\n";
+      PlotSpec pa, pe, pu;
+      pa.title = "Comparison: fin angle, reference vs controllers";
+      pe.title = "Comparison: tracking error";
+      pu.title = "Comparison: control input u_c";
+      pa.xlabel = pe.xlabel = pu.xlabel = "t [s]";
+      pa.ylabel = "fin angle [deg]";
+      pe.ylabel = "fin angle error [deg]";
+      pu.ylabel = "u_c [V]";
+      const auto& r0 = rep.runs[g.runs.front()];
+      pa.traces.push_back({"reference", "#57606a", &r0.plot.t_s, &r0.plot.ref_fin_deg, true});
+      std::size_t c = 0;
+      for (auto i : g.runs) {
+        const auto& r = rep.runs[i];
+        const std::string col = kPalette[c++ % (sizeof(kPalette) / sizeof(kPalette[0]))];
+        const std::string lab = r.controller + (g.runs.size() > 2 ? " " + r.run_id : "");
+        pa.traces.push_back({lab, col, &r.plot.t_s, &r.plot.fin_deg, false});
+        pe.traces.push_back({lab, col, &r.plot.t_s, &r.plot.err_fin_deg, false});
+        pu.traces.push_back({lab, col, &r.plot.t_s, &r.plot.u_c_V, false});
+      }
+      pe.vline = r0.settle_time_s;
+      pe.vline_label = "T_settle";
+      o << svg_plot(pa) << svg_plot(pe) << svg_plot(pu) << "</div>\n";
+    }
+  }
+
+  o << "<h2 id=\"runs\">Runs</h2>\n";
+  for (std::size_t i = 0; i < rep.runs.size(); ++i) {
+    const auto& r = rep.runs[i];
+    o << "<section class=\"run\" id=\"" << run_anchor(i) << "\"><h3>" << esc(r.suite + "/" + r.scenario + "/" + r.run_id) << " — "
+      << esc(r.controller) << " " << badge(r.verdict) << " <span class=\"" << (r.met_expect ? "met-yes\">met expect " : "met-no\">did NOT meet expect ")
+      << to_string(r.expect) << "</span></h3>\n";
+    if (r.state_source == StateSource::measured && r.rows > 0)
+      o << "<div class=\"banner measured\"><b>measured, not true state</b>: no ground truth (actuator " << esc(r.actuator)
+        << "); velocity: " << esc(r.velocity_source) << ". The assumption check is unavailable.</div>\n";
+    for (const auto& x : r.reasons) o << "<div class=\"banner reason\">" << esc(x) << "</div>\n";
+    for (const auto& x : r.notes) o << "<div class=\"banner note\">" << esc(x) << "</div>\n";
+    o << "<table>\n";
+    kv(o, "state", r.state_note + (r.velocity_source.empty() ? "" : " — velocity: " + r.velocity_source));
+    kv(o, "outcome", r.outcome + (r.outcome_reason.empty() ? "" : ": " + r.outcome_reason));
+    kv(o, "certificate", std::string(to_string(r.certificate.kind)) +
+                             (r.certificate.kind == CertificateKind::none ? " (margin not applicable)" :
+                              ", V_bound = " + f4(r.certificate.V_bound, 6) + " (" + r.certificate.V_bound_source + ")" +
+                              (std::isfinite(r.certificate.R) ? ", R = " + f4(r.certificate.R, 6) : "")));
+    kv(o, "certified bound", "motor " + f4(r.certificate.theta_m_bound_deg) + " deg, fin " + f4(r.certificate.theta_L_bound_deg) +
+                                 " deg (" + r.certificate.theta_bound_source + ")");
+    kv(o, "margin 1 − sup √(V/V_bound), t ≥ " + f4(r.settle_time_s) + " s", f4(r.stability.margin, 6));
+    kv(o, "entry time (stays in for good)", f4(r.stability.entry_time_s) + " s; first entry " + f4(r.stability.first_entry_time_s) +
+                                                " s; stays after settle: " + (r.stability.stays_after_settle ? "yes" : "no"));
+    if (std::isfinite(r.stability.ball_ratio_max)) kv(o, "sup ‖x~‖/R after settle", f4(r.stability.ball_ratio_max));
+    kv(o, "assumption 2 (|e_true| ≤ ρ)", std::string(to_string(r.assumption.status)) + " — " + r.assumption.detail);
+    const Metrics& m = r.metrics;
+    kv(o, "tracking error after settle", "fin rms " + f4(m.rms_fin_error_deg) + " / peak " + f4(m.peak_fin_error_deg) +
+                                             " deg; motor rms " + f4(m.rms_motor_error_deg) + " / peak " + f4(m.peak_motor_error_deg) + " deg");
+    kv(o, "control effort", "u_rms " + f4(m.u_rms_V) + " V, peak " + f4(m.u_peak_V) + " V, saturation fraction " +
+                                f4(m.saturation_fraction) + (m.saturation_source.empty() ? "" : " (" + m.saturation_source + ")"));
+    kv(o, "timing", "deadline misses " + f4(m.deadline_misses) + ", lateness p99 " + f4(m.lateness_p99_us) + " µs, max " +
+                        f4(m.lateness_max_us) + " µs, compute max " + f4(m.compute_ns_max) + " ns");
+    kv(o, "CAN", "bus load " + f4(m.bus_load_percent) + " % (max " + f4(m.bus_load_percent_max) + " %), CAN errors " +
+                     f4(m.can_errors) + ", E2E errors " + f4(m.e2e_errors) + ", watchdog trips " + f4(m.watchdog_trips));
+    if (std::isfinite(m.observer_rms_error_deg))
+      kv(o, "observer estimation error", "rms " + f4(m.observer_rms_error_deg) + " / peak " + f4(m.observer_peak_error_deg) +
+                                             " deg (motor), speed rms " + f4(m.observer_rms_speed_error_radps) + " rad/s");
+    if (!r.stop_reasons.empty()) kv(o, "stop reasons", r.stop_reasons.dump());
+    o << "</table>\n";
+    if (!r.criteria.empty()) {
+      o << "<table><tr><th>criterion</th><th>limit</th><th>value</th><th>margin</th><th>normalized</th><th>result</th><th>detail</th></tr>\n";
+      for (const auto& c : r.criteria)
+        o << "<tr><td>" << esc(c.name) << (c.implicit ? " (implicit)" : "") << "</td><td class=\"num\">" << f4(c.limit)
+          << "</td><td class=\"num\">" << f4(c.value) << "</td><td class=\"num\">" << f4(c.margin) << "</td><td class=\"num\">"
+          << f4(c.margin_normalized) << "</td><td>" << (!c.applicable ? "n/a" : (c.passed ? "pass" : "<b>FAIL</b>"))
+          << "</td><td class=\"small\">" << esc(c.detail) << "</td></tr>\n";
+      o << "</table>\n";
+    }
+    run_plots(o, r);
+    o << "</section>\n";
+  }
+  o << "<p class=\"small\">Generated by finhil report from run records alone (docs/reports.md).</p>\n<script>\n" << kReportJs
+    << "\n</script>\n</body></html>\n";
+  return o.str();
+}
+
+}  // namespace finhil::reports

@@ -1,0 +1,330 @@
+#include "finhil/reports/report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+
+#include "finhil/reports/atomic_file.hpp"
+#include "finhil/reports/records.hpp"
+
+namespace finhil::reports {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+Formats Formats::parse(std::string_view list) {
+  Formats f{false, false, false, false};
+  std::string s(list);
+  std::stringstream ss(s);
+  std::string item;
+  bool any = false;
+  while (std::getline(ss, item, ',')) {
+    while (!item.empty() && item.front() == ' ') item.erase(item.begin());
+    while (!item.empty() && item.back() == ' ') item.pop_back();
+    if (item.empty()) continue;
+    any = true;
+    if (item == "junit") f.junit = true;
+    else if (item == "json") f.json = true;
+    else if (item == "html") f.html = true;
+    else if (item == "md" || item == "markdown") f.md = true;
+    else if (item == "all") f = Formats{};
+    else throw std::invalid_argument("unknown report format '" + item + "' (expected junit, json, html, md, all)");
+  }
+  if (!any) throw std::invalid_argument("empty report format list (expected junit, json, html, md, all)");
+  return f;
+}
+
+SuiteReport build_report(std::vector<ScoredRun> runs) {
+  SuiteReport rep;
+  std::sort(runs.begin(), runs.end(), [](const ScoredRun& a, const ScoredRun& b) {
+    return std::tie(a.suite, a.scenario, a.run_id) < std::tie(b.suite, b.scenario, b.run_id);
+  });
+  for (std::size_t i = 1; i < runs.size(); ++i)
+    if (runs[i].suite == runs[i - 1].suite && runs[i].scenario == runs[i - 1].scenario && runs[i].run_id == runs[i - 1].run_id)
+      throw std::invalid_argument("run " + runs[i].suite + "/" + runs[i].scenario + "/" + runs[i].run_id +
+                                  " appears twice (" + runs[i - 1].run_dir.string() + ", " + runs[i].run_dir.string() + ")");
+  rep.runs = std::move(runs);
+  Summary& s = rep.summary;
+  for (const auto& r : rep.runs) {
+    ++s.runs;
+    switch (r.verdict) {
+      case Verdict::pass: ++s.pass; break;
+      case Verdict::fail: ++s.fail; break;
+      case Verdict::error: ++s.error; break;
+      case Verdict::outside_certificate: ++s.outside_certificate; break;
+    }
+    if (r.met_expect) ++s.met_expect;
+    else ++s.not_met_expect;
+    if (r.bad_records) ++s.bad_records;
+  }
+  std::map<std::string, std::vector<std::size_t>> groups;
+  for (std::size_t i = 0; i < rep.runs.size(); ++i)
+    if (!rep.runs[i].compare_key.empty() && !rep.runs[i].plot.t_s.empty()) groups[rep.runs[i].compare_key].push_back(i);
+  for (auto& [key, idx] : groups) {
+    std::set<std::string> ctrls;
+    for (auto i : idx) ctrls.insert(rep.runs[i].controller);
+    if (idx.size() < 2 || ctrls.size() < 2) continue;
+    ComparisonGroup g;
+    g.key = key;
+    std::set<std::string> names;
+    for (auto i : idx) names.insert(rep.runs[i].compare_title.empty() ? rep.runs[i].scenario : rep.runs[i].compare_title);
+    for (const auto& n : names) g.title += (g.title.empty() ? "" : " / ") + n;
+    g.runs = idx;
+    rep.comparisons.push_back(std::move(g));
+  }
+  return rep;
+}
+
+SuiteReport report_from_run_dirs(const std::vector<fs::path>& roots, const ScoreOptions& options) {
+  std::vector<ScoredRun> runs;
+  for (const auto& d : find_run_dirs(roots)) runs.push_back(score_run(d, options));
+  SuiteReport rep = build_report(std::move(runs));
+  for (const auto& r : roots) rep.sources.push_back(r.string());
+  return rep;
+}
+
+SuiteReport merge_reports(const std::vector<fs::path>& shard_dirs) {
+  std::map<std::tuple<std::string, std::string, std::string>, std::pair<ScoredRun, std::string>> all;
+  std::vector<std::string> sources;
+  for (const auto& dir : shard_dirs) {
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) throw RecordError(dir.string() + ": not a directory");
+    std::vector<ScoredRun> runs;
+    const fs::path rj = dir / kJsonFile;
+    if (fs::is_regular_file(rj, ec)) {
+      const json j = read_json(rj);
+      if (!j.is_object() || !j.contains("runs") || !j["runs"].is_array())
+        throw RecordError(rj.string() + ":1:1: not a finhil report (no 'runs' array)");
+      for (const auto& x : j["runs"]) {
+        try {
+          runs.push_back(scored_run_from_json(x));
+        } catch (const RecordError& e) {
+          throw RecordError(rj.string() + ": " + e.what());
+        }
+      }
+    } else {
+      const auto dirs = find_run_dirs({dir});
+      if (dirs.empty()) throw RecordError(dir.string() + ": no report.json and no run directories (run.json) under it");
+      for (const auto& d : dirs) runs.push_back(score_run(d));
+    }
+    for (auto& r : runs) {
+      auto key = std::make_tuple(r.suite, r.scenario, r.run_id);
+      const std::string dump = [&] {
+        json a = to_json(r);
+        a.erase("run_dir");
+        return a.dump();
+      }();
+      auto it = all.find(key);
+      if (it != all.end()) {
+        if (it->second.second != dump)
+          throw RecordError(dir.string() + ": run " + r.suite + "/" + r.scenario + "/" + r.run_id +
+                            " also in another shard with a different result");
+        continue;  // the same run twice (e.g. a re-run shard): keep one
+      }
+      all.emplace(key, std::make_pair(std::move(r), dump));
+    }
+    sources.push_back(dir.string());
+  }
+  std::vector<ScoredRun> runs;
+  for (auto& [k, v] : all) runs.push_back(std::move(v.first));
+  SuiteReport rep = build_report(std::move(runs));
+  rep.sources = sources;
+  return rep;
+}
+
+// ---------------------------------------------------------------- JSON
+json render_json(const SuiteReport& rep) {
+  json j;
+  j["format"] = "finhil-report/1";
+  const Summary& s = rep.summary;
+  j["summary"] = {{"runs", s.runs}, {"pass", s.pass}, {"fail", s.fail}, {"error", s.error},
+                  {"outside_certificate", s.outside_certificate}, {"met_expect", s.met_expect},
+                  {"not_met_expect", s.not_met_expect}, {"bad_records", s.bad_records},
+                  {"all_met_expect", rep.all_met_expect()}};
+  j["sources"] = rep.sources;
+  j["runs"] = json::array();
+  for (const auto& r : rep.runs) j["runs"].push_back(to_json(r));
+  j["comparisons"] = json::array();
+  for (const auto& g : rep.comparisons) {
+    json ids = json::array();
+    for (auto i : g.runs) ids.push_back(rep.runs[i].suite + "/" + rep.runs[i].scenario + "/" + rep.runs[i].run_id);
+    j["comparisons"].push_back({{"key", g.key}, {"title", g.title}, {"runs", ids}});
+  }
+  return j;
+}
+
+// ---------------------------------------------------------------- JUnit
+namespace {
+
+std::string xml_escape(std::string_view s) {
+  std::string o;
+  o.reserve(s.size());
+  for (char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    switch (ch) {
+      case '&': o += "&amp;"; break;
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '"': o += "&quot;"; break;
+      case '\'': o += "&apos;"; break;
+      default:
+        if (c < 0x20 && ch != '\n' && ch != '\t' && ch != '\r') o += ' ';
+        else o += ch;
+    }
+  }
+  return o;
+}
+
+std::string f4(double v) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "n/a" : (v > 0 ? "inf" : "-inf");
+  std::ostringstream o;
+  o << std::setprecision(4) << v;
+  return o.str();
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep) {
+  std::string o;
+  for (const auto& s : v) o += (o.empty() ? "" : sep) + s;
+  return o;
+}
+
+std::string run_summary_text(const ScoredRun& r) {
+  std::ostringstream o;
+  o << "verdict " << to_string(r.verdict) << ", expect " << to_string(r.expect) << (r.met_expect ? " (met)" : " (NOT met)")
+    << "\ncontroller " << r.controller << ", state " << r.state_note << "\ncertificate " << to_string(r.certificate.kind)
+    << ", margin " << f4(r.stability.margin) << ", entry time " << f4(r.stability.entry_time_s) << " s, fin bound "
+    << f4(r.certificate.theta_L_bound_deg) << " deg\nrms/peak fin error " << f4(r.metrics.rms_fin_error_deg) << "/"
+    << f4(r.metrics.peak_fin_error_deg) << " deg, u_rms " << f4(r.metrics.u_rms_V) << " V, saturation "
+    << f4(r.metrics.saturation_fraction) << "\nassumption 2: " << to_string(r.assumption.status) << " — " << r.assumption.detail << "\n";
+  for (const auto& c : r.criteria)
+    o << "criterion " << c.name << ": " << (c.applicable ? (c.passed ? "pass" : "FAIL") : "n/a") << " — " << c.detail
+      << (std::isfinite(c.margin) ? " (margin " + f4(c.margin) + ")" : "") << "\n";
+  for (const auto& n : r.notes) o << "note: " << n << "\n";
+  return o.str();
+}
+
+}  // namespace
+
+std::string render_junit(const SuiteReport& rep) {
+  std::map<std::string, std::vector<const ScoredRun*>> by_suite;
+  for (const auto& r : rep.runs) by_suite[r.suite.empty() ? "finhil" : r.suite].push_back(&r);
+  std::ostringstream o;
+  o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  std::size_t fails = 0, errs = 0;
+  double total_t = 0;
+  for (const auto& r : rep.runs) {
+    if (r.verdict == Verdict::error) ++errs;
+    else if (!r.met_expect) ++fails;
+    if (std::isfinite(r.wall_s)) total_t += r.wall_s;
+  }
+  o << "<testsuites name=\"finhil\" tests=\"" << rep.runs.size() << "\" failures=\"" << fails << "\" errors=\"" << errs
+    << "\" time=\"" << total_t << "\">\n";
+  for (const auto& [suite, runs] : by_suite) {
+    std::size_t sf = 0, se = 0;
+    double st = 0;
+    for (const auto* r : runs) {
+      if (r->verdict == Verdict::error) ++se;
+      else if (!r->met_expect) ++sf;
+      if (std::isfinite(r->wall_s)) st += r->wall_s;
+    }
+    o << "  <testsuite name=\"" << xml_escape(suite) << "\" tests=\"" << runs.size() << "\" failures=\"" << sf
+      << "\" errors=\"" << se << "\" skipped=\"0\" time=\"" << st << "\">\n";
+    for (const auto* r : runs) {
+      o << "    <testcase classname=\"" << xml_escape(suite + "." + r->scenario) << "\" name=\"" << xml_escape(r->run_id)
+        << "\" time=\"" << (std::isfinite(r->wall_s) ? r->wall_s : 0.0) << "\">\n";
+      o << "      <properties>\n";
+      auto prop = [&](const char* n, const std::string& v) {
+        o << "        <property name=\"" << n << "\" value=\"" << xml_escape(v) << "\"/>\n";
+      };
+      prop("controller", r->controller);
+      prop("verdict", to_string(r->verdict));
+      prop("expect", to_string(r->expect));
+      prop("state_source", r->state_note);
+      prop("margin", f4(r->stability.margin));
+      prop("entry_time_s", f4(r->stability.entry_time_s));
+      prop("assumption", to_string(r->assumption.status));
+      o << "      </properties>\n";
+      const std::string reason = r->reasons.empty() ? std::string("no reason recorded") : join(r->reasons, "; ");
+      if (r->verdict == Verdict::error) {
+        o << "      <error type=\"ERROR\" message=\"" << xml_escape(reason) << "\">" << xml_escape(run_summary_text(*r))
+          << "</error>\n";
+      } else if (!r->met_expect) {
+        std::string msg = std::string("verdict ") + to_string(r->verdict) + ", expected " + to_string(r->expect) +
+                          (r->reasons.empty() ? std::string() : ": " + reason);
+        o << "      <failure type=\"" << to_string(r->verdict) << "\" message=\"" << xml_escape(msg) << "\">"
+          << xml_escape(run_summary_text(*r)) << "</failure>\n";
+      }
+      o << "      <system-out>" << xml_escape(run_summary_text(*r)) << "</system-out>\n";
+      o << "    </testcase>\n";
+    }
+    o << "  </testsuite>\n";
+  }
+  o << "</testsuites>\n";
+  return o.str();
+}
+
+// ---------------------------------------------------------------- Markdown
+std::string render_markdown(const SuiteReport& rep) {
+  const Summary& s = rep.summary;
+  std::ostringstream o;
+  o << "## finhil report — " << (rep.all_met_expect() ? "all runs met their expect" : "SOME RUNS DID NOT MEET THEIR EXPECT")
+    << "\n\n";
+  o << "| runs | PASS | FAIL | OUTSIDE_CERTIFICATE | ERROR | met expect | not met |\n|---:|---:|---:|---:|---:|---:|---:|\n";
+  o << "| " << s.runs << " | " << s.pass << " | " << s.fail << " | " << s.outside_certificate << " | " << s.error << " | "
+    << s.met_expect << " | " << s.not_met_expect << " |\n\n";
+  o << "| run | controller | verdict | expect | met | margin | entry s | rms fin ° | peak fin ° | state | reason |\n";
+  o << "|---|---|---|---|:-:|---:|---:|---:|---:|---|---|\n";
+  auto cell = [](std::string v) {
+    for (auto& ch : v)
+      if (ch == '|' || ch == '\n') ch = ' ';
+    return v;
+  };
+  for (const auto& r : rep.runs) {
+    o << "| " << cell(r.suite + "/" + r.scenario + "/" + r.run_id) << " | " << cell(r.controller) << " | **"
+      << to_string(r.verdict) << "** | " << to_string(r.expect) << " | " << (r.met_expect ? "✅" : "❌") << " | "
+      << f4(r.stability.margin) << " | " << f4(r.stability.entry_time_s) << " | " << f4(r.metrics.rms_fin_error_deg)
+      << " | " << f4(r.metrics.peak_fin_error_deg) << " | " << cell(r.state_note) << " | "
+      << cell(r.reasons.empty() ? "" : join(r.reasons, "; ")) << " |\n";
+  }
+  bool measured = std::any_of(rep.runs.begin(), rep.runs.end(), [](const ScoredRun& r) { return r.state_source == StateSource::measured && r.rows > 0; });
+  if (measured)
+    o << "\nRuns marked *measured, not true state* were scored from sensor data (no ground truth); their assumption check is unavailable.\n";
+  return o.str();
+}
+
+// ---------------------------------------------------------------- writing
+std::vector<fs::path> write_reports(const SuiteReport& rep, const fs::path& out, Formats f) {
+  std::vector<fs::path> written;
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw std::runtime_error(out.string() + ": cannot create output directory: " + ec.message());
+  if (f.json) {
+    write_file_atomic(out / kJsonFile, render_json(rep).dump(1) + "\n");
+    written.push_back(out / kJsonFile);
+  }
+  if (f.junit) {
+    write_file_atomic(out / kJunitFile, render_junit(rep));
+    written.push_back(out / kJunitFile);
+  }
+  if (f.html) {
+    write_file_atomic(out / kHtmlFile, render_html(rep));
+    written.push_back(out / kHtmlFile);
+  }
+  if (f.md) {
+    write_file_atomic(out / kMarkdownFile, render_markdown(rep));
+    written.push_back(out / kMarkdownFile);
+  }
+  return written;
+}
+
+int exit_code(const SuiteReport& rep) {
+  if (rep.summary.runs == 0 || rep.summary.bad_records > 0) return 2;
+  return rep.all_met_expect() ? 0 : 1;
+}
+
+}  // namespace finhil::reports

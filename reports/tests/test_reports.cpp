@@ -1,0 +1,521 @@
+// Unit tests of finhil::reports on synthetic run directories generated here (analytic trajectories whose
+// entry time and margin are known in closed form).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include "finhil/reports/atomic_file.hpp"
+#include "finhil/reports/records.hpp"
+#include "finhil/reports/report.hpp"
+#include "finhil/reports/score.hpp"
+
+using namespace finhil::reports;
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kGear = 0.01;  // K1 K2
+
+fs::path tmpdir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("finhil_reports_test_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+void write(const fs::path& p, const std::string& s) {
+  fs::create_directories(p.parent_path());
+  std::ofstream o(p, std::ios::binary);
+  o << s;
+}
+
+std::string g17(double v) {
+  if (std::isnan(v)) return "";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+const char* kCols[] = {"t_s", "theta_d_m_rad", "omega_d_m_radps", "alpha_d_m_radps2", "u_c_V", "y_theta_m_rad",
+                       "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu", "p", "rho", "compute_ns", "theta_m_rad",
+                       "omega_m_radps", "i_a_A", "theta_L_rad", "omega_L_radps", "T_L_Nm", "u_V", "u_c_applied_V",
+                       "U_mps", "e_true", "saturated", "at_end_stop", "safe_state"};
+
+struct Row {
+  double v[26];
+  Row() {
+    for (double& x : v) x = std::nan("");
+  }
+  double& operator[](const std::string& n) {
+    for (std::size_t i = 0; i < 26; ++i)
+      if (n == kCols[i]) return v[i];
+    throw std::runtime_error("no column " + n);
+  }
+};
+
+// P with a known direction d (dᵀPd = 1) so that x~ = s(t) d gives V = s².
+const double P[2][2] = {{4.0, 0.2}, {0.2, 0.02}};
+
+struct Synth {
+  json run = {{"run_id", "r1"}, {"suite", "unit"}, {"scenario", "decay"}, {"outcome", "completed"}, {"reason", ""},
+              {"wall_s", 1.5}, {"actuator", "emulator"}, {"truth", true}};
+  json plan = {{"run_id", "r1"}, {"suite", "unit"}, {"scenario", "decay"}, {"duration_s", 2.0}, {"settle_time_s", 1.0},
+               {"control_period_s", 1e-3}, {"controller", {{"name", "robust_full_state"}}}, {"expect", "pass"},
+               {"reference", {{"kind", "REF_SINE"}, {"amplitude_rad", 1.0}}}, {"criteria", json::object()}};
+  json design = {{"controller", "robust_full_state"},
+                 {"plant", {{"I_eq", 0.5}, {"a1", -10.0}, {"b1", 100.0}, {"c1", -kGear / 0.5}}},
+                 {"P", {{P[0][0], P[0][1]}, {P[1][0], P[1][1]}}},
+                 {"certificate", {{"kind", "lyapunov_ball"}, {"V_bound", 0.04}}}};
+  json status = {{"nodes",
+                  {{{"node_name", "plant"}, {"deadline_misses", 0}, {"lateness_p99_us", 12.0}, {"lateness_max_us", 40.0},
+                    {"can_errors", 0}, {"e2e_errors", 1}, {"watchdog_trips", 0}},
+                   {{"node_name", "controller"}, {"deadline_misses", 2}, {"lateness_p99_us", 20.0},
+                    {"lateness_max_us", 30.0}, {"can_errors", 0}, {"e2e_errors", 2}, {"watchdog_trips", 0}}}},
+                 {"bus", {{"load_percent", 31.5}, {"load_percent_max", 40.0}}},
+                 {"stop_reasons", json::array()}};
+  std::vector<Row> rows;
+
+  void write_to(const fs::path& d) const {
+    write(d / "run.json", run.dump(1));
+    write(d / "plan.json", plan.dump(1));
+    write(d / "design.json", design.dump(1));
+    write(d / "status.json", status.dump(1));
+    std::ostringstream o;
+    for (std::size_t i = 0; i < 26; ++i) o << (i ? "," : "") << kCols[i];
+    o << "\n";
+    for (const auto& r : rows) {
+      for (std::size_t i = 0; i < 26; ++i) o << (i ? "," : "") << g17(r.v[i]);
+      o << "\n";
+    }
+    write(d / "timeseries.csv", o.str());
+  }
+};
+
+// d = (d1, d2) with dᵀPd = 1.
+void unit_direction(double& d1, double& d2) {
+  const double a = 1.0, b = 3.0;  // direction (1, 3)
+  const double q = P[0][0] * a * a + 2 * P[0][1] * a * b + P[1][1] * b * b;
+  d1 = a / std::sqrt(q);
+  d2 = b / std::sqrt(q);
+}
+
+// s(t) = s0 e^{-t/tau} + c, x~ = s d, plus an optional bump of height h on [tb, tb + 0.01).
+Synth decay_run(double s0, double tau, double c, double tb = -1, double h = 0, std::size_t n = 2001, double dt = 1e-3) {
+  Synth S;
+  double d1, d2;
+  unit_direction(d1, d2);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    double s = s0 * std::exp(-t / tau) + c;
+    if (tb >= 0 && t >= tb && t < tb + 0.01) s += h;
+    Row r;
+    const double thd = std::sin(2 * kPi * t), omd = 2 * kPi * std::cos(2 * kPi * t);
+    r["t_s"] = t;
+    r["theta_d_m_rad"] = thd;
+    r["omega_d_m_radps"] = omd;
+    r["alpha_d_m_radps2"] = 0;
+    r["u_c_V"] = 3.0 * std::sin(5 * t);
+    r["theta_m_rad"] = thd + s * d1;
+    r["omega_m_radps"] = omd + s * d2;
+    r["theta_L_rad"] = kGear * r["theta_m_rad"];
+    r["y_theta_m_rad"] = r["theta_m_rad"];
+    r["y_omega_m_radps"] = r["omega_m_radps"];
+    r["rho"] = 2.0;
+    r["e_true"] = 1.0 * std::cos(t);
+    r["saturated"] = (k % 10 == 0) ? 1 : 0;
+    r["xhat1_rad"] = r["theta_m_rad"] + 0.001;
+    r["xhat2_radps"] = r["omega_m_radps"];
+    r["compute_ns"] = 1000 + static_cast<double>(k % 7);
+    S.rows.push_back(r);
+  }
+  return S;
+}
+
+double first_sample_at_or_after(double t, double dt) { return std::ceil(t / dt - 1e-9) * dt; }
+
+}  // namespace
+
+TEST(Formats, ParsesListAndRejectsUnknown) {
+  const Formats f = Formats::parse("junit,md");
+  EXPECT_TRUE(f.junit);
+  EXPECT_TRUE(f.md);
+  EXPECT_FALSE(f.json);
+  EXPECT_FALSE(f.html);
+  EXPECT_THROW(Formats::parse("junit,pdf"), std::invalid_argument);
+}
+
+TEST(Csv, EmptyCellIsNaNAndErrorsNameFileLineColumn) {
+  const Table t = parse_csv("t_s,a,b\n0,1,\n1,,2.5\n", "x.csv");
+  ASSERT_EQ(t.rows, 2u);
+  EXPECT_TRUE(std::isnan((*t.find("b"))[0]));
+  EXPECT_TRUE(std::isnan((*t.find("a"))[1]));
+  EXPECT_DOUBLE_EQ((*t.find("b"))[1], 2.5);
+  EXPECT_TRUE(t.available("a"));
+  EXPECT_EQ(t.find("zzz"), nullptr);
+  try {
+    parse_csv("t_s,a,b\n0,1,2\n1,abc,2\n", "x.csv");
+    FAIL() << "no throw";
+  } catch (const RecordError& e) {
+    EXPECT_STREQ(e.what(), "x.csv:3:3: column 'a': cannot parse 'abc' as a number");
+  }
+  try {
+    parse_csv("t_s,a\n0,1,2\n", "y.csv");
+    FAIL() << "no throw";
+  } catch (const RecordError& e) {
+    EXPECT_NE(std::string(e.what()).find("y.csv:2:"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_csv("t_s,t_s\n", "z.csv"), RecordError);
+  // %.17g round trip is exact.
+  const double v = 0.1 + 0.2;
+  const Table r = parse_csv("t_s\n" + g17(v) + "\n", "r.csv");
+  EXPECT_EQ((*r.find("t_s"))[0], v);
+}
+
+TEST(Json, SyntaxErrorNamesLineAndColumn) {
+  try {
+    parse_json("{\n  \"a\": 1,\n  \"b\": ]\n}", "p.json");
+    FAIL();
+  } catch (const RecordError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("p.json:3:8:", 0), 0u) << e.what();
+  }
+}
+
+TEST(Score, AnalyticEntryTimeAndMargin) {
+  // s(t) = 0.5 e^{-t/0.1} + 0.05; V = s²; V_bound = 0.04 → √V_bound = 0.2; entry at t* = −0.1 ln(0.15/0.5).
+  const double s0 = 0.5, tau = 0.1, c = 0.05;
+  Synth S = decay_run(s0, tau, c);
+  S.plan["criteria"] = {{"rms_fin_error_deg_max", 10.0}, {"deadline_misses_max", 5}};
+  const fs::path d = tmpdir("analytic");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  ASSERT_EQ(r.verdict, Verdict::pass) << (r.reasons.empty() ? "" : r.reasons.front());
+  EXPECT_TRUE(r.met_expect);
+  EXPECT_EQ(r.state_source, StateSource::truth);
+  const double t_star = -tau * std::log((0.2 - c) / s0);
+  EXPECT_NEAR(r.stability.entry_time_s, first_sample_at_or_after(t_star, 1e-3), 1e-12);
+  EXPECT_NEAR(r.stability.first_entry_time_s, first_sample_at_or_after(t_star, 1e-3), 1e-12);
+  // sup over t ≥ 1 s is at t = 1 s (monotone decay).
+  const double s1 = s0 * std::exp(-1.0 / tau) + c;
+  EXPECT_NEAR(r.stability.margin, 1.0 - s1 / 0.2, 1e-9);
+  EXPECT_TRUE(r.stability.stays_after_settle);
+  // Implicit margin_min criterion added and passed.
+  bool has_margin = false;
+  for (const auto& cr : r.criteria)
+    if (cr.name == "margin_min") {
+      has_margin = true;
+      EXPECT_TRUE(cr.implicit);
+      EXPECT_TRUE(cr.passed);
+    }
+  EXPECT_TRUE(has_margin);
+  // Certified bound translated to degrees: sqrt(V_bound (P^-1)_11), fin = gear × motor.
+  const double det = P[0][0] * P[1][1] - P[0][1] * P[1][0];
+  EXPECT_NEAR(r.certificate.theta_m_bound_deg, std::sqrt(0.04 * P[1][1] / det) * 180 / kPi, 1e-9);
+  EXPECT_NEAR(r.certificate.theta_L_bound_deg, kGear * r.certificate.theta_m_bound_deg, 1e-12);
+  EXPECT_NEAR(r.gear_ratio, kGear, 1e-15);
+  // Status metrics summed / maxed over nodes.
+  EXPECT_EQ(r.metrics.deadline_misses, 2);
+  EXPECT_EQ(r.metrics.e2e_errors, 3);
+  EXPECT_EQ(r.metrics.lateness_max_us, 40);
+  EXPECT_EQ(r.metrics.bus_load_percent, 31.5);
+  EXPECT_NEAR(r.metrics.saturation_fraction, 201.0 / 2001.0, 1e-12);
+  EXPECT_NEAR(r.metrics.observer_rms_error_deg, 0.001 * 180 / kPi, 1e-9);
+  EXPECT_EQ(r.assumption.status, AssumptionStatus::held);
+  EXPECT_NEAR(r.assumption.max_ratio, 0.5, 1e-12);
+}
+
+TEST(Score, ExcursionAfterSettleFailsWithNegativeMarginAndLateEntry) {
+  Synth S = decay_run(0.5, 0.1, 0.05, /*tb=*/1.5, /*h=*/0.3);
+  const fs::path d = tmpdir("spike");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::fail);
+  EXPECT_FALSE(r.met_expect);
+  EXPECT_FALSE(r.stability.stays_after_settle);
+  // The bump lasts [1.5, 1.51): the last outside sample is 1.509, entry at 1.510.
+  EXPECT_NEAR(r.stability.entry_time_s, 1.51, 1e-9);
+  const double s_b = 0.5 * std::exp(-1.5 / 0.1) + 0.05 + 0.3;
+  EXPECT_NEAR(r.stability.margin, 1.0 - s_b / 0.2, 1e-9);
+  ASSERT_FALSE(r.reasons.empty());
+  EXPECT_NE(r.reasons.front().find("margin_min"), std::string::npos);
+  // The same run with expect: fail meets its expect.
+  S.plan["expect"] = "fail";
+  S.write_to(d);
+  EXPECT_TRUE(score_run(d).met_expect);
+}
+
+TEST(Score, EndsOutsideHasNoEntryTime) {
+  Synth S = decay_run(0.5, 0.1, 0.05, /*tb=*/1.995, /*h=*/0.5);
+  const fs::path d = tmpdir("ends_out");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_TRUE(std::isnan(r.stability.entry_time_s));
+  EXPECT_FALSE(std::isnan(r.stability.first_entry_time_s));
+}
+
+TEST(Score, NoTruthScoresFromMeasuredDataWithDerivative) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.run["actuator"] = "external";
+  S.run["truth"] = false;
+  // Measured angle a linear ramp around the reference 0: the central difference gives the slope exactly.
+  const double slope = 0.02;
+  for (std::size_t k = 0; k < S.rows.size(); ++k) {
+    Row& r = S.rows[k];
+    const double t = r["t_s"];
+    r["theta_d_m_rad"] = 0;
+    r["omega_d_m_radps"] = 0;
+    r["y_theta_m_rad"] = 0.01 + slope * t;
+    r["y_omega_m_radps"] = std::nan("");
+    for (const char* c : {"theta_m_rad", "omega_m_radps", "theta_L_rad", "e_true", "saturated", "xhat1_rad"}) r[c] = std::nan("");
+  }
+  S.plan["criteria"] = {{"observer_rms_error_deg_max", 1.0}};
+  const fs::path d = tmpdir("measured");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.state_source, StateSource::measured);
+  EXPECT_EQ(r.state_note, "measured, not true state");
+  EXPECT_EQ(r.assumption.status, AssumptionStatus::unavailable);
+  EXPECT_NE(r.velocity_source.find("central difference"), std::string::npos);
+  // x~ at t = 2: (0.01 + 0.04, slope)
+  const double x1 = 0.01 + slope * 2.0, x2 = slope;
+  const double V = P[0][0] * x1 * x1 + 2 * P[0][1] * x1 * x2 + P[1][1] * x2 * x2;
+  EXPECT_NEAR(r.stability.margin, 1.0 - std::sqrt(V / 0.04), 1e-9);
+  // An unavailable metric never passes: the observer criterion fails, verdict FAIL (not OUTSIDE_CERTIFICATE).
+  EXPECT_EQ(r.verdict, Verdict::fail);
+  bool found = false;
+  for (const auto& c : r.criteria)
+    if (c.name == "observer_rms_error_deg_max") {
+      found = true;
+      EXPECT_FALSE(c.passed);
+    }
+  EXPECT_TRUE(found);
+  // JUnit and Markdown say so.
+  const SuiteReport rep = build_report({r});
+  EXPECT_NE(render_junit(rep).find("measured, not true state"), std::string::npos);
+  EXPECT_NE(render_markdown(rep).find("measured, not true state"), std::string::npos);
+  EXPECT_NE(render_html(rep).find("measured, not true state"), std::string::npos);
+}
+
+TEST(Score, ErrorRuns) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.run["outcome"] = "error";
+  S.run["reason"] = "controller node died";
+  fs::path d = tmpdir("err_outcome");
+  S.write_to(d);
+  ScoredRun r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::error);
+  EXPECT_FALSE(r.met_expect);
+  EXPECT_FALSE(r.bad_records);
+  EXPECT_NE(r.reasons.front().find("controller node died"), std::string::npos);
+  // Missing time series.
+  S.run["outcome"] = "completed";
+  d = tmpdir("err_missing");
+  S.write_to(d);
+  fs::remove(d / "timeseries.csv");
+  r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::error);
+  EXPECT_NE(r.reasons.front().find("missing record timeseries.csv"), std::string::npos);
+  // Malformed CSV → ERROR with file:line:col, flagged as bad records.
+  d = tmpdir("err_csv");
+  S.write_to(d);
+  {
+    std::ofstream o(d / "timeseries.csv", std::ios::app);
+    o << "2.001,0,0,0,1,0,0,0,0,0,0,2,1,0,zz,0,0,0,0,0,0,0,0,0,0,0\n";
+  }
+  r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::error);
+  EXPECT_TRUE(r.bad_records);
+  EXPECT_NE(r.reasons.front().find("timeseries.csv:2003:"), std::string::npos) << r.reasons.front();
+  EXPECT_NE(r.reasons.front().find("omega_m_radps"), std::string::npos);
+  const SuiteReport rep = build_report({r});
+  EXPECT_EQ(exit_code(rep), 2);
+  const std::string junit = render_junit(rep);
+  EXPECT_NE(junit.find("<error"), std::string::npos);
+  EXPECT_EQ(junit.find("<failure"), std::string::npos);
+}
+
+TEST(Score, CriteriaFailureGivesPerCriterionMargin) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.plan["criteria"] = {{"rms_fin_error_deg_max", 1e-6}, {"saturation_fraction_max", 0.2}, {"e2e_errors_max", 0}};
+  const fs::path d = tmpdir("criteria");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::fail);
+  // rms fin error after settle: gear · s(t) · d1 in degrees.
+  double d1, d2;
+  unit_direction(d1, d2);
+  double acc = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 1000; k <= 2000; ++k) {
+    const double t = static_cast<double>(k) * 1e-3;
+    const double e = kGear * (0.5 * std::exp(-t / 0.1) + 0.05) * d1 * 180 / kPi;
+    acc += e * e;
+    ++n;
+  }
+  const double rms = std::sqrt(acc / static_cast<double>(n));
+  for (const auto& c : r.criteria) {
+    if (c.name == "rms_fin_error_deg_max") {
+      EXPECT_FALSE(c.passed);
+      EXPECT_NEAR(c.value, rms, 1e-9);
+      EXPECT_NEAR(c.margin, 1e-6 - rms, 1e-9);
+    } else if (c.name == "saturation_fraction_max") {
+      EXPECT_TRUE(c.passed);
+      EXPECT_NEAR(c.margin, 0.2 - 201.0 / 2001.0, 1e-12);
+    } else if (c.name == "e2e_errors_max") {
+      EXPECT_FALSE(c.passed);
+      EXPECT_EQ(c.margin, -3);
+    }
+  }
+  // Unknown criterion → ERROR, naming it.
+  S.plan["criteria"] = {{"rms_fin_eror_deg_max", 1.0}};
+  S.write_to(d);
+  const ScoredRun u = score_run(d);
+  EXPECT_EQ(u.verdict, Verdict::error);
+  EXPECT_TRUE(u.bad_records);
+  EXPECT_NE(u.reasons.front().find("rms_fin_eror_deg_max"), std::string::npos);
+}
+
+TEST(Score, OutsideCertificateIsNotAControllerFailure) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  for (auto& row : S.rows)
+    if (row["t_s"] > 0.5 && row["t_s"] < 0.6) row["e_true"] = 3.0;  // ρ = 2
+  S.plan["expect"] = "outside_certificate";
+  const fs::path d = tmpdir("outside");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::outside_certificate);
+  EXPECT_TRUE(r.met_expect);
+  EXPECT_EQ(r.assumption.status, AssumptionStatus::violated);
+  EXPECT_NEAR(r.assumption.max_ratio, 1.5, 1e-12);
+  EXPECT_NEAR(r.assumption.first_violation_t_s, 0.501, 1e-9);
+  EXPECT_NE(r.reasons.front().find("outside certificate"), std::string::npos);
+}
+
+TEST(Score, PidWithoutCertificateScoredByCriteriaOnly) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.design = {{"controller", "pid"}, {"plant", {{"gear_ratio", kGear}}}, {"certificate", {{"kind", "none"}}}};
+  for (auto& row : S.rows) row["rho"] = std::nan("");
+  S.plan["criteria"] = {{"margin_min", 0.0}, {"peak_fin_error_deg_max", 1.0}};
+  const fs::path d = tmpdir("pid");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::pass);
+  EXPECT_FALSE(r.stability.applicable);
+  EXPECT_TRUE(std::isnan(r.stability.margin));
+  EXPECT_EQ(r.assumption.status, AssumptionStatus::not_applicable);
+  for (const auto& c : r.criteria)
+    if (c.name == "margin_min") {
+      EXPECT_FALSE(c.applicable);
+    }
+}
+
+TEST(Score, OutputBallUsesLambdaMaxTimesRSquared) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.design["certificate"] = {{"kind", "output_ball"}, {"R", 0.1}};
+  const fs::path d = tmpdir("outball");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  const double m = 0.5 * (P[0][0] + P[1][1]), q = std::sqrt(0.25 * std::pow(P[0][0] - P[1][1], 2) + P[0][1] * P[0][1]);
+  EXPECT_NEAR(r.certificate.V_bound, (m + q) * 0.01, 1e-12);
+  EXPECT_EQ(r.certificate.V_bound_source, "lambda_max(P)*R^2");
+  EXPECT_FALSE(std::isnan(r.stability.ball_ratio_max));
+}
+
+TEST(Report, JsonRoundTripAndMerge) {
+  Synth A = decay_run(0.5, 0.1, 0.05);
+  Synth B = decay_run(0.5, 0.1, 0.05, 1.5, 0.3);
+  B.run["run_id"] = "r2";
+  B.design["controller"] = "pid";
+  B.plan["controller"] = {{"name", "pid"}};
+  B.plan["run_id"] = "r2";
+  const fs::path root = tmpdir("merge");
+  A.write_to(root / "shard0/runs/unit/decay/r1");
+  B.write_to(root / "shard1/runs/unit/decay/r2");
+  const SuiteReport s0 = report_from_run_dirs({root / "shard0"});
+  const SuiteReport s1 = report_from_run_dirs({root / "shard1"});
+  ASSERT_EQ(s0.runs.size(), 1u);
+  write_reports(s0, root / "shard0", Formats::parse("json"));
+  write_reports(s1, root / "shard1", Formats::parse("json,junit"));
+  // Round trip is lossless.
+  const json j0 = to_json(s0.runs[0]);
+  EXPECT_EQ(to_json(scored_run_from_json(j0)).dump(), j0.dump());
+  const SuiteReport m = merge_reports({root / "shard0", root / "shard1"});
+  ASSERT_EQ(m.runs.size(), 2u);
+  EXPECT_EQ(m.summary.pass, 1u);
+  EXPECT_EQ(m.summary.fail, 1u);
+  EXPECT_EQ(exit_code(m), 1);
+  // Same conditions, two controllers → one comparison group.
+  ASSERT_EQ(m.comparisons.size(), 1u);
+  EXPECT_EQ(m.comparisons[0].runs.size(), 2u);
+  EXPECT_NE(render_html(m).find("Controller comparison on the same scenario"), std::string::npos);
+  // The same shard twice is harmless; a conflicting duplicate is an error.
+  EXPECT_EQ(merge_reports({root / "shard0", root / "shard0"}).runs.size(), 1u);
+  json bad = read_json(root / "shard1" / kJsonFile);
+  bad["runs"][0]["run_id"] = "r1";
+  bad["runs"][0]["met_expect"] = true;
+  write_file_atomic(root / "shard2" / kJsonFile, bad.dump());
+  EXPECT_THROW(merge_reports({root / "shard0", root / "shard2"}), RecordError);
+  EXPECT_THROW(merge_reports({root / "nonexistent"}), RecordError);
+}
+
+TEST(Report, JunitHasOneTestcasePerRunAndFailureReason) {
+  Synth A = decay_run(0.5, 0.1, 0.05);
+  Synth B = decay_run(0.5, 0.1, 0.05, 1.5, 0.3);
+  B.run["run_id"] = "r2";
+  const fs::path root = tmpdir("junit");
+  A.write_to(root / "a");
+  B.write_to(root / "b");
+  const SuiteReport rep = report_from_run_dirs({root});
+  const std::string x = render_junit(rep);
+  std::size_t n = 0, pos = 0;
+  while ((pos = x.find("<testcase ", pos)) != std::string::npos) {
+    ++n;
+    ++pos;
+  }
+  EXPECT_EQ(n, 2u);
+  EXPECT_NE(x.find("<failure type=\"FAIL\" message=\"verdict FAIL, expected pass: margin_min"), std::string::npos);
+  EXPECT_NE(x.find("tests=\"2\" failures=\"1\" errors=\"0\""), std::string::npos);
+}
+
+TEST(AtomicWrite, NoPartialFileOnFailure) {
+  const fs::path d = tmpdir("atomic");
+  const fs::path f = d / "report.json";
+  write_file_atomic(f, std::string("old complete content"));
+  EXPECT_THROW(write_file_atomic(f,
+                                 [](std::ostream& o) {
+                                   o << std::string(1 << 20, 'x');  // a large partial write …
+                                   throw std::runtime_error("killed mid-write");  // … then failure
+                                 }),
+               std::runtime_error);
+  // Destination unchanged, no temporary left behind.
+  std::ifstream in(f);
+  std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(s, "old complete content");
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(d)) {
+    (void)e;
+    ++files;
+  }
+  EXPECT_EQ(files, 1u);
+  // A failing first write leaves no file at all.
+  EXPECT_THROW(write_file_atomic(d / "new.xml", [](std::ostream&) { throw std::runtime_error("x"); }), std::runtime_error);
+  EXPECT_FALSE(fs::exists(d / "new.xml"));
+}
+
+TEST(Report, FindRunDirsRecursively) {
+  const fs::path root = tmpdir("find");
+  Synth A = decay_run(0.5, 0.1, 0.05, -1, 0, 50);
+  A.write_to(root / "suite/s1/r1");
+  A.write_to(root / "suite/s2/r9");
+  write(root / "suite/s3/notarun/plan.json", "{}");
+  const auto dirs = find_run_dirs({root});
+  ASSERT_EQ(dirs.size(), 2u);
+  EXPECT_EQ(dirs[0].filename(), "r1");
+  EXPECT_THROW(find_run_dirs({root / "missing"}), RecordError);
+}
