@@ -19,6 +19,9 @@ finhil_dds_process_test(dds_liveliness_kill9 152 ${_dds_script} liveliness $<TAR
 # packet on it fails the test (exit 3).
 finhil_dds_process_test(dds_loopback_confined 153
   ${_confine} --capture -- ${_dds_script} pubsub $<TARGET_FILE:finhil_dds_tool>)
+# The same with the SHM transport removed from the profile: user data over UDPv4 on 127.0.0.1 too.
+finhil_dds_process_test(dds_loopback_confined_udp 155
+  ${_confine} --capture -- ${_dds_script} pubsub-udp $<TARGET_FILE:finhil_dds_tool>)
 
 # Cyclone DDS interoperability: the same finhil.idl through Cyclone's idlc into a C subscriber.
 find_package(CycloneDDS QUIET)

@@ -4,6 +4,8 @@
 #   dds_process_test.sh late-joiner   TOOL           publisher writes the plan, subscriber starts 1.5 s later
 #   dds_process_test.sh liveliness    TOOL           kill -9 a status publisher; the reader must report it lost
 #   dds_process_test.sh cyclone       TOOL CYC_SUB   Cyclone DDS C subscriber receives the Fast DDS samples
+#   dds_process_test.sh pubsub-udp    TOOL           as pubsub, with localhost.xml minus its SHM transport, so
+#                                                    that user data too goes over UDPv4 (127.0.0.1 whitelist)
 # Each run uses its own partition (FINHIL_DDS_PARTITION) so that parallel runs on one domain cannot mix.
 set -u
 mode="$1"; tool="$2"
@@ -24,6 +26,15 @@ wait_for_line() {  # file pattern timeout_s
   return 1
 }
 echo "dds_process_test[$mode]: domain $FINHIL_DDS_DOMAIN partition $FINHIL_DDS_PARTITION profile ${FINHIL_DDS_PROFILE:-<default>}"
+
+if [ "$mode" = pubsub-udp ]; then
+  src="${FINHIL_DDS_PROFILE:-config/dds/localhost.xml}"
+  sed '/<userTransports>/,/<\/userTransports>/{/finhil_shm/d}' "$src" >"$tmp/udp-only.xml"
+  sed -n '/<userTransports>/,/<\/userTransports>/p' "$tmp/udp-only.xml" | grep -q finhil_shm && fail "could not drop SHM from $src"
+  sed -n '/<userTransports>/,/<\/userTransports>/p' "$tmp/udp-only.xml" | grep -q finhil_udp_lo || fail "no UDP transport left in $src"
+  export FINHIL_DDS_PROFILE="$tmp/udp-only.xml"
+  mode=pubsub
+fi
 
 case "$mode" in
   pubsub)
