@@ -1,0 +1,57 @@
+#pragma once
+// finhil::hil_io::rt — process/thread real-time configuration with graceful fallback.
+//
+// configure_realtime() applies each requested measure to the CALLING thread (scheduling, affinity) or the
+// process (memory locking), in this order: malloc tuning, mlockall, stack prefault, affinity, SCHED_FIFO.
+// It never throws for a refused measure and never aborts: each step is reported as applied / skipped (not
+// requested) / failed with errno and a human-readable reason (e.g. "EPERM: needs CAP_SYS_NICE or RLIMIT_RTPRIO
+// ≥ 80 (ulimit -r)"). With warn_to_stderr, every failure is printed as one "finhil rt: warning: …" line.
+// Setup-time only (allocates strings); call it before the cycle starts, from the thread that will run it.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace finhil::hil_io::rt {
+
+struct RealtimeOptions {
+  int fifo_priority = 0;                 ///< 1..99 → SCHED_FIFO at that priority; 0 → leave the scheduler
+  std::vector<int> cpus;                 ///< pin the calling thread to these CPUs; empty → leave affinity
+  bool lock_memory = false;              ///< mlockall(MCL_CURRENT | MCL_FUTURE)
+  std::size_t prefault_stack_bytes = 0;  ///< touch this much stack so the cycle never page-faults on it
+  /// With lock_memory: mallopt(M_TRIM_THRESHOLD=-1, M_MMAP_MAX=0) so freed heap is never returned and re-faulted.
+  bool tune_malloc = true;
+  bool warn_to_stderr = true;
+};
+
+enum class StepStatus : unsigned char { kApplied, kSkipped, kFailed };
+[[nodiscard]] const char* to_string(StepStatus s) noexcept;
+
+struct RealtimeStepReport {
+  std::string name;    ///< "sched_fifo", "affinity", "mlockall", "prefault_stack", "malloc_tuning"
+  StepStatus status = StepStatus::kSkipped;
+  int error = 0;       ///< errno of the failure, 0 otherwise
+  std::string detail;  ///< what was done, or why it failed and how to permit it
+};
+
+struct RealtimeReport {
+  std::vector<RealtimeStepReport> steps;
+  /// True when nothing requested failed.
+  [[nodiscard]] bool all_applied() const noexcept;
+  [[nodiscard]] const RealtimeStepReport* find(const std::string& name) const noexcept;
+  /// One line per step: "name: applied|skipped|FAILED — detail".
+  [[nodiscard]] std::string to_string() const;
+  /// JSON object {"name": {"status": "...", "errno": n, "detail": "..."}, ...}.
+  [[nodiscard]] std::string to_json() const;
+};
+
+[[nodiscard]] RealtimeReport configure_realtime(const RealtimeOptions& options) noexcept;
+
+/// Inspect the calling thread: scheduling policy name ("SCHED_FIFO", "SCHED_OTHER", …) and priority.
+struct ThreadSchedInfo {
+  std::string policy;
+  int priority = 0;
+  std::vector<int> cpus;  ///< current affinity
+};
+[[nodiscard]] ThreadSchedInfo current_thread_sched();
+
+}  // namespace finhil::hil_io::rt
