@@ -61,7 +61,6 @@ FinActuator::FinActuator(PlantParams params) : p_(std::move(params)) {
   I_eq_ = p_.I_eq();
   I_ms_ = p_.I_m + p_.I_s1 + (p_.I_s2 + p_.I_s3) * p_.K1 * p_.K1;
   I_fin_ = p_.I_s4 + p_.I_L;
-  q_area_ = 0.5 * p_.load.rho_f * p_.load.A_R;
   has_L_ = p_.L > 0.0;
   has_lag_ = p_.extras.amplifier_lag_tau > 0.0;
   has_backlash_ = p_.extras.backlash > 0.0;
@@ -95,41 +94,68 @@ double FinActuator::amplifier_target(double u_c, bool* saturated) const noexcept
 
 namespace {
 
+// Everything the right-hand side needs, by value (no aliasing with the state arrays), reciprocals
+// precomputed. Built once per step (ZOH: u_target and the disturbance are constant over the step).
 struct Model {
-  const PlantParams& p;
-  double gear, I_eq, I_ms, I_fin, q_area;
+  double R_c, inv_L, K_e, K_t, b_v, T_c, inv_ws, inv_tau, theta_max, k_stop, c_stop, half_b, k_g, c_g;
+  double inv_I_eq, inv_I_ms, inv_I_fin, gear;
+  LoadModel model;
+  std::array<double, 5> d;
+  double qU2, extra;
   bool has_L, has_lag, has_backlash, has_stops, has_coulomb;
   double u_target;
-  const Disturbance& dist;
+
+  Model(const PlantParams& p, double I_eq, double I_ms, double I_fin, bool hL, bool hlag, bool hbl, bool hst,
+        bool hc, double u_t, const Disturbance& dist) noexcept
+      : R_c(p.R_c), inv_L(hL ? 1.0 / p.L : 0.0), K_e(p.K_e), K_t(p.K_t), b_v(p.extras.viscous_friction),
+        T_c(p.extras.coulomb_friction), inv_ws(1.0 / p.extras.coulomb_velocity_scale),
+        inv_tau(hlag ? 1.0 / p.extras.amplifier_lag_tau : 0.0), theta_max(p.theta_L_max),
+        k_stop(p.extras.end_stop_stiffness), c_stop(p.extras.end_stop_damping), half_b(0.5 * p.extras.backlash),
+        k_g(p.extras.backlash_stiffness), c_g(p.extras.backlash_damping), inv_I_eq(1.0 / I_eq),
+        inv_I_ms(I_ms > 0.0 ? 1.0 / I_ms : 0.0), inv_I_fin(I_fin > 0.0 ? 1.0 / I_fin : 0.0), gear(p.gear()),
+        model(dist.model), d(dist.d), qU2(0.5 * p.load.rho_f * p.load.A_R * dist.U * dist.U),
+        extra(dist.extra_torque), has_L(hL), has_lag(hlag), has_backlash(hbl), has_stops(hst), has_coulomb(hc),
+        u_target(u_t) {}
 
   struct Aux {
     double u, i_a, theta_L, omega_L, T_L, T_stop;
     bool at_stop;
   };
 
-  // dy = f(y); also returns auxiliaries.
+  [[nodiscard]] double load(double th, double w) const noexcept {
+    double c_q = 0.0;
+    if (model == LoadModel::kEq14) {
+      c_q = th * (d[0] + d[1] * th * th);                                           // eq. (14)
+    } else {
+      c_q = d[0] * th + d[1] * th * th + d[2] * w + d[3] * w * w + d[4];            // eq. (15)
+    }
+    return c_q * qU2 + extra;                                                       // eq. (13) + step load
+  }
+
+  // dy = f(y); also returns auxiliaries. kEnergy: also the power quadratures (only when outputs are wanted).
+  template <bool kEnergy>
   void rhs(const Vec& y, Vec& dy, Aux& a) const noexcept {
     const double w = y[kWM];
     const double u = has_lag ? y[kUA] : u_target;
     double i = 0.0;
     if (has_L) {
       i = y[kIA];
-      dy[kIA] = (u - p.R_c * i - p.K_e * w) / p.L;                                // eq. (5)–(6)
+      dy[kIA] = (u - R_c * i - K_e * w) * inv_L;                                    // eq. (5)–(6)
     } else {
-      i = (u - p.K_e * w) / p.R_c;                                                // L = 0 → eq. (12)
+      i = (u - K_e * w) / R_c;                                                      // L = 0 → eq. (12)
       dy[kIA] = 0.0;
     }
-    dy[kUA] = has_lag ? (u_target - y[kUA]) / p.extras.amplifier_lag_tau : 0.0;
-    const double T_m = p.K_t * i;                                                  // eq. (7)
-    double T_f = p.extras.viscous_friction * w;
-    if (has_coulomb) T_f += p.extras.coulomb_friction * std::tanh(w / p.extras.coulomb_velocity_scale);
+    dy[kUA] = has_lag ? (u_target - y[kUA]) * inv_tau : 0.0;
+    const double T_m = K_t * i;                                                     // eq. (7)
+    double T_f = b_v * w;
+    if (has_coulomb) T_f += T_c * std::tanh(w * inv_ws);
 
     double thL = 0.0, wL = 0.0;
     if (has_backlash) {
       thL = y[kThL];
       wL = y[kWL];
     } else {
-      thL = gear * y[kThM];                                                        // θ_L = K1 K2 θ_m
+      thL = gear * y[kThM];                                                         // θ_L = K1 K2 θ_m
       wL = gear * w;
     }
     // End stops at the fin.
@@ -137,39 +163,57 @@ struct Model {
     bool at_stop = false;
     double stop_diss = 0.0;
     if (has_stops) {
-      const double pen = dead_zone(thL, p.theta_L_max);
+      const double pen = dead_zone(thL, theta_max);
       if (pen != 0.0) {
-        stop = contact(pen, wL, p.extras.end_stop_stiffness, p.extras.end_stop_damping);
+        stop = contact(pen, wL, k_stop, c_stop);
         at_stop = true;
         stop_diss = (stop.force - stop.spring) * wL;
       }
     }
-    const double T_L = load_torque(dist.model, dist.d, thL, wL, p.load.rho_f, p.load.A_R, dist.U) +
-                       dist.extra_torque;                                          // eq. (13)–(15)
+    const double T_L = load(thL, wL);                                               // eq. (13)–(15)
 
     dy[kThM] = w;
     double gear_diss = 0.0;
     if (has_backlash) {
       const double delta = gear * y[kThM] - thL;
       const double delta_dot = gear * w - wL;
-      const double pen = dead_zone(delta, 0.5 * p.extras.backlash);
-      const Contact g = contact(pen, delta_dot, p.extras.backlash_stiffness, p.extras.backlash_damping);
+      const double pen = dead_zone(delta, half_b);
+      const Contact g = contact(pen, delta_dot, k_g, c_g);
       gear_diss = (g.force - g.spring) * delta_dot;
-      dy[kWM] = (T_m - T_f - gear * g.force) / I_ms;
+      dy[kWM] = (T_m - T_f - gear * g.force) * inv_I_ms;
       dy[kThL] = wL;
-      dy[kWL] = (g.force - T_L - stop.force) / I_fin;
+      dy[kWL] = (g.force - T_L - stop.force) * inv_I_fin;
     } else {
-      dy[kWM] = (T_m - T_f - gear * (T_L + stop.force)) / I_eq;                    // eq. (10)–(12)
+      dy[kWM] = (T_m - T_f - gear * (T_L + stop.force)) * inv_I_eq;                 // eq. (10)–(12)
       dy[kThL] = 0.0;
       dy[kWL] = 0.0;
     }
-    dy[kEEl] = u * i;
-    dy[kECu] = p.R_c * i * i;
-    dy[kEFr] = T_f * w;
-    dy[kELoad] = T_L * wL;
-    dy[kEStop] = stop_diss;
-    dy[kEGear] = gear_diss;
+    if constexpr (kEnergy) {
+      dy[kEEl] = u * i;
+      dy[kECu] = R_c * i * i;
+      dy[kEFr] = T_f * w;
+      dy[kELoad] = T_L * wL;
+      dy[kEStop] = stop_diss;
+      dy[kEGear] = gear_diss;
+    }
     a = Aux{u, i, thL, wL, T_L, stop.force, at_stop};
+  }
+
+  // One classical RK4 step of length h on y (the first n components).
+  template <bool kEnergy>
+  void rk4(Vec& y, double h) const noexcept {
+    constexpr int n = kEnergy ? kN : kEEl;
+    Vec k1{}, k2{}, k3{}, k4{}, yt{};
+    Aux aux{};
+    rhs<kEnergy>(y, k1, aux);
+    for (int j = 0; j < n; ++j) yt[j] = y[j] + 0.5 * h * k1[j];
+    rhs<kEnergy>(yt, k2, aux);
+    for (int j = 0; j < n; ++j) yt[j] = y[j] + 0.5 * h * k2[j];
+    rhs<kEnergy>(yt, k3, aux);
+    for (int j = 0; j < n; ++j) yt[j] = y[j] + h * k3[j];
+    rhs<kEnergy>(yt, k4, aux);
+    const double h6 = h / 6.0;
+    for (int j = 0; j < n; ++j) y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
   }
 };
 
@@ -186,8 +230,8 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
                          PlantOutputs* out) const noexcept {
   bool sat = false;
   const double u_target = amplifier_target(u_c, &sat);  // ZOH: held over the whole step
-  const Model m{p_, gear_, I_eq_, I_ms_, I_fin_, q_area_, has_L_, has_lag_, has_backlash_, has_stops_,
-                has_coulomb_, u_target, dist};
+  const Model m(p_, I_eq_, I_ms_, I_fin_, has_L_, has_lag_, has_backlash_, has_stops_, has_coulomb_, u_target,
+                dist);
   Vec y{};
   y[kThM] = x.theta_m;
   y[kWM] = x.omega_m;
@@ -195,17 +239,11 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
   y[kUA] = x.u_amp;
   y[kThL] = x.theta_L;
   y[kWL] = x.omega_L;
-  Vec k1{}, k2{}, k3{}, k4{}, yt{};
-  Model::Aux aux{};
-  m.rhs(y, k1, aux);
-  for (int j = 0; j < kN; ++j) yt[j] = y[j] + 0.5 * h * k1[j];
-  m.rhs(yt, k2, aux);
-  for (int j = 0; j < kN; ++j) yt[j] = y[j] + 0.5 * h * k2[j];
-  m.rhs(yt, k3, aux);
-  for (int j = 0; j < kN; ++j) yt[j] = y[j] + h * k3[j];
-  m.rhs(yt, k4, aux);
-  const double h6 = h / 6.0;
-  for (int j = 0; j < kN; ++j) y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+  if (out) {
+    m.rk4<true>(y, h);
+  } else {
+    m.rk4<false>(y, h);
+  }
 
   x.theta_m = y[kThM];
   x.omega_m = y[kWM];
@@ -225,7 +263,8 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
     Vec ye = y;
     ye[kIA] = x.i_a;
     ye[kUA] = x.u_amp;
-    m.rhs(ye, dy, aux);
+    Model::Aux aux{};
+    m.rhs<false>(ye, dy, aux);
     out->T_L = aux.T_L;
     out->u = aux.u;
     out->u_c_applied = std::clamp(u_c, -p_.u_c_max, p_.u_c_max);
@@ -308,8 +347,8 @@ double FinActuator::stored_energy(const PlantState& x) const noexcept {
 PlantOutputs FinActuator::evaluate(const PlantState& x, double u_c, const Disturbance& dist) const noexcept {
   bool sat = false;
   const double u_target = amplifier_target(u_c, &sat);
-  const Model m{p_, gear_, I_eq_, I_ms_, I_fin_, q_area_, has_L_, has_lag_, has_backlash_, has_stops_,
-                has_coulomb_, u_target, dist};
+  const Model m(p_, I_eq_, I_ms_, I_fin_, has_L_, has_lag_, has_backlash_, has_stops_, has_coulomb_, u_target,
+                dist);
   Vec y{};
   y[kThM] = x.theta_m;
   y[kWM] = x.omega_m;
@@ -319,7 +358,7 @@ PlantOutputs FinActuator::evaluate(const PlantState& x, double u_c, const Distur
   y[kWL] = x.omega_L;
   Vec dy{};
   Model::Aux aux{};
-  m.rhs(y, dy, aux);
+  m.rhs<false>(y, dy, aux);
   PlantOutputs o;
   o.T_L = aux.T_L;
   o.u = aux.u;

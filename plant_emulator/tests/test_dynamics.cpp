@@ -86,31 +86,48 @@ TEST(PlantDynamics, InductanceConvergesToEq12AsLGoesToZero) {
 }
 
 TEST(PlantDynamics, Rk4IsFourthOrderAndDefaultDtIsAccurate) {
-  // Reference: dt = 1 µs. Nonlinear run: L > 0, eq. (14) load, a command step 1 V then −2 V.
+  // Reference: dt = 1 µs. Nonlinear run: L > 0, eq. (14) load, command +4 V then −2 V at 10 ms; compared on a
+  // common 80 µs grid over the whole run, transients included (the current rises with τ_e = L/R_c = 274 µs).
+  struct Traj {
+    std::vector<double> w, i;
+  };
   auto run = [](double dt) {
     fp::PlantParams p;
     p.dt = dt;
     const fp::FinActuator plant(p);
     fp::PlantState x = plant.initial_state();
     const auto d = plant.nominal_disturbance();
-    plant.advance(x, 0.01, 4.0, d);
-    plant.advance(x, 0.01, -2.0, d);
-    return x;
+    Traj tr;
+    for (int k = 0; k < 250; ++k) {
+      plant.advance(x, 80e-6, k < 125 ? 4.0 : -2.0, d);
+      tr.w.push_back(x.omega_m);
+      tr.i.push_back(x.i_a);
+    }
+    return tr;
   };
-  const fp::PlantState ref = run(1e-6);
+  const Traj ref = run(1e-6);
+  double w_scale = 0.0, i_scale = 0.0;
+  for (std::size_t k = 0; k < ref.w.size(); ++k) {
+    w_scale = std::max(w_scale, std::fabs(ref.w[k]));
+    i_scale = std::max(i_scale, std::fabs(ref.i[k]));
+  }
   std::vector<double> errs;
-  std::printf("   dt [µs]   |Δω_m| [rad/s]   |Δi_a| [A]     (vs dt = 1 µs, after 20 ms)\n");
+  std::printf("   dt [µs]  dt/τ_e   max|Δω_m|/max|ω_m|   max|Δi_a|/max|i_a|   (vs dt = 1 µs, 20 ms run)\n");
   for (double dt : {80e-6, 40e-6, 20e-6, 10e-6}) {
-    const fp::PlantState x = run(dt);
-    const double ew = std::fabs(x.omega_m - ref.omega_m);
-    std::printf("   %6.1f    %.3e        %.3e\n", dt * 1e6, ew, std::fabs(x.i_a - ref.i_a));
-    errs.push_back(ew);
+    const Traj tr = run(dt);
+    double ew = 0.0, ei = 0.0;
+    for (std::size_t k = 0; k < ref.w.size(); ++k) {
+      ew = std::max(ew, std::fabs(tr.w[k] - ref.w[k]) / w_scale);
+      ei = std::max(ei, std::fabs(tr.i[k] - ref.i[k]) / i_scale);
+    }
+    std::printf("   %6.1f   %5.3f      %.3e            %.3e\n", dt * 1e6, dt / (0.082e-3 / 0.299), ew, ei);
+    errs.push_back(ei);
   }
   for (std::size_t i = 1; i < errs.size(); ++i) {
     const double ratio = errs[i - 1] / errs[i];
     EXPECT_GT(ratio, 10.0) << "halving dt should gain ~16x (RK4); got " << ratio;
   }
-  EXPECT_LT(errs[2], 1e-6 * std::fabs(ref.omega_m));  // dt = 20 µs: better than 1 ppm
+  EXPECT_LT(errs[2], 1e-5);  // dt = 20 µs: current within 10 ppm of full scale
 }
 
 TEST(PlantDynamics, AdvanceDoesWholeStepsAndShortensOnlyTheRemainder) {

@@ -86,7 +86,6 @@ class FinActuator {
   double I_eq_ = 0.0;       // eq. (11)
   double I_ms_ = 0.0;       // motor-side inertia I_m + I_s1 + (I_s2 + I_s3) K1² (backlash model)
   double I_fin_ = 0.0;      // fin-side inertia I_s4 + I_L (backlash model)
-  double q_area_ = 0.0;     // ½ ρ_f A_R
   bool has_L_ = false, has_lag_ = false, has_backlash_ = false, has_stops_ = false, has_coulomb_ = false;
 };
 

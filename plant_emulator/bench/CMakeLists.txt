@@ -1,0 +1,3 @@
+finhil_benchmark(NAME finhil_plant_bench
+  SOURCES plant_bench.cpp
+  LIBS finhil::plant)
