@@ -8,6 +8,9 @@
 //   {"op":"decode","msg":"POT","hex":"…"}  → {"status":…,"values":{name: physical},"raw":{name: raw}}
 //        values come from the typed decode() (only when status is ok), raw from the generic read_raw()
 //   {"op":"e2e_crc","data_id":61825,"hex":"…"}               → {"crc": n}
+//   {"op":"pack_raw","dlc":8,"signals":[{"start_bit":7,"length":12,"byte_order":"big","signed":true,"raw":-5}]}
+//        → {"hex":"…"}  generic write_raw() with ad-hoc specs (Motorola cross-check against canmatrix)
+//   {"op":"unpack_raw","hex":"…","signals":[…]}              → {"raw":[…]}
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -189,6 +192,31 @@ json handle(const json& req) {
     CanFrame f;
     if (!from_hex(req.at("hex").get<std::string>(), f)) return {{"error", "bad hex"}};
     return {{"crc", e2e_p01_crc(req.at("data_id").get<std::uint16_t>(), {f.data.data(), f.dlc})}};
+  }
+  if (op == "pack_raw" || op == "unpack_raw") {
+    CanFrame f;
+    if (op == "pack_raw") {
+      f.dlc = req.at("dlc").get<std::uint8_t>();
+    } else if (!from_hex(req.at("hex").get<std::string>(), f)) {
+      return {{"error", "bad hex"}};
+    }
+    json raws = json::array();
+    for (const auto& js : req.at("signals")) {
+      const SignalSpec s{"adhoc", js.at("start_bit").get<std::uint16_t>(), js.at("length").get<std::uint8_t>(),
+                         js.at("byte_order").get<std::string>() == "big" ? ByteOrder::kBigEndian
+                                                                         : ByteOrder::kLittleEndian,
+                         js.at("signed").get<bool>(), 1.0, 0.0, 0.0, 0.0, ""};
+      const std::span<std::uint8_t> pl(f.data.data(), f.dlc);
+      if (op == "pack_raw") {
+        if (write_raw(pl, s, js.at("raw").get<std::int64_t>()) != DecodeStatus::kOk) return {{"error", "out of frame"}};
+      } else {
+        std::int64_t r = 0;
+        if (read_raw(pl, s, r) != DecodeStatus::kOk) return {{"error", "out of frame"}};
+        raws.push_back(r);
+      }
+    }
+    if (op == "pack_raw") return {{"hex", to_hex(f)}};
+    return {{"raw", raws}};
   }
   const MessageSpec* m = by_name(req.at("msg").get<std::string>());
   if (m == nullptr) return {{"error", "unknown message"}};
