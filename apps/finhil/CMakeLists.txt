@@ -20,4 +20,9 @@ function(finhil_subcommand file)
 endfunction()
 
 # One line per subcommand file (owners add theirs):
+finhil_subcommand(cmd_report.cpp finhil::reports)
 finhil_subcommand(cmd_plant.cpp finhil::plant)
+finhil_subcommand(cmd_scenario.cpp finhil::bench)
+finhil_subcommand(cmd_design.cpp finhil::controller)
+finhil_subcommand(cmd_loop.cpp finhil::controller)
+finhil_subcommand(cmd_can.cpp finhil::hil_io)

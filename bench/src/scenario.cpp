@@ -1465,6 +1465,18 @@ void Loader::expand(Template& t, Suite& suite) {
         if (where.value.IsDefined()) check_reference_limit(r, pi, where);
         r.outside_box = box_violations(r.plan, pp);
       }
+      // A schedule that differs from the card's constant nominal load needs a commanded load (a load rig
+      // on a real actuator; the emulator always has one).
+      const auto card_model = pp.load.model == plant::LoadModel::kEq14 ? LoadModelKind::kEq14
+                                                                                 : LoadModelKind::kEq15;
+      bool commanded = r.plan.load.size() > 1 || r.plan.flow.size() > 1;
+      for (const auto& seg : r.plan.load)
+        commanded = commanded || seg.model != card_model || seg.d != pp.load.d || seg.extra_torque_nm != 0.0;
+      for (const auto& fl : r.plan.flow) commanded = commanded || fl.u_mps != pp.load.U;
+      if (commanded && std::find(r.requires_caps.begin(), r.requires_caps.end(), "load_rig") == r.requires_caps.end()) {
+        r.requires_caps.push_back("load_rig");
+        std::sort(r.requires_caps.begin(), r.requires_caps.end());
+      }
     }
     r.plan.run_id.clear();
     nlohmann::json j = to_json(r);

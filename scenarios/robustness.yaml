@@ -1,0 +1,112 @@
+# Robustness suite: corners of the uncertainty box, flow-speed steps, a sudden load change, tachometer loss,
+# 5 % CAN frame loss, sensor noise, a small Monte Carlo sample of the box, a run outside the certified
+# uncertainty set, and a detuned controller the criteria must catch. ~23 simulated seconds in total.
+# Commands are on the FIN angle here (the command a vehicle sends), so the load torque matters.
+suite: robustness
+description: Uncertainty-box corners, flow steps, load step, sensor and CAN faults, Monte Carlo, outside the box
+
+defaults:
+  plant: {card: ../config/plant/reference_fin.yaml}
+  duration_s: 1.5
+  settle_time_s: 0.5
+  time_mode: lockstep
+  control_period_s: 0.001
+  controller: {name: robust_full_state}
+  reference: {kind: sine, axis: fin, amplitude_deg: 5, frequency_hz: 1}
+  criteria:
+    rms_fin_error_deg_max: 0.5
+    peak_fin_error_deg_max: 1.5
+    saturation_fraction_max: 0.3
+    deadline_misses_max: 0
+    e2e_errors_max: 0
+
+scenarios:
+  - name: box_corners           # 8 runs: every corner of (d1, d2, U)
+    description: Worst-case corners of the uncertainty box the controller was designed for
+    duration_s: 1.0
+    criteria: {entered_certificate: true}
+    sweep:
+      grid:
+        d1: [box_min, box_max]
+        d2: [box_min, box_max]
+        U: [box_min, box_max]
+
+  - name: flow_steps            # U: 10 -> 20 m/s in 50 ms at 0.4 s, back to 12 m/s at 1.0 s; piecewise command
+    description: Flow-speed steps within the box during a fin manoeuvre (robust output control)
+    controller: {name: robust_output, params: {gamma: 100, C1: 0.2, C2: 10}}
+    reference: {kind: piecewise, axis: fin, file: data/maneuver.csv}
+    disturbance:
+      flow:
+        - {t_start_s: 0.0, u_mps: 10}
+        - {t_start_s: 0.4, u_mps: 20, ramp_s: 0.05}
+        - {t_start_s: 1.0, u_mps: 12, ramp_s: 0.05}
+
+  - name: load_step             # a sudden extra 5 N*m at the fin (bounded by rho_extra only if designed so)
+    description: Sudden load change (extra fin torque) at 0.75 s with the full-state robust controller
+    reference: {kind: trapezoid, axis: fin, amplitude_deg: 6, t_start_s: 0.1, ramp_s: 0.2, hold_s: 1.0}
+    disturbance:
+      load:
+        - {t_start_s: 0.75, extra_torque_nm: 5.0}
+    criteria: {peak_fin_error_deg_max: 2.0}
+
+  - name: tach_loss_full_state  # the full-state law needs the speed: losing the tachometer must be caught
+    description: Tachometer lost at 0.75 s under robust full-state feedback (no fallback) - expected to fail
+    sensor_faults:
+      - {kind: tach_loss, t_start_s: 0.75}
+    criteria: {entered_certificate: true, margin_min: 0.0}
+    expect: fail
+
+  - name: tach_loss_observer    # the observer-based law never reads the tachometer: unaffected
+    description: Tachometer lost at 0.75 s under observer-based robust control - expected to pass
+    controller: {name: robust_observer, params: {observer_placement: butterworth, observer_radius: 200}}
+    sensor_faults:
+      - {kind: tach_loss, t_start_s: 0.75}
+    expect: pass
+
+  - name: can_loss_5pct         # 5 % of all frames dropped; real time (a lockstep tick waits for its frames)
+    description: 5 % CAN frame loss on every id, real time, observer-based robust control
+    controller: {name: robust_observer, params: {observer_placement: butterworth, observer_radius: 200}}
+    time_mode: realtime
+    duration_s: 1.0
+    start_delay_s: 0.2
+    can_faults:
+      - {kind: drop, id: any, probability: 0.05}
+    criteria:                   # dropped frames are E2E-counter gaps and may cost deadlines in real time
+      rms_fin_error_deg_max: 0.8
+      peak_fin_error_deg_max: 2.5
+      e2e_errors_max: 1000
+      deadline_misses_max: 1000
+
+  - name: sensor_noise          # potentiometer noise (0.03 deg), tachometer noise and a 0.2 deg noise burst
+    description: Sensor noise on both channels plus a potentiometer noise burst
+    plant: {overrides: {pot.noise_sigma: 0.0005, tach.noise_sigma: 0.02}}
+    sensor_faults:
+      - {kind: pot_noise_burst, t_start_s: 0.6, t_end_s: 0.8, sigma_deg: 0.2}
+    criteria: {rms_fin_error_deg_max: 0.6, peak_fin_error_deg_max: 2.0}
+
+  - name: monte_carlo_box       # 4 seeded samples of the box, with random pot noise
+    description: Monte Carlo sample of the uncertainty box (d1, d2, U) and potentiometer noise
+    duration_s: 1.0
+    sweep:
+      monte_carlo:
+        samples: 4
+        seed: 2026
+        vary:
+          d1: box
+          d2: box
+          U: box
+          pot_noise: {uniform: [0.0, 0.0003]}
+
+  - name: outside_box           # d1 three times nominal and U = 25 m/s: outside what rho was designed for
+    description: Load beyond the certified uncertainty set - the verdict must be "outside certificate"
+    disturbance:
+      load: [{d1: 0.2268}]
+      flow: [{u_mps: 25}]
+    criteria: {entered_certificate: true}
+    expect: outside_certificate
+
+  - name: pid_detuned_caught    # a suite must also catch a bad controller: a PID tuned to 2 rad/s
+    description: Deliberately detuned PID (bandwidth 2 rad/s) against the robust criteria - expected to fail
+    controller: {name: pid, params: {bandwidth: 2}}
+    duration_s: 1.0
+    expect: fail
