@@ -1,5 +1,7 @@
 # idl tests: unit tests (gtest), two-process pub/sub, late joiner, liveliness, loopback confinement, Cyclone interop.
-finhil_executable(NAME finhil_dds_tool SOURCES dds_tool.cpp LIBS finhil::dds)
+add_executable(finhil_dds_tool dds_tool.cpp)   # test helper: not installed
+target_link_libraries(finhil_dds_tool PRIVATE finhil::dds)
+finhil_warnings(finhil_dds_tool)
 set_target_properties(finhil_dds_tool PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 
 finhil_gtest(NAME test_dds SOURCES test_dds.cpp LIBS finhil::dds LABELS "dds;unit" TIMEOUT 60)

@@ -1,7 +1,10 @@
 /* finhil_cyclone_sub — a Cyclone DDS (another vendor) C subscriber for finhil's Plan and TelemetryBatch.
  * The types come from the very same finhil.idl compiled with Cyclone's `idlc -l c`. It checks every field
  * against the values the Fast DDS side writes (idl/tests/samples.hpp).
- *   finhil_cyclone_sub RUN_ID N_BATCHES TIMEOUT_MS     exit 0: plan + N batches received and correct; 1: not
+ *   finhil_cyclone_sub RUN_ID N_BATCHES TIMEOUT_MS [READY_FILE]
+ *     exit 0: plan + N batches received and correct; 1: not. READY_FILE is created once the telemetry reader
+ *     has matched a writer (the Fast DDS publisher waits for it: data written to a volatile topic before the
+ *     reader side completed matching is legitimately not delivered).
  * Domain: env FINHIL_DDS_DOMAIN (default 42); partition: env FINHIL_DDS_PARTITION (default "finhil");
  * network: CYCLONEDDS_URI (the CTest script restricts Cyclone to lo). */
 #include <math.h>
@@ -108,13 +111,14 @@ static int check_batch(const finhil_msg_TelemetryBatch *b, const char *run_id) {
 }
 
 int main(int argc, char **argv) {
-  if (argc != 4) {
-    fprintf(stderr, "usage: finhil_cyclone_sub RUN_ID N_BATCHES TIMEOUT_MS\n");
+  if (argc != 4 && argc != 5) {
+    fprintf(stderr, "usage: finhil_cyclone_sub RUN_ID N_BATCHES TIMEOUT_MS [READY_FILE]\n");
     return 2;
   }
   const char *run_id = argv[1];
   const unsigned n_batches = (unsigned)strtoul(argv[2], NULL, 10);
   const long timeout_ms = strtol(argv[3], NULL, 10);
+  const char *ready_file = argc == 5 ? argv[4] : NULL;
   const char *dom = getenv("FINHIL_DDS_DOMAIN");
   const char *part = getenv("FINHIL_DDS_PARTITION");
   const dds_domainid_t domain = (dom && *dom) ? (dds_domainid_t)strtoul(dom, NULL, 10) : 42u;
@@ -166,6 +170,14 @@ int main(int argc, char **argv) {
         }
       }
       dds_return_loan(rtel, samples, 1);
+    }
+    if (ready_file != NULL) {
+      dds_subscription_matched_status_t ms;
+      if (dds_get_subscription_matched_status(rtel, &ms) == DDS_RETCODE_OK && ms.current_count > 0) {
+        FILE *f = fopen(ready_file, "w");
+        if (f != NULL) fclose(f);
+        ready_file = NULL;
+      }
     }
     dds_sleepfor(DDS_MSECS(5));
   }

@@ -38,8 +38,11 @@ fi
 
 case "$mode" in
   pubsub)
-    "$tool" sub --run-id "$run" --batches 3 --timeout-ms 15000 >"$tmp/sub.out" 2>&1 & sub=$!; pids+=("$sub")
-    "$tool" pub --run-id "$run" --batches 3 --readers 1 --timeout-ms 15000 >"$tmp/pub.out" 2>&1 || fail "publisher exited $?"
+    # Telemetry is volatile: the publisher writes once the subscriber says its reader matched (a writer's
+    # match does not imply the reader side has matched yet).
+    "$tool" sub --run-id "$run" --batches 3 --timeout-ms 15000 --ready-file "$tmp/sub.ready" >"$tmp/sub.out" 2>&1 & sub=$!; pids+=("$sub")
+    "$tool" pub --run-id "$run" --batches 3 --readers 1 --timeout-ms 15000 --wait-file "$tmp/sub.ready" \
+      >"$tmp/pub.out" 2>&1 || fail "publisher exited $?"
     wait "$sub" || fail "subscriber exited $?"
     cat "$tmp/sub.out"
     ;;
@@ -69,8 +72,9 @@ case "$mode" in
     # Cyclone on lo only. lo lacks the MULTICAST flag, so Cyclone would disable multicast and could miss Fast
     # DDS's SPDP announcements: force it on (multicast="true"), TTL 1. Domain id: "any" = the one dds_create_participant gets.
     export CYCLONEDDS_URI='<CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces><AllowMulticast>true</AllowMulticast><MulticastTimeToLive>1</MulticastTimeToLive></General></Domain></CycloneDDS>'
-    "$cyc" "$run" 3 15000 >"$tmp/cyc.out" 2>&1 & sub=$!; pids+=("$sub")
-    "$tool" pub --run-id "$run" --batches 3 --readers 1 --timeout-ms 15000 >"$tmp/pub.out" 2>&1 || fail "Fast DDS publisher exited $?"
+    "$cyc" "$run" 3 15000 "$tmp/cyclone.ready" >"$tmp/cyc.out" 2>&1 & sub=$!; pids+=("$sub")
+    "$tool" pub --run-id "$run" --batches 3 --readers 1 --timeout-ms 15000 --wait-file "$tmp/cyclone.ready" \
+      >"$tmp/pub.out" 2>&1 || fail "Fast DDS publisher exited $?"
     wait "$sub" || fail "Cyclone subscriber exited $?"
     cat "$tmp/cyc.out"
     ;;

@@ -1,8 +1,11 @@
 // finhil_dds_tool — two-process DDS test helper (run by dds_process_test.sh).
-//   pub   [--run-id ID] [--batches N] [--readers N] [--linger-ms MS]
+//   pub   [--run-id ID] [--batches N] [--readers N] [--linger-ms MS] [--wait-file PATH]
+//         (--wait-file: also wait until PATH exists before writing the batches — the remote reader's
+//         "I have matched" signal)
 //         writes the test Plan at once (transient-local), then waits for N telemetry readers and writes N
 //         TelemetryBatch samples, waits for acknowledgments, lingers, exits 0.
-//   sub   [--run-id ID] [--batches N] [--timeout-ms MS]
+//   sub   [--run-id ID] [--batches N] [--timeout-ms MS] [--ready-file PATH]
+//         (--ready-file: created once the telemetry reader has matched a writer, for pub --wait-file)
 //         waits for the Plan and N batches and checks every value against samples.hpp; exit 0 ok, 1 wrong/missing.
 //   status-pub [--period-ms MS]     publishes NodeStatus forever (the test kill -9s it).
 //   watch-liveliness [--timeout-ms MS]
@@ -16,6 +19,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <exception>
+#include <filesystem>
 #include <mutex>
 #include <set>
 #include <string>
@@ -37,6 +41,8 @@ struct Args {
   long linger_ms = 0;
   long timeout_ms = 15000;
   long period_ms = 100;
+  std::string wait_file;
+  std::string ready_file;
 };
 
 long to_long(const char* s) { return std::strtol(s, nullptr, 10); }
@@ -55,6 +61,8 @@ Args parse(int argc, char** argv) {
     else if (k == "--linger-ms") a.linger_ms = to_long(v);
     else if (k == "--timeout-ms") a.timeout_ms = to_long(v);
     else if (k == "--period-ms") a.period_ms = to_long(v);
+    else if (k == "--wait-file") a.wait_file = v;
+    else if (k == "--ready-file") a.ready_file = v;
     else throw std::runtime_error("unknown option " + k);
   }
   return a;
@@ -80,6 +88,16 @@ int run_pub(const Args& a) {
     if (!tel_writer.wait_for_matched(a.readers, std::chrono::milliseconds(a.timeout_ms))) {
       std::fprintf(stderr, "pub: no telemetry reader matched within %ld ms\n", a.timeout_ms);
       return 1;
+    }
+    if (!a.wait_file.empty()) {
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(a.timeout_ms);
+      while (!std::filesystem::exists(a.wait_file)) {
+        if (std::chrono::steady_clock::now() > deadline) {
+          std::fprintf(stderr, "pub: %s did not appear within %ld ms\n", a.wait_file.c_str(), a.timeout_ms);
+          return 1;
+        }
+        std::this_thread::sleep_for(5ms);
+      }
     }
     for (std::uint32_t b = 0; b < a.batches; ++b) {
       if (!tel_writer.write(fd::test::make_telemetry(a.run_id, b))) {
@@ -123,6 +141,14 @@ int run_sub(const Args& a) {
   };
   fd::PlanReader plan_reader(participant, std::move(ph));
   fd::TelemetryReader tel_reader(participant, std::move(th));
+  if (!a.ready_file.empty()) {
+    if (!tel_reader.wait_for_matched(1, std::chrono::milliseconds(a.timeout_ms))) {
+      std::fprintf(stderr, "sub: FAIL no telemetry writer matched\n");
+      return 1;
+    }
+    std::FILE* f = std::fopen(a.ready_file.c_str(), "w");
+    if (f != nullptr) std::fclose(f);
+  }
   std::unique_lock<std::mutex> lock(m);
   const bool done = cv.wait_for(lock, std::chrono::milliseconds(a.timeout_ms), [&] {
     return !error.empty() || (plan_ok && batches_ok.size() >= a.batches);

@@ -6,6 +6,9 @@
 // real-time context: never call them from, or block in them on, a control cycle. Hooks must not destroy
 // their own Writer/Reader. write() takes DDS locks and may allocate: call it from a non-real-time thread
 // (nodes hand samples to such a thread through a lock-free queue).
+// A Reader constructed with on_data delivers samples already available (transient-local history) once from
+// inside its constructor, on the constructing thread; later samples arrive on the DDS thread.
+// Declare Writers/Readers AFTER their Participant (they must be destroyed first).
 
 #include <chrono>
 #include <cstdint>
