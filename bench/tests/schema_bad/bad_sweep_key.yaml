@@ -1,0 +1,3 @@
+scenarios:
+  - name: a
+    sweep: {grid: {d9: [1]}}

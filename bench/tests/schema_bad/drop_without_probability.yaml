@@ -1,0 +1,3 @@
+scenarios:
+  - name: a
+    can_faults: [{kind: drop}]

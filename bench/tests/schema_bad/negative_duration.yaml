@@ -1,0 +1,3 @@
+scenarios:
+  - name: a
+    duration_s: -1

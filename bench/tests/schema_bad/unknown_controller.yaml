@@ -1,0 +1,3 @@
+scenarios:
+  - name: a
+    controller: {name: lqr}

@@ -1,0 +1,3 @@
+scenarios:
+  - name: a
+    duraton_s: 2
