@@ -17,6 +17,7 @@ endfunction()
 finhil_dds_process_test(dds_pubsub_two_process 150 ${_dds_script} pubsub $<TARGET_FILE:finhil_dds_tool>)
 finhil_dds_process_test(dds_late_joiner 151 ${_dds_script} late-joiner $<TARGET_FILE:finhil_dds_tool>)
 finhil_dds_process_test(dds_liveliness_kill9 152 ${_dds_script} liveliness $<TARGET_FILE:finhil_dds_tool>)
+finhil_dds_process_test(dds_liveliness_stall 156 ${_dds_script} stall $<TARGET_FILE:finhil_dds_tool>)
 # Loopback confinement of the DEFAULT profile: the pub/sub run inside a namespace with a veth "LAN"; any
 # packet on it fails the test (exit 3).
 finhil_dds_process_test(dds_loopback_confined 153

@@ -3,6 +3,7 @@
 #   dds_process_test.sh pubsub        TOOL           subscriber first, publisher second: Plan + 3 TelemetryBatch
 #   dds_process_test.sh late-joiner   TOOL           publisher writes the plan, subscriber starts 1.5 s later
 #   dds_process_test.sh liveliness    TOOL           kill -9 a status publisher; the reader must report it lost
+#   dds_process_test.sh stall         TOOL           SIGSTOP a status publisher: reported lost; SIGCONT: alive again
 #   dds_process_test.sh cyclone       TOOL CYC_SUB   Cyclone DDS C subscriber receives the Fast DDS samples
 #   dds_process_test.sh pubsub-udp    TOOL           as pubsub, with localhost.xml minus its SHM transport, so
 #                                                    that user data too goes over UDPv4 (127.0.0.1 whitelist)
@@ -66,6 +67,20 @@ case "$mode" in
     [ -n "$t_lost" ] || fail "watcher printed no NOT_ALIVE time"
     echo "liveliness: writer killed (-9), reported NOT_ALIVE after $(( (t_lost - t_kill) / 1000000 )) ms (lease 500 ms)"
     command -v fastdds >/dev/null && fastdds shm clean >/dev/null 2>&1
+    ;;
+  stall)
+    "$tool" status-pub --period-ms 100 >"$tmp/pub.out" 2>&1 & pub=$!; pids+=("$pub")
+    "$tool" watch-liveliness --recover 1 --timeout-ms 15000 >"$tmp/watch.out" 2>&1 & watch=$!; pids+=("$watch")
+    wait_for_line "$tmp/watch.out" "^ALIVE" 10 || fail "the status writer was never reported alive"
+    sleep 0.3
+    t_stop=$(date +%s%N)
+    kill -STOP "$pub"
+    wait_for_line "$tmp/watch.out" "^NOT_ALIVE" 10 || { kill -CONT "$pub"; fail "no liveliness loss reported within 10 s of SIGSTOP"; }
+    t_cont=$(date +%s%N)
+    kill -CONT "$pub"
+    wait "$watch" || fail "the writer was not reported alive again after SIGCONT"
+    t_lost=$(awk '/^NOT_ALIVE/ {print $2}' "$tmp/watch.out"); t_back=$(awk '/^ALIVE_AGAIN/ {print $2}' "$tmp/watch.out")
+    echo "stall: SIGSTOP -> NOT_ALIVE after $(( (t_lost - t_stop) / 1000000 )) ms; SIGCONT -> alive again after $(( (t_back - t_cont) / 1000000 )) ms"
     ;;
   cyclone)
     cyc="$3"

@@ -8,9 +8,10 @@
 //         (--ready-file: created once the telemetry reader has matched a writer, for pub --wait-file)
 //         waits for the Plan and N batches and checks every value against samples.hpp; exit 0 ok, 1 wrong/missing.
 //   status-pub [--period-ms MS]     publishes NodeStatus forever (the test kill -9s it).
-//   watch-liveliness [--timeout-ms MS]
+//   watch-liveliness [--timeout-ms MS] [--recover 1]
 //         prints ALIVE once a status writer is alive, then NOT_ALIVE <CLOCK_REALTIME ns> when its liveliness
-//         is lost; exit 0 then, 1 on timeout.
+//         is lost; exit 0 then, 1 on timeout. --recover 1: then also wait for it to become alive again
+//         (SIGSTOP/SIGCONT) and print ALIVE_AGAIN <ns>.
 // Domain, profile and partition: FINHIL_DDS_DOMAIN / FINHIL_DDS_PROFILE / FINHIL_DDS_PARTITION.
 #include <atomic>
 #include <chrono>
@@ -43,6 +44,7 @@ struct Args {
   long period_ms = 100;
   std::string wait_file;
   std::string ready_file;
+  bool recover = false;
 };
 
 long to_long(const char* s) { return std::strtol(s, nullptr, 10); }
@@ -63,6 +65,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--period-ms") a.period_ms = to_long(v);
     else if (k == "--wait-file") a.wait_file = v;
     else if (k == "--ready-file") a.ready_file = v;
+    else if (k == "--recover") a.recover = to_long(v) != 0;
     else throw std::runtime_error("unknown option " + k);
   }
   return a;
@@ -188,6 +191,7 @@ int run_status_pub(const Args& a) {
 int run_watch(const Args& a) {
   std::atomic<bool> seen_alive{false};
   std::atomic<std::int64_t> lost_ns{0};
+  std::atomic<std::int64_t> back_ns{0};
   fd::Participant participant("dds_tool_watch");
   fd::ReaderHooks<finhil::msg::NodeStatus> h;
   h.on_liveliness_changed = [&](const fd::LivelinessStatus& s) {
@@ -195,18 +199,31 @@ int run_watch(const Args& a) {
       std::printf("ALIVE\n");
       std::fflush(stdout);
     }
-    if (seen_alive && s.not_alive_count_change > 0 && lost_ns == 0) lost_ns = realtime_ns();
+    if (seen_alive && s.not_alive_count_change > 0 && lost_ns == 0) {
+      lost_ns = realtime_ns();
+      std::printf("NOT_ALIVE %lld\n", static_cast<long long>(lost_ns.load()));
+      std::fflush(stdout);
+    }
+    if (lost_ns != 0 && s.alive_count_change > 0 && back_ns == 0) back_ns = realtime_ns();
   };
   h.on_data = [](const finhil::msg::NodeStatus&, const fd::SampleMeta&) {};
   fd::StatusReader reader(participant, std::move(h));
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(a.timeout_ms);
-  while (lost_ns == 0 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
+  while ((lost_ns == 0 || (a.recover && back_ns == 0)) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(5ms);
+  }
   if (lost_ns == 0) {
     std::fprintf(stderr, "watch: FAIL no liveliness loss reported within %ld ms (alive seen: %d)\n",
                  a.timeout_ms, seen_alive ? 1 : 0);
     return 1;
   }
-  std::printf("NOT_ALIVE %lld\n", static_cast<long long>(lost_ns.load()));
+  if (a.recover) {
+    if (back_ns == 0) {
+      std::fprintf(stderr, "watch: FAIL the writer never became alive again\n");
+      return 1;
+    }
+    std::printf("ALIVE_AGAIN %lld\n", static_cast<long long>(back_ns.load()));
+  }
   return 0;
 }
 }  // namespace
