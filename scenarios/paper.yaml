@@ -3,7 +3,7 @@
 # Every scenario must meet its `expect`; the PID's criteria are loose, the robust controllers' tighter.
 # What was adapted to our plant and why: docs/scenarios.md, "The paper suite".
 suite: paper
-description: Paper Figs. 2-4 (PID, robust output gamma=100 C1=0.2 C2=10, observer G=200) plus robust full state
+description: Paper Figs. 2-4 (PID, robust output gamma=100 C1=0.2 C2=10, observer G=200 as pole radius) plus robust full state
 
 defaults:
   plant: {card: ../config/plant/reference_fin.yaml}
@@ -21,17 +21,19 @@ scenarios:
     description: PID baseline (tuned by the controller's rule to the robust controllers' bandwidth)
     controller: {name: pid}
     criteria:
-      rms_fin_error_deg_max: 0.03     # loose: 3 deg RMS at the motor (the command's own RMS is 3.5 deg)
-      peak_fin_error_deg_max: 0.06
+      rms_fin_error_deg_max: 0.02     # loose: 2 deg RMS at the motor (the command's own RMS is 3.5 deg)
+      peak_fin_error_deg_max: 0.05
       saturation_fraction_max: 0.5
     expect: pass
 
-  - name: paper_robust_output   # Fig. 3: gamma = 100 satisfying (32), C1 = 0.2, C2 = 10 as the paper picks
-    description: Robust output control (no tachometer), the paper's gamma, C1, C2
+  - name: paper_robust_output   # Fig. 3: gamma = 100 "satisfying (32)", C1 = 0.2, C2 = 10, as the paper picks.
+    # On our plant the design tool computes the bound of (44) itself; if it rejects gamma = 100 the run is
+    # REJECTED (an error, never a pass) - see docs/scenarios.md, "The paper suite", for the numbers.
+    description: Robust output control (no tachometer) with the paper's gamma = 100, C1 = 0.2, C2 = 10
     controller: {name: robust_output, params: {gamma: 100, C1: 0.2, C2: 10}}
     criteria:
-      rms_fin_error_deg_max: 0.01
-      peak_fin_error_deg_max: 0.03
+      rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
+      peak_fin_error_deg_max: 0.015
       saturation_fraction_max: 0.25
     expect: pass
 
@@ -39,8 +41,8 @@ scenarios:
     description: Robust control via an observer (no tachometer), Butterworth observer of radius 200 rad/s
     controller: {name: robust_observer, params: {observer_placement: butterworth, observer_radius: 200}}
     criteria:
-      rms_fin_error_deg_max: 0.01
-      peak_fin_error_deg_max: 0.03
+      rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
+      peak_fin_error_deg_max: 0.015
       saturation_fraction_max: 0.25
     expect: pass
 
@@ -48,8 +50,8 @@ scenarios:
     description: Robust full-state feedback (uses the tachometer); enters its certified region and stays
     controller: {name: robust_full_state}
     criteria:
-      rms_fin_error_deg_max: 0.01
-      peak_fin_error_deg_max: 0.03
+      rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
+      peak_fin_error_deg_max: 0.015
       saturation_fraction_max: 0.25
       entered_certificate: true
       margin_min: 0.0

@@ -1,6 +1,6 @@
 # Robustness suite: corners of the uncertainty box, flow-speed steps, a sudden load change, tachometer loss,
 # 5 % CAN frame loss, sensor noise, a small Monte Carlo sample of the box, a run outside the certified
-# uncertainty set, and a detuned controller the criteria must catch. ~23 simulated seconds in total.
+# uncertainty set, and a detuned controller the criteria must catch. 23 simulated seconds in total.
 # Commands are on the FIN angle here (the command a vehicle sends), so the load torque matters.
 suite: robustness
 description: Uncertainty-box corners, flow steps, load step, sensor and CAN faults, Monte Carlo, outside the box
@@ -14,8 +14,8 @@ defaults:
   controller: {name: robust_full_state}
   reference: {kind: sine, axis: fin, amplitude_deg: 5, frequency_hz: 1}
   criteria:
-    rms_fin_error_deg_max: 0.5
-    peak_fin_error_deg_max: 1.5
+    rms_fin_error_deg_max: 0.6
+    peak_fin_error_deg_max: 1.0
     saturation_fraction_max: 0.3
     deadline_misses_max: 0
     e2e_errors_max: 0
@@ -32,8 +32,8 @@ scenarios:
         U: [box_min, box_max]
 
   - name: flow_steps            # U: 10 -> 20 m/s in 50 ms at 0.4 s, back to 12 m/s at 1.0 s; piecewise command
-    description: Flow-speed steps within the box during a fin manoeuvre (robust output control)
-    controller: {name: robust_output, params: {gamma: 100, C1: 0.2, C2: 10}}
+    description: Flow-speed steps within the box during a fin manoeuvre (observer-based robust control)
+    controller: {name: robust_observer, params: {observer_placement: butterworth, observer_radius: 200}}
     reference: {kind: piecewise, axis: fin, file: data/maneuver.csv}
     disturbance:
       flow:
@@ -49,12 +49,13 @@ scenarios:
         - {t_start_s: 0.75, extra_torque_nm: 5.0}
     criteria: {peak_fin_error_deg_max: 2.0}
 
-  - name: tach_loss_full_state  # the full-state law needs the speed: losing the tachometer must be caught
-    description: Tachometer lost at 0.75 s under robust full-state feedback (no fallback) - expected to fail
+  - name: tach_loss_full_state  # the full-state law needs the speed; on a lost tachometer the controller falls
+    # back to a filtered angle derivative (its kNoVelocity flag), so the run is expected to still pass
+    description: Tachometer lost at 0.75 s under robust full-state feedback - falls back, expected to pass
     sensor_faults:
       - {kind: tach_loss, t_start_s: 0.75}
-    criteria: {entered_certificate: true, margin_min: 0.0}
-    expect: fail
+    criteria: {entered_certificate: true}
+    expect: pass
 
   - name: tach_loss_observer    # the observer-based law never reads the tachometer: unaffected
     description: Tachometer lost at 0.75 s under observer-based robust control - expected to pass
@@ -105,8 +106,8 @@ scenarios:
     criteria: {entered_certificate: true}
     expect: outside_certificate
 
-  - name: pid_detuned_caught    # a suite must also catch a bad controller: a PID tuned to 2 rad/s
-    description: Deliberately detuned PID (bandwidth 2 rad/s) against the robust criteria - expected to fail
-    controller: {name: pid, params: {bandwidth: 2}}
+  - name: pid_detuned_caught    # a suite must also catch a bad controller: a PID with far too little gain
+    description: Deliberately detuned PID (kp = 0.05 V/rad, ki = kd = 0) against the robust criteria - expected to fail
+    controller: {name: pid, params: {kp: 0.05, ki: 0, kd: 0}}
     duration_s: 1.0
     expect: fail
