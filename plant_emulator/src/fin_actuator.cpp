@@ -66,6 +66,31 @@ FinActuator::FinActuator(PlantParams params) : p_(std::move(params)) {
   has_backlash_ = p_.extras.backlash > 0.0;
   has_stops_ = p_.extras.end_stops;
   has_coulomb_ = p_.extras.coulomb_friction > 0.0;
+  c_.R_c = p_.R_c;
+  c_.inv_R_c = 1.0 / p_.R_c;
+  c_.inv_L = has_L_ ? 1.0 / p_.L : 0.0;
+  c_.K_e = p_.K_e;
+  c_.K_t = p_.K_t;
+  c_.b_v = p_.extras.viscous_friction;
+  c_.T_c = p_.extras.coulomb_friction;
+  c_.inv_ws = 1.0 / p_.extras.coulomb_velocity_scale;
+  c_.inv_tau = has_lag_ ? 1.0 / p_.extras.amplifier_lag_tau : 0.0;
+  c_.theta_max = p_.theta_L_max;
+  c_.k_stop = p_.extras.end_stop_stiffness;
+  c_.c_stop = p_.extras.end_stop_damping;
+  c_.half_b = 0.5 * p_.extras.backlash;
+  c_.k_g = p_.extras.backlash_stiffness;
+  c_.c_g = p_.extras.backlash_damping;
+  c_.inv_I_eq = 1.0 / I_eq_;
+  c_.inv_I_ms = I_ms_ > 0.0 ? 1.0 / I_ms_ : 0.0;
+  c_.inv_I_fin = I_fin_ > 0.0 ? 1.0 / I_fin_ : 0.0;
+  c_.gear = gear_;
+  c_.half_rho_A = 0.5 * p_.load.rho_f * p_.load.A_R;
+  c_.has_L = has_L_;
+  c_.has_lag = has_lag_;
+  c_.has_backlash = has_backlash_;
+  c_.has_stops = has_stops_;
+  c_.has_coulomb = has_coulomb_;
 }
 
 PlantState FinActuator::initial_state(double theta_L0) const noexcept {
@@ -94,27 +119,17 @@ double FinActuator::amplifier_target(double u_c, bool* saturated) const noexcept
 
 namespace {
 
-// Everything the right-hand side needs, by value (no aliasing with the state arrays), reciprocals
-// precomputed. Built once per step (ZOH: u_target and the disturbance are constant over the step).
+// The right-hand side: the precomputed coefficients plus what is constant over one step (ZOH command,
+// disturbance), by value so the compiler need not reload them around the writes to dy.
 struct Model {
-  double R_c, inv_L, K_e, K_t, b_v, T_c, inv_ws, inv_tau, theta_max, k_stop, c_stop, half_b, k_g, c_g;
-  double inv_I_eq, inv_I_ms, inv_I_fin, gear;
+  detail::PlantCoefficients c;
   LoadModel model;
   std::array<double, 5> d;
   double qU2, extra;
-  bool has_L, has_lag, has_backlash, has_stops, has_coulomb;
   double u_target;
 
-  Model(const PlantParams& p, double I_eq, double I_ms, double I_fin, bool hL, bool hlag, bool hbl, bool hst,
-        bool hc, double u_t, const Disturbance& dist) noexcept
-      : R_c(p.R_c), inv_L(hL ? 1.0 / p.L : 0.0), K_e(p.K_e), K_t(p.K_t), b_v(p.extras.viscous_friction),
-        T_c(p.extras.coulomb_friction), inv_ws(1.0 / p.extras.coulomb_velocity_scale),
-        inv_tau(hlag ? 1.0 / p.extras.amplifier_lag_tau : 0.0), theta_max(p.theta_L_max),
-        k_stop(p.extras.end_stop_stiffness), c_stop(p.extras.end_stop_damping), half_b(0.5 * p.extras.backlash),
-        k_g(p.extras.backlash_stiffness), c_g(p.extras.backlash_damping), inv_I_eq(1.0 / I_eq),
-        inv_I_ms(I_ms > 0.0 ? 1.0 / I_ms : 0.0), inv_I_fin(I_fin > 0.0 ? 1.0 / I_fin : 0.0), gear(p.gear()),
-        model(dist.model), d(dist.d), qU2(0.5 * p.load.rho_f * p.load.A_R * dist.U * dist.U),
-        extra(dist.extra_torque), has_L(hL), has_lag(hlag), has_backlash(hbl), has_stops(hst), has_coulomb(hc),
+  Model(const detail::PlantCoefficients& coef, double u_t, const Disturbance& dist) noexcept
+      : c(coef), model(dist.model), d(dist.d), qU2(coef.half_rho_A * dist.U * dist.U), extra(dist.extra_torque),
         u_target(u_t) {}
 
   struct Aux {
@@ -134,38 +149,38 @@ struct Model {
 
   // dy = f(y); also returns auxiliaries. kEnergy: also the power quadratures (only when outputs are wanted).
   template <bool kEnergy>
-  void rhs(const Vec& y, Vec& dy, Aux& a) const noexcept {
+  [[gnu::always_inline]] inline void rhs(const Vec& y, Vec& dy, Aux* a) const noexcept {
     const double w = y[kWM];
-    const double u = has_lag ? y[kUA] : u_target;
+    const double u = c.has_lag ? y[kUA] : u_target;
     double i = 0.0;
-    if (has_L) {
+    if (c.has_L) {
       i = y[kIA];
-      dy[kIA] = (u - R_c * i - K_e * w) * inv_L;                                    // eq. (5)–(6)
+      dy[kIA] = (u - c.R_c * i - c.K_e * w) * c.inv_L;                                    // eq. (5)–(6)
     } else {
-      i = (u - K_e * w) / R_c;                                                      // L = 0 → eq. (12)
+      i = (u - c.K_e * w) * c.inv_R_c;                                                      // L = 0 → eq. (12)
       dy[kIA] = 0.0;
     }
-    dy[kUA] = has_lag ? (u_target - y[kUA]) * inv_tau : 0.0;
-    const double T_m = K_t * i;                                                     // eq. (7)
-    double T_f = b_v * w;
-    if (has_coulomb) T_f += T_c * std::tanh(w * inv_ws);
+    dy[kUA] = c.has_lag ? (u_target - y[kUA]) * c.inv_tau : 0.0;
+    const double T_m = c.K_t * i;                                                     // eq. (7)
+    double T_f = c.b_v * w;
+    if (c.has_coulomb) T_f += c.T_c * std::tanh(w * c.inv_ws);
 
     double thL = 0.0, wL = 0.0;
-    if (has_backlash) {
+    if (c.has_backlash) {
       thL = y[kThL];
       wL = y[kWL];
     } else {
-      thL = gear * y[kThM];                                                         // θ_L = K1 K2 θ_m
-      wL = gear * w;
+      thL = c.gear * y[kThM];                                                         // θ_L = K1 K2 θ_m
+      wL = c.gear * w;
     }
     // End stops at the fin.
     Contact stop{};
     bool at_stop = false;
     double stop_diss = 0.0;
-    if (has_stops) {
-      const double pen = dead_zone(thL, theta_max);
+    if (c.has_stops) {
+      const double pen = dead_zone(thL, c.theta_max);
       if (pen != 0.0) {
-        stop = contact(pen, wL, k_stop, c_stop);
+        stop = contact(pen, wL, c.k_stop, c.c_stop);
         at_stop = true;
         stop_diss = (stop.force - stop.spring) * wL;
       }
@@ -174,44 +189,46 @@ struct Model {
 
     dy[kThM] = w;
     double gear_diss = 0.0;
-    if (has_backlash) {
-      const double delta = gear * y[kThM] - thL;
-      const double delta_dot = gear * w - wL;
-      const double pen = dead_zone(delta, half_b);
-      const Contact g = contact(pen, delta_dot, k_g, c_g);
+    if (c.has_backlash) {
+      const double delta = c.gear * y[kThM] - thL;
+      const double delta_dot = c.gear * w - wL;
+      const double pen = dead_zone(delta, c.half_b);
+      const Contact g = contact(pen, delta_dot, c.k_g, c.c_g);
       gear_diss = (g.force - g.spring) * delta_dot;
-      dy[kWM] = (T_m - T_f - gear * g.force) * inv_I_ms;
+      dy[kWM] = (T_m - T_f - c.gear * g.force) * c.inv_I_ms;
       dy[kThL] = wL;
-      dy[kWL] = (g.force - T_L - stop.force) * inv_I_fin;
+      dy[kWL] = (g.force - T_L - stop.force) * c.inv_I_fin;
     } else {
-      dy[kWM] = (T_m - T_f - gear * (T_L + stop.force)) * inv_I_eq;                 // eq. (10)–(12)
+      dy[kWM] = (T_m - T_f - c.gear * (T_L + stop.force)) * c.inv_I_eq;                 // eq. (10)–(12)
       dy[kThL] = 0.0;
       dy[kWL] = 0.0;
     }
     if constexpr (kEnergy) {
       dy[kEEl] = u * i;
-      dy[kECu] = R_c * i * i;
+      dy[kECu] = c.R_c * i * i;
       dy[kEFr] = T_f * w;
       dy[kELoad] = T_L * wL;
       dy[kEStop] = stop_diss;
       dy[kEGear] = gear_diss;
     }
-    a = Aux{u, i, thL, wL, T_L, stop.force, at_stop};
+    if (a) *a = Aux{u, i, thL, wL, T_L, stop.force, at_stop};
   }
 
   // One classical RK4 step of length h on y (the first n components).
   template <bool kEnergy>
   void rk4(Vec& y, double h) const noexcept {
     constexpr int n = kEnergy ? kN : kEEl;
-    Vec k1{}, k2{}, k3{}, k4{}, yt{};
-    Aux aux{};
-    rhs<kEnergy>(y, k1, aux);
+    Vec k1, k2, k3, k4, yt;  // only the first n entries are used (no zero-fill)
+    if constexpr (!kEnergy) {
+      for (int j = n; j < kN; ++j) yt[j] = 0.0;
+    }
+    rhs<kEnergy>(y, k1, nullptr);
     for (int j = 0; j < n; ++j) yt[j] = y[j] + 0.5 * h * k1[j];
-    rhs<kEnergy>(yt, k2, aux);
+    rhs<kEnergy>(yt, k2, nullptr);
     for (int j = 0; j < n; ++j) yt[j] = y[j] + 0.5 * h * k2[j];
-    rhs<kEnergy>(yt, k3, aux);
+    rhs<kEnergy>(yt, k3, nullptr);
     for (int j = 0; j < n; ++j) yt[j] = y[j] + h * k3[j];
-    rhs<kEnergy>(yt, k4, aux);
+    rhs<kEnergy>(yt, k4, nullptr);
     const double h6 = h / 6.0;
     for (int j = 0; j < n; ++j) y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
   }
@@ -230,8 +247,7 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
                          PlantOutputs* out) const noexcept {
   bool sat = false;
   const double u_target = amplifier_target(u_c, &sat);  // ZOH: held over the whole step
-  const Model m(p_, I_eq_, I_ms_, I_fin_, has_L_, has_lag_, has_backlash_, has_stops_, has_coulomb_, u_target,
-                dist);
+  const Model m(c_, u_target, dist);
   Vec y{};
   y[kThM] = x.theta_m;
   y[kWM] = x.omega_m;
@@ -264,7 +280,7 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
     ye[kIA] = x.i_a;
     ye[kUA] = x.u_amp;
     Model::Aux aux{};
-    m.rhs<false>(ye, dy, aux);
+    m.rhs<false>(ye, dy, &aux);
     out->T_L = aux.T_L;
     out->u = aux.u;
     out->u_c_applied = std::clamp(u_c, -p_.u_c_max, p_.u_c_max);
@@ -347,8 +363,7 @@ double FinActuator::stored_energy(const PlantState& x) const noexcept {
 PlantOutputs FinActuator::evaluate(const PlantState& x, double u_c, const Disturbance& dist) const noexcept {
   bool sat = false;
   const double u_target = amplifier_target(u_c, &sat);
-  const Model m(p_, I_eq_, I_ms_, I_fin_, has_L_, has_lag_, has_backlash_, has_stops_, has_coulomb_, u_target,
-                dist);
+  const Model m(c_, u_target, dist);
   Vec y{};
   y[kThM] = x.theta_m;
   y[kWM] = x.omega_m;
@@ -358,7 +373,7 @@ PlantOutputs FinActuator::evaluate(const PlantState& x, double u_c, const Distur
   y[kWL] = x.omega_L;
   Vec dy{};
   Model::Aux aux{};
-  m.rhs<false>(y, dy, aux);
+  m.rhs<false>(y, dy, &aux);
   PlantOutputs o;
   o.T_L = aux.T_L;
   o.u = aux.u;

@@ -45,6 +45,16 @@ struct PlantOutputs {
   //                                           + Δ stored_energy()   (within the RK4 error).
 };
 
+namespace detail {
+/// Coefficients of the right-hand side, precomputed once by FinActuator's constructor (internal).
+struct PlantCoefficients {
+  double R_c = 0, inv_R_c = 0, inv_L = 0, K_e = 0, K_t = 0, b_v = 0, T_c = 0, inv_ws = 0, inv_tau = 0;
+  double theta_max = 0, k_stop = 0, c_stop = 0, half_b = 0, k_g = 0, c_g = 0;
+  double inv_I_eq = 0, inv_I_ms = 0, inv_I_fin = 0, gear = 0, half_rho_A = 0;
+  bool has_L = false, has_lag = false, has_backlash = false, has_stops = false, has_coulomb = false;
+};
+}  // namespace detail
+
 /// The actuator model. Construct from validated PlantParams.
 class FinActuator {
  public:
@@ -87,6 +97,7 @@ class FinActuator {
   double I_ms_ = 0.0;       // motor-side inertia I_m + I_s1 + (I_s2 + I_s3) K1² (backlash model)
   double I_fin_ = 0.0;      // fin-side inertia I_s4 + I_L (backlash model)
   bool has_L_ = false, has_lag_ = false, has_backlash_ = false, has_stops_ = false, has_coulomb_ = false;
+  detail::PlantCoefficients c_{};
 };
 
 /// One potentiometer reading.
