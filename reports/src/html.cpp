@@ -194,12 +194,18 @@ std::string svg_plot(const PlotSpec& p) {
   }
   o << "</g>\n";
   // Legend.
-  double lx = L + 8;
+  double lx = L + 8, ly = T + 10;
   auto legend = [&](const std::string& label, const std::string& color, bool dashed) {
-    o << "<line x1=\"" << lx << "\" x2=\"" << lx + 18 << "\" y1=\"" << T + 10 << "\" y2=\"" << T + 10 << "\" stroke=\"" << color
+    const double w = 30 + 6.5 * static_cast<double>(label.size());
+    if (lx + w > L + pw && lx > L + 8) {  // wrap to the next legend row
+      lx = L + 8;
+      ly += 14;
+    }
+    o << "<rect x=\"" << lx - 2 << "\" y=\"" << ly - 7 << "\" width=\"" << w - 4 << "\" height=\"13\" fill=\"#ffffff\" fill-opacity=\"0.75\"/>";
+    o << "<line x1=\"" << lx << "\" x2=\"" << lx + 18 << "\" y1=\"" << ly << "\" y2=\"" << ly << "\" stroke=\"" << color
       << "\" stroke-width=\"2\"" << (dashed ? " stroke-dasharray=\"5 3\"" : "") << "/>";
-    o << "<text class=\"legend\" x=\"" << lx + 22 << "\" y=\"" << T + 14 << "\">" << esc(label) << "</text>\n";
-    lx += 30 + 6.5 * static_cast<double>(label.size());
+    o << "<text class=\"legend\" x=\"" << lx + 22 << "\" y=\"" << ly + 4 << "\">" << esc(label) << "</text>\n";
+    lx += w;
   };
   for (const auto& tr : p.traces) legend(tr.label, tr.color, tr.dashed);
   for (const auto& h : p.hlines) legend(h.label, h.color, true);
@@ -349,7 +355,8 @@ std::string render_html(const SuiteReport& rep) {
       for (auto i : g.runs) {
         const auto& r = rep.runs[i];
         const std::string col = kPalette[c++ % (sizeof(kPalette) / sizeof(kPalette[0]))];
-        const std::string lab = r.controller + (g.runs.size() > 2 ? " " + r.run_id : "");
+        const auto same = std::count_if(g.runs.begin(), g.runs.end(), [&](std::size_t j) { return rep.runs[j].controller == r.controller; });
+        const std::string lab = r.controller + (same > 1 ? " " + r.run_id : "");
         pa.traces.push_back({lab, col, &r.plot.t_s, &r.plot.fin_deg, false});
         pe.traces.push_back({lab, col, &r.plot.t_s, &r.plot.err_fin_deg, false});
         pu.traces.push_back({lab, col, &r.plot.t_s, &r.plot.u_c_V, false});

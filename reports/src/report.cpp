@@ -64,7 +64,7 @@ SuiteReport build_report(std::vector<ScoredRun> runs) {
   }
   std::map<std::string, std::vector<std::size_t>> groups;
   for (std::size_t i = 0; i < rep.runs.size(); ++i)
-    if (!rep.runs[i].compare_key.empty() && !rep.runs[i].plot.t_s.empty()) groups[rep.runs[i].compare_key].push_back(i);
+    if (!rep.runs[i].compare_key.empty() && !rep.runs[i].plot.t_s.empty() && rep.runs[i].verdict != Verdict::error) groups[rep.runs[i].compare_key].push_back(i);
   for (auto& [key, idx] : groups) {
     std::set<std::string> ctrls;
     for (auto i : idx) ctrls.insert(rep.runs[i].controller);

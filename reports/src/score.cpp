@@ -304,6 +304,7 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
         for (const char* k : {"reference", "load", "flow", "sensor_faults", "can_faults", "duration_s", "settle_time_s",
                               "plant_overrides", "plant_card_yaml", "time_mode"})
           if (L.plan.contains(k)) cond[k] = L.plan[k];
+        cond["actuator"] = r.actuator;  // an emulator run and a real-actuator run are not the same conditions
         std::ostringstream h;
         h << std::hex << std::hash<std::string>{}(cond.dump());
         r.compare_key = h.str();
@@ -500,9 +501,10 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
           err_fin[k] = g * x1[k];
         }
         std::ostringstream vs;
-        vs << "tachometer y_omega_m_radps (" << n_tach << " rows)";
+        if (n_tach > 0) vs << "tachometer y_omega_m_radps (" << n_tach << " rows)";
         if (n_deriv > 0)
-          vs << ", central difference of y_theta_m_rad over ±" << h << " samples (" << n_deriv << " rows)";
+          vs << (n_tach > 0 ? ", " : "") << "central difference of y_theta_m_rad over ±" << h << " samples (" << n_deriv
+             << " rows)";
         r.velocity_source = vs.str();
         r.notes.push_back("scored from measured sensor data: measured, not true state");
       }

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <random>
 #include <sstream>
+#include <unistd.h>
 
 #include "finhil/reports/atomic_file.hpp"
 #include "finhil/reports/records.hpp"
@@ -23,8 +24,19 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kGear = 0.01;  // K1 K2
 
+fs::path test_root() { return fs::temp_directory_path() / ("finhil_reports_test_" + std::to_string(::getpid())); }
+
+// Removes this process's scratch directory when the tests end.
+struct Cleanup : ::testing::Environment {
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(test_root(), ec);
+  }
+};
+const auto* const kCleanup = ::testing::AddGlobalTestEnvironment(new Cleanup);
+
 fs::path tmpdir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("finhil_reports_test_" + std::to_string(::getpid())) / name;
+  const fs::path d = test_root() / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
