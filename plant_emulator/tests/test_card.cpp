@@ -106,8 +106,6 @@ struct BadCard {
   std::vector<std::string> fragments;  // all must appear in the message
 };
 
-class PlantCardBad : public ::testing::TestWithParam<int> {};
-
 std::vector<BadCard> bad_cards() {
   return {
       {"unknown_top_key", mutate("R_c: 0.299", "R_c: 0.299\nR_cc: 1"), {"unknown key 'R_cc'", "did you mean 'R_c'", ":8:1"}},

@@ -279,7 +279,7 @@ TEST(PlantEnergy, BalanceClosesWithBacklashEndStopsAndLag) {
               residual);
   EXPECT_GT(e.stop, 0.0);
   EXPECT_GT(e.gear, 0.0);
-  EXPECT_LT(std::fabs(residual), 1e-6 * e.el);
+  EXPECT_LT(std::fabs(residual), 3e-6 * e.el);  // contacts are C0 in the force: lower order locally
 }
 
 TEST(PlantExtras, ViscousFrictionSetsTheSteadySpeed) {
