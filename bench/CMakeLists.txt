@@ -21,7 +21,7 @@ finhil_gtest(NAME finhil_bench_scenario_test
     tests/scenario_bad_test.cpp
   LIBS
     finhil::bench
-  LABELS bench scenario unit)
+  LABELS bench)
 if(TARGET finhil_bench_scenario_test)
   target_compile_definitions(finhil_bench_scenario_test PRIVATE
     FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -37,5 +37,13 @@ if(FINHIL_BUILD_TESTS)
             --bad-dir ${CMAKE_CURRENT_SOURCE_DIR}/tests/schema_bad
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_bench_scenario_schema PROPERTIES
-    LABELS "bench;scenario;unit" SKIP_RETURN_CODE 77 TIMEOUT 60)
+    LABELS "bench" SKIP_RETURN_CODE 77 TIMEOUT 60)
+endif()
+
+# `finhil scenario check/expand` exit codes and messages (the CLI is defined in apps/, after this folder).
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_bench_scenario_cli
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_scenario_test.sh $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_bench_scenario_cli PROPERTIES LABELS "bench" TIMEOUT 60)
 endif()

@@ -466,7 +466,13 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
   Template t;
   RunSpec& r = t.base;
   FieldMap own;
-  if (!collect(entry, kScenarioKeys, own)) return;
+  // Label messages with the scenario's name as early as possible: "scenarios[2](name).key".
+  Field entry_l = entry;
+  if (entry.value.IsMap()) {
+    const YAML::Node n = entry.value["name"];
+    if (n && n.IsScalar()) entry_l.path = entry.path + "(" + n.Scalar() + ")";
+  }
+  if (!collect(entry_l, kScenarioKeys, own)) return;
   r.source_file = *entry.file;
   r.source_line = entry.value.Mark().is_null() ? 0 : entry.value.Mark().line + 1;
   r.plan.suite = suite_name;
@@ -491,7 +497,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       label = entry.path + "(" + n + ")";
     }
   } else {
-    error(entry, "a 'name:' key in every scenario", "(missing name)");
+    error(entry_l, "a 'name:' key in every scenario", "(missing name)");
   }
   // re-label own fields' paths with the scenario name for readable messages
   for (auto& [k, f] : own) f.path = label + "." + k;
@@ -511,7 +517,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       have_duration = true;
     }
   } else {
-    error(entry, "a 'duration_s:' (in the scenario or the suite's defaults)", "(missing duration_s)");
+    error(entry_l, "a 'duration_s:' (in the scenario or the suite's defaults)", "(missing duration_s)");
   }
   r.plan.duration_s = duration;
   if (auto f = get("time_mode")) {
@@ -548,7 +554,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
     t.base_seed = fnv1a64(r.plan.scenario);
   }
   // plant
-  parse_plant(layers, t, entry);
+  parse_plant(layers, t, entry_l);
   // controller
   if (auto f = get("controller")) {
     FieldMap cm;
@@ -572,14 +578,14 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       }
     }
   } else {
-    error(entry, "a 'controller:' (in the scenario or the suite's defaults)", "(missing controller)");
+    error(entry_l, "a 'controller:' (in the scenario or the suite's defaults)", "(missing controller)");
   }
   // reference
   if (auto f = get("reference")) {
     t.reference_field = *f;
     parse_reference(*f, t);
   } else {
-    error(entry, "a 'reference:' (in the scenario or the suite's defaults)", "(missing reference)");
+    error(entry_l, "a 'reference:' (in the scenario or the suite's defaults)", "(missing reference)");
   }
   // nominal load and flow from the plant card, then the disturbance schedule
   if (auto f = get("disturbance")) {
