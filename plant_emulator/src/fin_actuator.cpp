@@ -148,7 +148,7 @@ struct Model {
   }
 
   // dy = f(y); also returns auxiliaries. kEnergy: also the power quadratures (only when outputs are wanted).
-  template <bool kEnergy>
+  template <bool kEnergy, bool kBacklash>
   [[gnu::always_inline]] inline void rhs(const Vec& y, Vec& dy, Aux* a) const noexcept {
     const double w = y[kWM];
     const double u = c.has_lag ? y[kUA] : u_target;
@@ -166,7 +166,7 @@ struct Model {
     if (c.has_coulomb) T_f += c.T_c * std::tanh(w * c.inv_ws);
 
     double thL = 0.0, wL = 0.0;
-    if (c.has_backlash) {
+    if constexpr (kBacklash) {
       thL = y[kThL];
       wL = y[kWL];
     } else {
@@ -189,7 +189,7 @@ struct Model {
 
     dy[kThM] = w;
     double gear_diss = 0.0;
-    if (c.has_backlash) {
+    if constexpr (kBacklash) {
       const double delta = c.gear * y[kThM] - thL;
       const double delta_dot = c.gear * w - wL;
       const double pen = dead_zone(delta, c.half_b);
@@ -215,20 +215,18 @@ struct Model {
   }
 
   // One classical RK4 step of length h on y (the first n components).
-  template <bool kEnergy>
+  template <bool kEnergy, bool kBacklash>
   void rk4(Vec& y, double h) const noexcept {
-    constexpr int n = kEnergy ? kN : kEEl;
+    // Integrated components: θ_m, ω_m, i_a, u_amp (+ θ_L, ω_L with backlash) (+ the energy quadratures).
+    constexpr int n = kEnergy ? kN : (kBacklash ? kEEl : kThL);
     Vec k1, k2, k3, k4, yt;  // only the first n entries are used (no zero-fill)
-    if constexpr (!kEnergy) {
-      for (int j = n; j < kN; ++j) yt[j] = 0.0;
-    }
-    rhs<kEnergy>(y, k1, nullptr);
+    rhs<kEnergy, kBacklash>(y, k1, nullptr);
     for (int j = 0; j < n; ++j) yt[j] = y[j] + 0.5 * h * k1[j];
-    rhs<kEnergy>(yt, k2, nullptr);
+    rhs<kEnergy, kBacklash>(yt, k2, nullptr);
     for (int j = 0; j < n; ++j) yt[j] = y[j] + 0.5 * h * k2[j];
-    rhs<kEnergy>(yt, k3, nullptr);
+    rhs<kEnergy, kBacklash>(yt, k3, nullptr);
     for (int j = 0; j < n; ++j) yt[j] = y[j] + h * k3[j];
-    rhs<kEnergy>(yt, k4, nullptr);
+    rhs<kEnergy, kBacklash>(yt, k4, nullptr);
     const double h6 = h / 6.0;
     for (int j = 0; j < n; ++j) y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
   }
@@ -239,7 +237,7 @@ struct Model {
 void FinActuator::step(PlantState& x, double u_c, const Disturbance& dist, PlantOutputs* out) const noexcept {
   step_h(x, u_c, dist, p_.dt, out);
   // Keep t on the grid k·dt (no drift from repeated addition) when it started on it.
-  const double k = std::nearbyint(x.t / p_.dt);
+  const double k = std::floor(x.t / p_.dt + 0.5);
   if (std::fabs(x.t - k * p_.dt) <= 1e-6 * p_.dt) x.t = k * p_.dt;
 }
 
@@ -255,10 +253,18 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
   y[kUA] = x.u_amp;
   y[kThL] = x.theta_L;
   y[kWL] = x.omega_L;
-  if (out) {
-    m.rk4<true>(y, h);
+  if (has_backlash_) {
+    if (out) {
+      m.rk4<true, true>(y, h);
+    } else {
+      m.rk4<false, true>(y, h);
+    }
   } else {
-    m.rk4<false>(y, h);
+    if (out) {
+      m.rk4<true, false>(y, h);
+    } else {
+      m.rk4<false, false>(y, h);
+    }
   }
 
   x.theta_m = y[kThM];
@@ -280,7 +286,11 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
     ye[kIA] = x.i_a;
     ye[kUA] = x.u_amp;
     Model::Aux aux{};
-    m.rhs<false>(ye, dy, &aux);
+    if (has_backlash_) {
+      m.rhs<false, true>(ye, dy, &aux);
+    } else {
+      m.rhs<false, false>(ye, dy, &aux);
+    }
     out->T_L = aux.T_L;
     out->u = aux.u;
     out->u_c_applied = std::clamp(u_c, -p_.u_c_max, p_.u_c_max);
@@ -373,7 +383,11 @@ PlantOutputs FinActuator::evaluate(const PlantState& x, double u_c, const Distur
   y[kWL] = x.omega_L;
   Vec dy{};
   Model::Aux aux{};
-  m.rhs<false>(y, dy, &aux);
+  if (has_backlash_) {
+    m.rhs<false, true>(y, dy, &aux);
+  } else {
+    m.rhs<false, false>(y, dy, &aux);
+  }
   PlantOutputs o;
   o.T_L = aux.T_L;
   o.u = aux.u;
