@@ -325,9 +325,9 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
   if (L.has_design) {
     try {
       if (r.controller.empty()) r.controller = get_str(L.design, "controller", fd);
-      have_P = get_mat2(L.design, "P", fd, cert.P);
       const json plant = L.design.value("plant", json::object());
       double g = get_num(plant, "gear_ratio", fd, "plant.");
+      if (!finite(g)) g = get_num(plant, "gear", fd, "plant.");  // `finhil design --json` spelling
       if (!finite(g)) {
         const double k1 = get_num(plant, "K1", fd, "plant."), k2 = get_num(plant, "K2", fd, "plant.");
         if (finite(k1) && finite(k2)) g = k1 * k2;
@@ -337,13 +337,31 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
         if (finite(c1) && finite(ieq)) g = -c1 * ieq;  // c1 = −K1 K2 / I_eq, eq. (17)
       }
       if (!finite(u_c_max)) u_c_max = get_num(plant, "u_c_max_V", fd, "plant.");
+      if (!finite(u_c_max)) u_c_max = get_num(plant, "u_c_max", fd, "plant.");
       const json c = L.design.value("certificate", json::object());
       const std::string kind = get_str(c, "kind", fd, "certificate.");
       if (kind.empty() || kind == "none") cert.kind = CertificateKind::none;
       else if (kind == "lyapunov_ball") cert.kind = CertificateKind::lyapunov_ball;
       else if (kind == "output_ball") cert.kind = CertificateKind::output_ball;
       else throw RecordError(fd + ": key 'certificate.kind': expected lyapunov_ball|output_ball|none, got \"" + kind + "\"");
+      // P: required (and positive definite) with a certificate; without one (PID) it is only used for the
+      // V(t) plot when it is a usable matrix.
+      if (cert.kind != CertificateKind::none) {
+        have_P = get_mat2(L.design, "P", fd, cert.P);
+      } else {
+        try {
+          have_P = get_mat2(L.design, "P", fd, cert.P);
+          const double det = cert.P[0][0] * cert.P[1][1] - cert.P[0][1] * cert.P[1][0];
+          if (!(cert.P[0][0] > 0 && det > 0 && finite(det))) have_P = false;
+        } catch (const RecordError&) {
+          have_P = false;
+        }
+        if (!have_P)
+          for (auto& row : cert.P)
+            for (double& v : row) v = kNaN;
+      }
       cert.R = get_num(c, "R", fd, "certificate.");
+      if (cert.kind != CertificateKind::output_ball) cert.R = kNaN;
       const double vb = get_num(c, "V_bound", fd, "certificate.");
       double tm_deg = get_num(c, "theta_m_bound_deg", fd, "certificate.");
       if (!finite(tm_deg)) tm_deg = get_num(c, "theta_m_bound_rad", fd, "certificate.") * kRad2Deg;
