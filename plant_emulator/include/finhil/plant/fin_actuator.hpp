@@ -66,10 +66,13 @@ class FinActuator {
   [[nodiscard]] PlantState initial_state(double theta_L0 = 0.0) const noexcept;
 
   /// Advance by exactly one integration step params().dt with the amplifier command u_c held (ZOH).
-  /// Real-time safe: no allocation, no exceptions.
+  /// Real-time safe: no allocation, no exceptions. `out` (optional) also integrates the energies (a little
+  /// slower); its T_L/u/flags are evaluated at the end of the step.
   void step(PlantState& x, double u_c, const Disturbance& dist, PlantOutputs* out = nullptr) const noexcept;
 
-  /// Advance by duration (an integer number of steps of params().dt, the last one shortened if needed).
+  /// Advance by duration (an integer number of steps of params().dt, the last one shortened if needed;
+  /// a duration that is a multiple of dt within 1e-9 takes whole steps only). `out`: energies summed over the
+  /// steps, instantaneous values at the end. x.t ends at exactly t0 + duration. Real-time safe.
   void advance(PlantState& x, double duration, double u_c, const Disturbance& dist,
                PlantOutputs* out = nullptr) const noexcept;
 
