@@ -10,7 +10,7 @@ finhil_gtest(NAME finhil_rt_tests
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_process_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_no_alloc_test.cpp
   LIBS finhil::hil_io
-  LABELS unit rt
+  LABELS rt
   TIMEOUT 120)
 
 # `finhil_rt_bench --period-us 1000 --seconds N [--fifo]` — prints JSON (a command, not a Google Benchmark).

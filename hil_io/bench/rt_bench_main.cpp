@@ -1,7 +1,7 @@
 // finhil_rt_bench — measure the real-time runtime on this machine; prints one JSON object on stdout.
 //
 //   finhil_rt_bench --period-us 1000 --seconds 10 [--fifo [--priority 80]] [--mlock] [--cpu 1]
-//                   [--workload-us 20] [--spsc-items 5000000] [--out result.json] [--validate]
+//                   [--timer-slack-ns 1] [--workload-us 20] [--spsc-items 2000000] [--out result.json] [--validate]
 //
 // The loop is a PeriodicLoop on CLOCK_MONOTONIC (clock_nanosleep TIMER_ABSTIME). Each cycle runs a dummy
 // controller-sized workload (a fixed number of 6-state matrix-vector updates calibrated to --workload-us)
@@ -25,7 +25,7 @@
 #include "finhil/hil_io/rt/runtime.hpp"
 
 namespace rt = finhil::hil_io::rt;
-using json = nlohmann::json;
+using json = nlohmann::ordered_json;
 
 namespace {
 
@@ -77,7 +77,7 @@ json hist_json_us(const rt::HistogramSummary& s) {
 
 json spsc_bench(std::uint64_t items) {
   json out;
-  // (a) Single thread: push then pop (uncontended cost of the operations themselves).
+  // (a) Single thread, uncontended: push then pop pairs; then push-only and pop-only sweeps on a big ring.
   {
     rt::SpscRing<TelemetrySample> ring(1024);
     TelemetrySample s{};
@@ -93,6 +93,30 @@ json spsc_bench(std::uint64_t items) {
     const auto dt = rt::monotonic_ns() - t0;
     out["single_thread_push_pop_pair_ns"] = static_cast<double>(dt) / static_cast<double>(items);
     out["single_thread_check"] = check == items * (items - 1) / 2;
+  }
+  {
+    constexpr std::size_t kCap = std::size_t{1} << 16;
+    rt::SpscRing<TelemetrySample> ring(kCap);
+    TelemetrySample s{};
+    TelemetrySample o{};
+    std::int64_t push_ns = 0;
+    std::int64_t pop_ns = 0;
+    std::uint64_t n = 0;
+    for (std::uint64_t done = 0; done < items; done += kCap) {
+      const auto t0 = rt::monotonic_ns();
+      for (std::size_t i = 0; i < kCap; ++i) {
+        s.tick = i;
+        ring.push(s);
+      }
+      const auto t1 = rt::monotonic_ns();
+      for (std::size_t i = 0; i < kCap; ++i) ring.pop(o);
+      const auto t2 = rt::monotonic_ns();
+      push_ns += t1 - t0;
+      pop_ns += t2 - t1;
+      n += kCap;
+    }
+    out["push_ns"] = static_cast<double>(push_ns) / static_cast<double>(n);
+    out["pop_ns"] = static_cast<double>(pop_ns) / static_cast<double>(n);
   }
   // (b) Two threads: producer pushes (spins when full), consumer pops; ns per item transferred.
   {
@@ -123,7 +147,7 @@ json spsc_bench(std::uint64_t items) {
     prod.join();
     out["two_thread_ns_per_item"] = static_cast<double>(dt) / static_cast<double>(items);
     out["two_thread_in_order"] = in_order;
-    out["two_thread_full_ring_retries"] = push_spins - ring.dropped();  // retries that would have been drops
+    out["two_thread_full_ring_retries"] = push_spins;  // pushes refused because the consumer lagged
   }
   out["items"] = items;
   out["sample_bytes"] = sizeof(TelemetrySample);
@@ -141,7 +165,8 @@ int main(int argc, char** argv) {
   bool mlock = false;
   std::vector<int> cpus;
   double workload_us = 20.0;
-  std::uint64_t spsc_items = 5'000'000;
+  std::uint64_t spsc_items = 2'000'000;
+  unsigned long timer_slack_ns = 1;
   std::string out_path;
   bool validate = false;
   app.add_option("--period-us", period_us, "cycle period [µs]")->check(CLI::Range(10.0, 1e6));
@@ -150,6 +175,8 @@ int main(int argc, char** argv) {
   app.add_option("--priority", priority, "SCHED_FIFO priority with --fifo")->check(CLI::Range(1, 99));
   app.add_flag("--mlock", mlock, "mlockall(MCL_CURRENT|MCL_FUTURE) + prefault 256 KiB stack");
   app.add_option("--cpu", cpus, "pin the cycle thread to these CPUs");
+  app.add_option("--timer-slack-ns", timer_slack_ns, "PR_SET_TIMERSLACK of the cycle thread (0 = leave the "
+                 "50 µs default)");
   app.add_option("--workload-us", workload_us, "dummy compute per cycle [µs]")->check(CLI::Range(0.0, 1e5));
   app.add_option("--spsc-items", spsc_items, "items for the SPSC micro-measurement (0 = skip)");
   app.add_option("--out", out_path, "also write the JSON to this file");
@@ -189,6 +216,7 @@ int main(int argc, char** argv) {
     o.cpus = cpus;
     o.lock_memory = mlock;
     o.prefault_stack_bytes = mlock ? 256 * 1024 : 0;
+    o.timer_slack_ns = timer_slack_ns;
     rt_report = rt::configure_realtime(o);
     sched = rt::current_thread_sched();
 
@@ -218,7 +246,7 @@ int main(int argc, char** argv) {
   json j;
   j["bench"] = "finhil_rt_bench";
   j["config"] = {{"period_us", period_us},     {"seconds", seconds},  {"fifo", fifo},
-                 {"priority", fifo ? priority : 0}, {"mlock", mlock}, {"cpus", cpus},
+                 {"priority", fifo ? priority : 0}, {"mlock", mlock}, {"cpus", cpus}, {"timer_slack_ns", timer_slack_ns},
                  {"workload_us", workload_us}, {"workload_iters", iters}};
   j["realtime_setup"] = json::parse(rt_report.to_json());
   j["cycle_thread"] = {{"policy", sched.policy}, {"priority", sched.priority}, {"cpus", sched.cpus}};

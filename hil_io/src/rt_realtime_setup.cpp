@@ -4,6 +4,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -116,7 +117,20 @@ RealtimeReport configure_impl(const RealtimeOptions& o) {
     rep.steps.push_back(skipped("prefault_stack"));
   }
 
-  // 4. CPU affinity of the calling thread.
+  // 4. Timer slack of the calling thread.
+  if (o.timer_slack_ns > 0) {
+    if (::prctl(PR_SET_TIMERSLACK, o.timer_slack_ns, 0, 0, 0) == 0) {
+      rep.steps.push_back(applied("timer_slack", std::to_string(o.timer_slack_ns) + " ns"));
+    } else {
+      const int e = errno;
+      rep.steps.push_back(failed("timer_slack", e, "prctl(PR_SET_TIMERSLACK) refused; wake-ups may be deferred "
+                                                   "by the default 50 µs slack"));
+    }
+  } else {
+    rep.steps.push_back(skipped("timer_slack"));
+  }
+
+  // 5. CPU affinity of the calling thread.
   if (!o.cpus.empty()) {
     cpu_set_t set;
     CPU_ZERO(&set);
@@ -144,7 +158,7 @@ RealtimeReport configure_impl(const RealtimeOptions& o) {
     rep.steps.push_back(skipped("affinity"));
   }
 
-  // 5. SCHED_FIFO for the calling thread.
+  // 6. SCHED_FIFO for the calling thread.
   if (o.fifo_priority != 0) {
     const int lo = ::sched_get_priority_min(SCHED_FIFO);
     const int hi = ::sched_get_priority_max(SCHED_FIFO);

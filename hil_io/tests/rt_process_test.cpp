@@ -87,7 +87,7 @@ TEST(RtClock, TimespecRoundTripAndClockRelations) {
 TEST(RtRealtimeSetup, NothingRequestedSkipsEverything) {
   const rt::RealtimeReport rep = rt::configure_realtime(rt::RealtimeOptions{});
   EXPECT_TRUE(rep.all_applied());
-  for (const char* n : {"sched_fifo", "affinity", "mlockall", "prefault_stack", "malloc_tuning"}) {
+  for (const char* n : {"sched_fifo", "affinity", "mlockall", "prefault_stack", "malloc_tuning", "timer_slack"}) {
     const auto* s = rep.find(n);
     ASSERT_NE(s, nullptr) << n;
     EXPECT_EQ(s->status, rt::StepStatus::kSkipped) << n;
@@ -131,6 +131,7 @@ TEST(RtRealtimeSetup, AppliesWhatIsPermittedOnAWorkerThread) {
     o.lock_memory = true;
     o.tune_malloc = false;
     o.prefault_stack_bytes = 256 * 1024;
+    o.timer_slack_ns = 1;
     o.warn_to_stderr = false;
     rep = rt::configure_realtime(o);
     inside = rt::current_thread_sched();
@@ -154,6 +155,9 @@ TEST(RtRealtimeSetup, AppliesWhatIsPermittedOnAWorkerThread) {
   } else {
     EXPECT_EQ(inside.policy, "SCHED_OTHER");
   }
+  const auto* slack = rep.find("timer_slack");
+  ASSERT_NE(slack, nullptr);
+  EXPECT_EQ(slack->status, rt::StepStatus::kApplied);  // prctl on the own thread is always permitted
   const auto* aff = rep.find("affinity");
   ASSERT_NE(aff, nullptr);
   if (aff->status == rt::StepStatus::kApplied) {

@@ -2,7 +2,7 @@
 // finhil::hil_io::rt — process/thread real-time configuration with graceful fallback.
 //
 // configure_realtime() applies each requested measure to the CALLING thread (scheduling, affinity) or the
-// process (memory locking), in this order: malloc tuning, mlockall, stack prefault, affinity, SCHED_FIFO.
+// process (memory locking), in this order: malloc tuning, mlockall, stack prefault, timer slack, affinity, SCHED_FIFO.
 // It never throws for a refused measure and never aborts: each step is reported as applied / skipped (not
 // requested) / failed with errno and a human-readable reason (e.g. "EPERM: needs CAP_SYS_NICE or RLIMIT_RTPRIO
 // ≥ 80 (ulimit -r)"). With warn_to_stderr, every failure is printed as one "finhil rt: warning: …" line.
@@ -18,6 +18,9 @@ struct RealtimeOptions {
   std::vector<int> cpus;                 ///< pin the calling thread to these CPUs; empty → leave affinity
   bool lock_memory = false;              ///< mlockall(MCL_CURRENT | MCL_FUTURE)
   std::size_t prefault_stack_bytes = 0;  ///< touch this much stack so the cycle never page-faults on it
+  /// prctl(PR_SET_TIMERSLACK) for the calling thread [ns]; 0 → leave (Linux default 50 µs, which a
+  /// SCHED_OTHER thread's clock_nanosleep wake-ups are deferred by). SCHED_FIFO threads have no slack.
+  unsigned long timer_slack_ns = 0;
   /// With lock_memory: mallopt(M_TRIM_THRESHOLD=-1, M_MMAP_MAX=0) so freed heap is never returned and re-faulted.
   bool tune_malloc = true;
   bool warn_to_stderr = true;
@@ -27,7 +30,7 @@ enum class StepStatus : unsigned char { kApplied, kSkipped, kFailed };
 [[nodiscard]] const char* to_string(StepStatus s) noexcept;
 
 struct RealtimeStepReport {
-  std::string name;    ///< "sched_fifo", "affinity", "mlockall", "prefault_stack", "malloc_tuning"
+  std::string name;    ///< "sched_fifo", "affinity", "mlockall", "prefault_stack", "malloc_tuning", "timer_slack"
   StepStatus status = StepStatus::kSkipped;
   int error = 0;       ///< errno of the failure, 0 otherwise
   std::string detail;  ///< what was done, or why it failed and how to permit it
