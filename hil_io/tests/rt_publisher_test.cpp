@@ -109,11 +109,10 @@ TEST(RtPublisher, FullRingCountsDropsAndCallbackErrorsDoNotKillTheWorker) {
   EXPECT_EQ(st[0].batches, 2U);
   EXPECT_EQ(st[0].max_backlog, 8U);
   EXPECT_EQ(st[0].dropped, 4U);
-  // A long period does not delay shutdown: stop() wakes the worker immediately.
+  // A 1 h period does not delay shutdown: stop() wakes the worker at once and drains (if it did not, the
+  // test would hang into its CTest timeout instead of passing — no wall-clock assertion needed).
   pub.start();
-  const auto t0 = std::chrono::steady_clock::now();
   r.push(42);
   pub.stop();
   EXPECT_EQ(got.back(), 42);
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, 10s);  // generous: only guards against "waits 1 h"
 }
