@@ -1,6 +1,7 @@
 // finhil::hil_io — generic DBC signal packer/unpacker and the typed codec of the contract.
 #include "finhil/hil_io/codec.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -79,9 +80,16 @@ DecodeStatus read_raw(std::span<const std::uint8_t> payload, const SignalSpec& s
   if (!signal_fits(s, payload.size())) return DecodeStatus::kOutOfFrame;
   std::uint64_t v = 0;
   if (s.order == ByteOrder::kLittleEndian) {
-    for (std::uint32_t sig = 0; sig < s.length; ++sig) {
-      const std::uint32_t p = s.start_bit + sig;
-      v |= static_cast<std::uint64_t>((payload[p / 8U] >> (p % 8U)) & 1U) << sig;
+    // Byte-wise: at most 9 chunks, least significant first.
+    std::uint32_t got = 0;
+    std::uint32_t p = s.start_bit;
+    while (got < s.length) {
+      const std::uint32_t bit = p % 8U;
+      const std::uint32_t take = std::min<std::uint32_t>(8U - bit, s.length - got);
+      const auto chunk = static_cast<std::uint64_t>((payload[p / 8U] >> bit) & ((1U << take) - 1U));
+      v |= chunk << got;
+      got += take;
+      p += take;
     }
   } else {
     std::array<std::uint32_t, 64> pos{};
@@ -110,7 +118,18 @@ DecodeStatus write_raw(std::span<std::uint8_t> payload, const SignalSpec& s, std
     }
   };
   if (s.order == ByteOrder::kLittleEndian) {
-    for (std::uint32_t sig = 0; sig < s.length; ++sig) put(s.start_bit + sig, sig);
+    std::uint32_t done = 0;
+    std::uint32_t p = s.start_bit;
+    while (done < s.length) {
+      const std::uint32_t bit = p % 8U;
+      const std::uint32_t take = std::min<std::uint32_t>(8U - bit, s.length - done);
+      const auto mask = static_cast<std::uint8_t>(((1U << take) - 1U) << bit);
+      const auto bits = static_cast<std::uint8_t>(((v >> done) << bit) & mask);
+      std::uint8_t& byte = payload[p / 8U];
+      byte = static_cast<std::uint8_t>((byte & static_cast<std::uint8_t>(~mask)) | bits);
+      done += take;
+      p += take;
+    }
   } else {
     std::array<std::uint32_t, 64> pos{};
     motorola_positions(s, pos);
