@@ -41,10 +41,23 @@ function(finhil_gtest)
   if(NOT A_TIMEOUT)
     set(A_TIMEOUT 120)
   endif()
+  # gtest_discover_tests cannot pass a list property (the labels after the first would be lost), so the
+  # labels are set by a script CTest includes after the discovered tests (it sees ${name}_TESTS).
+  if(NOT A_LABELS)
+    set(A_LABELS unit)
+  endif()
+  list(GET A_LABELS 0 first_label)
   gtest_discover_tests(${A_NAME}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    PROPERTIES LABELS "${A_LABELS}" TIMEOUT ${A_TIMEOUT}
+    PROPERTIES LABELS "${first_label}" TIMEOUT ${A_TIMEOUT}
     DISCOVERY_TIMEOUT 60)
+  list(LENGTH A_LABELS n_labels)
+  if(n_labels GREATER 1)
+    set(label_script ${CMAKE_CURRENT_BINARY_DIR}/${A_NAME}_labels.cmake)
+    file(WRITE ${label_script}
+      "foreach(t IN LISTS ${A_NAME}_TESTS)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${A_LABELS}\")\nendforeach()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${label_script})
+  endif()
 endfunction()
 
 # finhil_benchmark(NAME <name> SOURCES ... LIBS ...)
