@@ -1,6 +1,7 @@
 // finhil::hil_io — Bus base class, load meter, URI parsing, open_bus() factory.
 #include "finhil/hil_io/bus.hpp"
 
+#include <sys/prctl.h>
 #include <time.h>
 
 #include <algorithm>
@@ -170,7 +171,11 @@ void Bus::start_loop() {
   own_io_->restart();
   guard_ = std::make_unique<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>>(
       own_io_->get_executor());
-  loop_thread_ = std::thread([this] { own_io_->run(); });
+  loop_thread_ = std::thread([this] {
+    // 1 µs timer slack (default 50 µs): emulated frame times and fault delays fire on time
+    ::prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
+    own_io_->run();
+  });
 }
 
 void Bus::stop_loop() noexcept {

@@ -117,7 +117,7 @@ std::optional<CandumpRecord> parse_candump_line(std::string_view line) {
   if (dot == std::string_view::npos || dot == 0) return std::nullopt;
   std::int64_t sec = 0, frac = 0;
   for (char c : ts.substr(0, dot)) {
-    if (c < '0' || c > '9' || sec > 9000000000LL) return std::nullopt;
+    if (c < '0' || c > '9' || sec > 900000000LL) return std::nullopt;  // ≤ 9.0e9 s: fits int64 ns
     sec = sec * 10 + (c - '0');
   }
   const std::string_view fs = ts.substr(dot + 1);

@@ -65,10 +65,15 @@ void EmulatedTransmitter::arm_timer(std::int64_t at_ns) {
 }
 
 void EmulatedTransmitter::service() {
-  Pending p;
-  while (in_.try_pop(p)) {
-    if (!sched_.submit(p.frame, p.ready_ns)) dropped_.fetch_add(1, std::memory_order_relaxed);
-  }
+  // move submitted frames into the scheduler while it has room; the rest stays in the lock-free queue, so a
+  // full emulated bus pushes back on send() (kWouldBlock) instead of losing frames
+  const auto drain = [this] {
+    Pending p;
+    while (sched_.pending() < sched_.capacity() && in_.try_pop(p)) {
+      if (!sched_.submit(p.frame, p.ready_ns)) dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+  };
+  drain();
   for (;;) {
     const std::int64_t now = monotonic_now_ns();
     if (in_flight_) {
@@ -76,6 +81,7 @@ void EmulatedTransmitter::service() {
         const ScheduledFrame done = *in_flight_;
         in_flight_.reset();
         sink_(done);
+        drain();
         continue;
       }
       arm_timer(in_flight_->end_ns);

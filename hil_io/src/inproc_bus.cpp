@@ -2,6 +2,7 @@
 #include "finhil/hil_io/inproc_bus.hpp"
 
 #include <sys/eventfd.h>
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include <map>
@@ -43,7 +44,10 @@ class InprocHub {
       emu_.emplace(io_, timing_, [this](const ScheduledFrame& s) { broadcast_from_emulation(s.frame); }, 4096);
       emu_->start();
       guard_.emplace(io_.get_executor());
-      thread_ = std::thread([this] { io_.run(); });
+      thread_ = std::thread([this] {
+        ::prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
+        io_.run();
+      });
     }
     for (std::size_t i = 0; i < kMaxMembers; ++i) {
       if (slots_[i].member.load() == nullptr) {

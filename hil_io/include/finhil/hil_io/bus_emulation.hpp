@@ -71,6 +71,7 @@ class BusScheduler {
   std::optional<ScheduledFrame> commit(std::int64_t now_ns) noexcept;
   [[nodiscard]] std::int64_t bus_idle_ns() const noexcept { return idle_ns_; }
   [[nodiscard]] std::size_t pending() const noexcept { return pending_.size(); }
+  [[nodiscard]] std::size_t capacity() const noexcept { return capacity_; }
   [[nodiscard]] const BusTiming& timing() const noexcept { return timing_; }
 
  private:
