@@ -112,12 +112,22 @@ const std::vector<std::string> kScenarioKeys{
     "name",     "description", "plant",        "controller",    "reference",   "disturbance",
     "sensor_faults", "can_faults", "duration_s", "time_mode",   "control_period_s", "settle_time_s",
     "start_delay_s", "watchdog_s", "can_uri",   "seed",        "criteria",    "expect",
-    "requires", "sweep"};
+    "requires", "sweep", "compare_group"};
 const std::vector<std::string> kControllers{"pid", "robust_full_state", "robust_output", "robust_observer"};
 const std::vector<std::string> kCapabilities{"tachometer", "load_rig", "lockstep", "sensor_faults", "ground_truth"};
-const std::vector<std::string> kCriteriaKeys{"rms_fin_error_deg_max", "peak_fin_error_deg_max", "margin_min",
-                                             "saturation_fraction_max", "deadline_misses_max", "e2e_errors_max",
-                                             "entered_certificate"};
+const std::vector<std::string> kMoreCriteria{"entry_time_s_max",          "rms_motor_error_deg_max",
+                                             "peak_motor_error_deg_max",  "u_rms_V_max",
+                                             "u_peak_V_max",              "can_errors_max",
+                                             "watchdog_trips_max",        "lateness_p99_us_max",
+                                             "lateness_max_us_max",       "bus_load_percent_max",
+                                             "observer_rms_error_deg_max", "observer_peak_error_deg_max"};
+const std::vector<std::string> kCriteriaKeys = [] {
+  std::vector<std::string> v{"rms_fin_error_deg_max", "peak_fin_error_deg_max", "margin_min",
+                             "saturation_fraction_max", "deadline_misses_max", "e2e_errors_max",
+                             "entered_certificate"};
+  v.insert(v.end(), kMoreCriteria.begin(), kMoreCriteria.end());
+  return v;
+}();
 const std::vector<std::string> kRefKinds{"constant", "sine", "step", "chirp", "square", "trapezoid", "piecewise"};
 const std::vector<std::string> kSweepFixedKeys{"d1", "d2", "d3", "d4", "d5", "U", "pot_noise", "tach_noise",
                                                "amplitude_deg", "offset_deg", "frequency_hz"};
@@ -545,6 +555,9 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
   }
   if (auto f = get("can_uri")) {
     if (auto s = string(*f)) r.plan.can_uri = *s;
+  }
+  if (auto f = get("compare_group")) {
+    if (auto s = string(*f)) r.compare_group = *s;
   }
   if (auto f = get("seed")) {
     if (auto v = unsigned_int(*f)) {
@@ -1164,7 +1177,11 @@ void Loader::parse_criteria(const std::vector<Field>& layers, Template& t) {
         if (auto v = positive(f)) c.rms_fin_error_deg_max = *v;
       } else if (k == "peak_fin_error_deg_max") {
         if (auto v = positive(f)) c.peak_fin_error_deg_max = *v;
+      } else if (k == "margin_min" && f.value.IsNull()) {
+        c.margin_min.reset();
+        c.margin_disabled = true;
       } else if (k == "margin_min") {
+        c.margin_disabled = false;
         if (auto v = number_in(f, -HUGE_VAL, false, 1.0, true, "a margin < 1 (margin = 1 - sup sqrt(V/V_bound))"))
           c.margin_min = *v;
       } else if (k == "saturation_fraction_max") {
@@ -1175,6 +1192,10 @@ void Loader::parse_criteria(const std::vector<Field>& layers, Template& t) {
         if (auto v = unsigned_int(f)) c.e2e_errors_max = *v;
       } else if (k == "entered_certificate") {
         if (auto v = boolean(f)) c.entered_certificate = *v;
+      } else if (k == "can_errors_max" || k == "watchdog_trips_max") {
+        if (auto v = unsigned_int(f)) c.more[k] = static_cast<double>(*v);
+      } else {
+        if (auto v = non_negative(f)) c.more[k] = *v;
       }
     }
   }
@@ -1470,6 +1491,7 @@ void Loader::expand(Template& t, Suite& suite) {
           if (ax.key == "amplitude_deg" || ax.key == "offset_deg") where = ax.where;
         if (where.value.IsDefined()) check_reference_limit(r, pi, where);
         r.outside_box = box_violations(r.plan, pp);
+        r.u_c_max_V = pp.u_c_max;
       }
       // A schedule that differs from the card's constant nominal load needs a commanded load (a load rig
       // on a real actuator; the emulator always has one).
@@ -1526,6 +1548,7 @@ ScenarioError::ScenarioError(std::vector<Diagnostic> diagnostics)
 
 const std::vector<std::string>& known_controllers() { return kControllers; }
 const std::vector<std::string>& known_capabilities() { return kCapabilities; }
+const std::vector<std::string>& known_criteria() { return kCriteriaKeys; }
 
 std::uint64_t fnv1a64(const std::string& s) noexcept {
   std::uint64_t h = 0xcbf29ce484222325ull;

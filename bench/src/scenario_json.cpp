@@ -104,11 +104,15 @@ nlohmann::json to_json(const RunSpec& r) {
   if (c.rms_fin_error_deg_max) crit["rms_fin_error_deg_max"] = *c.rms_fin_error_deg_max;
   if (c.peak_fin_error_deg_max) crit["peak_fin_error_deg_max"] = *c.peak_fin_error_deg_max;
   if (c.margin_min) crit["margin_min"] = *c.margin_min;
+  if (c.margin_disabled) crit["margin_min"] = nullptr;
   if (c.saturation_fraction_max) crit["saturation_fraction_max"] = *c.saturation_fraction_max;
   if (c.deadline_misses_max) crit["deadline_misses_max"] = *c.deadline_misses_max;
   if (c.e2e_errors_max) crit["e2e_errors_max"] = *c.e2e_errors_max;
   if (c.entered_certificate) crit["entered_certificate"] = *c.entered_certificate;
+  for (const auto& [k, v] : c.more) crit[k] = v;
   j["criteria"] = crit;
+  if (!r.compare_group.empty()) j["compare_group"] = r.compare_group;
+  if (r.u_c_max_V > 0.0) j["u_c_max_V"] = r.u_c_max_V;
   j["expect"] = to_string(r.expect);
   j["requires"] = r.requires_caps;
   json sw = json::object();
@@ -185,11 +189,26 @@ RunSpec run_spec_from_json(const nlohmann::json& j) {
     Criteria& cr = r.criteria;
     if (c.contains("rms_fin_error_deg_max")) cr.rms_fin_error_deg_max = c["rms_fin_error_deg_max"].get<double>();
     if (c.contains("peak_fin_error_deg_max")) cr.peak_fin_error_deg_max = c["peak_fin_error_deg_max"].get<double>();
-    if (c.contains("margin_min")) cr.margin_min = c["margin_min"].get<double>();
+    if (c.contains("margin_min")) {
+      if (c["margin_min"].is_null())
+        cr.margin_disabled = true;
+      else
+        cr.margin_min = c["margin_min"].get<double>();
+    }
     if (c.contains("saturation_fraction_max")) cr.saturation_fraction_max = c["saturation_fraction_max"].get<double>();
     if (c.contains("deadline_misses_max")) cr.deadline_misses_max = c["deadline_misses_max"].get<std::uint64_t>();
     if (c.contains("e2e_errors_max")) cr.e2e_errors_max = c["e2e_errors_max"].get<std::uint64_t>();
     if (c.contains("entered_certificate")) cr.entered_certificate = c["entered_certificate"].get<bool>();
+    static const char* const typed[] = {"rms_fin_error_deg_max", "peak_fin_error_deg_max", "margin_min",
+                                        "saturation_fraction_max", "deadline_misses_max", "e2e_errors_max",
+                                        "entered_certificate"};
+    for (const auto& [k, v] : c.items()) {
+      bool is_typed = false;
+      for (const char* t : typed) is_typed = is_typed || k == t;
+      if (!is_typed) cr.more[k] = v.get<double>();
+    }
+    r.compare_group = j.value("compare_group", std::string());
+    r.u_c_max_V = j.value("u_c_max_V", 0.0);
     r.expect = from_name<Expect>(j.at("expect").get<std::string>(), kExpect, "expect");
     r.requires_caps = j.at("requires").get<std::vector<std::string>>();
     if (j.contains("sweep")) {

@@ -123,6 +123,8 @@ scenarioz: []
      "criteria.rms_fin_err_deg_max", "did you mean 'rms_fin_error_deg_max'"},
     {"criteria_fraction_range", "  - name: a\n    criteria: {saturation_fraction_max: 1.5}\n", "1.5",
      "criteria.saturation_fraction_max", "a fraction in [0, 1]"},
+    {"criteria_negative_limit", "  - name: a\n    criteria: {u_peak_V_max: -1}\n", "-1", "criteria.u_peak_V_max",
+     "a number >= 0"},
     {"bad_expect", "  - name: a\n    expect: maybe\n", "maybe", "expect", "one of: pass | fail | outside_certificate"},
     {"unknown_capability", "  - name: a\n    requires: [tachometer, dynamometer]\n", "dynamometer", "requires[1]",
      "one of: tachometer"},

@@ -383,7 +383,9 @@ TEST(ScenarioJson, HasEveryPlanFieldAndRoundTrips) {
     disturbance: {load: [{t_start_s: 0, model: eq15, d3: 0.001}], flow: [{u_mps: 12}]}
     sensor_faults: [{kind: tach_loss, t_start_s: 1.0}]
     can_faults: [{kind: repeat, probability: 0.1, node: 3}]
-    criteria: {margin_min: 0.0, entered_certificate: true, peak_fin_error_deg_max: 2}
+    criteria: {margin_min: 0.0, entered_certificate: true, peak_fin_error_deg_max: 2, entry_time_s_max: 0.8,
+               can_errors_max: 3}
+    compare_group: g1
     expect: fail
     requires: [load_rig]
     start_delay_s: 0.25
@@ -407,6 +409,10 @@ TEST(ScenarioJson, HasEveryPlanFieldAndRoundTrips) {
   EXPECT_EQ(j["sensor_faults"][0]["kind"], "tach_loss");
   EXPECT_EQ(j["can_faults"][0]["node_id"], 3);
   EXPECT_EQ(j["sweep"]["values"]["tach_noise"], 0.01);
+  EXPECT_EQ(j["criteria"]["entry_time_s_max"], 0.8);
+  EXPECT_EQ(j["criteria"]["can_errors_max"], 3.0);
+  EXPECT_EQ(j["compare_group"], "g1");
+  EXPECT_DOUBLE_EQ(j["u_c_max_V"].get<double>(), 10.0);
   const RunSpec back = run_spec_from_json(nlohmann::json::parse(j.dump()));
   EXPECT_EQ(to_json(back), j);
   EXPECT_EQ(back.criteria, r.criteria);
@@ -419,6 +425,26 @@ TEST(ScenarioJson, HasEveryPlanFieldAndRoundTrips) {
   plant::apply_overrides(pp, ov, "plan.json");
   EXPECT_DOUBLE_EQ(pp.R_c, 0.31);
   EXPECT_DOUBLE_EQ(pp.tach.noise_sigma, 0.01);
+}
+
+TEST(ScenarioJson, MarginNullSwitchesTheImplicitMarginOff) {
+  TempSuiteDir tmp;
+  const Suite s = load_text(tmp, kDefaults + R"(scenarios:
+  - name: off
+    criteria: {margin_min: null}
+  - name: on
+    criteria: {margin_min: 0.1}
+)");
+  ASSERT_EQ(s.runs.size(), 2u);
+  EXPECT_TRUE(s.runs[0].criteria.margin_disabled);
+  EXPECT_FALSE(s.runs[0].criteria.margin_min.has_value());
+  const nlohmann::json j = to_json(s.runs[0]);
+  ASSERT_TRUE(j["criteria"].contains("margin_min"));
+  EXPECT_TRUE(j["criteria"]["margin_min"].is_null());
+  EXPECT_EQ(run_spec_from_json(j).criteria, s.runs[0].criteria);
+  EXPECT_FALSE(s.runs[1].criteria.margin_disabled);
+  EXPECT_EQ(s.runs[1].criteria.margin_min, 0.1);
+  EXPECT_EQ(s.runs[1].criteria.rms_fin_error_deg_max, 1.0);  // merged from defaults
 }
 
 TEST(ScenarioJson, BadDocumentThrows) {

@@ -128,6 +128,13 @@ struct Criteria {
   std::optional<std::uint64_t> deadline_misses_max;
   std::optional<std::uint64_t> e2e_errors_max;
   std::optional<bool> entered_certificate;  ///< x̃ entered the certified region and stayed for t ≥ settle
+  /// `margin_min: null`: switch off the reporter's implicit margin_min = 0 for certified designs.
+  bool margin_disabled = false;
+  /// The reporter's further criteria (docs/reports.md), by name: entry_time_s_max, rms_motor_error_deg_max,
+  /// peak_motor_error_deg_max, u_rms_V_max, u_peak_V_max, can_errors_max, watchdog_trips_max,
+  /// lateness_p99_us_max, lateness_max_us_max, bus_load_percent_max, observer_rms_error_deg_max,
+  /// observer_peak_error_deg_max.
+  std::map<std::string, double> more;
   bool operator==(const Criteria&) const = default;
 };
 
@@ -151,6 +158,9 @@ struct RunSpec {
   std::vector<std::pair<std::string, double>> sweep_values;  ///< the swept values of this run (sweep key, SI)
   /// Which nominal quantities of this run lie outside the plant card's uncertainty box (e.g. "d1=0.2 > 0.1134").
   std::vector<std::string> outside_box;
+  std::string compare_group;  ///< runs with the same value are compared side by side ("" = reporter's default)
+  double u_c_max_V = 0.0;     ///< the card's command limit (after overrides), for the saturation fraction
+
 };
 
 /// A loaded suite: every run of every scenario, in file order.
@@ -197,6 +207,7 @@ class ScenarioError : public std::runtime_error {
 /// The known controller names, capabilities and sweep keys (for docs, CLI help and tests).
 [[nodiscard]] const std::vector<std::string>& known_controllers();
 [[nodiscard]] const std::vector<std::string>& known_capabilities();
+[[nodiscard]] const std::vector<std::string>& known_criteria();
 
 /// plan.json: every Plan field (IDL names), plus "criteria", "expect", "requires", "sweep", provenance.
 [[nodiscard]] nlohmann::json to_json(const RunSpec& run);

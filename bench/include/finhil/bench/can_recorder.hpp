@@ -1,0 +1,70 @@
+#pragma once
+// finhil::bench — the bench's passive listener on a run's CAN bus: every frame it sees goes to a candump
+// log (`(sec.usec) vcan0 ID#DATA`, replayable with canplayer) in a temporary file, which finish() renames
+// into place. It never transmits.
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace finhil::hil_io {
+class Bus;
+class CandumpLogWriter;
+}  // namespace finhil::hil_io
+
+namespace finhil::bench {
+
+/// What status.json's "bus" reports. Lockstep: per simulated second (the run's ticks are bus time, counted
+/// by SYNC frames); real time: per wall second.
+struct BusStats {
+  std::uint64_t frames = 0;
+  std::uint64_t bits = 0;            ///< exact frame bits (with the stuff bits of each frame)
+  std::uint64_t sync_frames = 0;
+  std::uint64_t error_frames = 0;
+  std::uint64_t rx_dropped = 0;      ///< the listener's own losses (socket overflow)
+  double load_percent = 0.0;         ///< mean over the run at bitrate_bps
+  double load_percent_max = 0.0;     ///< max over 100 ms windows
+  double frames_per_s = 0.0;
+  double bitrate_bps = 1e6;
+};
+
+/// Bus load of a frame list. `lockstep`: windows of `window_ticks` SYNC frames of `period_s` each; else
+/// windows of 100 ms of frame timestamps. `duration_s` normalises the mean.
+struct FrameStamp {
+  std::int64_t t_ns = 0;
+  std::uint32_t bits = 0;
+  bool sync = false;
+};
+[[nodiscard]] BusStats bus_stats(const std::vector<FrameStamp>& frames, bool lockstep, double duration_s,
+                                 double period_s, double bitrate_bps = 1e6);
+
+class CanRecorder {
+ public:
+  /// Opens the bus `uri` as a listener (throws std::runtime_error naming the URI) and a temporary log file
+  /// `<dir>/.can.log.rec.<pid>` (dir must exist).
+  CanRecorder(const std::string& uri, const std::filesystem::path& dir);
+  ~CanRecorder();
+  CanRecorder(const CanRecorder&) = delete;
+  CanRecorder& operator=(const CanRecorder&) = delete;
+
+  /// Stops listening, flushes and renames the log to `dest` (atomic). Returns the bus statistics.
+  BusStats finish(const std::filesystem::path& dest, bool lockstep, double duration_s, double period_s);
+  /// Stops listening and removes the temporary log (run abandoned).
+  void discard() noexcept;
+  [[nodiscard]] std::uint64_t frames() const noexcept { return count_.load(std::memory_order_relaxed); }
+
+ private:
+  void stop() noexcept;
+  std::filesystem::path tmp_;
+  std::unique_ptr<hil_io::CandumpLogWriter> log_;
+  std::unique_ptr<hil_io::Bus> bus_;
+  std::mutex mu_;
+  std::vector<FrameStamp> stamps_;
+  std::atomic<std::uint64_t> count_{0};
+  bool stopped_ = false;
+};
+
+}  // namespace finhil::bench

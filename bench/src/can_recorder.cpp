@@ -1,0 +1,151 @@
+// The bench's passive CAN listener → candump log (docs/records.md can.log).
+#include "finhil/bench/can_recorder.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fcntl.h>
+#include <stdexcept>
+#include <system_error>
+
+#include "finhil/hil_io/bus.hpp"
+#include "finhil/hil_io/bus_emulation.hpp"
+#include "finhil/hil_io/candump_log.hpp"
+#include "finhil/hil_io/frames.hpp"
+
+namespace fs = std::filesystem;
+
+namespace finhil::bench {
+
+BusStats bus_stats(const std::vector<FrameStamp>& frames, bool lockstep, double duration_s, double period_s,
+                   double bitrate_bps) {
+  BusStats s;
+  s.bitrate_bps = bitrate_bps;
+  s.frames = frames.size();
+  for (const auto& f : frames) {
+    s.bits += f.bits;
+    if (f.sync) ++s.sync_frames;
+  }
+  if (duration_s > 0.0) {
+    s.load_percent = 100.0 * static_cast<double>(s.bits) / (duration_s * bitrate_bps);
+    s.frames_per_s = static_cast<double>(s.frames) / duration_s;
+  }
+  // Windows of 100 ms of bus time.
+  if (lockstep && period_s > 0.0) {
+    const auto window_ticks = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(0.1 / period_s + 0.5));
+    const double window_s = static_cast<double>(window_ticks) * period_s;
+    std::uint64_t ticks = 0, bits = 0;
+    for (const auto& f : frames) {
+      if (f.sync) {
+        if (ticks == window_ticks) {
+          s.load_percent_max = std::max(s.load_percent_max, 100.0 * static_cast<double>(bits) / (window_s * bitrate_bps));
+          ticks = 0;
+          bits = 0;
+        }
+        ++ticks;
+      }
+      bits += f.bits;
+    }
+    if (ticks > 0) {  // last (possibly partial) window: normalise by its own length
+      const double w = static_cast<double>(ticks) * period_s;
+      s.load_percent_max = std::max(s.load_percent_max, 100.0 * static_cast<double>(bits) / (w * bitrate_bps));
+    }
+  } else if (!frames.empty()) {
+    constexpr std::int64_t kWindowNs = 100'000'000;
+    std::int64_t start = frames.front().t_ns;
+    std::uint64_t bits = 0;
+    for (const auto& f : frames) {
+      if (f.t_ns - start >= kWindowNs) {
+        s.load_percent_max = std::max(s.load_percent_max, 100.0 * static_cast<double>(bits) / (0.1 * bitrate_bps));
+        start = f.t_ns;
+        bits = 0;
+      }
+      bits += f.bits;
+    }
+    s.load_percent_max = std::max(s.load_percent_max, 100.0 * static_cast<double>(bits) / (0.1 * bitrate_bps));
+  }
+  return s;
+}
+
+CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
+    : tmp_(dir / (".can.log.rec." + std::to_string(::getpid()))) {
+  log_ = std::make_unique<hil_io::CandumpLogWriter>(tmp_.string(), "vcan0");
+  stamps_.reserve(1 << 14);
+  hil_io::BusOptions bo;
+  bo.rx_queue_capacity = 1 << 12;
+  try {
+    bus_ = hil_io::make_bus(uri, bo);
+  } catch (const std::exception& e) {
+    log_.reset();
+    std::error_code ec;
+    fs::remove(tmp_, ec);
+    throw std::runtime_error(std::string("CAN listener: ") + e.what());
+  }
+  bus_->set_receive_callback([this](const hil_io::CanFrame& f) {
+    FrameStamp st;
+    st.t_ns = f.timestamp_ns;
+    st.bits = f.error ? 0U : hil_io::frame_bits_exact(f);
+    st.sync = !f.error && !f.extended && f.id == hil_io::can_id::kSync;
+    std::lock_guard<std::mutex> lk(mu_);
+    if (stopped_) return;
+    log_->write(f);
+    stamps_.push_back(st);
+    count_.fetch_add(1, std::memory_order_relaxed);
+  });
+  try {
+    bus_->open();
+  } catch (const std::exception& e) {
+    bus_.reset();
+    log_.reset();
+    std::error_code ec;
+    fs::remove(tmp_, ec);
+    throw std::runtime_error(std::string("CAN listener: ") + e.what());
+  }
+}
+
+CanRecorder::~CanRecorder() { discard(); }
+
+void CanRecorder::stop() noexcept {
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    stopped_ = true;
+  }
+  if (bus_) bus_->close();
+}
+
+BusStats CanRecorder::finish(const fs::path& dest, bool lockstep, double duration_s, double period_s) {
+  stop();
+  BusStats s;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    s = bus_stats(stamps_, lockstep, duration_s, period_s);
+  }
+  std::uint64_t errors = 0, dropped = 0;
+  if (bus_) {
+    const auto c = bus_->counters();
+    errors = c.errors;
+    dropped = c.dropped;
+  }
+  s.error_frames = errors;
+  s.rx_dropped = dropped;
+  log_->flush();
+  log_.reset();  // closes the file
+  if (const int fd = ::open(tmp_.c_str(), O_RDONLY); fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+  fs::rename(tmp_, dest);
+  bus_.reset();
+  return s;
+}
+
+void CanRecorder::discard() noexcept {
+  stop();
+  bus_.reset();
+  log_.reset();
+  std::error_code ec;
+  if (!tmp_.empty()) fs::remove(tmp_, ec);
+}
+
+}  // namespace finhil::bench

@@ -1,0 +1,146 @@
+// Spawning and supervising a node process (posix_spawn, pipe → log buffer).
+#include "finhil/bench/node_process.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+extern char** environ;
+
+namespace finhil::bench {
+
+NodeProcess::NodeProcess(SpawnSpec spec) : spec_(std::move(spec)) {
+  if (::access(spec_.exe.c_str(), X_OK) != 0)
+    throw std::runtime_error(spec_.name + " node: executable '" + spec_.exe + "' " +
+                             (errno == ENOENT ? "not found" : std::string("not executable: ") + std::strerror(errno)));
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0)
+    throw std::runtime_error(spec_.name + " node: pipe: " + std::strerror(errno));
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
+  posix_spawn_file_actions_adddup2(&fa, fds[1], 2);
+  std::vector<char*> argv;
+  argv.push_back(spec_.exe.data());
+  for (auto& a : spec_.args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  // Default signal dispositions and an empty mask in the child (the bench may block/handle signals).
+  sigset_t all, none;
+  sigfillset(&all);
+  sigemptyset(&none);
+  posix_spawnattr_setsigdefault(&attr, &all);
+  posix_spawnattr_setsigmask(&attr, &none);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETSIGMASK);
+  const int rc = ::posix_spawn(&pid_, spec_.exe.c_str(), &fa, &attr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&attr);
+  ::close(fds[1]);
+  if (rc != 0) {
+    ::close(fds[0]);
+    pid_ = -1;
+    throw std::runtime_error(spec_.name + " node: cannot spawn '" + spec_.exe + "': " + std::strerror(rc));
+  }
+  out_fd_ = fds[0];
+  pump_thread_ = std::thread([this] { pump(); });
+}
+
+NodeProcess::~NodeProcess() {
+  stop();
+  if (pump_thread_.joinable()) pump_thread_.join();
+  if (out_fd_ >= 0) ::close(out_fd_);
+}
+
+void NodeProcess::pump() {
+  char buf[4096];
+  for (;;) {
+    const ssize_t n = ::read(out_fd_, buf, sizeof buf);
+    if (n > 0) {
+      std::lock_guard<std::mutex> lk(mu_);
+      buffer_.append(buf, static_cast<std::size_t>(n));
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    break;  // EOF (every writer closed: the process and its children exited) or error
+  }
+  std::lock_guard<std::mutex> lk(mu_);
+  eof_ = true;
+}
+
+void NodeProcess::reap(int status) {
+  reaped_ = true;
+  if (WIFEXITED(status)) exit_code_ = WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) signal_ = WTERMSIG(status);
+}
+
+bool NodeProcess::running() {
+  if (pid_ < 0 || reaped_) return false;
+  int status = 0;
+  const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+  if (r == pid_) {
+    reap(status);
+    return false;
+  }
+  return r == 0;
+}
+
+std::string NodeProcess::exit_description() const {
+  if (!reaped_) return "running";
+  if (exit_code_) return "exited with code " + std::to_string(*exit_code_);
+  if (signal_) return "killed by signal " + std::to_string(signal_) + " (" + ::sigabbrev_np(signal_) + ")";
+  return "ended";
+}
+
+void NodeProcess::stop(std::chrono::milliseconds grace) {
+  if (pid_ < 0 || !running()) return;
+  ::kill(pid_, SIGTERM);
+  const auto deadline = std::chrono::steady_clock::now() + grace;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (!running()) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ::kill(pid_, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+  }
+  reap(status);
+}
+
+std::string NodeProcess::take_log() {
+  if (reaped_) {  // let the pump drain what the process wrote before it died (bounded)
+    for (int i = 0; i < 50; ++i) {
+      {
+        std::lock_guard<std::mutex> lk(mu_);
+        if (eof_) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+  std::lock_guard<std::mutex> lk(mu_);
+  std::string out;
+  out.swap(buffer_);
+  return out;
+}
+
+std::string NodeProcess::command_line() const {
+  auto quote = [](const std::string& s) {
+    if (!s.empty() && s.find_first_of(" \t'\"\\$&;|<>*?()") == std::string::npos) return s;
+    std::string q = "'";
+    for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+  };
+  std::string c = quote(spec_.exe);
+  for (const auto& a : spec_.args) c += " " + quote(a);
+  return c;
+}
+
+}  // namespace finhil::bench

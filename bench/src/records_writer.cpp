@@ -1,0 +1,220 @@
+// One run's records (docs/records.md).
+#include "finhil/bench/records_writer.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+
+#include "finhil/reports/atomic_file.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace finhil::bench {
+namespace {
+
+const msg::TruthSample* const kNoTruth = nullptr;
+
+void put(std::string& out, double v) {
+  if (std::isnan(v)) return;  // empty cell = not available
+  char buf[40];
+  const int n = std::snprintf(buf, sizeof buf, "%.17g", v);
+  out.append(buf, static_cast<std::size_t>(n));
+}
+
+std::int64_t tick_of(double t_s, double period_s) { return std::llround(t_s / period_s); }
+
+json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+}  // namespace
+
+const std::vector<std::string>& timeseries_columns() {
+  static const std::vector<std::string> c{
+      "t_s", "theta_d_m_rad", "omega_d_m_radps", "alpha_d_m_radps2", "u_c_V", "y_theta_m_rad",
+      "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu", "p", "rho", "compute_ns", "flags",
+      // ground truth
+      "theta_m_rad", "omega_m_radps", "i_a_A", "theta_L_rad", "omega_L_radps", "T_L_Nm", "u_V",
+      "u_c_applied_V", "U_mps", "e_true", "saturated", "at_end_stop", "safe_state"};
+  return c;
+}
+
+std::string timeseries_csv(const std::vector<msg::TruthSample>& truth,
+                           const std::vector<msg::TelemetrySample>& telemetry, double period_s) {
+  struct Row {
+    const msg::TruthSample* tr = kNoTruth;
+    const msg::TelemetrySample* te = nullptr;
+  };
+  std::map<std::int64_t, Row> rows;
+  for (const auto& s : truth) rows[tick_of(s.t_s(), period_s)].tr = &s;
+  for (const auto& s : telemetry) rows[tick_of(s.t_s(), period_s)].te = &s;
+
+  std::string out;
+  out.reserve(rows.size() * 400 + 512);
+  out += "# finhil run records: one row per control tick; units in the column names; empty cell = not available\n";
+  const auto& cols = timeseries_columns();
+  for (std::size_t i = 0; i < cols.size(); ++i) {
+    if (i) out += ',';
+    out += cols[i];
+  }
+  out += '\n';
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& [k, r] : rows) {
+    // The plant is the time master: its t_s when present, else the controller's.
+    const double t = r.tr ? r.tr->t_s() : r.te->t_s();
+    put(out, t);
+    const msg::TelemetrySample* e = r.te;
+    const double tel[] = {e ? e->xd1() : nan,   e ? e->xd2() : nan,   e ? e->xd2_dot() : nan,
+                          e ? e->u_c() : nan,   e ? e->y_theta_m() : nan, e ? e->y_omega_m() : nan,
+                          e ? e->xhat1() : nan, e ? e->xhat2() : nan, e ? e->mu() : nan,
+                          e ? e->p() : nan,     e ? e->rho() : nan,
+                          e ? static_cast<double>(e->compute_ns()) : nan, e ? static_cast<double>(e->flags()) : nan};
+    for (double v : tel) {
+      out += ',';
+      put(out, v);
+    }
+    const msg::TruthSample* g = r.tr;
+    const double tru[] = {g ? g->theta_m() : nan, g ? g->omega_m() : nan,  g ? g->i_a() : nan,
+                          g ? g->theta_L() : nan, g ? g->omega_L() : nan,  g ? g->T_L() : nan,
+                          g ? g->u_amp() : nan,   g ? g->u_c_applied() : nan, g ? g->U() : nan,
+                          g ? g->e_bound() : nan, g ? (g->saturated() ? 1.0 : 0.0) : nan,
+                          g ? (g->at_end_stop() ? 1.0 : 0.0) : nan, g ? (g->safe_state() ? 1.0 : 0.0) : nan};
+    for (double v : tru) {
+      out += ',';
+      put(out, v);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+template <class S>
+static std::size_t distinct(const std::vector<S>& s, double period_s, std::size_t n) {
+  std::vector<bool> seen(n, false);
+  std::size_t c = 0;
+  for (const auto& x : s) {
+    const std::int64_t k = tick_of(x.t_s(), period_s);
+    if (k >= 0 && static_cast<std::size_t>(k) < n && !seen[static_cast<std::size_t>(k)]) {
+      seen[static_cast<std::size_t>(k)] = true;
+      ++c;
+    }
+  }
+  return c;
+}
+std::size_t distinct_ticks(const std::vector<msg::TruthSample>& s, double period_s, std::size_t n) {
+  return distinct(s, period_s, n);
+}
+std::size_t distinct_ticks(const std::vector<msg::TelemetrySample>& s, double period_s, std::size_t n) {
+  return distinct(s, period_s, n);
+}
+
+const char* to_string(msg::NodeState s) noexcept {
+  switch (s) {
+    case msg::NS_IDLE: return "idle";
+    case msg::NS_ARMED: return "armed";
+    case msg::NS_RUNNING: return "running";
+    case msg::NS_DONE: return "done";
+    case msg::NS_FAULT: return "fault";
+    case msg::NS_REJECTED: return "rejected";
+  }
+  return "unknown";
+}
+const char* to_string(msg::NodeRole r) noexcept {
+  switch (r) {
+    case msg::ROLE_BENCH: return "bench";
+    case msg::ROLE_PLANT: return "plant";
+    case msg::ROLE_CONTROLLER: return "controller";
+    case msg::ROLE_LOAD_RIG: return "load_rig";
+  }
+  return "unknown";
+}
+const char* to_string(msg::RunOutcome o) noexcept {
+  switch (o) {
+    case msg::OUTCOME_COMPLETED: return "completed";
+    case msg::OUTCOME_ABORTED: return "aborted";
+    case msg::OUTCOME_ERROR: return "error";
+    case msg::OUTCOME_REJECTED: return "rejected";
+  }
+  return "unknown";
+}
+
+json node_status_json(const msg::NodeStatus& s) {
+  return json{{"node_name", s.node_name()},
+              {"role", to_string(s.role())},
+              {"state", to_string(s.state())},
+              {"version", s.version()},
+              {"run_id", s.run_id()},
+              {"detail", s.detail()},
+              {"cycles", s.cycles()},
+              {"deadline_misses", s.deadline_misses()},
+              {"lateness_p50_us", num(s.lateness_p50_us())},
+              {"lateness_p99_us", num(s.lateness_p99_us())},
+              {"lateness_max_us", num(s.lateness_max_us())},
+              {"can_tx", s.can_tx()},
+              {"can_rx", s.can_rx()},
+              {"can_errors", s.can_errors()},
+              {"e2e_errors", s.e2e_errors()},
+              {"watchdog_trips", s.watchdog_trips()},
+              {"rss_mib", num(s.rss_mib())}};
+}
+
+json status_json(const RunData& d) {
+  json nodes = json::array();
+  for (const auto& [name, s] : d.status) nodes.push_back(node_status_json(s));
+  json j{{"nodes", nodes}};
+  if (d.bus) {
+    const BusStats& b = *d.bus;
+    j["bus"] = json{{"load_percent", num(b.load_percent)},
+                    {"load_percent_max", num(b.load_percent_max)},
+                    {"frames_per_s", num(b.frames_per_s)},
+                    {"frames", b.frames},
+                    {"bits", b.bits},
+                    {"sync_frames", b.sync_frames},
+                    {"error_frames", b.error_frames},
+                    {"listener_dropped", b.rx_dropped},
+                    {"bitrate_bps", b.bitrate_bps}};
+  }
+  json results = json::array();
+  for (const auto& r : d.results)
+    results.push_back(json{{"node_name", r.node_name()},
+                           {"outcome", to_string(r.outcome())},
+                           {"reason", r.reason()},
+                           {"t_end_s", num(r.t_end_s())}});
+  j["results"] = results;
+  j["stop_reasons"] = d.stop_reasons;
+  return j;
+}
+
+void reset_run_dir(const fs::path& dir) {
+  std::error_code ec;
+  fs::remove(dir / "run.json", ec);  // first: from here on the directory is incomplete
+  if (fs::is_directory(dir, ec)) {
+    for (const auto& e : fs::directory_iterator(dir, ec)) fs::remove_all(e.path(), ec);
+  }
+  fs::create_directories(dir);
+}
+
+void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& d, const RunOutcome& o,
+                       const std::map<std::string, std::string>& logs) {
+  using reports::write_file_atomic;
+  write_file_atomic(dir / "plan.json", to_json(spec).dump(2) + "\n");
+  if (d.design_json) {
+    std::string text = *d.design_json;
+    if (text.empty() || text.back() != '\n') text += '\n';
+    write_file_atomic(dir / "design.json", text);
+  }
+  write_file_atomic(dir / "timeseries.csv", [&](std::ostream& os) {
+    os << timeseries_csv(d.truth, d.telemetry, spec.plan.control_period_s);
+  });
+  write_file_atomic(dir / "status.json", status_json(d).dump(2) + "\n");
+  if (!logs.empty()) {
+    fs::create_directories(dir / "logs");
+    for (const auto& [node, text] : logs) write_file_atomic(dir / "logs" / (node + ".log"), text);
+  }
+  json run{{"run_id", spec.plan.run_id},     {"suite", spec.plan.suite}, {"scenario", spec.plan.scenario},
+           {"outcome", o.outcome},          {"reason", o.reason},       {"wall_s", o.wall_s},
+           {"actuator", o.actuator},        {"truth", o.truth}};
+  write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
+}
+
+}  // namespace finhil::bench
