@@ -2,6 +2,7 @@
 #include "finhil/bench/records_writer.hpp"
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <map>
 #include <sstream>

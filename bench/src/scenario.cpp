@@ -14,6 +14,7 @@
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
@@ -1572,6 +1573,15 @@ Suite load_one(Loader& L, const std::string& path) {
   for (const auto& t : L.templates()) suite.scenarios.push_back(t.base.plan.scenario);
   if (L.diags.empty() && suite.runs.empty() && !L.templates().empty())
     L.error_at(path, 1, 1, "scenarios", "", "at least one run");
+  // Report in reading order: files in order of first appearance, then line and column.
+  std::vector<std::string> order;
+  for (const auto& d : L.diags)
+    if (std::find(order.begin(), order.end(), d.file) == order.end()) order.push_back(d.file);
+  auto rank = [&](const Diagnostic& d) {
+    return std::make_tuple(std::find(order.begin(), order.end(), d.file) - order.begin(), d.line, d.column);
+  };
+  std::stable_sort(L.diags.begin(), L.diags.end(),
+                   [&](const Diagnostic& a, const Diagnostic& b) { return rank(a) < rank(b); });
   return suite;
 }
 }  // namespace

@@ -1,0 +1,79 @@
+#pragma once
+// finhil::bench — the orchestrator behind `finhil bench run` (docs/bench.md): load + validate suites, expand,
+// shard, run every run on N slots (each its own DDS domain, CAN bus and node processes), write the records,
+// score them with finhil::reports and write the suite reports.
+#include <cstddef>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "finhil/bench/scenario.hpp"
+
+namespace finhil::bench {
+
+/// Shard I of N, 1-based (GitLab's CI_NODE_INDEX convention): runs are split deterministically.
+struct Shard {
+  std::size_t index = 1;
+  std::size_t count = 1;
+};
+/// "I/N" with 1 ≤ I ≤ N. Throws std::invalid_argument naming the text.
+[[nodiscard]] Shard parse_shard(const std::string& text);
+/// From CI variables: GitLab CI_NODE_INDEX/CI_NODE_TOTAL (1-based), Slurm SLURM_ARRAY_TASK_ID /
+/// SLURM_ARRAY_TASK_COUNT (index relative to SLURM_ARRAY_TASK_MIN, default 0). nullopt when none is set.
+/// `getenv` is injectable for tests. Throws std::invalid_argument on inconsistent values.
+[[nodiscard]] std::optional<Shard> shard_from_env(
+    const std::function<const char*(const char*)>& getenv_fn = nullptr);
+
+/// A run's place in the expanded list of every suite.
+struct RunRef {
+  std::size_t suite = 0;
+  std::size_t run = 0;
+};
+/// All runs of the suites in file order.
+[[nodiscard]] std::vector<RunRef> all_runs(const std::vector<Suite>& suites);
+/// The runs of shard I/N: greedy longest-processing-time assignment by simulated duration (+ a fixed
+/// per-run cost), ties by list order; deterministic, every run in exactly one shard. Result in list order.
+[[nodiscard]] std::vector<RunRef> select_shard(const std::vector<Suite>& suites, const std::vector<RunRef>& runs,
+                                               Shard shard);
+
+enum class ProgressMode { kAuto, kTty, kPlain, kQuiet, kJsonLines };
+
+struct BenchOptions {
+  std::vector<std::string> suites;
+  std::filesystem::path out = "out";
+  int jobs = 1;
+  std::optional<Shard> shard;     ///< nullopt: shard_from_env(), else everything
+  bool attach = false;
+  bool external_actuator = false;  ///< --actuator external (implies attach; no truth)
+  ProgressMode progress = ProgressMode::kAuto;
+  int domain = -1;                ///< base DDS domain (slot i uses domain + i); < 0: env / 42
+  std::string partition;          ///< "" : env / "finhil" (+ "-<pid>" for local nodes)
+  std::string dds_profile;
+  double timeout_s = 0.0;         ///< per-run timeout (0: automatic)
+  int can_port = 43113;           ///< slot i's bus: udp://239.74.163.2:<can_port + i>?iface=127.0.0.1
+  bool fresh_nodes = false;       ///< restart the nodes for every run (--once) instead of keeping them
+  bool resume = false;            ///< keep complete records of identical runs instead of re-running them
+  std::string bin_dir;            ///< where finhil-plant / finhil-controller live (default: next to finhil)
+  std::string plant_exe, controller_exe;  ///< explicit executables (override bin_dir)
+  std::vector<std::string> plant_args, controller_args;
+  std::string formats = "junit,json,html,md";
+  double startup_timeout_s = 20.0;
+};
+
+/// Runs the bench. Exit code: 0 every run met its expect, 1 some run did not, 2 bad input (nothing run) or an
+/// infrastructure error. Progress/diagnostics go to `err` (progress line on a TTY), JSON lines to `out`.
+int run_bench(const BenchOptions& options, std::ostream& out, std::ostream& err);
+
+/// The directory of the running executable (/proc/self/exe), for the default bin_dir.
+[[nodiscard]] std::string executable_dir();
+
+/// Stale-state cleanup of an output directory (exposed for tests): removes temp files of atomic writes and
+/// incomplete run directories (no run.json) under OUT/<suite>/ for the given suite names. Returns the paths
+/// removed.
+std::vector<std::filesystem::path> clean_stale(const std::filesystem::path& out,
+                                               const std::vector<std::string>& suite_names);
+
+}  // namespace finhil::bench

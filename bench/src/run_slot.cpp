@@ -1,0 +1,599 @@
+// One orchestrator slot: DDS endpoints, node processes, the run protocol (docs/run-protocol.md) and the records.
+#include "finhil/bench/run_slot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include <finhil/dds/dds.hpp>
+#include <nlohmann/json.hpp>
+
+#include "finhil/bench/can_recorder.hpp"
+#include "finhil/bench/node_process.hpp"
+#include "finhil/bench/plan_msg.hpp"
+#include "finhil/bench/records_writer.hpp"
+#include "finhil/hil_io/bus.hpp"
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace finhil::bench {
+namespace {
+
+Clock::duration seconds(double s) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+
+struct NodeSeen {
+  msg::NodeStatus status;
+  Clock::time_point rx;
+};
+
+// Everything the DDS threads deliver, guarded by one mutex.
+struct Store {
+  std::mutex mu;
+  std::condition_variable cv;
+  std::string run_id;  // the run being collected ("" between runs)
+  std::vector<msg::TruthSample> truth;
+  std::vector<msg::TelemetrySample> telemetry;
+  std::optional<std::string> design_json;
+  std::map<std::string, msg::RunResult> results;     // node name → result of the current run
+  std::map<std::string, NodeSeen> nodes;             // node name → last status (any run)
+  std::map<std::string, msg::NodeStatus> run_status;  // node name → last status naming the current run
+  int status_alive = 0;
+  int liveliness_lost = 0;      // cumulative not-alive transitions of status writers
+  std::uint32_t deadline_missed = 0;
+  int truth_matches = 0, telemetry_matches = 0;  // cumulative matched writers
+  std::int32_t samples_lost = 0;
+
+  void begin(const std::string& id) {
+    std::lock_guard<std::mutex> lk(mu);
+    run_id = id;
+    truth.clear();
+    telemetry.clear();
+    design_json.reset();
+    results.clear();
+    run_status.clear();
+    samples_lost = 0;
+  }
+  void end() {
+    std::lock_guard<std::mutex> lk(mu);
+    run_id.clear();
+  }
+};
+
+bool is_terminal(msg::NodeState s) {
+  return s == msg::NS_DONE || s == msg::NS_FAULT || s == msg::NS_REJECTED;
+}
+
+msg::RunOutcome outcome_of_state(msg::NodeState s) {
+  return s == msg::NS_DONE ? msg::OUTCOME_COMPLETED : s == msg::NS_REJECTED ? msg::OUTCOME_REJECTED
+                                                                             : msg::OUTCOME_ERROR;
+}
+
+}  // namespace
+
+struct RunSlot::Impl {
+  SlotConfig cfg;
+  Store store;
+  // DDS (declared after the participant: destroyed first).
+  std::unique_ptr<dds::Participant> dp;
+  std::unique_ptr<dds::PlanWriter> plan_w;
+  std::unique_ptr<dds::RunControlWriter> control_w;
+  std::unique_ptr<dds::TruthReader> truth_r;
+  std::unique_ptr<dds::TelemetryReader> telemetry_r;
+  std::unique_ptr<dds::DesignReader> design_r;
+  std::unique_ptr<dds::StatusReader> status_r;
+  std::unique_ptr<dds::ResultReader> result_r;
+  // Local node processes, by role name ("plant", "controller").
+  std::map<std::string, std::unique_ptr<NodeProcess>> procs;
+  std::map<std::string, Clock::time_point> spawned_at;
+  std::map<std::string, std::string> pending_log;  // output of a node not yet attributed to a run
+  std::uint32_t control_seq = 0;
+  int truth_matches_at_spawn = 0, telemetry_matches_at_spawn = 0;
+
+  explicit Impl(SlotConfig c) : cfg(std::move(c)) {
+    dds::ParticipantOptions o;
+    o.domain_id = cfg.domain_id;
+    o.partition = cfg.partition;
+    o.profile_file = cfg.dds_profile;
+    o.name = "finhil-bench-slot" + std::to_string(cfg.index);
+    dp = std::make_unique<dds::Participant>(o);
+    plan_w = std::make_unique<dds::PlanWriter>(*dp);
+    control_w = std::make_unique<dds::RunControlWriter>(*dp);
+
+    dds::ReaderHooks<msg::TruthBatch> th;
+    th.on_data = [this](const msg::TruthBatch& b, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      if (b.run_id() != store.run_id || store.run_id.empty()) return;
+      store.truth.insert(store.truth.end(), b.samples().begin(), b.samples().end());
+      store.cv.notify_all();
+    };
+    th.on_subscription_matched = [this](const dds::MatchedStatus& m) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.truth_matches = m.total_count;
+      store.cv.notify_all();
+    };
+    th.on_sample_lost = [this](std::int32_t n) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.samples_lost = n;
+    };
+    truth_r = std::make_unique<dds::TruthReader>(*dp, std::move(th));
+
+    dds::ReaderHooks<msg::TelemetryBatch> eh;
+    eh.on_data = [this](const msg::TelemetryBatch& b, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      if (b.run_id() != store.run_id || store.run_id.empty()) return;
+      store.telemetry.insert(store.telemetry.end(), b.samples().begin(), b.samples().end());
+      store.cv.notify_all();
+    };
+    eh.on_subscription_matched = [this](const dds::MatchedStatus& m) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.telemetry_matches = m.total_count;
+      store.cv.notify_all();
+    };
+    eh.on_sample_lost = [this](std::int32_t n) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.samples_lost = n;
+    };
+    telemetry_r = std::make_unique<dds::TelemetryReader>(*dp, std::move(eh));
+
+    dds::ReaderHooks<msg::Design> dh;
+    dh.on_data = [this](const msg::Design& d, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      if (d.run_id() != store.run_id || store.run_id.empty()) return;
+      store.design_json = d.json();
+      store.cv.notify_all();
+    };
+    design_r = std::make_unique<dds::DesignReader>(*dp, std::move(dh));
+
+    dds::ReaderHooks<msg::NodeStatus> sh;
+    sh.on_data = [this](const msg::NodeStatus& s, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.nodes[s.node_name()] = NodeSeen{s, Clock::now()};
+      if (!store.run_id.empty() && s.run_id() == store.run_id) store.run_status[s.node_name()] = s;
+      store.cv.notify_all();
+    };
+    sh.on_liveliness_changed = [this](const dds::LivelinessStatus& l) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.status_alive = l.alive_count;
+      if (l.not_alive_count_change > 0) store.liveliness_lost += l.not_alive_count_change;
+      store.cv.notify_all();
+    };
+    sh.on_requested_deadline_missed = [this](const dds::DeadlineStatus& d) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.deadline_missed = d.total_count;
+    };
+    status_r = std::make_unique<dds::StatusReader>(*dp, std::move(sh));
+
+    dds::ReaderHooks<msg::RunResult> rh;
+    rh.on_data = [this](const msg::RunResult& r, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      if (r.run_id() != store.run_id || store.run_id.empty()) return;
+      store.results[r.node_name()] = r;
+      store.cv.notify_all();
+    };
+    result_r = std::make_unique<dds::ResultReader>(*dp, std::move(rh));
+  }
+
+  ~Impl() { stop_nodes(); }
+
+  // ---------------------------------------------------------------- nodes
+  std::vector<std::string> roles() const {
+    std::vector<std::string> r;
+    if (!cfg.external_actuator) r.push_back("plant");
+    r.push_back("controller");
+    return r;
+  }
+  static msg::NodeRole role_enum(const std::string& role) {
+    return role == "plant" ? msg::ROLE_PLANT : msg::ROLE_CONTROLLER;
+  }
+
+  std::vector<std::string> node_args(const std::string& role) const {
+    std::vector<std::string> a{"--domain",    std::to_string(cfg.domain_id), "--partition", cfg.partition,
+                               "--node-name", role};
+    if (!cfg.dds_profile.empty()) {
+      a.push_back("--dds-profile");
+      a.push_back(cfg.dds_profile);
+    }
+    if (cfg.fresh_nodes) a.push_back("--once");
+    const auto& extra = role == "plant" ? cfg.plant_args : cfg.controller_args;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  }
+
+  void collect_log(const std::string& role) {
+    auto it = procs.find(role);
+    if (it != procs.end() && it->second) pending_log[role] += it->second->take_log();
+  }
+
+  void stop_node(const std::string& role) {
+    auto it = procs.find(role);
+    if (it == procs.end() || !it->second) return;
+    const pid_t pid = it->second->pid();
+    it->second->stop();
+    collect_log(role);
+    if (cfg.on_reap) cfg.on_reap(pid);
+    procs.erase(it);
+  }
+
+  void stop_nodes() {
+    for (const auto& r : roles()) stop_node(r);
+  }
+
+  // Starts missing or dead node processes. Returns "" or the reason why not (infrastructure).
+  std::string ensure_nodes() {
+    if (cfg.attach) return "";
+    bool spawned = false;
+    for (const auto& role : roles()) {
+      auto& p = procs[role];
+      if (p && p->running()) continue;
+      if (p) {
+        collect_log(role);
+        if (cfg.on_reap) cfg.on_reap(p->pid());
+        p.reset();
+      }
+      SpawnSpec s{role, role == "plant" ? cfg.plant_exe : cfg.controller_exe, node_args(role)};
+      try {
+        p = std::make_unique<NodeProcess>(std::move(s));
+      } catch (const std::exception& e) {
+        procs.erase(role);
+        return e.what();
+      }
+      pending_log[role] += "# finhil bench: started " + p->command_line() + " (pid " + std::to_string(p->pid()) + ")\n";
+      if (cfg.on_spawn) cfg.on_spawn(p->pid(), p->spec().exe);
+      spawned_at[role] = Clock::now();
+      spawned = true;
+    }
+    if (spawned) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      truth_matches_at_spawn = store.truth_matches;
+      telemetry_matches_at_spawn = store.telemetry_matches;
+    }
+    return "";
+  }
+
+  // A local node process that has exited: "plant exited with code 1", else "".
+  std::string dead_node() {
+    if (cfg.attach) return "";
+    for (const auto& role : roles()) {
+      auto it = procs.find(role);
+      if (it == procs.end() || !it->second) return role + " node not running";
+      if (!it->second->running()) return role + " node " + it->second->exit_description();
+    }
+    return "";
+  }
+
+  // The node name that plays `role` (from its status): local nodes are named like their role.
+  std::optional<std::string> node_of_role_locked(const std::string& role) const {
+    if (!cfg.attach) return role;
+    for (const auto& [name, seen] : store.nodes)
+      if (seen.status.role() == role_enum(role)) return name;
+    return std::nullopt;
+  }
+
+  // Waits until every expected node has published a status since it was started and the volatile readers
+  // matched their writers. Returns "" or the reason.
+  std::string wait_ready(const std::atomic<bool>& stop) {
+    const auto deadline = Clock::now() + seconds(cfg.startup_timeout_s);
+    std::unique_lock<std::mutex> lk(store.mu);
+    for (;;) {
+      std::string missing;
+      for (const auto& role : roles()) {
+        const auto name = node_of_role_locked(role);
+        auto it = name ? store.nodes.find(*name) : store.nodes.end();
+        const bool seen = it != store.nodes.end() &&
+                          (cfg.attach || it->second.rx >= spawned_at[role]) &&
+                          it->second.status.state() != msg::NS_ARMED && it->second.status.state() != msg::NS_RUNNING;
+        if (!seen) missing += (missing.empty() ? "" : ", ") + role + " status";
+      }
+      if (!cfg.external_actuator && store.truth_matches <= truth_matches_at_spawn && !(cfg.attach && truth_r->matched() > 0))
+        missing += std::string(missing.empty() ? "" : ", ") + "truth writer";
+      if (store.telemetry_matches <= telemetry_matches_at_spawn && !(cfg.attach && telemetry_r->matched() > 0))
+        missing += std::string(missing.empty() ? "" : ", ") + "telemetry writer";
+      if (missing.empty()) return "";
+      if (stop.load()) return "interrupted";
+      lk.unlock();
+      const std::string dead = dead_node();
+      lk.lock();
+      if (!dead.empty()) return dead + " during start-up";
+      if (Clock::now() >= deadline) {
+        std::ostringstream m;
+        m << "nodes not ready after " << cfg.startup_timeout_s << " s (domain " << cfg.domain_id << ", partition '"
+          << cfg.partition << "'): no " << missing;
+        return m.str();
+      }
+      store.cv.wait_for(lk, std::chrono::milliseconds(10));
+    }
+  }
+
+  void send_control(const std::string& run_id, msg::RunCommand cmd, std::int64_t start_ns, const std::string& why) {
+    msg::RunControl c;
+    c.run_id(run_id);
+    c.command(cmd);
+    c.start_time_ns(start_ns);
+    c.sequence_number(++control_seq);
+    c.reason(why);
+    control_w->write(c);
+  }
+
+  // ---------------------------------------------------------------- one run
+  SlotRunResult execute(const RunSpec& spec_in, const fs::path& run_dir, const std::atomic<bool>& stop) {
+    const auto t0 = Clock::now();
+    RunSpec spec = spec_in;
+    if (spec.plan.can_uri.empty()) spec.plan.can_uri = cfg.can_uri;
+    const Plan& plan = spec.plan;
+    const std::string& id = plan.run_id;
+    SlotRunResult res;
+    RunData data;
+    std::vector<std::string>& reasons = data.stop_reasons;
+    const std::size_t n_ticks =
+        static_cast<std::size_t>(std::llround(plan.duration_s / plan.control_period_s));
+    const bool lockstep = plan.time_mode == TimeMode::kLockstep;
+
+    auto fail = [&](const std::string& outcome, const std::string& why, bool infra) {
+      if (res.outcome.empty()) {
+        res.outcome = outcome;
+        res.reason = why;
+        res.infrastructure_error = infra;
+      }
+      reasons.push_back("bench: " + why);
+    };
+
+    reset_run_dir(run_dir);
+    if (id.size() > dds::detail::kMaxKeyLength) fail("error", "run_id longer than 255 characters", true);
+
+    // 1. nodes up
+    if (res.outcome.empty()) {
+      if (const std::string why = ensure_nodes(); !why.empty()) fail("error", why, true);
+    }
+    if (res.outcome.empty()) {
+      if (const std::string why = wait_ready(stop); !why.empty()) fail("error", why, dead_node().empty());
+    }
+
+    std::unique_ptr<CanRecorder> rec;
+    if (res.outcome.empty()) {
+      try {
+        rec = std::make_unique<CanRecorder>(plan.can_uri, run_dir);
+      } catch (const std::exception& e) {
+        fail("error", e.what(), true);
+      }
+    }
+
+    bool plan_published = false;
+    if (res.outcome.empty()) {
+      store.begin(id);
+      std::size_t lost_before = 0;
+      {
+        std::lock_guard<std::mutex> lk(store.mu);
+        lost_before = static_cast<std::size_t>(store.liveliness_lost);
+      }
+      if (!plan_w->write(to_msg(plan))) {
+        fail("error", "DDS refused the plan", true);
+      } else {
+        plan_published = true;
+        send_control(id, msg::CMD_ARM, 0, "");
+      }
+
+      // Supervision common to every wait: process exit, liveliness, stop. Returns the reason or "".
+      auto supervise_locked = [&](std::unique_lock<std::mutex>& lk) -> std::string {
+        if (stop.load()) return "interrupted (signal)";
+        if (static_cast<std::size_t>(store.liveliness_lost) > lost_before &&
+            store.status_alive < static_cast<int>(roles().size()))
+          return "node status liveliness lost (lease 500 ms)";
+        lk.unlock();
+        std::string dead = dead_node();
+        lk.lock();
+        return dead;
+      };
+      // A node's outcome for the run: its RunResult, else a terminal status naming the run.
+      auto node_outcome_locked = [&](const std::string& role) -> std::optional<std::pair<msg::RunOutcome, std::string>> {
+        const auto name = node_of_role_locked(role);
+        if (!name) return std::nullopt;
+        if (auto it = store.results.find(*name); it != store.results.end())
+          return std::make_pair(it->second.outcome(), it->second.reason());
+        if (auto it = store.run_status.find(*name); it != store.run_status.end() && is_terminal(it->second.state()))
+          return std::make_pair(outcome_of_state(it->second.state()), it->second.detail());
+        return std::nullopt;
+      };
+
+      // 2. ARM → ARMED (+ Design) or rejected
+      if (res.outcome.empty()) {
+        std::unique_lock<std::mutex> lk(store.mu);
+        const auto deadline = Clock::now() + seconds(cfg.arm_timeout_s);
+        for (;;) {
+          std::string rejected;
+          bool all_armed = true;
+          for (const auto& role : roles()) {
+            if (auto o = node_outcome_locked(role); o && o->first != msg::OUTCOME_COMPLETED)
+              rejected += (rejected.empty() ? "" : "; ") + role + " " + to_string(o->first) + ": " + o->second;
+            const auto name = node_of_role_locked(role);
+            auto it = name ? store.run_status.find(*name) : store.run_status.end();
+            if (it == store.run_status.end() || it->second.state() != msg::NS_ARMED) all_armed = false;
+          }
+          if (!rejected.empty()) {
+            const bool is_reject = rejected.find("rejected") != std::string::npos;
+            lk.unlock();
+            fail(is_reject ? "rejected" : "error", "plan not accepted: " + rejected, false);
+            break;
+          }
+          if (all_armed && store.design_json) break;
+          if (const std::string why = supervise_locked(lk); !why.empty()) {
+            lk.unlock();
+            fail("error", why + " before START", false);
+            break;
+          }
+          if (Clock::now() >= deadline) {
+            std::string which;
+            for (const auto& role : roles()) {
+              const auto name = node_of_role_locked(role);
+              auto it = name ? store.run_status.find(*name) : store.run_status.end();
+              which += " " + role + "=" + (it == store.run_status.end() ? "no status for this run" : to_string(it->second.state()));
+            }
+            if (!store.design_json) which += " design=missing";
+            lk.unlock();
+            std::ostringstream m;
+            m << "not armed within " << cfg.arm_timeout_s << " s:" << which;
+            fail("error", m.str(), false);
+            break;
+          }
+          store.cv.wait_for(lk, std::chrono::milliseconds(10));
+        }
+      }
+
+      // 3. START → results
+      if (res.outcome.empty()) {
+        std::int64_t start_ns = 0;
+        if (!lockstep)
+          start_ns = hil_io::realtime_now_ns() +
+                     static_cast<std::int64_t>(std::max(plan.start_delay_s, 0.25) * 1e9);
+        send_control(id, msg::CMD_START, start_ns, "");
+        const double timeout = cfg.run_timeout_s > 0 ? cfg.run_timeout_s
+                                                     : 20.0 + 3.0 * (plan.duration_s + std::max(plan.start_delay_s, 0.25));
+        const auto deadline = Clock::now() + seconds(timeout);
+        std::unique_lock<std::mutex> lk(store.mu);
+        for (;;) {
+          bool all = true;
+          for (const auto& role : roles())
+            if (!node_outcome_locked(role)) all = false;
+          if (all) break;
+          if (const std::string why = supervise_locked(lk); !why.empty()) {
+            lk.unlock();
+            fail("error", why + " during the run", false);
+            send_control(id, msg::CMD_ABORT, 0, why);
+            break;
+          }
+          if (Clock::now() >= deadline) {
+            lk.unlock();
+            std::ostringstream m;
+            m << "run timeout: no result from every node within " << timeout << " s";
+            fail("error", m.str(), false);
+            send_control(id, msg::CMD_ABORT, 0, "bench run timeout");
+            break;
+          }
+          store.cv.wait_for(lk, std::chrono::milliseconds(10));
+        }
+        if (!lk.owns_lock()) lk.lock();
+        // 4. drain: every sample of each series (bounded)
+        if (res.outcome.empty()) {
+          const auto drain_end = Clock::now() + seconds(cfg.drain_timeout_s);
+          for (;;) {
+            const bool truth_done = cfg.external_actuator || distinct_ticks(store.truth, plan.control_period_s, n_ticks) >= n_ticks;
+            const bool tel_done = distinct_ticks(store.telemetry, plan.control_period_s, n_ticks) >= n_ticks;
+            if ((truth_done && tel_done) || Clock::now() >= drain_end) break;
+            store.cv.wait_for(lk, std::chrono::milliseconds(10));
+          }
+        }
+        // node results → outcome
+        for (const auto& role : roles()) {
+          auto o = node_outcome_locked(role);
+          if (!o) continue;
+          reasons.push_back(role + ": " + to_string(o->first) + (o->second.empty() ? "" : ": " + o->second));
+          if (res.outcome.empty() && o->first != msg::OUTCOME_COMPLETED) {
+            res.outcome = to_string(o->first);
+            res.reason = role + ": " + o->second;
+          }
+        }
+        if (res.outcome.empty()) {
+          const std::size_t nt = distinct_ticks(store.truth, plan.control_period_s, n_ticks);
+          const std::size_t ne = distinct_ticks(store.telemetry, plan.control_period_s, n_ticks);
+          if ((!cfg.external_actuator && nt < n_ticks) || ne < n_ticks) {
+            std::ostringstream m;
+            m << "incomplete data after " << cfg.drain_timeout_s << " s: truth " << nt << "/" << n_ticks
+              << ", telemetry " << ne << "/" << n_ticks << " ticks";
+            if (store.samples_lost) m << " (" << store.samples_lost << " batches lost by DDS)";
+            res.outcome = "error";
+            res.reason = m.str();
+            reasons.push_back("bench: " + m.str());
+          }
+        }
+      }
+    }
+
+    // 5. collect, clean up DDS state of the run
+    {
+      std::lock_guard<std::mutex> lk(store.mu);
+      data.truth = store.truth;
+      data.telemetry = store.telemetry;
+      data.design_json = store.design_json;
+      for (const auto& [name, r] : store.results) data.results.push_back(r);
+      for (const auto& [name, seen] : store.nodes) {
+        auto it = store.run_status.find(name);
+        const auto rs = roles();
+        const bool mine = cfg.attach ? (it != store.run_status.end()) : std::find(rs.begin(), rs.end(), name) != rs.end();
+        if (!mine) continue;
+        data.status[name] = it != store.run_status.end() && is_terminal(it->second.state()) ? it->second : seen.status;
+      }
+    }
+    store.end();
+    if (plan_published) {
+      msg::Plan key;
+      key.run_id(id);
+      plan_w->dispose(key);
+    }
+    if (rec) {
+      try {
+        data.bus = rec->finish(run_dir / "can.log", lockstep, plan.duration_s, plan.control_period_s);
+      } catch (const std::exception& e) {
+        fail("error", std::string("can.log: ") + e.what(), true);
+      }
+    }
+    if (res.outcome.empty()) res.outcome = "completed";
+
+    // A node in an unknown state is restarted before the next run; with --once they exit by themselves.
+    if (!cfg.attach) {
+      const bool unhealthy = res.outcome == "error" || res.outcome == "aborted";
+      for (const auto& role : roles()) {
+        auto it = procs.find(role);
+        if (it == procs.end() || !it->second) continue;
+        if (cfg.fresh_nodes) {
+          const auto end = Clock::now() + std::chrono::seconds(3);
+          while (it->second->running() && Clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+          stop_node(role);
+        } else if (unhealthy || !it->second->running()) {
+          stop_node(role);
+        } else {
+          collect_log(role);
+        }
+      }
+    }
+    std::map<std::string, std::string> logs;
+    for (auto& [role, text] : pending_log) {
+      logs[role] = std::move(text);
+    }
+    pending_log.clear();
+    if (cfg.attach) logs["bench"] = "# nodes attached (domain " + std::to_string(cfg.domain_id) + ", partition '" +
+                                    cfg.partition + "'): their logs stay on their hosts\n";
+
+    RunOutcome o;
+    o.outcome = res.outcome;
+    o.reason = res.reason;
+    res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    o.wall_s = res.wall_s;
+    o.actuator = cfg.external_actuator ? "external" : "emulator";
+    o.truth = !cfg.external_actuator;
+    try {
+      write_run_records(run_dir, spec, data, o, logs);
+    } catch (const std::exception& e) {
+      res.outcome = "error";
+      res.reason = std::string("cannot write records: ") + e.what();
+      res.infrastructure_error = true;
+    }
+    return res;
+  }
+};
+
+RunSlot::RunSlot(SlotConfig config) : impl_(std::make_unique<Impl>(std::move(config))) {}
+RunSlot::~RunSlot() = default;
+SlotRunResult RunSlot::execute(const RunSpec& spec, const fs::path& run_dir, const std::atomic<bool>& stop) {
+  return impl_->execute(spec, run_dir, stop);
+}
+void RunSlot::shutdown() { impl_->stop_nodes(); }
+const SlotConfig& RunSlot::config() const noexcept { return impl_->cfg; }
+
+}  // namespace finhil::bench
