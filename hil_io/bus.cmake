@@ -47,3 +47,18 @@ if(FINHIL_BUILD_TESTS)
   set_tests_properties(hil_io.bus.fuzz_msgpack PROPERTIES LABELS "hil_io;bus;fuzz" TIMEOUT 240
                        SKIP_RETURN_CODE 77 ENVIRONMENT "FINHIL_FUZZ_DIR=${CMAKE_BINARY_DIR}/fuzz")
 endif()
+
+# No allocation in send()/poll() of every backend and of the fault injector (uses the rt part's test
+# allocation counter, which replaces operator new in its own binary).
+if(EXISTS ${FINHIL_BUS_DIR}/tests/rt_alloc_guard.cpp)
+  finhil_gtest(NAME finhil_bus_rt_tests
+    SOURCES
+      ${FINHIL_BUS_DIR}/tests/bus_no_alloc_test.cpp
+      ${FINHIL_BUS_DIR}/tests/rt_alloc_guard.cpp
+    LIBS finhil::hil_io
+    LABELS unit hil_io bus rt
+    TIMEOUT 60)
+  if(TARGET finhil_bus_rt_tests)
+    target_include_directories(finhil_bus_rt_tests PRIVATE ${FINHIL_BUS_DIR}/tests)
+  endif()
+endif()
