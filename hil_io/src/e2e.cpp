@@ -111,7 +111,10 @@ E2eStatus E2eChecker::check(const CanFrame& f, std::int64_t now_ns) noexcept {
       return count(E2eStatus::kRepeated);  // no new data: freshness not refreshed
     }
     if (delta > max_delta_) {
-      have_last_ = false;  // re-synchronise on the next valid frame
+      // Discard the data but re-anchor the sequence on this counter (freshness not refreshed): the next
+      // frame continuing from it is OK, a replay of it is REPEATED. A source alternating between two
+      // sequences (e.g. live + replayed stale frames) therefore never yields usable data and goes STALE.
+      last_counter_ = c;
       return count(E2eStatus::kWrongSequence);
     }
     if (delta == 1) {

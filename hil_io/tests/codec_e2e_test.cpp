@@ -46,8 +46,9 @@ TEST_F(CheckerTest, OkSomeLostUpToMaxDeltaThenWrongSequence) {
   EXPECT_EQ(c.check(pot(3), 2 * kMs), E2eStatus::kOkSomeLost);  // delta 3 = max → 2 lost
   EXPECT_EQ(c.counters().lost_frames, 2U);
   EXPECT_EQ(c.check(pot(7), 3 * kMs), E2eStatus::kWrongSequence);  // delta 4 > 3
-  // Re-synchronises on the next valid frame.
-  EXPECT_EQ(c.check(pot(8), 4 * kMs), E2eStatus::kInitial);
+  // Re-anchored on 7: a replay of it is REPEATED, the continuation is OK.
+  EXPECT_EQ(c.check(pot(7), 4 * kMs), E2eStatus::kRepeated);
+  EXPECT_EQ(c.check(pot(8), 4 * kMs), E2eStatus::kOk);
   EXPECT_EQ(c.check(pot(9), 5 * kMs), E2eStatus::kOk);
   EXPECT_EQ(c.counters()[E2eStatus::kWrongSequence], 1U);
   EXPECT_EQ(c.counters()[E2eStatus::kOkSomeLost], 1U);
@@ -98,6 +99,21 @@ TEST_F(CheckerTest, StaleByPollOnceThenInitialOnRecovery) {
   // A gap detected at reception (nobody polled) is a stale episode too, and the sequence restarts.
   EXPECT_EQ(c.check(pot(5), 40 * kMs), E2eStatus::kInitial);
   EXPECT_EQ(c.counters()[E2eStatus::kStale], 2U);
+}
+
+TEST_F(CheckerTest, LivePlusReplayedStaleFramesNeverYieldUsableDataAndGoStale) {
+  // A stale frame (counter 0) replayed between live frames 4..11. (A replay whose counter lies within
+  // max_delta_counter of the live one is indistinguishable from frame loss — inherent to a 4-bit counter —
+  // which is why the live counters here stay outside that window.)
+  EXPECT_EQ(c.check(pot(3), 1 * kMs), E2eStatus::kInitial);
+  int usable = 0;
+  for (std::uint8_t live = 4; live <= 11; ++live) {
+    usable += is_usable(c.check(pot(0, -1.0), live * kMs)) ? 1 : 0;
+    usable += is_usable(c.check(pot(live, 0.1), live * kMs)) ? 1 : 0;
+  }
+  EXPECT_EQ(usable, 0);
+  EXPECT_EQ(c.counters()[E2eStatus::kWrongSequence], 16U);
+  EXPECT_EQ(c.poll(12 * kMs), E2eStatus::kStale);  // last usable frame at 1 ms
 }
 
 TEST_F(CheckerTest, ResetForgetsTheSequenceButKeepsCounters) {
@@ -167,14 +183,17 @@ TEST(ContractReceiver, BadFramesAreCountedAndNeverActedOn) {
   EXPECT_DOUBLE_EQ(rx.potentiometer().angle_rad, 0.25);
   EXPECT_EQ(rx.updates(MessageId::kPotentiometer), 1U);
 
-  EXPECT_EQ(rx.on_frame(pot(10, -0.5), 5 * kMs).status, E2eStatus::kInitial);
+  EXPECT_EQ(rx.on_frame(pot(9, -0.5), 4 * kMs).status, E2eStatus::kRepeated);  // replay of the rejected one
+  EXPECT_DOUBLE_EQ(rx.potentiometer().angle_rad, 0.25);
+  EXPECT_EQ(rx.on_frame(pot(10, -0.5), 5 * kMs).status, E2eStatus::kOk);
   EXPECT_DOUBLE_EQ(rx.potentiometer().angle_rad, -0.5);
   const E2eCounters& k = rx.monitor().counters(MessageId::kPotentiometer);
   EXPECT_EQ(k[E2eStatus::kWrongCrc], 1U);
   EXPECT_EQ(k[E2eStatus::kMalformed], 1U);
-  EXPECT_EQ(k[E2eStatus::kRepeated], 1U);
+  EXPECT_EQ(k[E2eStatus::kRepeated], 2U);
   EXPECT_EQ(k[E2eStatus::kWrongSequence], 1U);
-  EXPECT_EQ(k[E2eStatus::kInitial], 2U);
+  EXPECT_EQ(k[E2eStatus::kInitial], 1U);
+  EXPECT_EQ(k[E2eStatus::kOk], 1U);
 
   CanFrame st;
   ActuatorStatusFrame s;

@@ -45,9 +45,9 @@ class AliveCounter {
 enum class E2eStatus : std::uint8_t {
   kOk = 0,         ///< counter advanced by exactly 1: use the data
   kOkSomeLost,     ///< counter advanced by 2..max_delta_counter (frames lost): use the data
-  kInitial,        ///< first valid frame (after start, after STALE or after WRONG_SEQUENCE): use the data
-  kRepeated,       ///< same counter as the last accepted frame: ignore (does not refresh freshness)
-  kWrongSequence,  ///< counter jump > max_delta_counter: ignore; the next frame re-synchronises (kInitial)
+  kInitial,        ///< first valid frame (after start, reset() or STALE): use the data
+  kRepeated,       ///< same counter as the last frame: ignore (does not refresh freshness)
+  kWrongSequence,  ///< counter jump > max_delta_counter: ignore; the sequence re-anchors on this counter
   kWrongCrc,       ///< CRC mismatch: ignore
   kStale,          ///< no usable frame for longer than the timeout (reported by poll(), once per episode)
   kMalformed,      ///< wrong DLC, wrong frame format, counter 15, or undefined enum value: ignore
