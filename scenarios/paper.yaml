@@ -3,7 +3,7 @@
 # Every scenario must meet its `expect`; the PID's criteria are loose, the robust controllers' tighter.
 # What was adapted to our plant and why: docs/scenarios.md, "The paper suite".
 suite: paper
-description: Paper Figs. 2-4 (PID, robust output gamma=100 C1=0.2 C2=10, observer G=200 as pole radius) plus robust full state
+description: Paper Figs. 2-4 (PID, robust output with the paper's C1=0.2, observer G=200 as pole radius) plus robust full state
 
 defaults:
   plant: {card: ../config/plant/reference_fin.yaml}
@@ -26,11 +26,13 @@ scenarios:
       saturation_fraction_max: 0.5
     expect: pass
 
-  - name: paper_robust_output   # Fig. 3: gamma = 100 "satisfying (32)", C1 = 0.2, C2 = 10, as the paper picks.
-    # On our plant the design tool computes the bound of (44) itself; if it rejects gamma = 100 the run is
-    # REJECTED (an error, never a pass) - see docs/scenarios.md, "The paper suite", for the numbers.
-    description: Robust output control (no tachometer) with the paper's gamma = 100, C1 = 0.2, C2 = 10
-    controller: {name: robust_output, params: {gamma: 100, C1: 0.2, C2: 10}}
+  - name: paper_robust_output   # Fig. 3. The paper picks gamma = 100, C1 = 0.2, C2 = 10 for ITS plant (parameters
+    # unpublished). On ours gamma = 100 (V per unit of y = lambda*e + de/dt) drives the amplifier into
+    # saturation on 100 % of the ticks (in-process: RMS fin error 0.126 deg, 36x the PID's), so the numbers do
+    # not transfer: we keep the paper's C1 = 0.2 and let the design rule choose gamma >= gamma_min and C2
+    # (docs/scenarios.md, "The paper suite").
+    description: Robust output control (no tachometer), the paper's C1 = 0.2, gamma and C2 from the design bound
+    controller: {name: robust_output, params: {C1: 0.2}}
     criteria:
       rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
       peak_fin_error_deg_max: 0.015
