@@ -49,6 +49,11 @@ def main():
         j = json.load(open(os.path.join(tmp, "o2", "report.json")))
         check(j["runs"][0]["verdict"] == "FAIL" and not j["runs"][0]["met_expect"], "FAIL recorded in JSON")
         check(not os.path.exists(os.path.join(tmp, "o2", "report.html")), "--format restricts the outputs")
+        import xml.etree.ElementTree as ET
+        root = ET.parse(os.path.join(tmp, "o2", "junit.xml")).getroot()
+        fails = root.findall(".//testcase/failure")
+        check(root.get("failures") == "1" and len(fails) == 1 and "peak_fin_error_deg_max" in fails[0].get("message"),
+              "JUnit parses and names the failed criterion")
         # Bad input → 2.
         p = run(f, "report", os.path.join(tmp, "nope"), "--out", os.path.join(tmp, "o3"))
         check(p.returncode == 2 and "not a directory" in p.stderr, "missing RUN_DIR → exit 2 with message")
