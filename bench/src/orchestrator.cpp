@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "finhil/bench/run_slot.hpp"
+#include "finhil/dds/participant.hpp"
 #include "finhil/hil_io/rt/process.hpp"
 #include "finhil/reports/atomic_file.hpp"
 #include "finhil/reports/records.hpp"
@@ -407,7 +408,7 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   const bool attach = o.attach || o.external_actuator;
   int base_domain = 0;
   try {
-    base_domain = o.domain >= 0 ? o.domain : dds_default_domain();
+    base_domain = dds::resolve_domain_id(o.domain);
   } catch (const std::exception& e) {
     err << "finhil bench: " << e.what() << "\n";
     return 2;

@@ -1,0 +1,73 @@
+// `finhil bench run SUITE…` — run scenario suites on real node processes over DDS and CAN, write the run
+// records and the suite reports (docs/bench.md). Exit 0 every run met its expect, 1 some did not, 2 bad
+// input (nothing run) or infrastructure error.
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "finhil/bench/orchestrator.hpp"
+#include "subcommand.hpp"
+
+namespace {
+namespace fb = finhil::bench;
+
+struct CliOptions {
+  fb::BenchOptions b;
+  std::string out = "out";
+  std::string shard;
+  bool quiet = false, json_lines = false;
+  std::string progress = "auto";
+  std::string actuator = "emulator";
+};
+}  // namespace
+
+const finhil::cli::Registrar reg_bench{
+    "bench", "Run scenario suites on the plant emulator and controller nodes (DDS + CAN), write records and reports",
+    [](CLI::App& app) -> finhil::cli::RunFn {
+      app.require_subcommand(1);
+      auto o = std::make_shared<CliOptions>();
+      CLI::App* run = app.add_subcommand("run", "Run suites: records under OUT/<suite>/<scenario>/<run_id>/, reports in OUT");
+      run->add_option("suites", o->b.suites, "Suite files (YAML)")->required();
+      run->add_option("--out,-o", o->out, "Output directory (records + junit.xml, report.json, report.html, summary.md)")
+          ->capture_default_str();
+      run->add_option("-j,--jobs", o->b.jobs, "Parallel slots (each its own DDS domain, CAN bus and nodes)")
+          ->capture_default_str();
+      run->add_option("--shard", o->shard,
+                      "Run shard I/N (1-based) of the expanded run list; default from CI_NODE_INDEX/CI_NODE_TOTAL "
+                      "or SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT");
+      run->add_flag("--attach", o->b.attach, "Do not start nodes: use finhil-plant/finhil-controller already running "
+                                             "(same domain/partition, e.g. on other hosts)");
+      run->add_option("--actuator", o->actuator, "emulator (default) | external (a real actuator: no ground truth; implies --attach)")
+          ->check(CLI::IsMember({"emulator", "external"}));
+      run->add_flag("-q,--quiet", o->quiet, "Only the final summary");
+      run->add_flag("--json-lines", o->json_lines, "One JSON object per event on stdout (CI)");
+      run->add_option("--progress", o->progress, "auto | tty | plain | quiet | json-lines")
+          ->check(CLI::IsMember({"auto", "tty", "plain", "quiet", "json-lines"}));
+      run->add_option("--domain", o->b.domain, "Base DDS domain (slot i uses domain+i; default env FINHIL_DDS_DOMAIN or 42)");
+      run->add_option("--partition", o->b.partition,
+                      "DDS partition (default env FINHIL_DDS_PARTITION or 'finhil'; local nodes get '<partition>-<pid>')");
+      run->add_option("--dds-profile", o->b.dds_profile, "DDS XML profile file for the bench and the nodes it starts");
+      run->add_option("--timeout", o->b.timeout_s, "Per-run timeout after START [s] (default 20 + 3 x duration)");
+      run->add_option("--startup-timeout", o->b.startup_timeout_s, "Nodes must be up within this [s]")->capture_default_str();
+      run->add_option("--can-port", o->b.can_port, "UDP port of slot 0's CAN bus (slot i: +i)")->capture_default_str();
+      run->add_flag("--fresh-nodes", o->b.fresh_nodes, "Start new node processes (--once) for every run");
+      run->add_flag("--resume", o->b.resume, "Keep complete records of identical runs instead of re-running them");
+      run->add_option("--bin-dir", o->b.bin_dir, "Directory of finhil-plant and finhil-controller (default: next to finhil)");
+      run->add_option("--plant-exe", o->b.plant_exe, "The plant node executable");
+      run->add_option("--controller-exe", o->b.controller_exe, "The controller node executable");
+      run->add_option("--plant-arg", o->b.plant_args, "Extra argument for the plant node (repeatable)")->allow_extra_args(false);
+      run->add_option("--controller-arg", o->b.controller_args, "Extra argument for the controller node (repeatable)")
+          ->allow_extra_args(false);
+      run->add_option("--format", o->b.formats, "Report formats: junit,json,html,md (any subset)")->capture_default_str();
+      return [o]() -> int {
+        o->b.out = o->out;
+        if (!o->shard.empty()) o->b.shard = fb::parse_shard(o->shard);
+        o->b.external_actuator = o->actuator == "external";
+        if (o->json_lines || o->progress == "json-lines") o->b.progress = fb::ProgressMode::kJsonLines;
+        else if (o->quiet || o->progress == "quiet") o->b.progress = fb::ProgressMode::kQuiet;
+        else if (o->progress == "tty") o->b.progress = fb::ProgressMode::kTty;
+        else if (o->progress == "plain") o->b.progress = fb::ProgressMode::kPlain;
+        return fb::run_bench(o->b, std::cout, std::cerr);
+      };
+    }};
