@@ -47,3 +47,45 @@ if(FINHIL_BUILD_TESTS)
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_bench_scenario_cli PROPERTIES LABELS "bench" TIMEOUT 60)
 endif()
+
+# ---------------------------------------------------------------------------------------------------------
+# Orchestrator (`finhil bench run`, docs/bench.md) — owned by the bench-orchestrator engineer; this block only.
+# Needs DDS (plans, run control, data), hil_io (the passive CAN listener) and the reporter (scores, reports).
+if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
+  set(FINHIL_BENCH_ORCHESTRATOR_SOURCES
+    src/plan_msg.cpp
+    src/records_writer.cpp
+    src/can_recorder.cpp
+    src/node_process.cpp
+    src/run_slot.cpp
+    src/orchestrator.cpp)
+  target_sources(finhil_bench PRIVATE ${FINHIL_BENCH_ORCHESTRATOR_SOURCES})
+  target_link_libraries(finhil_bench
+    PUBLIC
+      finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types
+    PRIVATE
+      finhil::hil_io
+      finhil::reports)
+
+  finhil_gtest(NAME finhil_bench_orch_test
+    SOURCES
+      tests/orch_unit_test.cpp
+    LIBS
+      finhil::bench finhil::reports finhil::hil_io
+    LABELS bench orchestrator)
+  if(TARGET finhil_bench_orch_test)
+    target_compile_definitions(finhil_bench_orch_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endif()
+
+  # End to end: real finhil-plant / finhil-controller processes, DDS, udp CAN, lockstep (bench/tests/orch_e2e.sh).
+  if(FINHIL_BUILD_TESTS)
+    foreach(case paper bad_suite error_classes kill9_resume shard j2_equivalence html)
+      add_test(NAME finhil_bench_orch_${case}
+        COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/orch_e2e.sh ${case} $<TARGET_FILE:finhil>
+                ${CMAKE_BINARY_DIR}/orch-e2e
+        WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(finhil_bench_orch_${case} PROPERTIES
+        LABELS "bench;orchestrator;e2e" SKIP_RETURN_CODE 77 TIMEOUT 180 RESOURCE_LOCK finhil_bench_e2e)
+    endforeach()
+  endif()
+endif()
