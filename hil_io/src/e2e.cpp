@@ -1,6 +1,8 @@
 // finhil::hil_io — AUTOSAR E2E profile 1 protection and the receiver-side checker.
 #include "finhil/hil_io/e2e.hpp"
 
+#include <type_traits>
+
 #include "finhil/hil_io/codec.hpp"
 #include "finhil/hil_io/crc8.hpp"
 
@@ -168,12 +170,18 @@ FrameCheck ContractReceiver::on_frame(const CanFrame& f, std::int64_t now_ns) no
   if (r.message == nullptr || !is_usable(r.status)) return r;
   DecodeStatus st = DecodeStatus::kOk;
   const MessageId m = r.message->message;
+  // Decode into a temporary and store only on success: a stored value is never half-updated.
+  auto take = [&st, &f](auto& slot) {
+    std::remove_reference_t<decltype(slot)> v{};
+    st = decode(f, v);
+    if (st == DecodeStatus::kOk) slot = v;
+  };
   switch (m) {
-    case MessageId::kSync: { SyncFrame v; st = decode(f, v); if (st == DecodeStatus::kOk) sync_ = v; break; }
-    case MessageId::kAmplifierCommand: { AmplifierCommand v; st = decode(f, v); if (st == DecodeStatus::kOk) amp_ = v; break; }
-    case MessageId::kPotentiometer: { PotentiometerFrame v; st = decode(f, v); if (st == DecodeStatus::kOk) pot_ = v; break; }
-    case MessageId::kTachometer: { TachometerFrame v; st = decode(f, v); if (st == DecodeStatus::kOk) tach_ = v; break; }
-    case MessageId::kActuatorStatus: { ActuatorStatusFrame v; st = decode(f, v); if (st == DecodeStatus::kOk) status_ = v; break; }
+    case MessageId::kSync: take(sync_); break;
+    case MessageId::kAmplifierCommand: take(amp_); break;
+    case MessageId::kPotentiometer: take(pot_); break;
+    case MessageId::kTachometer: take(tach_); break;
+    case MessageId::kActuatorStatus: take(status_); break;
     default: {
       HeartbeatFrame v;
       st = decode(f, v);
