@@ -75,7 +75,7 @@ double BoundingFunction::operator()(double x1, double x2, const RefSample& r) co
   return margin_ * max_abs_e(x1, x2, r) + extra_;
 }
 
-double BoundingFunction::lipschitz(double th_lim, double thd_lim) const noexcept {
+BoundingFunction::Lipschitz2 BoundingFunction::lipschitz_components(double th_lim, double thd_lim) const noexcept {
   auto amax = [](double lo, double hi) { return std::max(std::abs(lo), std::abs(hi)); };
   double Lth = 0.0, Lthd = 0.0;  // sup |∂C_Q/∂θ_L|, sup |∂C_Q/∂θ̇_L| over the box and region
   if (model_ == plant::LoadModel::kEq14) {
@@ -84,9 +84,14 @@ double BoundingFunction::lipschitz(double th_lim, double thd_lim) const noexcept
     Lth = amax(box_.d_min[0], box_.d_max[0]) + 2.0 * amax(box_.d_min[1], box_.d_max[1]) * th_lim;
     Lthd = amax(box_.d_min[2], box_.d_max[2]) + 2.0 * amax(box_.d_min[3], box_.d_max[3]) * thd_lim;
   }
-  // |Δe| ≤ |c1|/b1 · q U_max² · (Lθ |Δθ_L| + Lθ̇ |Δθ̇_L|), Δθ_L = gear x̃1, Δθ̇_L = gear x̃2 → Cauchy–Schwarz
-  const double k = std::abs(c1_) / b1_ * q_ * box_.U_max * box_.U_max * gear_;
-  return margin_ * k * std::sqrt(Lth * Lth + Lthd * Lthd);
+  // |Δe| ≤ |c1|/b1 · q U_max² · (Lθ |Δθ_L| + Lθ̇ |Δθ̇_L|), Δθ_L = gear x̃1, Δθ̇_L = gear x̃2
+  const double k = margin_ * std::abs(c1_) / b1_ * q_ * box_.U_max * box_.U_max * gear_;
+  return {k * Lth, k * Lthd};
+}
+
+double BoundingFunction::lipschitz(double th_lim, double thd_lim) const noexcept {
+  const Lipschitz2 l = lipschitz_components(th_lim, thd_lim);
+  return std::hypot(l.a, l.b);  // Cauchy–Schwarz: a|x1| + b|x2| ≤ √(a²+b²) ‖x̃‖
 }
 
 }  // namespace finhil::controller

@@ -46,7 +46,7 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
   double u_c = 0.0;
   LoopMetrics& M = res.metrics;
   M.has_certificate = d.certificate != CertificateKind::kNone;
-  M.bound = d.certificate == CertificateKind::kOutputBall ? d.R : d.V_bound;
+  M.bound = d.V_bound;
   double se2 = 0.0, se2m = 0.0, est_t2 = 0.0, est_w2 = 0.0;
   long n_err = 0, n_est = 0, n_sat = 0;
   bool inside_all_since_entry = true;
@@ -63,7 +63,7 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
       meas.omega_m = tach_on ? tr.omega_m : 0.0;
       meas.omega_m_valid = tach_on && tr.valid && !tr.out_of_range;
     }
-    if (s == 0) ctl.reset(meas.theta_m + cfg.estimate_offset, 0.0);
+    if (s == 0) ctl.reset(meas.theta_m + cfg.estimate_offset, cfg.estimate_omega_offset);
     if (s % n_ctrl == 0) {
       meas.t = t;
       const RefSample r = ref.motor(t);
@@ -74,12 +74,7 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
       n_sat += sat ? 1 : 0;
       M.peak_u_c = std::max(M.peak_u_c, std::abs(c.u_c));
       const double e1 = x.theta_m - r.x1, e2 = x.omega_m - r.x2;
-      double V = 0.0;
-      if (d.certificate == CertificateKind::kOutputBall) {
-        V = std::hypot(e1, e2);
-      } else {
-        V = d.P(0, 0) * e1 * e1 + 2.0 * d.P(0, 1) * e1 * e2 + d.P(1, 1) * e2 * e2;
-      }
+      const double V = d.P(0, 0) * e1 * e1 + 2.0 * d.P(0, 1) * e1 * e2 + d.P(1, 1) * e2 * e2;
       if (M.has_certificate) {
         const bool inside = V <= M.bound;
         if (inside && !M.entered) {

@@ -212,41 +212,50 @@ struct NominalLoad {
 class RobustObserverController final : public Controller {
  public:
   RobustObserverController(Design d, const NominalLoad& load) : Controller(std::move(d)), load_(load) {
-    const double T = design_.control_period;
-    if (design_.observer == ObserverVariant::kFullOrder) {
-      // x̂̇ = (A − G C) x̂ + B u + e2 g2(x̂) + G y, inputs held over T → exact ZOH.
-      Eigen::Matrix2d F = design_.A - design_.G * Eigen::RowVector2d(1.0, 0.0);
-      Eigen::Matrix<double, 2, 3> E;
-      E.col(0) = design_.B;
-      E.col(1) = Eigen::Vector2d(0.0, 1.0);
-      E.col(2) = design_.G;
-      const Discrete dz = discretize_zoh(F, E, T);
-      Phi_ = dz.Phi;
-      Gam_ = dz.Gamma;
-    } else {
-      l_ = design_.G(1);
-      f_ = design_.a1 - l_;
-      ef_ = std::exp(f_ * T);
-      gf_ = (ef_ - 1.0) / f_;
-    }
+    // Plant model ẋ = A x + B u + e2 g2, u and g2 held over T → exact ZOH: x⁺ = Φ x + Γu u + Γg g2.
+    Eigen::Matrix<double, 2, 2> E;
+    E.col(0) = design_.B;
+    E.col(1) = Eigen::Vector2d(0.0, 1.0);
+    const Discrete dz = discretize_zoh(design_.A, E, design_.control_period);
+    Phi_ = dz.Phi;
+    Gam_ = dz.Gamma;
+    L_ = design_.G_discrete;
   }
   void reset(double theta_m0, double omega_m0) noexcept override {
-    xh_ = Eigen::Vector2d(theta_m0, omega_m0);
-    z_ = omega_m0 - l_ * theta_m0;
-    y_ = theta_m0;
+    xpred_ = Eigen::Vector2d(theta_m0, omega_m0);
+    y_prev_ = theta_m0;
+    w_prev_ = Eigen::Vector2d::Zero();
+    x2_prev_ = omega_m0;
+    first_ = true;
   }
   Command update(const Measurement& m, const RefSample& r) noexcept override {
     Command c;
-    const bool full = design_.observer == ObserverVariant::kFullOrder;
-    if (m.theta_m_valid) y_ = m.theta_m; else c.result = ControlResult::kStaleAngle;
     double x1 = 0.0, x2 = 0.0;
-    if (full) {
-      x1 = xh_(0);
-      x2 = xh_(1);
+    if (design_.observer == ObserverVariant::kFullOrder) {
+      // current estimator: correct the prediction with y_k
+      Eigen::Vector2d xh = xpred_;
+      if (m.theta_m_valid) {
+        xh += L_ * (m.theta_m - xpred_(0));
+      } else {
+        c.result = ControlResult::kStaleAngle;
+      }
+      x1 = xh(0);
+      x2 = xh(1);
     } else {
-      x1 = m.theta_m_valid ? y_ : y_ + 0.0;  // reduced: θ_m is measured
-      x2 = z_ + l_ * y_;
+      // reduced order: x1 = y; x̂2_k = φ22 x̂2_{k−1} + Γ2 w + l_d (y_k − y_{k−1} − φ12 x̂2_{k−1} − Γ1 w)
+      const double y = m.theta_m_valid ? m.theta_m : y_prev_ + Phi_(0, 1) * x2_prev_ + Gam_.row(0).dot(w_prev_);
+      if (!m.theta_m_valid) c.result = ControlResult::kStaleAngle;
+      if (first_) {
+        x2 = x2_prev_;
+      } else {
+        const double pred2 = Phi_(1, 1) * x2_prev_ + Gam_.row(1).dot(w_prev_);
+        const double innov = y - y_prev_ - Phi_(0, 1) * x2_prev_ - Gam_.row(0).dot(w_prev_);
+        x2 = pred2 + L_(1) * innov;
+      }
+      x1 = y;
+      y_prev_ = y;
     }
+    first_ = false;
     const double e1 = x1 - r.x1, e2 = x2 - r.x2;
     const double rho = design_.rho_fn(x1, x2, r);
     const RobustTerm rt = robust_term(design_, e1, e2, rho);
@@ -254,12 +263,9 @@ class RobustObserverController final : public Controller {
     c.u_unsat = u;
     c.u_c = clip(u, design_.u_c_max, c.result);
     const double g2 = load_(x1, x2);
-    if (full) {
-      const double y = m.theta_m_valid ? y_ : xh_(0);  // no innovation without a sample
-      xh_ = Phi_ * xh_ + Gam_.col(0) * c.u_c + Gam_.col(1) * g2 + Gam_.col(2) * y;
-    } else {
-      z_ = ef_ * z_ + gf_ * (f_ * l_ * y_ + design_.b1 * c.u_c + g2);
-    }
+    w_prev_ = Eigen::Vector2d(c.u_c, g2);
+    x2_prev_ = x2;
+    xpred_ = Phi_ * Eigen::Vector2d(x1, x2) + Gam_ * w_prev_;  // prediction for the next period
     c.xhat1 = x1;
     c.xhat2 = x2;
     c.mu = rt.mu;
@@ -271,9 +277,12 @@ class RobustObserverController final : public Controller {
  private:
   NominalLoad load_;
   Eigen::Matrix2d Phi_ = Eigen::Matrix2d::Identity();
-  Eigen::Matrix<double, 2, 3> Gam_ = Eigen::Matrix<double, 2, 3>::Zero();
-  Eigen::Vector2d xh_ = Eigen::Vector2d::Zero();
-  double l_ = 0.0, f_ = 0.0, ef_ = 0.0, gf_ = 0.0, z_ = 0.0, y_ = 0.0;
+  Eigen::Matrix2d Gam_ = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d L_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d xpred_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d w_prev_ = Eigen::Vector2d::Zero();
+  double y_prev_ = 0.0, x2_prev_ = 0.0;
+  bool first_ = true;
 };
 
 }  // namespace

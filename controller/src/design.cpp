@@ -208,8 +208,11 @@ void reference_ranges(Design& d, const ReferenceGenerator& ref) {
   d.reference_summary = os.str();
 }
 
-Eigen::Matrix2d parse_Q(Params& P) {
-  const double q11 = P.number("q11", 1.0), q22 = P.number("q22", 1.0), q12 = P.number("q12", 0.0);
+/// Q of eq. (29). Default diag(ω_n², 1) with ω_n² = b1 k1 = det(A − BK): weights the angle error in the units
+/// of the velocity error (rad·ω_n ~ rad/s), so that BᵀP ∝ [≈α1/2, 1] and μ acts like a sliding variable
+/// x̃2 + (α1/2) x̃1 instead of a pure velocity error (Q = I would make the robust term a velocity damper).
+Eigen::Matrix2d parse_Q(Params& P, double wn2) {
+  const double q11 = P.number("q11", wn2), q22 = P.number("q22", 1.0), q12 = P.number("q12", 0.0);
   Eigen::Matrix2d Q;
   Q << q11, q12, q12, q22;
   if (!(q11 > 0.0 && q11 * q22 - q12 * q12 > 0.0))
@@ -270,7 +273,7 @@ void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, 
     P.record("k1", d.K(0));
     P.record("k2", d.K(1));
   }
-  d.Q = parse_Q(P);
+  d.Q = parse_Q(P, (d.A - d.B * d.K).determinant());
   const Eigen::Matrix2d Abar = d.A - d.B * d.K;
   d.P = solve_lyapunov(Abar, d.Q);
   d.lyapunov_residual = lyapunov_residual(Abar, d.P, d.Q);
@@ -280,7 +283,7 @@ void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, 
   make_bounding(P, d, plant);
   reference_ranges(d, ref);
   // ε: default so that the boundary layer's velocity gain at ρ_max, (ρ_max²/ε)·b1·P22, equals κ/(b1 T).
-  const double kappa = P.number("kappa", 0.3);
+  const double kappa = P.number("kappa", 1.0);
   if (!(kappa > 0.0)) P.fail("kappa", num(kappa), "must be > 0");
   const double eps_default =
       std::max(1e-12, d.rho_max * d.rho_max * d.b1 * d.b1 * d.P(1, 1) * d.control_period / kappa);
@@ -324,6 +327,7 @@ const char* to_string(GammaRule g) noexcept {
     case GammaRule::kGeneral33: return "general";
     case GammaRule::kCone44: return "cone";
     case GammaRule::kLipschitz46: return "lipschitz";
+    case GammaRule::kConeIsotropic44: return "cone_isotropic";
   }
   return "?";
 }
@@ -435,8 +439,13 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
         op = {std::complex<double>(-ratio * slow, 0.0), std::complex<double>(-ratio * slow, 0.0)};
         P.record("observer_poles", poles_str(op));
       }
+      const double T = control_period;
+      const Discrete dzl = discretize_zoh(Alin, Eigen::MatrixXd(Eigen::Vector2d(0.0, 1.0)), T);
+      const Eigen::Matrix2d Phil = dzl.Phi;
       if (d.observer == ObserverVariant::kFullOrder) {
-        d.G = place_observer(Alin, op);
+        const Poles2 zp{std::exp(op[0] * T), std::exp(op[1] * T)};
+        const Eigen::Vector2d M = place_observer(Phil, zp);  // eig(Φ − M C) = z_i, M = Φ L
+        d.G_discrete = Phil.inverse() * M;
         d.observer_poles = {op[0], op[1]};
         const auto chk = eig2(Alin - d.G * Eigen::RowVector2d(1.0, 0.0));
         for (const auto& z : chk)
@@ -445,7 +454,8 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
         if (op[0].imag() != 0.0)
           P.fail("observer_poles", poles_str(op), "reduced-order observer has one real pole");
         const double wo = -op[0].real();
-        d.G << 0.0, Alin(1, 1) + wo;  // z = x̂2 − l y, ż = (a22 − l) x̂2 + b1 u + g2 → pole a22 − l = −wo
+        d.G << 0.0, Alin(1, 1) + wo;  // continuous: ż = (a22 − l) x̂2 + b1 u + g2, z = x̂2 − l y → pole −wo
+        d.G_discrete << 0.0, (Phil(1, 1) - std::exp(-wo * T)) / Phil(0, 1);
         d.observer_poles = {op[0]};
       }
       break;
@@ -453,36 +463,49 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
     case ControllerKind::kRobustOutput: {
       const Poles2 target = target_poles(P);
       const Poly2 cp = poly_from_roots(target);
-      const double gamma_def = (cp.c1 + d.a1) / d.b1;
-      double gamma = P.has("gamma") ? P.required_after_default("gamma") : gamma_def;
+      // γ: the shared linear velocity gain plus the same maximum robust velocity gain κ/(b1 T) that the
+      // full-state boundary layer adds at ρ_max (fair comparison; see docs/controllers.md).
+      const double kappa = P.number("kappa", 0.2);
+      if (!(kappa > 0.0)) P.fail("kappa", num(kappa), "must be > 0");
+      const double gamma_def = (cp.c1 + d.a1) / d.b1 + kappa / (d.b1 * control_period);
+      const double gamma = P.has("gamma") ? P.required_after_default("gamma") : gamma_def;
       if (!(gamma > 0.0))
         P.fail(P.has("gamma") ? "gamma" : "poles", num(gamma),
                "gamma must be > 0 (target poles slower than the motor's own pole a1 = " + num(d.a1) + ")");
+      P.record("gamma", gamma);
       const double abs_a1 = -d.a1;
-      double lam = 0.0;
-      if (P.has("lambda")) {
-        lam = P.required_after_default("lambda");
-      } else {
-        // maximise λmin(QᵀQ) = min(2 b1 w1 λ, 2(|a1| − λ))/b1 with w1 = c0/b1 − γλ over λ ∈ (0, λmax)
-        const double lmax = std::min(abs_a1, cp.c0 / (d.b1 * gamma));
-        double best = -1.0;
-        for (int k = 1; k < 4000; ++k) {
-          const double l = lmax * k / 4000.0;
-          const double w1 = cp.c0 / d.b1 - gamma * l;
-          const double v = std::min(2.0 * d.b1 * w1 * l, 2.0 * (abs_a1 - l));
-          if (v > best) {
-            best = v;
-            lam = l;
-          }
-        }
-        P.record("lambda", lam);
-      }
+      const double lam = P.number("lambda", 0.9 * abs_a1);
       if (!(lam > 0.0 && lam < abs_a1))
         P.fail("lambda", num(lam), "SPR needs 0 < lambda < |a1| = " + num(abs_a1) + " (zero of H(s) at -lambda)");
-      const double w1 = P.has("w1") ? P.required_after_default("w1") : cp.c0 / d.b1 - gamma * lam;
-      if (!P.has("w1")) P.record("w1", w1);
+      const double C1 = P.number("C1", 0.5);
+      if (!(C1 > 0.0 && C1 < 1.0)) P.fail("C1", num(C1), "must be in (0, 1) (eq. 33)");
+      d.C1 = C1;
+      make_bounding(P, d, plant);
+      reference_ranges(d, ref);
+      // Cone bound of e over the physical region |θ_L| ≤ θ_L,max, |ω_m| ≤ b1 u_c,max/|a1| (no-load speed).
+      const double omega_max = d.b1 * d.u_c_max / abs_a1;
+      const auto lip = d.rho_fn.lipschitz_components(plant.theta_L_max, d.gear * omega_max);
+      const double m1 = P.number("m1", d.rho_max);
+      const double ma = P.number("m2_theta", lip.a), mb = P.number("m2_omega", lip.b);
+      const double m2 = P.number("m2", std::hypot(ma, mb));
+      for (auto [k, v] : {std::pair{"m1", m1}, {"m2_theta", ma}, {"m2_omega", mb}, {"m2", m2}})
+        if (!(v >= 0.0)) P.fail(k, num(v), "must be >= 0");
+      d.m1 = m1;
+      d.m2 = m2;
+      d.m2_theta = ma;
+      d.m2_omega = mb;
+      const std::string rule = P.choice("gamma_rule", "cone", {"cone", "cone_isotropic", "lipschitz", "general"});
+      d.gamma_rule = rule == "cone" ? GammaRule::kCone44
+                     : rule == "cone_isotropic" ? GammaRule::kConeIsotropic44
+                     : rule == "lipschitz" ? GammaRule::kLipschitz46
+                                           : GammaRule::kGeneral33;
+      const bool iso = d.gamma_rule == GammaRule::kConeIsotropic44;
+      // w1: default = the shared target poles' stiffness, raised until the angle term of (44) uses at most
+      // half of γ: m2θ²/(C1 q1) ≤ γ with q1 = 2 w1 λ (QᵀQ(1,1) below).
+      double w1 = cp.c0 / d.b1 - gamma * lam;
+      if (!iso) w1 = std::max(w1, ma * ma / (2.0 * C1 * gamma * lam));
+      if (P.has("w1")) w1 = P.required_after_default("w1"); else P.record("w1", w1);
       if (!(w1 > 0.0)) P.fail("w1", num(w1), "must be > 0 (A - BW Hurwitz); lower lambda or gamma");
-      P.record("gamma", gamma);
       d.W << w1, 0.0;
       d.spr_lambda = lam;
       // KYP: P = p22 [[b1 w1 + |a1| λ, λ],[λ, 1]], p22 = 1/b1 → C = BᵀP = [λ 1]; ĀᵀP + PĀ = −QᵀQ with
@@ -499,65 +522,46 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
       d.K = d.W + gamma * d.C;
       d.poles = eig2(d.A - d.B * d.K);
       spr_check(d, Abar, d.C);
-      make_bounding(P, d, plant);
-      reference_ranges(d, ref);
-      const double lq = std::min(d.Q(0, 0), d.Q(1, 1));  // λmin(QᵀQ)
-      const double omega_max = d.b1 * d.u_c_max / abs_a1;
-      const double m1 = P.number("m1", d.rho_max);
-      const double m2 = P.number("m2", d.rho_fn.lipschitz(plant.theta_L_max, d.gear * omega_max));
-      if (!(m1 >= 0.0)) P.fail("m1", num(m1), "must be >= 0");
-      if (!(m2 >= 0.0)) P.fail("m2", num(m2), "must be >= 0");
-      d.m1 = m1;
-      d.m2 = m2;
-      const double C1 = P.number("C1", 0.2);
-      if (!(C1 > 0.0 && C1 < 1.0)) P.fail("C1", num(C1), "must be in (0, 1) (eq. 33)");
-      d.C1 = C1;
-      const std::string rule = P.choice("gamma_rule", "cone", {"cone", "lipschitz", "general"});
-      d.gamma_rule = rule == "cone" ? GammaRule::kCone44 : rule == "lipschitz" ? GammaRule::kLipschitz46
-                                                                                : GammaRule::kGeneral33;
-      double C2 = 0.0;
+      const double q1 = d.Q(0, 0), q2 = d.Q(1, 1), lq = std::min(q1, q2);
+      // S = the x̃-dependent part of 2γ_min: γ_min = ½ (m1²/C2 + S)
+      const double S = iso ? m2 * m2 / (C1 * lq) : ma * ma / (C1 * q1) + mb * mb / (C1 * q2);
       if (d.gamma_rule == GammaRule::kLipschitz46 && m1 > 0.0)
         P.fail("gamma_rule", rule, "Lipschitz bound (45) needs e(0,t) = 0 but m1 = " + num(m1) + " V along the reference");
-      const double g_lip = m2 * m2 / (2.0 * C1 * lq);  // corrected (46): the paper prints 4 C1
+      double C2 = 0.0;
       if (P.has("C2")) {
         C2 = P.required_after_default("C2");
         if (!(C2 > 0.0)) P.fail("C2", num(C2), "must be > 0 (eq. 33)");
-      } else if (d.gamma_rule == GammaRule::kLipschitz46) {
-        C2 = 1e-9;  // any C2 > 0 works; R → 0
-        P.record("C2", C2);
       } else {
-        const double den = 2.0 * gamma - m2 * m2 / (C1 * lq);
+        const double den = 2.0 * gamma - S;
         if (!(den > 0.0))
-          P.fail("gamma", num(gamma), "below the bound: (44) needs gamma > m2^2/(2 C1 lmin(Q'Q)) = " +
-                                          num(m2 * m2 / (2.0 * C1 * lq)) + " for any C2 (raise gamma or C1)");
-        C2 = m1 * m1 / den;
-        if (d.gamma_rule == GammaRule::kGeneral33) C2 *= 1.0;  // (44) is tight for the cone bound; see below
-        C2 = std::max(C2, 1e-12);
+          P.fail("gamma", num(gamma), "below the bound: (44) needs gamma > " + num(0.5 * S) +
+                                          " for any C2 (rule " + rule + "; raise gamma, C1 or w1)");
+        C2 = std::max(m1 * m1 / den, 1e-12);
         P.record("C2", C2);
       }
       d.C2 = C2;
-      double gmin = 0.0;
-      if (d.gamma_rule == GammaRule::kCone44) {
-        gmin = 0.5 * (m2 * m2 / (C1 * lq) + m1 * m1 / C2);
-      } else if (d.gamma_rule == GammaRule::kLipschitz46) {
-        gmin = g_lip;
-      } else {  // (33): max over r of ρ(r)² / (2 (C2 + C1 λ r²)) with ρ(r) = m1 + m2 r
-        const double rstar = (m2 > 0.0) ? C2 * m2 / (C1 * lq * std::max(m1, 1e-300)) : 0.0;  // stationary point
-        auto f = [&](double r) { return (m1 + m2 * r) * (m1 + m2 * r) / (2.0 * (C2 + C1 * lq * r * r)); };
-        gmin = std::max({f(0.0), f(rstar), m2 * m2 / (2.0 * C1 * lq)});
-      }
+      const double gmin = 0.5 * (m1 * m1 / C2 + S);
       d.gamma_min = gmin;
       if (gamma < gmin * (1.0 - 1e-9))
         P.fail("gamma", num(gamma), "below the bound gamma_min = " + num(gmin) + " (" + rule + " rule, C1 = " +
-                                        num(C1) + ", C2 = " + num(C2) + ", m1 = " + num(m1) + ", m2 = " + num(m2) + ")");
+                                        num(C1) + ", C2 = " + num(C2) + ", m1 = " + num(m1) + ", m2_theta = " +
+                                        num(ma) + ", m2_omega = " + num(mb) + ")");
       d.certificate = CertificateKind::kOutputBall;
-      d.R = std::sqrt(C2 / ((1.0 - C1) * lq));
-      d.theta_m_bound_rad = d.R;
-      d.theta_m_bound_deg = d.R * kRad2Deg;
+      d.R = std::sqrt(C2 / ((1.0 - C1) * lq));  // eq. (42)
+      // V̇ ≤ −(1 − C1) x̃ᵀ D x̃ + C2 (D = QᵀQ, or λmin I for the isotropic rule): V̇ < 0 outside the ellipse
+      // x̃ᵀ D x̃ ≤ C2/(1 − C1); the certified (invariant) region is the smallest V level set containing it.
+      const double c = C2 / (1.0 - C1);
+      Eigen::Matrix2d Dm = iso ? Eigen::Matrix2d(lq * Eigen::Matrix2d::Identity()) : d.Q;
+      const Eigen::Matrix2d Dih = Dm.diagonal().cwiseSqrt().cwiseInverse().asDiagonal();
+      d.V_bound = c * Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(Dih * d.P * Dih).eigenvalues()(1);
+      d.theta_m_bound_rad = std::sqrt(d.V_bound * d.P.inverse()(0, 0));
+      d.theta_m_bound_deg = d.theta_m_bound_rad * kRad2Deg;
       d.theta_L_bound_deg = d.theta_m_bound_deg * d.gear;
       d.certificate_note =
-          "eq. (41)-(42): Vdot < 0 for ||x~|| > R = sqrt(C2/((1-C1) lmin(Q'Q))); norm over (rad, rad/s); valid while "
-          "|theta_L| <= theta_L_max and |omega_m| <= b1 u_c_max/|a1| (region of m2)";
+          "eq. (41)-(42): Vdot < 0 for ||x~|| > R = sqrt(C2/((1-C1) lmin(Q'Q))) (norm over rad, rad/s); certified "
+          "invariant region V = x~'Px~ <= V_bound (smallest level set containing {x~'Q'Qx~ <= C2/(1-C1)}); valid "
+          "while |theta_L| <= theta_L_max and |omega_m| <= b1 u_c_max/|a1| (region of the cone bound); the law "
+          "uses a filtered angle derivative for the velocity part of C x~";
       const double tau_def = std::max(control_period, 1.0 / (5.0 * std::sqrt(cp.c0)));
       d.deriv_tau = P.number("deriv_tau", tau_def);
       if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
@@ -582,7 +586,7 @@ std::vector<std::string> parameter_keys(ControllerKind kind) {
               "rho_margin", "rho_extra", "variant", "observer_placement", "observer_poles", "observer_ratio",
               "observer_radius"};
     case ControllerKind::kRobustOutput:
-      return {"bandwidth", "zeta", "poles", "gamma", "lambda", "w1", "C1", "C2", "m1", "m2", "gamma_rule",
+      return {"bandwidth", "zeta", "poles", "gamma", "lambda", "w1", "C1", "C2", "m1", "m2", "m2_theta", "m2_omega", "gamma_rule", "kappa",
               "deriv_tau", "lumping", "rho_margin", "rho_extra"};
   }
   return {};

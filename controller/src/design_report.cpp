@@ -62,9 +62,11 @@ std::string design_to_json(const Design& d, int indent) {
   j["C"] = {d.C(0), d.C(1)};
   if (d.kind == ControllerKind::kRobustOutput)
     j["output"] = {{"lambda", d.spr_lambda}, {"gamma_min", opt(d.gamma_min)}, {"gamma_rule", to_string(d.gamma_rule)},
-                   {"m1", opt(d.m1)},         {"m2", opt(d.m2)},               {"deriv_tau_s", d.deriv_tau}};
+                   {"m1", opt(d.m1)},         {"m2", opt(d.m2)},               {"deriv_tau_s", d.deriv_tau},
+                   {"m2_theta", opt(d.m2_theta)}, {"m2_omega", opt(d.m2_omega)}};
   if (d.kind == ControllerKind::kRobustObserver)
-    j["observer"] = {{"variant", to_string(d.observer)}, {"placement", d.observer_placement}};
+    j["observer"] = {{"variant", to_string(d.observer)}, {"placement", d.observer_placement},
+                     {"G_discrete", {d.G_discrete(0), d.G_discrete(1)}}};
   if (d.kind == ControllerKind::kPid)
     j["pid"] = {{"kp", d.kp}, {"ki", d.ki}, {"kd", d.kd}, {"deriv_tau_s", d.deriv_tau},
                 {"use_tach", d.pid_use_tach}, {"poles", cplx_list(d.pid_poles)}};
@@ -107,6 +109,7 @@ std::string design_to_text(const Design& d) {
       row("gamma", n(d.gamma.value_or(0)) + "  (>= gamma_min " + n(d.gamma_min.value_or(0)) + ", rule " + to_string(d.gamma_rule) + ")");
       row("C1, C2", n(d.C1.value_or(0)) + ", " + n(d.C2.value_or(0)));
       row("m1 [V], m2 [V/|x~|]", n(d.m1.value_or(0)) + ", " + n(d.m2.value_or(0)));
+      row("m2_theta, m2_omega", n(d.m2_theta.value_or(0)) + " V/rad, " + n(d.m2_omega.value_or(0)) + " V/(rad/s)");
       row("derivative filter tau [s]", n(d.deriv_tau));
       row("effective K = W + gamma C", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
     } else {
@@ -122,6 +125,7 @@ std::string design_to_text(const Design& d) {
   if (d.kind == ControllerKind::kRobustObserver) {
     os << "observer (" << to_string(d.observer) << "-order, " << d.observer_placement << ")\n";
     row("G", "[" + n(d.G(0)) + " " + n(d.G(1)) + "]" + (d.observer == ObserverVariant::kReducedOrder ? "  (reduced: l = G[1])" : ""));
+    row("discrete gain (runs)", "[" + n(d.G_discrete(0)) + " " + n(d.G_discrete(1)) + "]");
     std::string ps;
     for (const auto& p : d.observer_poles) ps += (ps.empty() ? "" : ", ") + z(p);
     row("observer poles", ps);
@@ -133,7 +137,10 @@ std::string design_to_text(const Design& d) {
   row("reference", d.reference_summary + " (horizon " + n(d.reference_horizon) + " s)");
   os << "certificate: " << to_string(d.certificate) << "\n";
   if (d.certificate == CertificateKind::kLyapunovBall) row("V = x~'Px~ <=", n(d.V_bound));
-  if (d.certificate == CertificateKind::kOutputBall) row("||x~|| <= R (eq. 42)", n(d.R));
+  if (d.certificate == CertificateKind::kOutputBall) {
+    row("||x~|| <= R (eq. 42)", n(d.R));
+    row("V = x~'Px~ <= (invariant)", n(d.V_bound));
+  }
   if (d.certificate != CertificateKind::kNone) {
     row("|theta_m error| <= [deg]", n(d.theta_m_bound_deg));
     row("|theta_L error| <= [deg]", n(d.theta_L_bound_deg));

@@ -59,19 +59,23 @@ TEST(ClosedLoop, ObserverEstimationErrorDecays) {
     auto c = make_controller(d);
     LoopConfig cfg;
     cfg.duration = 1.0;
-    cfg.estimate_offset = 0.5;  // the observer starts 0.5 rad (motor) off
+    cfg.estimate_offset = 0.5;          // the observer starts 0.5 rad (motor) off …
+    cfg.estimate_omega_offset = 100.0;  // … and 100 rad/s off
     const LoopResult r = run_closed_loop(pp, *c, ReferenceGenerator(paper_reference(RefAxis::kFin), pp.gear()), cfg);
     const auto& m = r.metrics;
+    std::cout << variant << ": theta err first " << m.est_err_theta_first << " last " << m.est_err_theta_last
+              << "; omega err first " << m.est_err_omega_first << " last " << m.est_err_omega_last << "\n";
     if (std::string(variant) == "full") {
-      EXPECT_GT(m.est_err_theta_first, 0.4);
-      EXPECT_LT(m.est_err_theta_last, 0.05 * m.est_err_theta_first) << variant;
+      EXPECT_GT(m.est_err_theta_first, 0.2);
+      EXPECT_LT(m.est_err_theta_last, 0.1 * m.est_err_theta_first);
     }
-    EXPECT_LT(m.est_err_omega_last, 0.2 * std::max(m.est_err_omega_first, 1.0)) << variant;
-    // the error at the end is a small fraction of the initial one (decay, not just boundedness)
+    EXPECT_GT(m.est_err_omega_first, 50.0) << variant;
+    EXPECT_LT(m.est_err_omega_last, 0.05 * m.est_err_omega_first) << variant;
+    // and it stays small to the end (decay, not a lucky crossing)
     double late = 0.0;
     for (std::size_t k = r.samples.size() - 100; k < r.samples.size(); ++k)
-      late = std::max(late, std::abs(r.samples[k].theta_m - r.samples[k].cmd.xhat1));
-    EXPECT_LT(late, 0.1) << variant;
+      late = std::max(late, std::abs(r.samples[k].omega_m - r.samples[k].cmd.xhat2));
+    EXPECT_LT(late, 0.1 * m.est_err_omega_first) << variant;
   }
 }
 

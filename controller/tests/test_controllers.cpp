@@ -79,8 +79,12 @@ TEST(Controllers, OutputAndObserverNeverReadTheTachometer) {
       if (ca.u_c != cb.u_c) differs = true;
     }
     EXPECT_EQ(differs, a->uses_tachometer()) << v.name << ": uses_tachometer() disagrees with behaviour";
-    if (v.name == "robust_output" || v.name == "robust_observer") EXPECT_FALSE(a->uses_tachometer());
-    if (v.name == "robust_full_state") EXPECT_TRUE(a->uses_tachometer());
+    if (v.name == "robust_output" || v.name == "robust_observer") {
+      EXPECT_FALSE(a->uses_tachometer());
+    }
+    if (v.name == "robust_full_state") {
+      EXPECT_TRUE(a->uses_tachometer());
+    }
   }
 }
 

@@ -35,7 +35,7 @@ TEST(Design, PlantCoefficientsMatchHandComputation) {
 
 TEST(Design, FullStatePolesLyapunovAndUltimateBoundByHand) {
   const auto pp = card();
-  const Design d = make_design("robust_full_state", pp, {{"poles", "-120,-200"}, {"epsilon", "0.01"}}, 1e-3);
+  const Design d = make_design("robust_full_state", pp, {{"poles", "-120,-200"}, {"epsilon", "0.01"}, {"q11", "1"}}, 1e-3);
   // poles where asked
   const Eigen::Matrix2d Acl = d.A - d.B * d.K;
   EXPECT_NEAR(-Acl.trace(), 320.0, 1e-9);
@@ -64,10 +64,13 @@ TEST(Design, FullStatePolesLyapunovAndUltimateBoundByHand) {
 
 TEST(Design, UltimateBoundScalesWithEpsilonAndQ) {
   const auto pp = card();
-  const Design a = make_design("robust_full_state", pp, {{"epsilon", "0.01"}}, 1e-3);
-  const Design b = make_design("robust_full_state", pp, {{"epsilon", "0.04"}}, 1e-3);
+  const Design a = make_design("robust_full_state", pp, {{"epsilon", "0.01"}, {"q11", "1"}}, 1e-3);
+  const Design b = make_design("robust_full_state", pp, {{"epsilon", "0.04"}, {"q11", "1"}}, 1e-3);
   EXPECT_NEAR(b.V_bound / a.V_bound, 4.0, 1e-9);
   const Design c = make_design("robust_full_state", pp, {{"epsilon", "0.01"}, {"q11", "2"}, {"q22", "2"}}, 1e-3);
+  const Design dflt = make_design("robust_full_state", pp, {}, 1e-3);
+  EXPECT_NEAR(dflt.Q(0, 0), 150.0 * 150.0, 1e-6);  // default Q = diag(ω_n², 1)
+  EXPECT_NEAR(dflt.P(0, 1) / dflt.P(1, 1), 150.0, 1e-6);  // BᵀP ∝ [α1/2, 1]: sliding-variable weighting
   // P doubles with Q, λmin(Q) doubles → V_bound unchanged, angle bound unchanged in P-norm scaling
   EXPECT_NEAR(c.V_bound, a.V_bound, 1e-9 * a.V_bound);
 }
@@ -91,15 +94,15 @@ TEST(Design, BoundingFunctionIsExactMaxOverTheBox) {
           for (int i = 0; i < 5; ++i) d[static_cast<std::size_t>(i)] = (mask >> i) & 1 ? pp.box.d_max[static_cast<std::size_t>(i)] : pp.box.d_min[static_cast<std::size_t>(i)];
           const double U = (mask >> 5) & 1 ? pp.box.U_max : pp.box.U_min;
           const double TL = plant::load_torque(model, d, pp.gear() * x1, pp.gear() * x2, pp.load.rho_f, pp.load.A_R, U);
-          const double k = l == Lumping::kPaper ? pp.a1() * r.x2 - r.x2_dot : 0.0;
-          corner_max = std::max(corner_max, std::abs(k + pp.c1() * TL) / pp.b1());
+          const double kn = l == Lumping::kPaper ? pp.a1() * r.x2 - r.x2_dot : 0.0;
+          corner_max = std::max(corner_max, std::abs(kn + pp.c1() * TL) / pp.b1());
           // random interior points never exceed the bound
           std::array<double, 5> di{};
           for (int i = 0; i < 5; ++i)
             di[static_cast<std::size_t>(i)] = pp.box.d_min[static_cast<std::size_t>(i)] + u01(rng) * (pp.box.d_max[static_cast<std::size_t>(i)] - pp.box.d_min[static_cast<std::size_t>(i)]);
           const double Ui = pp.box.U_min + u01(rng) * (pp.box.U_max - pp.box.U_min);
           const double TLi = plant::load_torque(model, di, pp.gear() * x1, pp.gear() * x2, pp.load.rho_f, pp.load.A_R, Ui);
-          EXPECT_LE(std::abs(k + pp.c1() * TLi) / pp.b1(), bound * (1 + 1e-12) + 1e-15);
+          EXPECT_LE(std::abs(kn + pp.c1() * TLi) / pp.b1(), bound * (1 + 1e-12) + 1e-15);
         }
         EXPECT_NEAR(bound, corner_max, 1e-12 * std::max(1.0, corner_max));
       }
@@ -121,17 +124,29 @@ TEST(Design, OutputControllerKypSprAndGammaBound) {
   // KYP: ĀᵀP + PĀ = −QᵀQ with Ā = A − BW
   const Eigen::Matrix2d Ab = d.A - d.B * d.W;
   EXPECT_LT((Ab.transpose() * d.P + d.P * Ab + d.Q).norm() / d.Q.norm(), 1e-9);
-  // (44) makes ρ(r)²/(2γ) ≤ C1 λ r² + C2 for every r with ρ(r) = m1 + m2 r
-  const double lq = std::min(d.Q(0, 0), d.Q(1, 1));
-  for (double r = 0.0; r < 100.0 * d.R; r += d.R / 50.0) {
-    const double rho = *d.m1 + *d.m2 * r;
-    EXPECT_LE(rho * rho / (2.0 * *d.gamma), (*d.C1 * lq * r * r + *d.C2) * (1 + 1e-9));
-  }
+  // (44), componentwise: (m1 + a r1 + b r2)²/(2γ) ≤ C1 (q1 r1² + q2 r2²) + C2 for every r1, r2 ≥ 0
+  const double q1 = d.Q(0, 0), q2 = d.Q(1, 1), lq = std::min(q1, q2);
+  ASSERT_TRUE(d.m2_theta && d.m2_omega);
+  EXPECT_GT(*d.m2_theta, 0.0);
+  for (double r1 = 0.0; r1 < 50.0; r1 += 0.25)
+    for (double r2 = 0.0; r2 < 2000.0; r2 += 20.0) {
+      const double rho = *d.m1 + *d.m2_theta * r1 + *d.m2_omega * r2;
+      EXPECT_LE(rho * rho / (2.0 * *d.gamma), (*d.C1 * (q1 * r1 * r1 + q2 * r2 * r2) + *d.C2) * (1 + 1e-9));
+    }
   EXPECT_NEAR(d.R, std::sqrt(*d.C2 / ((1 - *d.C1) * lq)), 1e-12 * d.R);
-  // effective closed-loop poles are the shared target (double pole at −150)
+  // the certified level set contains the ellipse x̃ᵀQᵀQx̃ ≤ C2/(1−C1): check on its boundary
+  for (int k = 0; k < 360; ++k) {
+    const double c = *d.C2 / (1 - *d.C1), a = k * M_PI / 180.0;
+    const Eigen::Vector2d x(std::sqrt(c / q1) * std::cos(a), std::sqrt(c / q2) * std::sin(a));
+    EXPECT_LE(x.dot(d.P * x), d.V_bound * (1 + 1e-9));
+  }
+  // velocity gain = shared linear part (−trace = 300 for the double pole at −150) + κ/(b1 T), κ = 0.2
   const Eigen::Matrix2d Acl = d.A - d.B * d.K;
-  EXPECT_NEAR(-Acl.trace(), 300.0, 1e-6);
-  EXPECT_NEAR(Acl.determinant(), 22500.0, 1e-4);
+  EXPECT_NEAR(-Acl.trace(), 300.0 + 0.2 / 1e-3, 1e-6);
+  // the isotropic (paper-as-printed) rule is far more demanding: the default γ is below its bound
+  EXPECT_THROW((void)make_design("robust_output", pp, {{"gamma_rule", "cone_isotropic"}}, 1e-3,
+                                 paper_reference(RefAxis::kFin)),
+               DesignError);
 }
 
 TEST(Design, ObserverPolesPlacedLeftOfController) {
@@ -168,7 +183,7 @@ TEST(Design, BadParametersRejectedWithClearMessages) {
   has(error_of("robust_observer", {{"observer_poles", "10"}}), "observer_poles");
   has(error_of("robust_observer", {{"observer_poles", "-100+50j,20"}}), "observer_poles");
   has(error_of("robust_output", {{"C2", "1e-9"}}), "below the bound");
-  has(error_of("robust_output", {{"gamma", "1e-7"}}), "gamma");
+  has(error_of("robust_output", {{"gamma", "1e-7"}, {"w1", "1"}}), "below the bound");
   has(error_of("robust_output", {{"C1", "1.5"}}), "'C1'");
   has(error_of("robust_full_state", {{"bogus", "1"}}), "unknown parameter key");
   has(error_of("robust_full_state", {{"epsilon", "abc"}}), "not a number");

@@ -45,6 +45,11 @@ class BoundingFunction {
   /// Lipschitz constant of e in the Euclidean norm of (x̃1, x̃2), valid for |θ_L| ≤ theta_L_lim and
   /// |θ̇_L| ≤ theta_L_dot_lim (used for the cone bound m2 of eq. 43). Includes `margin`.
   [[nodiscard]] double lipschitz(double theta_L_lim, double theta_L_dot_lim) const noexcept;
+  /// The same split by direction: |e(x̃) − e(0)| ≤ a |x̃1| + b |x̃2| (a [V/rad], b [V/(rad/s)], motor side).
+  struct Lipschitz2 {
+    double a = 0.0, b = 0.0;
+  };
+  [[nodiscard]] Lipschitz2 lipschitz_components(double theta_L_lim, double theta_L_dot_lim) const noexcept;
 
   [[nodiscard]] Lumping lumping() const noexcept { return lumping_; }
   [[nodiscard]] double margin() const noexcept { return margin_; }

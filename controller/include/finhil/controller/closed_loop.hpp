@@ -21,6 +21,7 @@ struct LoopConfig {
   bool tach_absent = false;       ///< force the tachometer channel absent (omega_m_valid = false)
   double theta_L0 = 0.0;          ///< initial fin angle [rad]
   double estimate_offset = 0.0;   ///< controller reset to (measured θ_m + offset) [rad]: observer's initial error
+  double estimate_omega_offset = 0.0;  ///< controller reset with θ̇_m estimate = this [rad/s] (plant at rest)
 };
 
 /// One row per control period (CSV of `finhil loop`).
@@ -31,7 +32,7 @@ struct LoopSample {
   double y_theta_m = 0.0, y_omega_m = 0.0;                                    ///< measurements
   bool y_omega_valid = false;
   Command cmd{};                                                              ///< controller output
-  double V = 0.0;        ///< certificate function at the true x̃: x̃ᵀPx̃ (full state/observer) or ‖x̃‖
+  double V = 0.0;        ///< certificate function at the true x̃ (truth − reference): x̃ᵀPx̃
   bool saturated = false;
 };
 
@@ -47,7 +48,7 @@ struct LoopMetrics {
   double entry_time = -1.0;       ///< [s] first entry (−1: never)
   double final_entry_time = -1.0; ///< [s] start of the stay that lasts to the end (−1: outside at the end)
   double V_final = 0.0;
-  double bound = 0.0;             ///< V_bound or R
+  double bound = 0.0;             ///< V_bound of the design (certified region V ≤ V_bound)
   double est_err_theta_first = 0.0;  ///< max |θ_m − x̂1| over the first 10 ms [rad]
   double est_err_theta_last = 0.0;   ///< RMS |θ_m − x̂1| over the second half [rad]
   double est_err_omega_first = 0.0;  ///< max |θ̇_m − x̂2| over the first 10 ms [rad/s]

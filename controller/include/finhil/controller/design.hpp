@@ -18,7 +18,11 @@ namespace finhil::controller {
 enum class ControllerKind : std::uint8_t { kPid, kRobustFullState, kRobustOutput, kRobustObserver };
 enum class CertificateKind : std::uint8_t { kNone, kLyapunovBall, kOutputBall };
 enum class ObserverVariant : std::uint8_t { kNone, kFullOrder, kReducedOrder };
-enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kLipschitz46 };
+/// How γ's lower bound is computed (docs/controllers.md): cone = (44) in componentwise form (QᵀQ diagonal,
+/// |e| ≤ m1 + m2θ|x̃1| + m2ω|x̃2|); cone_isotropic = (44) as printed (λmin(QᵀQ), m2 on ‖x̃‖);
+/// lipschitz = (46) corrected (the paper prints 4 C1, the derivation gives 2 C1); general = (33), whose
+/// maximum equals the componentwise (44) for a cone-bounded ρ (Cauchy–Schwarz is tight).
+enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kConeIsotropic44, kLipschitz46 };
 
 [[nodiscard]] const char* to_string(ControllerKind k) noexcept;
 [[nodiscard]] const char* to_string(CertificateKind k) noexcept;
@@ -54,6 +58,7 @@ struct Design {
   std::optional<double> epsilon;
   // Robust output (eq. 30–46)
   std::optional<double> gamma, gamma_min, C1, C2, m1, m2;
+  std::optional<double> m2_theta, m2_omega;  ///< directional cone bound |e| ≤ m1 + m2θ|x̃1| + m2ω|x̃2|
   GammaRule gamma_rule = GammaRule::kCone44;
   Eigen::RowVector2d W = Eigen::RowVector2d::Zero();  ///< [w1 0]
   Eigen::RowVector2d C = Eigen::RowVector2d::Zero();  ///< C = BᵀP (output of eq. 31)
@@ -62,7 +67,10 @@ struct Design {
 
   // Observer (eq. 53–66)
   ObserverVariant observer = ObserverVariant::kNone;
-  Eigen::Vector2d G = Eigen::Vector2d::Zero();
+  Eigen::Vector2d G = Eigen::Vector2d::Zero();  ///< continuous gain (full: A − GC; reduced: [0, l])
+  /// Discrete observer at the control period (what update() runs): full order = current-estimator gain L
+  /// with eig(Φ(I − L C)) = e^{p_i T}; reduced order = [0, l_d] with φ22 − l_d φ12 = e^{p T}.
+  Eigen::Vector2d G_discrete = Eigen::Vector2d::Zero();
   std::vector<std::complex<double>> observer_poles;
   std::string observer_placement;          ///< "poles" | "butterworth"
   plant::LoadParams load_nominal;          ///< the card's nominal load: the observer's model term g(x̂)
@@ -83,7 +91,8 @@ struct Design {
 
   // Certificate
   CertificateKind certificate = CertificateKind::kNone;
-  double V_bound = 0.0;                    ///< V = x̃ᵀPx̃ ≤ V_bound (full state)
+  double V_bound = 0.0;                    ///< V = x̃ᵀPx̃ ≤ V_bound (full state; output control: the
+                                           ///< smallest V level set containing the set where V̇ ≥ 0 is possible)
   double R = 0.0;                          ///< ‖x̃‖ ≤ R (output control, eq. 42)
   double theta_m_bound_rad = 0.0, theta_m_bound_deg = 0.0, theta_L_bound_deg = 0.0;
   std::string certificate_note;
