@@ -30,7 +30,8 @@ const finhil::cli::Registrar reg_bench{
       CLI::App* run = app.add_subcommand("run", "Run suites: records under OUT/<suite>/<scenario>/<run_id>/, reports in OUT");
       run->add_option("suites", o->b.suites, "Suite files (YAML)")->required();
       run->add_option("--out,-o", o->out, "Output directory (records + junit.xml, report.json, report.html, summary.md)")
-          ->capture_default_str();
+          ->capture_default_str()
+          ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
       run->add_option("-j,--jobs", o->b.jobs, "Parallel slots (each its own DDS domain, CAN bus and nodes)")
           ->capture_default_str();
       run->add_option("--shard", o->shard,
