@@ -13,7 +13,7 @@ namespace finhil::hil_io::detail {
 
 EmulatedTransmitter::EmulatedTransmitter(boost::asio::io_context& io, BusTiming timing, Sink sink,
                                          std::size_t capacity)
-    : io_(io), sched_(timing, capacity), sink_(std::move(sink)), in_(capacity), efd_desc_(io), timer_(io) {}
+    : io_(io), sched_(timing, capacity), timing_(timing), sink_(std::move(sink)), in_(capacity), efd_desc_(io), timer_(io) {}
 
 EmulatedTransmitter::~EmulatedTransmitter() { stop(); }
 
@@ -45,6 +45,19 @@ bool EmulatedTransmitter::submit(const CanFrame& f) noexcept {
   const std::uint64_t one = 1;
   [[maybe_unused]] const auto w = ::write(efd_, &one, sizeof one);
   return true;
+}
+
+void EmulatedTransmitter::observe_foreign(const CanFrame& f, std::int64_t now_ns) {
+  if (!running_.load()) return;
+  const std::int64_t d = frame_time_ns(f, timing_);
+  if (in_flight_ && in_flight_->start_ns < now_ns) {
+    in_flight_->start_ns += d;
+    in_flight_->end_ns += d;
+    sched_.occupy_until(in_flight_->end_ns);
+    arm_timer(in_flight_->end_ns);
+  } else {
+    sched_.occupy_until(now_ns);
+  }
 }
 
 void EmulatedTransmitter::arm_read() {

@@ -26,6 +26,10 @@ class EmulatedTransmitter {
   /// real-time: lock-free, no allocation. False when the submit queue is full.
   bool submit(const CanFrame& f) noexcept;
   [[nodiscard]] std::uint64_t dropped() const noexcept { return dropped_.load(); }
+  /// Another node's frame was seen on the shared medium (call on the event-loop thread): it occupied the bus
+  /// for its frame time, so a frame of ours that was on the bus meanwhile is deferred by that time, and
+  /// nothing of ours starts before now. Bounds the aggregate rate of several pacing nodes by the bus rate.
+  void observe_foreign(const CanFrame& f, std::int64_t now_ns);
 
  private:
   struct Pending {
@@ -37,6 +41,7 @@ class EmulatedTransmitter {
   void arm_timer(std::int64_t at_ns);
   boost::asio::io_context& io_;
   BusScheduler sched_;
+  BusTiming timing_;
   Sink sink_;
   MpmcQueue<Pending> in_;
   int efd_ = -1;

@@ -191,7 +191,8 @@ void UdpBus::open() {
           im.last_drops = anc.drop_count;
           im.have_drops = true;
         }
-        if (!self->cfg_.receive_own && same_addr(src, msg.msg_namelen, im.tx_local, im.tx_local_len)) {
+        const bool own = same_addr(src, msg.msg_namelen, im.tx_local, im.tx_local_len);
+        if (own && !self->cfg_.receive_own) {
           self->count_own_ignored();
           continue;
         }
@@ -203,6 +204,7 @@ void UdpBus::open() {
         }
         if (f.fd && !self->cfg_.fd) continue;  // like python-can with fd=False: FD frames ignored
         f.timestamp_ns = anc.has_timestamp ? anc.timestamp_ns : realtime_now_ns();
+        if (im.emu && !own) im.emu->observe_foreign(f, monotonic_now_ns());  // the medium is shared with that node
         self->deliver(f);
       }
       im.rx_desc.async_wait(boost::asio::posix::stream_descriptor::wait_read, *this);

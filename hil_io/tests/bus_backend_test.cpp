@@ -207,6 +207,30 @@ TEST(UdpBus, EmulatedSenderArbitratesItsQueue) {
   EXPECT_EQ(a->send(bad), SendResult::kInvalidFrame);
 }
 
+// Two pacing nodes share one emulated medium: each defers by the other's frame times, so together they are no
+// faster than the bus (without it each would run at the full bus rate: the pair twice as fast).
+TEST(UdpBus, EmulatedNodesShareTheBusRate) {
+  const std::string uri = udp_uri("bitrate=125000");
+  auto a = open_bus(uri + "&node=1");
+  auto b = open_bus(uri + "&node=2");
+  auto rx = open_bus(udp_uri() + "?node=3");
+  constexpr int kEach = 40;
+  for (int i = 0; i < kEach; ++i) {
+    CanFrame f;
+    f.id = 0x181;
+    f.dlc = 8;
+    f.data[0] = static_cast<std::uint8_t>(i);
+    ASSERT_EQ(a->send(f), SendResult::kOk);
+    f.id = 0x281;
+    ASSERT_EQ(b->send(f), SendResult::kOk);
+  }
+  const auto got = collect(*rx, 2 * kEach);
+  ASSERT_EQ(got.size(), 2U * kEach);
+  const double span_s = static_cast<double>(got.back().timestamp_ns - got.front().timestamp_ns) * 1e-9;
+  const double min_frame_s = 111.0 / 125000.0;
+  EXPECT_GE(span_s, 0.8 * (2 * kEach - 1) * min_frame_s) << "span " << span_s << " s";
+}
+
 TEST(Bus, SendOnClosedBus) {
   auto a = make_bus("inproc://t5");
   EXPECT_EQ(a->send(frame(1, 1)), SendResult::kNotOpen);

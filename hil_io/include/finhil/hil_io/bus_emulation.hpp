@@ -70,6 +70,8 @@ class BusScheduler {
   /// premature: a higher-priority frame might still arrive).
   std::optional<ScheduledFrame> commit(std::int64_t now_ns) noexcept;
   [[nodiscard]] std::int64_t bus_idle_ns() const noexcept { return idle_ns_; }
+  /// The bus is busy (another node's frame) until t: nothing starts earlier.
+  void occupy_until(std::int64_t t_ns) noexcept { idle_ns_ = idle_ns_ > t_ns ? idle_ns_ : t_ns; }
   [[nodiscard]] std::size_t pending() const noexcept { return pending_.size(); }
   [[nodiscard]] std::size_t capacity() const noexcept { return capacity_; }
   [[nodiscard]] const BusTiming& timing() const noexcept { return timing_; }

@@ -9,7 +9,9 @@
 // ignores its own transmissions by default: it sends from a separate socket bound to iface:ephemeral-port and
 // drops datagrams whose source is that address (counted in own_ignored). `own=1` receives them.
 // Emulation: bitrate=N paces this node's transmissions at the bus bit rate and arbitrates its pending frames by
-// identifier (BusScheduler); frames from other nodes are not re-timed (each sender paces itself).
+// identifier (BusScheduler); every frame received from another node defers this node's frame on the bus by that
+// frame's time, so several pacing nodes together are no faster than the bus (cross-process contention is
+// first-come, not by id; inproc arbitrates all members by id).
 #include <memory>
 
 #include "finhil/hil_io/bus.hpp"
