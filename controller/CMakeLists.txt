@@ -32,3 +32,22 @@ finhil_benchmark(NAME finhil_controller_bench
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/CMakeLists.txt)
   add_subdirectory(node)
 endif()
+
+# CLI: `finhil design` prints design.json; a bad parameter exits 2 with a message naming it.
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_design_cli_json
+    COMMAND $<TARGET_FILE:finhil> design --plant config/plant/reference_fin.yaml --controller robust_output --json
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_design_cli_json PROPERTIES LABELS "controller;cli"
+    PASS_REGULAR_EXPRESSION "\"certificate\".*\"spr\"")
+  add_test(NAME finhil_design_cli_bad_param
+    COMMAND $<TARGET_FILE:finhil> design --plant config/plant/reference_fin.yaml --controller robust_full_state
+            --param epsilon=-1
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_design_cli_bad_param PROPERTIES LABELS "controller;cli" WILL_FAIL TRUE)
+  add_test(NAME finhil_loop_paper_check
+    COMMAND $<TARGET_FILE:finhil> loop paper --plant config/plant/reference_fin.yaml
+            --out ${CMAKE_BINARY_DIR}/test-out/paper --check
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_loop_paper_check PROPERTIES LABELS "controller;cli" TIMEOUT 120)
+endif()

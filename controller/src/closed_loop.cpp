@@ -50,21 +50,30 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
   double se2 = 0.0, se2m = 0.0, est_t2 = 0.0, est_w2 = 0.0;
   long n_err = 0, n_est = 0, n_sat = 0;
   bool inside_all_since_entry = true;
+  long c_pot = 0, c_tach = 0, c_ctrl = 0;  // steps until the next event (countdowns: no division per step)
   for (long s = 0; s < n_total; ++s) {
+    const bool ev_pot = c_pot == 0, ev_tach = c_tach == 0, ev_ctrl = c_ctrl == 0;
+    c_pot = (ev_pot ? n_pot : c_pot) - 1;
+    c_tach = (ev_tach ? n_tach : c_tach) - 1;
+    c_ctrl = (ev_ctrl ? n_ctrl : c_ctrl) - 1;
+    if (!(ev_pot || ev_tach || ev_ctrl)) {
+      plant.step(x, u_c, dist, nullptr);
+      continue;
+    }
     const double t = static_cast<double>(s) * dt;
-    if (s % n_pot == 0) {
+    if (ev_pot) {
       const plant::PotReading pr = sensors.sample_pot(x);
       meas.theta_m = pr.fin_angle / pp.gear();
       meas.theta_m_valid = !pr.out_of_range;
     }
-    if (s % n_tach == 0) {
+    if (ev_tach) {
       // Sampled even when forced absent so that the noise stream (shared generator) is the same.
       const plant::TachReading tr = sensors.sample_tach(x);
       meas.omega_m = tach_on ? tr.omega_m : 0.0;
       meas.omega_m_valid = tach_on && tr.valid && !tr.out_of_range;
     }
     if (s == 0) ctl.reset(meas.theta_m + cfg.estimate_offset, cfg.estimate_omega_offset);
-    if (s % n_ctrl == 0) {
+    if (ev_ctrl) {
       meas.t = t;
       const RefSample r = ref.motor(t);
       const Command c = ctl.update(meas, r);

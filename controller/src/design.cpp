@@ -255,6 +255,9 @@ void lyapunov_certificate(Design& d) {
   d.theta_m_bound_rad = std::sqrt(d.V_bound * Pinv11);
   d.theta_m_bound_deg = d.theta_m_bound_rad * kRad2Deg;
   d.theta_L_bound_deg = d.theta_m_bound_deg * d.gear;
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::Matrix2d> ge(d.Q, d.P);  // Q v = λ P v
+  d.V_bound_tight = (*d.epsilon) / (2.0 * ge.eigenvalues()(0));
+  d.theta_L_bound_tight_deg = std::sqrt(d.V_bound_tight * Pinv11) * kRad2Deg * d.gear;
   d.certificate_note =
       "Vdot <= -x~'Qx~ + eps/2 (boundary layer) => Vdot < 0 outside ||x~||^2 = eps/(2 lmin(Q)); the smallest "
       "V-level set containing that ball is V <= lmax(P) eps/(2 lmin(Q)); |x~1| <= sqrt(V_bound (P^-1)_11)";

@@ -54,6 +54,8 @@ std::string design_to_json(const Design& d, int indent) {
                       {"theta_m_bound_rad", d.theta_m_bound_rad},
                       {"theta_m_bound_deg", d.theta_m_bound_deg},
                       {"theta_L_bound_deg", d.theta_L_bound_deg},
+                      {"V_bound_tight", d.V_bound_tight},
+                      {"theta_L_bound_tight_deg", d.theta_L_bound_tight_deg},
                       {"note", d.certificate_note}};
   j["spr"] = {{"holds", d.spr_holds}, {"detail", d.spr_detail}};
   j["uses_tachometer"] = d.uses_tachometer;
@@ -136,7 +138,10 @@ std::string design_to_text(const Design& d) {
   row("max |u_ff| [V]", n(d.feedforward_max));
   row("reference", d.reference_summary + " (horizon " + n(d.reference_horizon) + " s)");
   os << "certificate: " << to_string(d.certificate) << "\n";
-  if (d.certificate == CertificateKind::kLyapunovBall) row("V = x~'Px~ <=", n(d.V_bound));
+  if (d.certificate == CertificateKind::kLyapunovBall) {
+    row("V = x~'Px~ <=", n(d.V_bound));
+    row("tighter: V <= eps/(2 lmin(P^-1 Q))", n(d.V_bound_tight) + "  (|theta_L error| <= " + n(d.theta_L_bound_tight_deg) + " deg)");
+  }
   if (d.certificate == CertificateKind::kOutputBall) {
     row("||x~|| <= R (eq. 42)", n(d.R));
     row("V = x~'Px~ <= (invariant)", n(d.V_bound));

@@ -58,6 +58,8 @@ TEST(Design, FullStatePolesLyapunovAndUltimateBoundByHand) {
   EXPECT_NEAR(d.theta_L_bound_deg, d.theta_m_bound_deg * 0.01, 1e-12);
   EXPECT_NEAR(d.theta_m_bound_deg, d.theta_m_bound_rad * 180.0 / M_PI, 1e-12);
   EXPECT_EQ(d.certificate, CertificateKind::kLyapunovBall);
+  EXPECT_LE(d.V_bound_tight, d.V_bound * (1 + 1e-12));
+  EXPECT_GT(d.V_bound_tight, 0.0);
   EXPECT_TRUE(d.spr_holds);
   EXPECT_TRUE(d.uses_tachometer);
 }

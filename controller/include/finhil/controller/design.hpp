@@ -95,6 +95,9 @@ struct Design {
                                            ///< smallest V level set containing the set where V̇ ≥ 0 is possible)
   double R = 0.0;                          ///< ‖x̃‖ ≤ R (output control, eq. 42)
   double theta_m_bound_rad = 0.0, theta_m_bound_deg = 0.0, theta_L_bound_deg = 0.0;
+  /// Full state / observer: the tighter invariant level set V ≤ ε/(2 λmin(P⁻¹Q)) (V̇ ≤ −λmin(P⁻¹Q) V + ε/2),
+  /// always ≤ V_bound; reported beside the formula, not used for the verdicts.
+  double V_bound_tight = 0.0, theta_L_bound_tight_deg = 0.0;
   std::string certificate_note;
 
   // SPR / KYP (eq. 36–38)

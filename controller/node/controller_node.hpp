@@ -1,0 +1,58 @@
+#pragma once
+// finhil-controller: the controller under test as a node (docs/nodes.md). It knows only the CAN contract
+// and the plan: the same binary drives the plant emulator or a real actuator.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <set>
+#include <string>
+
+#include <finhil/dds/node_cli.hpp>
+#include <finhil/dds/node_host.hpp>
+#include <finhil/hil_io/rt/periodic_loop.hpp>
+#include <finhil/hil_io/rt/spsc_ring.hpp>
+
+namespace finhil::controller_node {
+
+/// Node-specific settings (config keys under `controller.`; docs/nodes.md).
+struct ControllerNodeOptions {
+  bool pot_from_counts = true;        ///< controller.pot_source: counts (card calibration) | angle (frame's)
+  double lockstep_timeout_s = 5.0;    ///< controller.lockstep_timeout_s: wall time without SYNC → run error
+  double rt_phase_s = 5e-5;           ///< controller.rt_phase_s: real-time cycle offset after the start time
+  double rt_wait_s = 3e-4;            ///< controller.rt_wait_s: spin this long for the period's pot frame
+  std::size_t telemetry_batch = 100;  ///< controller.telemetry_batch
+  double publish_period_s = 0.01;     ///< controller.publish_period_s
+};
+
+[[nodiscard]] const std::set<std::string>& controller_config_keys();
+[[nodiscard]] ControllerNodeOptions controller_options_from(const dds::NodeConfigFile& f);
+
+class ControllerNode final : public dds::NodeBehaviour {
+ public:
+  ControllerNode(dds::Participant& participant, const dds::NodeCommonOptions& common,
+                 const ControllerNodeOptions& opt);
+  ~ControllerNode() override;
+
+  std::string validate(const msg::Plan& plan) override;
+  void arm(const msg::Plan& plan) override;
+  dds::RunReport run(const dds::RunContext& ctx) override;
+  void disarm() noexcept override;
+  void fill_status(msg::NodeStatus& s) override;
+
+  struct Run;  // everything built at ARM (internal)
+
+ private:
+  dds::Participant& participant_;
+  dds::NodeCommonOptions common_;
+  ControllerNodeOptions opt_;
+  std::unique_ptr<dds::TelemetryWriter> telemetry_writer_;
+  std::unique_ptr<dds::DesignWriter> design_writer_;
+  std::unique_ptr<Run> run_;
+  bool realtime_configured_ = false;
+
+  std::atomic<std::uint64_t> cycles_{0}, misses_{0}, can_tx_{0}, can_rx_{0}, can_errors_{0}, e2e_errors_{0};
+  hil_io::rt::SpscRing<hil_io::rt::CycleStatsSummary> summaries_{8};
+  hil_io::rt::CycleStatsSummary last_summary_{};
+};
+
+}  // namespace finhil::controller_node
