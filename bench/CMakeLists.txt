@@ -89,3 +89,20 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
     endforeach()
   endif()
 endif()
+
+# ---------------------------------------------------------------------------------------------------------
+# Actuator profiles + capability negotiation (issue 6, docs/actuator-contract.md) — owned by the actuator /
+# safety engineer; this block only. Pure (YAML → validated profile; negotiate(profile, run) → run/skip/error).
+if(TARGET finhil::hil_io)
+  target_sources(finhil_bench PRIVATE src/actuator_profile.cpp)
+  target_link_libraries(finhil_bench PUBLIC finhil::hil_io)   # actuator_profile.hpp exposes hil_io::SafetyConfig
+
+  finhil_gtest(NAME finhil_bench_actuator_profile_test
+    SOURCES tests/actuator_profile_test.cpp
+    LIBS finhil::bench
+    LABELS bench actuator)
+  if(TARGET finhil_bench_actuator_profile_test)
+    target_compile_definitions(finhil_bench_actuator_profile_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endif()
+endif()
+# ---------------------------------------------------------------------------------------------------------

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 namespace finhil::hil_io {
@@ -214,6 +215,90 @@ std::string validate(const SafetyConfig& c) {
   if (!(c.ramp_time_s >= 0.0) || c.ramp_time_s > 2.0) return bad("ramp_time_s must be in [0, 2]", c.ramp_time_s);
   if (c.prerun_min_sensor_frames > 100000)
     return bad("prerun_min_sensor_frames must be ≤ 100000", c.prerun_min_sensor_frames);
+  return {};
+}
+
+namespace {
+struct KvField {
+  const char* key;
+  double SafetyConfig::*d;
+  int SafetyConfig::*i;
+  std::uint32_t SafetyConfig::*u;
+  bool SafetyConfig::*b;
+};
+constexpr std::array<KvField, 19> kKv{{
+    {"angle_min_rad", &SafetyConfig::angle_min_rad, nullptr, nullptr, nullptr},
+    {"angle_max_rad", &SafetyConfig::angle_max_rad, nullptr, nullptr, nullptr},
+    {"rate_max_radps", &SafetyConfig::rate_max_radps, nullptr, nullptr, nullptr},
+    {"limit_debounce_samples", nullptr, &SafetyConfig::limit_debounce_samples, nullptr, nullptr},
+    {"pot_range_min_rad", &SafetyConfig::pot_range_min_rad, nullptr, nullptr, nullptr},
+    {"pot_range_max_rad", &SafetyConfig::pot_range_max_rad, nullptr, nullptr, nullptr},
+    {"tach_range_radps", &SafetyConfig::tach_range_radps, nullptr, nullptr, nullptr},
+    {"gear_ratio", &SafetyConfig::gear_ratio, nullptr, nullptr, nullptr},
+    {"use_tachometer", nullptr, nullptr, nullptr, &SafetyConfig::use_tachometer},
+    {"pot_rate_hz", &SafetyConfig::pot_rate_hz, nullptr, nullptr, nullptr},
+    {"rate_estimate_window_s", &SafetyConfig::rate_estimate_window_s, nullptr, nullptr, nullptr},
+    {"heartbeat_timeout_s", &SafetyConfig::heartbeat_timeout_s, nullptr, nullptr, nullptr},
+    {"sensor_timeout_s", &SafetyConfig::sensor_timeout_s, nullptr, nullptr, nullptr},
+    {"status_timeout_s", &SafetyConfig::status_timeout_s, nullptr, nullptr, nullptr},
+    {"e2e_burst_errors", nullptr, nullptr, &SafetyConfig::e2e_burst_errors, nullptr},
+    {"e2e_burst_window_s", &SafetyConfig::e2e_burst_window_s, nullptr, nullptr, nullptr},
+    {"ramp_time_s", &SafetyConfig::ramp_time_s, nullptr, nullptr, nullptr},
+    {"prerun_min_sensor_frames", nullptr, nullptr, &SafetyConfig::prerun_min_sensor_frames, nullptr},
+    {"prerun_require_sensors", nullptr, nullptr, nullptr, &SafetyConfig::prerun_require_sensors},
+}};
+}  // namespace
+
+std::string to_kv(const SafetyConfig& c) {
+  std::string s;
+  char buf[96];
+  for (const auto& f : kKv) {
+    if (f.key == nullptr) break;
+    if (f.d != nullptr) std::snprintf(buf, sizeof buf, "%s=%.17g", f.key, c.*(f.d));
+    if (f.i != nullptr) std::snprintf(buf, sizeof buf, "%s=%d", f.key, c.*(f.i));
+    if (f.u != nullptr) std::snprintf(buf, sizeof buf, "%s=%u", f.key, static_cast<unsigned>(c.*(f.u)));
+    if (f.b != nullptr) std::snprintf(buf, sizeof buf, "%s=%d", f.key, c.*(f.b) ? 1 : 0);
+    if (!s.empty()) s += ',';
+    s += buf;
+  }
+  return s;
+}
+
+std::string parse_kv(const std::string& text, SafetyConfig& cfg) {
+  SafetyConfig c = cfg;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t end = text.find(',', pos);
+    if (end == std::string::npos) end = text.size();
+    const std::string item = text.substr(pos, end - pos);
+    pos = end + 1;
+    if (item.empty()) continue;
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos) return "safety: '" + item + "' is not key=value";
+    const std::string key = item.substr(0, eq), val = item.substr(eq + 1);
+    const KvField* field = nullptr;
+    for (const auto& f : kKv) {
+      if (f.key != nullptr && key == f.key) field = &f;
+    }
+    if (field == nullptr) return "safety: unknown key '" + key + "'";
+    char* e = nullptr;
+    const double v = std::strtod(val.c_str(), &e);
+    if (val.empty() || e == nullptr || *e != '\0' || !std::isfinite(v))
+      return "safety: " + key + ": got '" + val + "', expected a number";
+    if (field->d != nullptr) c.*(field->d) = v;
+    if (field->i != nullptr || field->u != nullptr || field->b != nullptr) {
+      if (v != std::floor(v) || v < 0.0 || v > 4294967295.0)
+        return "safety: " + key + ": got '" + val + "', expected a non-negative integer";
+      if (field->i != nullptr) c.*(field->i) = static_cast<int>(std::min(v, 2147483647.0));
+      if (field->u != nullptr) c.*(field->u) = static_cast<std::uint32_t>(v);
+      if (field->b != nullptr) {
+        if (v > 1.0) return "safety: " + key + ": got '" + val + "', expected 0 or 1";
+        c.*(field->b) = v != 0.0;
+      }
+    }
+  }
+  if (std::string err = validate(c); !err.empty()) return err;
+  cfg = c;
   return {};
 }
 

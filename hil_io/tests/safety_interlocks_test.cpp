@@ -549,6 +549,31 @@ TEST(SafetyConfigCheck, ValidateNamesTheProblem) {
   EXPECT_NE(validate(c).find("sensor_timeout_s"), std::string::npos);
 }
 
+TEST(SafetyConfigCheck, KeyValueRoundTrip) {
+  SafetyConfig c;
+  c.angle_min_rad = -0.3;
+  c.angle_max_rad = 0.1 + 0.2;  // not exactly 0.3: %.17g must round-trip
+  c.use_tachometer = false;
+  c.e2e_burst_errors = 7;
+  c.limit_debounce_samples = 2;
+  SafetyConfig d;
+  ASSERT_EQ(parse_kv(to_kv(c), d), "");
+  EXPECT_EQ(d.angle_max_rad, c.angle_max_rad);
+  EXPECT_EQ(d.angle_min_rad, -0.3);
+  EXPECT_FALSE(d.use_tachometer);
+  EXPECT_EQ(d.e2e_burst_errors, 7U);
+  EXPECT_EQ(d.limit_debounce_samples, 2);
+  EXPECT_EQ(to_kv(d), to_kv(c));
+  SafetyConfig e;
+  EXPECT_NE(parse_kv("bogus=1", e).find("unknown key 'bogus'"), std::string::npos);
+  EXPECT_NE(parse_kv("ramp_time_s=abc", e).find("expected a number"), std::string::npos);
+  EXPECT_NE(parse_kv("use_tachometer=2", e).find("0 or 1"), std::string::npos);
+  EXPECT_NE(parse_kv("angle_max_rad=-1", e).find("angle_min_rad"), std::string::npos) << "validated";
+  EXPECT_EQ(to_kv(e), to_kv(SafetyConfig{})) << "a failed parse leaves the config unchanged";
+  EXPECT_EQ(parse_kv("ramp_time_s=0.2", e), "");
+  EXPECT_EQ(e.ramp_time_s, 0.2);
+}
+
 TEST(SafetyReasons, NamesRoundTripAndAreUnique) {
   for (std::size_t i = 0; i < kStopReasonCount; ++i) {
     const auto r = static_cast<StopReason>(i);

@@ -117,6 +117,12 @@ inline constexpr std::uint32_t kMaxBurstErrors = 64;
 /// Empty string if cfg is usable, else the first problem ("angle_min_rad (…) must be < angle_max_rad (…)").
 /// Not real-time.
 [[nodiscard]] std::string validate(const SafetyConfig& cfg);
+/// "angle_min_rad=-0.48869219055841229,angle_max_rad=…,…": every field, %.17g (round-trip exact). This is
+/// how the bench hands a profile's limits to the controller node (`--safety TEXT`). Not real-time.
+[[nodiscard]] std::string to_kv(const SafetyConfig& cfg);
+/// Parse to_kv() text (any subset of the keys, comma separated) over `cfg`; then validate(). Returns "" on
+/// success, else the problem naming the key/value. Not real-time.
+[[nodiscard]] std::string parse_kv(const std::string& text, SafetyConfig& cfg);
 
 /// Sliding-window burst detector: trips when `errors` events fall within `window_ns` (inclusive).
 class BurstDetector {
