@@ -15,3 +15,18 @@ finhil_gtest(NAME finhil_safety_noalloc_test
   LIBS finhil::hil_io
   LABELS safety hil_io
   TIMEOUT 60)
+
+# The stand-in actuator (tools/standin_actuator/, Python, independent of this library): its packer and CRC
+# against canmatrix, and the vendor conformance test run against it inside a loopback-only namespace.
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_standin_selftest
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/standin_actuator/standin_actuator.py --self-test
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_standin_selftest PROPERTIES LABELS "safety;standin" SKIP_RETURN_CODE 77 TIMEOUT 60)
+  add_test(NAME finhil_standin_conformance
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture -- bash -c
+            "${Python3_EXECUTABLE} tools/standin_actuator/standin_actuator.py --fifo 5 --duration 9 & sleep 1; ${Python3_EXECUTABLE} tools/standin_actuator/conformance.py --slack-s 0.02; rc=$?; wait; exit $rc"
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_standin_conformance PROPERTIES
+    LABELS "safety;standin" SKIP_RETURN_CODE 77 TIMEOUT 60 RESOURCE_LOCK finhil_udp_43113)
+endif()
