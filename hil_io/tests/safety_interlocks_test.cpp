@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <string>
 
@@ -509,6 +510,60 @@ TEST(SafetyAbort, NonFiniteCommandIsAnInternalError) {
   EXPECT_FALSE(L.last.enable && !std::isfinite(L.last.u_c_V));
   L.run_ms(60);
   EXPECT_LE(L.first_disabled_after_stop, L.bound_ns());
+}
+
+// -------------------------------------------------------------------------------------- contract vectors
+// The worked examples of docs/actuator-contract.md §E2E (computed there by the independent Python stand-in):
+// the C++ codec must produce the same bytes, so the vendor document cannot drift from the implementation.
+std::string hex(const CanFrame& f) {
+  std::string s;
+  char b[4];
+  for (std::size_t i = 0; i < f.dlc; ++i) {
+    std::snprintf(b, sizeof b, i ? " %02X" : "%02X", f.data[i]);
+    s += b;
+  }
+  return s;
+}
+
+TEST(SafetyContractVectors, DocumentedFramesMatchTheCodec) {
+  CanFrame f;
+  AmplifierCommand a;
+  a.counter = 3;
+  a.enable = true;
+  a.tick = 0x1234;
+  a.u_c_V = 1.5;
+  ASSERT_EQ(encode(a, f), EncodeStatus::kOk);
+  EXPECT_EQ(hex(f), "34 13 34 12 DC 05");
+  a = {};
+  a.counter = 14;
+  a.fault_reset = true;
+  ASSERT_EQ(encode(a, f), EncodeStatus::kOk);
+  EXPECT_EQ(hex(f), "00 2E 00 00 00 00");
+  PotentiometerFrame p;
+  p.tick = 1;
+  p.counts = 2048;
+  p.angle_rad = 0.1;
+  ASSERT_EQ(encode(p, f), EncodeStatus::kOk);
+  EXPECT_EQ(hex(f), "10 00 01 00 00 08 D0 07");
+  TachometerFrame t;
+  t.tick = 1;
+  t.counts = -205;
+  t.speed_radps = -100.0;
+  ASSERT_EQ(encode(t, f), EncodeStatus::kOk);
+  EXPECT_EQ(hex(f), "BD 00 01 00 33 FF 78 EC");
+  ActuatorStatusFrame st;
+  st.counter = 5;
+  st.state = ActuatorState::kFault;
+  st.tick = 7;
+  st.faults.watchdog_tripped = true;
+  st.faults.safe_state = true;
+  st.e2e_error_count = 2;
+  ASSERT_EQ(encode(st, f), EncodeStatus::kOk);
+  EXPECT_EQ(hex(f), "0A 35 07 00 24 02 00 00");
+  st = {};
+  st.state = ActuatorState::kDisabled;
+  ASSERT_EQ(encode(st, f), EncodeStatus::kOk);
+  EXPECT_EQ(hex(f), "99 10 00 00 00 00 00 00");
 }
 
 // -------------------------------------------------------------------------------------- pieces
