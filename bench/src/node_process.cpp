@@ -37,6 +37,8 @@ NodeProcess::NodeProcess(SpawnSpec spec) : spec_(std::move(spec)) {
   // Default signal dispositions and an empty mask in the child (the bench may block/handle signals).
   sigset_t all, none;
   sigfillset(&all);
+  sigdelset(&all, SIGKILL);
+  sigdelset(&all, SIGSTOP);
   sigemptyset(&none);
   posix_spawnattr_setsigdefault(&attr, &all);
   posix_spawnattr_setsigmask(&attr, &none);
