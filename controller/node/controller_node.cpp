@@ -1,0 +1,517 @@
+#include "controller_node.hpp"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+
+#include <finhil/controller/controller.hpp>
+#include <finhil/controller/design.hpp>
+#include <finhil/controller/reference.hpp>
+#include <finhil/hil_io/bus.hpp>
+#include <finhil/hil_io/bus_uri.hpp>
+#include <finhil/hil_io/codec.hpp>
+#include <finhil/hil_io/e2e.hpp>
+#include <finhil/hil_io/rt/runtime.hpp>
+#include <finhil/plant/fin_actuator.hpp>
+#include <finhil/plant/plant_card.hpp>
+
+namespace finhil::controller_node {
+
+namespace rt = hil_io::rt;
+namespace ctl = finhil::controller;
+using hil_io::CanFrame;
+
+namespace {
+
+struct TelemetryRow {  // trivially copyable (SPSC ring)
+  double t_s, u_c, y_theta_m, y_omega_m, xd1, xd2, xd2_dot, xhat1, xhat2, mu, p, rho;
+  std::uint32_t compute_ns, flags;
+};
+
+ctl::Reference to_reference(const msg::ReferenceDef& r) {
+  ctl::Reference o;
+  switch (r.kind()) {
+    case msg::REF_CONSTANT: o.kind = ctl::RefKind::kConstant; break;
+    case msg::REF_SINE: o.kind = ctl::RefKind::kSine; break;
+    case msg::REF_STEP: o.kind = ctl::RefKind::kStep; break;
+    case msg::REF_CHIRP: o.kind = ctl::RefKind::kChirp; break;
+    case msg::REF_SQUARE: o.kind = ctl::RefKind::kSquare; break;
+    case msg::REF_TRAPEZOID: o.kind = ctl::RefKind::kTrapezoid; break;
+    case msg::REF_TABLE: o.kind = ctl::RefKind::kTable; break;
+    default: throw std::invalid_argument("plan.reference.kind: unknown value " + std::to_string(r.kind()));
+  }
+  if (r.axis() != msg::AXIS_FIN && r.axis() != msg::AXIS_MOTOR)
+    throw std::invalid_argument("plan.reference.axis: unknown value " + std::to_string(r.axis()));
+  o.axis = r.axis() == msg::AXIS_FIN ? ctl::RefAxis::kFin : ctl::RefAxis::kMotor;
+  o.amplitude_rad = r.amplitude_rad();
+  o.offset_rad = r.offset_rad();
+  o.frequency_hz = r.frequency_hz();
+  o.frequency_end_hz = r.frequency_end_hz();
+  o.phase_rad = r.phase_rad();
+  o.t_start_s = r.t_start_s();
+  o.ramp_s = r.ramp_s();
+  o.hold_s = r.hold_s();
+  o.sweep_s = r.sweep_s();
+  o.table_t_s = r.table_t_s();
+  o.table_value_rad = r.table_value_rad();
+  return o;
+}
+
+std::string with_node_id(const std::string& uri, int node) {
+  if (uri.rfind("udp:", 0) != 0 && uri.rfind("inproc:", 0) != 0) return uri;
+  if (uri.find("node=") != std::string::npos) return uri;
+  return uri + (uri.find('?') == std::string::npos ? "?" : "&") + "node=" + std::to_string(node);
+}
+
+hil_io::IdFilter exact(std::uint32_t id) { return hil_io::IdFilter{id, 0x7FFU | CanFrame::kExtendedFlag, false}; }
+
+}  // namespace
+
+const std::set<std::string>& controller_config_keys() {
+  static const std::set<std::string> k{"controller.pot_source",     "controller.lockstep_timeout_s",
+                                       "controller.rt_phase_s",     "controller.rt_wait_s",
+                                       "controller.telemetry_batch", "controller.publish_period_s"};
+  return k;
+}
+
+ControllerNodeOptions controller_options_from(const dds::NodeConfigFile& f) {
+  ControllerNodeOptions o;
+  if (auto v = f.text("controller.pot_source")) {
+    if (*v != "counts" && *v != "angle")
+      throw dds::ConfigError(f.path() + ": key 'controller.pot_source': value '" + *v + "': must be counts or angle");
+    o.pot_from_counts = *v == "counts";
+  }
+  if (auto v = f.number("controller.lockstep_timeout_s", 0.01, 600.0)) o.lockstep_timeout_s = *v;
+  if (auto v = f.number("controller.rt_phase_s", 0.0, 0.05)) o.rt_phase_s = *v;
+  if (auto v = f.number("controller.rt_wait_s", 0.0, 0.05)) o.rt_wait_s = *v;
+  if (auto v = f.integer("controller.telemetry_batch", 1, 1000)) o.telemetry_batch = static_cast<std::size_t>(*v);
+  if (auto v = f.number("controller.publish_period_s", 1e-3, 0.5)) o.publish_period_s = *v;
+  return o;
+}
+
+struct ControllerNode::Run {
+  msg::Plan plan;
+  plant::PlantParams card;  // the design model: the card's nominal values (overrides are the plant's secret)
+  ctl::Design design;
+  std::unique_ptr<ctl::Controller> controller;
+  std::unique_ptr<ctl::ReferenceGenerator> reference;
+  std::string design_json;
+  bool lockstep = true;
+  double T = 1e-3;
+  std::uint64_t N = 0;
+  std::string can_uri;
+  std::unique_ptr<boost::asio::io_context> io;
+  std::unique_ptr<hil_io::Bus> bus;
+  std::unique_ptr<rt::SpscRing<TelemetryRow>> ring;
+  std::unique_ptr<rt::Publisher> pub;
+  std::uint32_t batch_index = 0;
+};
+
+namespace {
+
+std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::NodeCommonOptions& common) {
+  auto r = std::make_unique<ControllerNode::Run>();
+  r->plan = p;
+  const auto bad = [](const std::string& field, const std::string& why) {
+    throw std::invalid_argument("plan." + field + ": " + why);
+  };
+  if (p.time_mode() != msg::TIME_LOCKSTEP && p.time_mode() != msg::TIME_REALTIME) bad("time_mode", "unknown value");
+  r->lockstep = p.time_mode() == msg::TIME_LOCKSTEP;
+  if (!(p.duration_s() > 0.0) || !std::isfinite(p.duration_s()) || p.duration_s() > 86400.0)
+    bad("duration_s", "must be in (0, 86400] s, got " + std::to_string(p.duration_s()));
+  if (!(p.control_period_s() > 0.0) || p.control_period_s() > 0.065535)
+    bad("control_period_s", "must be in (0, 0.065535] s, got " + std::to_string(p.control_period_s()));
+  r->T = p.control_period_s();
+  r->N = static_cast<std::uint64_t>(std::llround(p.duration_s() / r->T));
+  if (r->N == 0) bad("duration_s", "shorter than one control period");
+  if (p.controller().name().empty()) bad("controller.name", "empty");
+  if (p.plant_card_yaml().empty()) bad("plant_card_yaml", "empty");
+  try {
+    r->card = plant::parse_plant_card(p.plant_card_yaml(), "plan.plant_card_yaml");
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(e.what());
+  }
+  const ctl::Reference ref = to_reference(p.reference());
+  try {
+    r->reference = std::make_unique<ctl::ReferenceGenerator>(ref, r->card.gear());
+  } catch (const std::exception& e) {
+    bad("reference", e.what());
+  }
+  try {
+    r->design = ctl::make_design(p.controller().name(), r->card, dds::to_map(p.controller().params()), r->T, ref);
+  } catch (const std::exception& e) {
+    bad("controller", e.what());
+  }
+  r->controller = ctl::make_controller(r->design);
+  r->design_json = ctl::design_to_json(r->design);
+  r->can_uri = !common.can_uri.empty() ? common.can_uri : p.can_uri();
+  if (r->can_uri.empty()) bad("can_uri", "empty (and no --can override)");
+  try {
+    (void)hil_io::parse_bus_uri(r->can_uri);
+  } catch (const std::exception& e) {
+    bad("can_uri", e.what());
+  }
+  r->can_uri = with_node_id(r->can_uri, static_cast<int>(hil_io::NodeId::kController));
+  return r;
+}
+
+/// The controller's view of the bus in one run: the contract receiver + the latest measurement.
+struct Inputs {
+  ControllerNode::Run& r;
+  const ControllerNodeOptions& opt;
+  hil_io::ContractReceiver rx;
+  std::array<CanFrame, 64> buf{};
+  bool use_tach;
+  // fresh since the last control cycle
+  bool pot_fresh = false, tach_fresh = false, e2e_error = false;
+  std::uint16_t pot_tick = 0;
+  ctl::Measurement meas{};
+  bool sync_seen = false;
+  std::uint32_t sync_tick = 0;
+  std::uint64_t rx_n = 0, tach_seen = 0;
+
+  Inputs(ControllerNode::Run& run, const ControllerNodeOptions& o)
+      : r(run), opt(o), rx(0), use_tach(run.controller->uses_tachometer()) {}
+
+  void on_frame(const CanFrame& f, std::int64_t now_ns) noexcept {
+    ++rx_n;
+    const hil_io::FrameCheck c = rx.on_frame(f, now_ns);
+    if (c.message == nullptr) return;
+    const bool ok = hil_io::is_usable(c.status);
+    if (!ok) {
+      e2e_error = true;
+      return;
+    }
+    switch (c.message->message) {
+      case hil_io::MessageId::kPotentiometer: {
+        const hil_io::PotentiometerFrame& pf = rx.potentiometer();
+        const auto& pot = r.card.pot;
+        double fin = pf.angle_rad;
+        if (opt.pot_from_counts) {
+          // Same arithmetic as the actuator's calibration (plant::Sensors): angle of the measured shaft.
+          const double a = plant::Sensors::pot_counts_to_angle(pot, pf.counts);
+          fin = pot.shaft == plant::PotentiometerParams::Shaft::kFin ? a : a * r.card.gear();
+        }
+        meas.theta_m = fin / r.card.gear();
+        meas.theta_m_valid = !(pf.status.fault || pf.status.clip_low || pf.status.clip_high);
+        pot_tick = pf.tick;
+        pot_fresh = true;
+        break;
+      }
+      case hil_io::MessageId::kTachometer: {
+        ++tach_seen;
+        if (!use_tach) break;
+        const hil_io::TachometerFrame& tf = rx.tachometer();
+        meas.omega_m = opt.pot_from_counts ? plant::Sensors::tach_counts_to_omega(r.card.tach, tf.counts)
+                                           : tf.speed_radps;
+        meas.omega_m_valid = !(tf.status.fault || tf.status.clip_low || tf.status.clip_high);
+        tach_fresh = true;
+        break;
+      }
+      case hil_io::MessageId::kSync:
+        sync_seen = true;
+        sync_tick = rx.sync().tick;
+        break;
+      default: break;
+    }
+  }
+  void drain(std::int64_t now_ns) noexcept {
+    for (;;) {
+      const std::size_t n = r.bus->poll(buf.data(), buf.size());
+      for (std::size_t i = 0; i < n; ++i) on_frame(buf[i], now_ns);
+      if (n < buf.size()) return;
+    }
+  }
+};
+
+/// Lockstep: a tick is the arrival of SYNC(k) (the plant sends it after tick k's sensor frames).
+class SyncTickSource final : public rt::TickSource {
+ public:
+  SyncTickSource(Inputs& in, const std::atomic<int>& stop) : in_(in), stop_(stop) {}
+  rt::TickEvent wait_tick(std::int64_t timeout_ns) noexcept override {
+    const std::int64_t deadline = rt::monotonic_ns() + timeout_ns;
+    for (;;) {
+      // Frames one at a time so the measurement is the one of the SYNC's tick.
+      const std::size_t n = in_.r.bus->poll(&f_, 1);
+      if (n == 1) {
+        in_.on_frame(f_, 0);
+        if (in_.sync_seen) {
+          in_.sync_seen = false;
+          return rt::TickEvent{rt::TickEvent::Status::kTick, in_.sync_tick};
+        }
+        continue;
+      }
+      if (stop_.load(std::memory_order_relaxed) != 0) return rt::TickEvent{rt::TickEvent::Status::kStop, 0};
+      const std::int64_t now = rt::monotonic_ns();
+      if (now >= deadline) return rt::TickEvent{rt::TickEvent::Status::kTimeout, 0};
+      in_.r.io->run_one_for(std::chrono::nanoseconds(std::min<std::int64_t>(deadline - now, 20'000'000)));
+      if (in_.r.io->stopped()) in_.r.io->restart();
+    }
+  }
+
+ private:
+  Inputs& in_;
+  const std::atomic<int>& stop_;
+  CanFrame f_{};
+};
+
+}  // namespace
+
+ControllerNode::ControllerNode(dds::Participant& participant, const dds::NodeCommonOptions& common,
+                               const ControllerNodeOptions& opt)
+    : participant_(participant), common_(common), opt_(opt) {
+  telemetry_writer_ = std::make_unique<dds::TelemetryWriter>(participant_);
+  design_writer_ = std::make_unique<dds::DesignWriter>(participant_);
+}
+
+ControllerNode::~ControllerNode() { disarm(); }
+
+std::string ControllerNode::validate(const msg::Plan& plan) {
+  try {
+    (void)build_run(plan, common_);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return {};
+}
+
+void ControllerNode::arm(const msg::Plan& plan) {
+  disarm();
+  auto r = build_run(plan, common_);
+  hil_io::BusOptions bo;
+  if (r->lockstep) {
+    r->io = std::make_unique<boost::asio::io_context>(1);
+    bo.io = r->io.get();
+  }
+  r->bus = hil_io::make_bus(r->can_uri, bo);
+  // Only the frames this controller may use reach it: no tachometer for output / observer controllers.
+  std::vector<hil_io::IdFilter> filters{exact(hil_io::can_id::kSync), exact(hil_io::can_id::kPotentiometer),
+                                        exact(hil_io::can_id::kActuatorStatus),
+                                        exact(hil_io::can_id::heartbeat(hil_io::NodeId::kActuator))};
+  if (r->controller->uses_tachometer()) filters.push_back(exact(hil_io::can_id::kTachometer));
+  r->bus->set_filters(filters);
+  r->bus->open();
+  std::size_t cap = 1024;
+  while (cap < r->N + 16 && cap < (std::size_t{1} << 17)) cap <<= 1U;
+  r->ring = std::make_unique<rt::SpscRing<TelemetryRow>>(cap);
+  r->pub = std::make_unique<rt::Publisher>(
+      std::chrono::nanoseconds(static_cast<std::int64_t>(opt_.publish_period_s * 1e9)), "ctl-pub");
+  Run* rp = r.get();
+  r->pub->add_channel<TelemetryRow>(
+      "telemetry", *r->ring,
+      [this, rp](std::span<const TelemetryRow> rows) {
+        std::vector<msg::TelemetrySample> v;
+        v.reserve(rows.size());
+        for (const auto& w : rows) {
+          msg::TelemetrySample s;
+          s.t_s(w.t_s);
+          s.u_c(w.u_c);
+          s.y_theta_m(w.y_theta_m);
+          s.y_omega_m(w.y_omega_m);
+          s.xd1(w.xd1);
+          s.xd2(w.xd2);
+          s.xd2_dot(w.xd2_dot);
+          s.xhat1(w.xhat1);
+          s.xhat2(w.xhat2);
+          s.mu(w.mu);
+          s.p(w.p);
+          s.rho(w.rho);
+          s.compute_ns(w.compute_ns);
+          s.flags(w.flags);
+          v.push_back(s);
+        }
+        msg::TelemetryBatch b;
+        b.run_id(rp->plan.run_id());
+        b.batch_index(rp->batch_index++);
+        b.samples(std::move(v));
+        telemetry_writer_->write(b);
+      },
+      opt_.telemetry_batch);
+  // The design this controller runs — the certificate the reporter scores against (transient-local).
+  msg::Design d;
+  const ctl::Design& g = r->design;
+  d.run_id(plan.run_id());
+  d.controller(g.controller);
+  d.K({g.K(0), g.K(1)});
+  d.P({g.P(0, 0), g.P(0, 1), g.P(1, 0), g.P(1, 1)});
+  d.Q({g.Q(0, 0), g.Q(0, 1), g.Q(1, 0), g.Q(1, 1)});
+  d.epsilon(g.epsilon.value_or(0.0));
+  d.gamma(g.gamma.value_or(0.0));
+  d.C1(g.C1.value_or(0.0));
+  d.C2(g.C2.value_or(0.0));
+  d.V_bound(g.certificate == ctl::CertificateKind::kNone ? 0.0 : g.V_bound);
+  d.R_bound(g.certificate == ctl::CertificateKind::kOutputBall ? g.R : 0.0);
+  d.json(r->design_json);
+  if (!design_writer_->write(d)) throw std::runtime_error("Design write refused for run '" + plan.run_id() + "'");
+  telemetry_writer_->wait_for_matched(1, std::chrono::milliseconds(2000));
+  run_ = std::move(r);
+}
+
+void ControllerNode::disarm() noexcept {
+  if (!run_) return;
+  if (run_->pub) run_->pub->stop();
+  if (run_->bus) run_->bus->close();
+  run_.reset();
+}
+
+dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
+  if (!run_) throw std::logic_error("run() without arm()");
+  Run& r = *run_;
+  Inputs in(r, opt_);
+  ctl::Controller& c = *r.controller;
+  hil_io::AliveCounter amp_counter;
+  std::uint64_t tx = 0, tx_fail = 0;
+  cycles_ = 0;
+  misses_ = 0;
+  const std::int64_t T_ns = std::llround(r.T * 1e9);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto publish_counters = [&](const rt::PeriodicLoop& loop) {
+    cycles_.store(loop.stats().cycles, std::memory_order_relaxed);
+    misses_.store(loop.stats().deadline_misses, std::memory_order_relaxed);
+    can_tx_.store(tx, std::memory_order_relaxed);
+    can_rx_.store(in.rx_n, std::memory_order_relaxed);
+    can_errors_.store(tx_fail, std::memory_order_relaxed);
+    e2e_errors_.store(in.rx.monitor().total_errors(), std::memory_order_relaxed);
+  };
+  /// One control cycle for tick k (same code in both modes). `answer_tick`: tick echoed in the frame.
+  const auto control = [&](std::uint64_t k, std::uint16_t answer_tick, bool block) {
+    const std::int64_t c0 = rt::monotonic_ns();
+    const double t = static_cast<double>(k) * r.T;
+    ctl::Measurement m = in.meas;
+    m.t = t;
+    if (!in.pot_fresh) m.theta_m_valid = false;
+    if (!in.use_tach || !in.tach_fresh) m.omega_m_valid = false;
+    if (k == 0) c.reset(m.theta_m, 0.0);
+    const ctl::RefSample ref = r.reference->motor(t);
+    const ctl::Command cmd = c.update(m, ref);
+    hil_io::AmplifierCommand a;
+    a.counter = amp_counter.next();
+    a.enable = true;
+    a.tick = answer_tick;
+    a.u_c_V = cmd.u_c;
+    CanFrame f;
+    (void)hil_io::encode(a, f);
+    if (r.bus->send(f) == hil_io::SendResult::kOk) ++tx;
+    else ++tx_fail;
+    const auto compute = static_cast<std::uint32_t>(std::min<std::int64_t>(rt::monotonic_ns() - c0, 0xFFFFFFFF));
+    const std::uint32_t flags = (m.theta_m_valid ? 0U : 1U) | (in.e2e_error ? 2U : 0U) |
+                                (cmd.result == ctl::ControlResult::kSaturated ? 4U : 0U);
+    const TelemetryRow row{t,     cmd.u_c,   m.theta_m, in.use_tach && m.omega_m_valid ? m.omega_m : nan,
+                           ref.x1, ref.x2,    ref.x2_dot, cmd.xhat1, cmd.xhat2, cmd.mu, cmd.p, cmd.rho,
+                           compute, flags};
+    if (!r.ring->push(row))
+      while (block && !r.ring->push(row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    in.pot_fresh = in.tach_fresh = in.e2e_error = false;
+  };
+
+  dds::RunReport rep;
+  r.pub->start();
+  std::uint64_t k_done = 0;
+  bool timed_out = false;
+  if (r.lockstep) {
+    SyncTickSource src(in, ctx.stop);
+    rt::LoopConfig lc;
+    lc.period_ns = T_ns;
+    lc.max_cycles = r.N;
+    lc.lockstep_timeout_ns = std::llround(opt_.lockstep_timeout_s * 1e9);
+    rt::PeriodicLoop loop(lc, src);
+    const auto res = loop.run([&](const rt::CycleInfo& ci) {
+      control(ci.tick, static_cast<std::uint16_t>(ci.tick & 0xFFFFU), true);
+      k_done = ci.tick + 1;
+      if ((ci.tick & 63U) == 0) publish_counters(loop);
+      return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
+    });
+    timed_out = res == rt::RunResult::kTimeout;
+    publish_counters(loop);
+    summaries_.push(loop.summary());
+  } else {
+    if (!realtime_configured_) {
+      rt::RealtimeOptions ro;
+      ro.fifo_priority = common_.fifo_priority;
+      ro.cpus = common_.cpus;
+      ro.lock_memory = common_.lock_memory;
+      ro.prefault_stack_bytes = common_.lock_memory ? (256U << 10) : 0;
+      ro.timer_slack_ns = 1;
+      const rt::RealtimeReport rr = rt::configure_realtime(ro);
+      std::fprintf(stderr, "%s: realtime setup: %s", common_.host.node_name.c_str(), rr.to_string().c_str());
+      realtime_configured_ = true;
+    }
+    const std::int64_t start_rt = ctx.start_time_ns + std::llround(r.plan.start_delay_s() * 1e9);
+    rt::LoopConfig lc;
+    lc.period_ns = T_ns;
+    lc.max_cycles = r.N;
+    lc.start_ns = start_rt > 0 ? rt::realtime_to_monotonic_ns(start_rt) + std::llround(opt_.rt_phase_s * 1e9) : 0;
+    rt::MonotonicClock clock;
+    rt::PeriodicLoop loop(lc, clock);
+    const std::int64_t wait_ns = std::llround(opt_.rt_wait_s * 1e9);
+    const auto res = loop.run([&](const rt::CycleInfo& ci) {
+      if (ctx.stop.load(std::memory_order_relaxed) != 0) return rt::CycleAction::kStop;
+      in.drain(ci.wake_ns);
+      // React to the period's sensor frame: spin (non-blocking polls) a bounded time for it.
+      const std::int64_t until = ci.wake_ns + wait_ns;
+      while (!in.pot_fresh && rt::monotonic_ns() < until) in.drain(rt::monotonic_ns());
+      control(ci.tick, in.pot_tick, false);
+      k_done = ci.tick + 1;
+      if ((ci.tick & 127U) == 0) {
+        publish_counters(loop);
+        summaries_.push(loop.summary());
+      }
+      return rt::CycleAction::kContinue;
+    });
+    (void)res;
+    publish_counters(loop);
+    summaries_.push(loop.summary());
+  }
+  r.pub->stop();
+  telemetry_writer_->wait_for_acknowledgments(std::chrono::milliseconds(3000));
+  const hil_io::BusCounters bc = r.bus->counters();
+  std::fprintf(stderr,
+               "%s: run %s CAN summary: {\"rx\": %llu, \"tx\": %llu, \"filtered\": %llu, \"tach_frames_seen\": %llu, "
+               "\"pot_updates\": %llu, \"tach_updates\": %llu, \"uses_tachometer\": %s}\n",
+               common_.host.node_name.c_str(), r.plan.run_id().c_str(), static_cast<unsigned long long>(bc.rx),
+               static_cast<unsigned long long>(bc.tx), static_cast<unsigned long long>(bc.filtered),
+               static_cast<unsigned long long>(in.tach_seen),
+               static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kPotentiometer)),
+               static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kTachometer)),
+               in.use_tach ? "true" : "false");
+  rep.t_end_s = static_cast<double>(k_done) * r.T;
+  const int s = ctx.stop.load();
+  if (timed_out) {
+    rep.outcome = msg::OUTCOME_ERROR;
+    rep.reason = "lockstep: no SYNC(" + std::to_string(k_done) + ") within " +
+                 std::to_string(opt_.lockstep_timeout_s) + " s wall clock";
+  } else if (s != 0) {
+    rep.outcome = msg::OUTCOME_ABORTED;
+    rep.reason = s == static_cast<int>(dds::StopRequest::kStop) ? "STOP received"
+                 : s == static_cast<int>(dds::StopRequest::kAbort) ? "ABORT received"
+                                                                    : "node shutting down (signal)";
+  }
+  if (r.ring->dropped() != 0)
+    rep.reason += (rep.reason.empty() ? "" : "; ") + std::to_string(r.ring->dropped()) + " telemetry samples dropped";
+  return rep;
+}
+
+void ControllerNode::fill_status(msg::NodeStatus& s) {
+  rt::CycleStatsSummary cs;
+  while (summaries_.pop(cs)) last_summary_ = cs;
+  s.cycles(cycles_.load());
+  s.deadline_misses(misses_.load());
+  s.lateness_p50_us(static_cast<double>(last_summary_.lateness.p50_ns) * 1e-3);
+  s.lateness_p99_us(static_cast<double>(last_summary_.lateness.p99_ns) * 1e-3);
+  s.lateness_max_us(static_cast<double>(last_summary_.lateness.max_ns) * 1e-3);
+  s.can_tx(can_tx_.load());
+  s.can_rx(can_rx_.load());
+  s.can_errors(can_errors_.load());
+  s.e2e_errors(e2e_errors_.load());
+  s.watchdog_trips(0);
+  s.rss_mib(rt::rss_mib());
+}
+
+}  // namespace finhil::controller_node

@@ -1,0 +1,59 @@
+#pragma once
+// finhil-plant: the plant emulator node (docs/nodes.md). It stands in for the fin actuator's ECU on the CAN
+// bus — pot/tach/status/heartbeat frames out, amplifier frames in — and publishes ground truth on DDS.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <finhil/dds/node_cli.hpp>
+#include <finhil/dds/node_host.hpp>
+#include <finhil/hil_io/rt/periodic_loop.hpp>
+#include <finhil/hil_io/rt/spsc_ring.hpp>
+
+namespace finhil::plant_node {
+
+/// Node-specific settings (config file keys under `plant.` / `safety.`; docs/nodes.md).
+struct PlantNodeOptions {
+  double watchdog_s = 0.02;            ///< safety.watchdog_s: used when the plan's watchdog_s is 0
+  double over_current_A = 60.0;        ///< safety.over_current_A: |i_a| above → safe state (latched)
+  double lockstep_timeout_factor = 50; ///< plant.lockstep_timeout_factor: wall timeout = factor × watchdog
+  std::size_t truth_batch = 100;       ///< plant.truth_batch: TruthSamples per TruthBatch
+  double publish_period_s = 0.01;      ///< plant.publish_period_s: DDS hand-off drain period
+  double start_lead_s = 0.0;           ///< real time: extra delay added to the START time (0)
+};
+
+/// Config-file keys of finhil-plant beyond the common ones.
+[[nodiscard]] const std::set<std::string>& plant_config_keys();
+/// Reads the plant keys from the (already loaded) config file. Throws dds::ConfigError.
+[[nodiscard]] PlantNodeOptions plant_options_from(const dds::NodeConfigFile& f);
+
+class PlantNode final : public dds::NodeBehaviour {
+ public:
+  PlantNode(dds::Participant& participant, const dds::NodeCommonOptions& common, const PlantNodeOptions& opt);
+  ~PlantNode() override;
+
+  std::string validate(const msg::Plan& plan) override;
+  void arm(const msg::Plan& plan) override;
+  dds::RunReport run(const dds::RunContext& ctx) override;
+  void disarm() noexcept override;
+  void fill_status(msg::NodeStatus& s) override;
+
+  struct Run;  // everything built at ARM (internal)
+
+ private:
+  dds::Participant& participant_;
+  dds::NodeCommonOptions common_;
+  PlantNodeOptions opt_;
+  std::unique_ptr<dds::TruthWriter> truth_writer_;
+  std::unique_ptr<Run> run_;
+  bool realtime_configured_ = false;
+
+  // Status counters (written by the cycle, read by the status thread).
+  std::atomic<std::uint64_t> cycles_{0}, misses_{0}, can_tx_{0}, can_rx_{0}, can_errors_{0}, e2e_errors_{0},
+      watchdog_trips_{0};
+  hil_io::rt::SpscRing<hil_io::rt::CycleStatsSummary> summaries_{8};
+  hil_io::rt::CycleStatsSummary last_summary_{};
+};
+
+}  // namespace finhil::plant_node
