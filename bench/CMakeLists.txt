@@ -104,5 +104,15 @@ if(TARGET finhil::hil_io)
   if(TARGET finhil_bench_actuator_profile_test)
     target_compile_definitions(finhil_bench_actuator_profile_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endif()
+  # `finhil actuator check|probe` exit codes and the pre-run interlocks against the stand-in actuator
+  # (tools/standin_actuator/), inside a loopback-only network namespace.
+  if(FINHIL_BUILD_TESTS)
+    add_test(NAME finhil_actuator_cli
+      COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+              bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/actuator_cli_test.sh $<TARGET_FILE:finhil>
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_actuator_cli PROPERTIES
+      LABELS "bench;actuator;standin" SKIP_RETURN_CODE 77 TIMEOUT 120)
+  endif()
 endif()
 # ---------------------------------------------------------------------------------------------------------

@@ -1,0 +1,171 @@
+// finhil actuator — actuator profiles and the pre-run safety checks (docs/actuator-contract.md):
+//   finhil actuator check PROFILE [SUITE...]        validate the profile; negotiate every run: run / skip / error
+//   finhil actuator probe PROFILE [--bus URI] [--seconds S] [--json]
+//                                                   listen passively and run the pre-run interlock checks
+//                                                   (bus alive, heartbeat, status, sensors, ranges, amplifier
+//                                                   disabled, E2E clean). Never sends a frame.
+// Exit codes: 0 ok, 1 a pre-run check failed (probe), 2 bad profile / suite / contradiction / bus error.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "finhil/bench/actuator_profile.hpp"
+#include "finhil/bench/scenario.hpp"
+#include "finhil/hil_io/bus.hpp"
+#include "finhil/hil_io/e2e.hpp"
+#include "finhil/hil_io/interlocks.hpp"
+#include "subcommand.hpp"
+
+namespace {
+
+namespace bench = finhil::bench;
+namespace hio = finhil::hil_io;
+
+struct CheckOpts {
+  std::string profile;
+  std::vector<std::string> suites;
+};
+struct ProbeOpts {
+  std::string profile;
+  std::string bus;
+  double seconds = -1.0;
+  bool json = false;
+};
+
+int run_check(const CheckOpts& o) {
+  bench::ActuatorProfile p;
+  try {
+    p = bench::resolve_actuator_profile(o.profile);
+  } catch (const std::exception& e) {
+    std::cerr << "finhil actuator check: " << e.what() << "\n";
+    return 2;
+  }
+  std::cout << bench::describe(p);
+  int errors = 0, runs = 0, skips = 0;
+  for (const auto& path : o.suites) {
+    bench::Suite s;
+    try {
+      s = bench::load_suite(path);
+    } catch (const std::exception& e) {
+      std::cerr << "finhil actuator check: " << e.what() << "\n";
+      return 2;
+    }
+    for (const auto& r : s.runs) {
+      const bench::Negotiation n = bench::negotiate(p, r);
+      std::cout << bench::to_string(n.decision) << "  " << r.plan.run_id;
+      if (!n.reason.empty()) std::cout << ": " << n.reason;
+      std::cout << "\n";
+      if (n.decision == bench::Decision::kError) ++errors;
+      if (n.decision == bench::Decision::kRun) ++runs;
+      if (n.decision == bench::Decision::kSkip) ++skips;
+    }
+  }
+  if (!o.suites.empty())
+    std::cout << runs << " run, " << skips << " skipped, " << errors << " contradictions\n";
+  if (errors > 0) {
+    std::cerr << "finhil actuator check: " << errors << " run(s) contradict the profile\n";
+    return 2;
+  }
+  return 0;
+}
+
+int run_probe(const ProbeOpts& o) {
+  bench::ActuatorProfile p;
+  try {
+    p = bench::resolve_actuator_profile(o.profile);
+  } catch (const std::exception& e) {
+    std::cerr << "finhil actuator probe: " << e.what() << "\n";
+    return 2;
+  }
+  const std::string uri = !o.bus.empty() ? o.bus : p.bus;
+  if (uri.empty()) {
+    std::cerr << "finhil actuator probe: profile '" << p.name << "' names no bus; give --bus URI\n";
+    return 2;
+  }
+  const double seconds = o.seconds > 0 ? o.seconds : p.prerun_window_s;
+  std::unique_ptr<hio::Bus> bus;
+  try {
+    bus = hio::open_bus(uri);
+  } catch (const std::exception& e) {
+    std::cerr << "finhil actuator probe: " << e.what() << "\n";
+    return 2;
+  }
+  const std::int64_t t0 = hio::monotonic_now_ns();
+  hio::ContractReceiver rx(t0);
+  hio::SafetySupervisor sup(p.safety, t0);
+  std::vector<hio::CanFrame> buf(256);
+  const auto deadline = t0 + static_cast<std::int64_t>(seconds * 1e9);
+  std::int64_t now = t0;
+  while ((now = hio::monotonic_now_ns()) < deadline) {
+    const std::size_t k = bus->poll(buf.data(), buf.size());
+    for (std::size_t i = 0; i < k; ++i) sup.on_frame(rx.on_frame(buf[i], now), rx, now);
+    if (k == 0) std::this_thread::sleep_for(std::chrono::microseconds(300));
+  }
+  const hio::PreRunReport r = sup.pre_run(now);
+  if (o.json) {
+    nlohmann::json j;
+    j["profile"] = p.name;
+    j["bus"] = uri;
+    j["window_s"] = seconds;
+    j["ok"] = r.ok;
+    j["frames"] = r.frames;
+    j["pot_frames"] = r.pot_frames;
+    j["tach_frames"] = r.tach_frames;
+    j["heartbeats"] = r.heartbeats;
+    j["actuator_state"] = static_cast<int>(r.state);
+    for (std::size_t i = 0; i < hio::kPreRunCheckCount; ++i) {
+      const auto& c = r.checks[i];
+      j["checks"].push_back({{"check", hio::to_string(static_cast<hio::PreRunCheck>(i))},
+                             {"passed", c.passed},
+                             {"reason", hio::to_string(c.failure)},
+                             {"value", c.value},
+                             {"limit", c.limit}});
+    }
+    if (!r.ok) j["stop_reason"] = {{"reason", hio::to_string(r.first_failure.reason)},
+                                   {"text", hio::format_stop(r.first_failure)}};
+    std::cout << j.dump(1) << "\n";
+  } else {
+    std::cout << "probe " << uri << " for " << seconds << " s (actuator '" << p.name << "'): " << r.frames
+              << " frames, " << r.pot_frames << " POT, " << r.tach_frames << " TACH, " << r.heartbeats
+              << " heartbeats\n";
+    for (std::size_t i = 0; i < hio::kPreRunCheckCount; ++i) {
+      const auto& c = r.checks[i];
+      std::printf("  %-4s %-20s value %.6g%s%s\n", c.passed ? "ok" : "FAIL",
+                  hio::to_string(static_cast<hio::PreRunCheck>(i)), c.value, c.passed ? "" : "  ",
+                  c.passed ? "" : hio::describe(c.failure));
+    }
+    std::cout << (r.ok ? "pre-run checks passed (the amplifier was not enabled)\n"
+                       : "pre-run checks FAILED: " + hio::format_stop(r.first_failure) + "\n");
+  }
+  return r.ok ? 0 : 1;
+}
+
+const finhil::cli::Registrar reg{
+    "actuator", "Actuator profiles: validate/negotiate against suites, probe the pre-run checks on a bus",
+    [](CLI::App& app) -> finhil::cli::RunFn {
+      auto check = std::make_shared<CheckOpts>();
+      auto probe = std::make_shared<ProbeOpts>();
+      auto* c = app.add_subcommand("check", "Validate PROFILE and negotiate every run of SUITE... (run/skip/error)");
+      c->add_option("profile", check->profile, "profile file or name (config/actuators/NAME.yaml)")->required();
+      c->add_option("suites", check->suites, "suite files");
+      auto* p = app.add_subcommand("probe", "Listen on the profile's bus and run the pre-run interlock checks");
+      p->add_option("profile", probe->profile, "profile file or name")->required();
+      p->add_option("--bus", probe->bus, "bus URI (default: the profile's bus)");
+      p->add_option("--seconds", probe->seconds, "observation window (default: the profile's prerun_window_s)");
+      p->add_flag("--json", probe->json, "print the result as JSON");
+      app.require_subcommand(1);
+      return [&app, check, probe, c, p]() -> int {
+        (void)app;
+        if (c->parsed()) return run_check(*check);
+        if (p->parsed()) return run_probe(*probe);
+        return 2;
+      };
+    }};
+
+}  // namespace
