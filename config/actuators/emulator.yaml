@@ -21,8 +21,8 @@ safety:
   ramp_time_s: 0.05       # |u_c| -> 0 over 50 ms, then Amp_Enable = 0
   e2e_burst_errors: 5     # 5 E2E errors ...
   e2e_burst_window_s: 0.1 # ... within 100 ms
-  heartbeat_timeout_s: 0.3
+  heartbeat_timeout_s: 0.5   # 5 heartbeat periods: two lost heartbeats (CAN-loss scenarios) never trip
   sensor_timeout_s: 0.05
   status_timeout_s: 0.1
   prerun_window_s: 0.3
-  prerun_min_sensor_frames: 10
+  prerun_min_sensor_frames: 1   # the emulator streams from START on: its first frames suffice

@@ -1,0 +1,137 @@
+#!/usr/bin/env bash
+# Issue 6 end to end: the same suite against the emulator and against the stand-in real actuator (only the
+# actuator profile changes), and the safety interlocks firing when the stand-in misbehaves.
+# Run inside tools/netns/confine.sh (python-can joins its group on the default-route interface).
+#   bench_swap_test.sh FINHIL_EXE [emulator|standin|interlocks|all]
+# Checks
+#  emulator:   `--actuator emulator` runs every run of scenarios/actuator_swap.yaml to completion, with truth.
+#  standin:    `--actuator standin`: the two tracking runs complete, scored from measured data ("measured, not
+#              true state", assumption unavailable, actuator external, truth false); the load-rig run is skipped
+#              with the reason; the stand-in saw the amplifier enabled and left it Disabled.
+#  interlocks: per misbehaviour (stop-sending, out-of-range angle, soft-limit angle, bad CRCs) the run is
+#              aborted with "interlock: <reason>" in run.json and status.json stop_reasons, and the stand-in saw
+#              the amplifier disabled within the stated bound after the misbehaviour started
+#              (t_detect + ramp 50 ms + 1 period, + the detection time of the interlock, + 100 ms scheduling slack).
+set -u
+FINHIL=$1
+WHAT=${2:-all}
+PY=/usr/bin/python3
+ROOT=$(cd "$(dirname "$0")/../../.." && pwd)
+cd "$ROOT"
+tmp=$(mktemp -d /tmp/finhil-swap.XXXXXX)
+standin_pid=""
+cleanup() { [ -n "$standin_pid" ] && kill "$standin_pid" 2>/dev/null; wait 2>/dev/null; [ -n "${KEEP:-}" ] || rm -rf "$tmp"; }
+trap cleanup EXIT
+fail=0
+note() { echo "$@"; }
+bad() { echo "FAIL: $*"; fail=1; }
+export FINHIL_DDS_DOMAIN=${FINHIL_DDS_DOMAIN:-$((100 + $$ % 100))}
+start_standin() {  # start_standin SUMMARY [ARGS...]
+  local summary=$1; shift
+  $PY tools/standin_actuator/standin_actuator.py --fifo 5 --duration 120 --summary "$summary" "$@" 2>>"$tmp/standin.log" &
+  standin_pid=$!
+  sleep 1.0
+}
+stop_standin() { kill "$standin_pid" 2>/dev/null; wait "$standin_pid" 2>/dev/null; standin_pid=""; }
+bench() {  # bench OUT ACTUATOR SUITE
+  "$FINHIL" bench run "$3" --actuator "$2" -o "$1" --progress plain --format json,md >"$1.out" 2>&1
+  echo $?
+}
+
+if [ "$WHAT" = all ] || [ "$WHAT" = emulator ]; then
+  rc=$(bench "$tmp/emu" emulator scenarios/actuator_swap.yaml)
+  note "emulator: finhil bench exit $rc"
+  [ "$rc" = 0 ] || [ "$rc" = 1 ] || { bad "emulator bench exit $rc"; tail -20 "$tmp/emu.out"; }
+  $PY - "$tmp/emu" <<'PYEOF' || fail=1
+import json, sys, glob, os
+out = sys.argv[1]
+runs = [json.load(open(p)) for p in glob.glob(out + "/actuator_swap/*/*/run.json")]
+ok = len(runs) == 3 and all(r["outcome"] == "completed" and r.get("truth", True) and r["actuator"] == "emulator" for r in runs)
+print("emulator: %d runs: %s" % (len(runs), [(r["scenario"], r["outcome"], r.get("reason", "")) for r in runs]))
+assert os.path.exists(out + "/report.json") and os.path.exists(out + "/summary.md"), "reports missing"
+sys.exit(0 if ok else 1)
+PYEOF
+fi
+
+if [ "$WHAT" = all ] || [ "$WHAT" = standin ]; then
+  start_standin "$tmp/standin_ok.json"
+  rc=$(bench "$tmp/st" standin scenarios/actuator_swap.yaml)
+  stop_standin
+  note "standin: finhil bench exit $rc"
+  [ "$rc" = 0 ] || [ "$rc" = 1 ] || { bad "standin bench exit $rc"; tail -30 "$tmp/st.out"; }
+  grep -q "skip load_step_needs_rig.*lacks load_rig" "$tmp/st.out" || { bad "the load-rig run was not skipped with its reason"; grep -i skip "$tmp/st.out"; }
+  $PY - "$tmp/st" "$tmp/standin_ok.json" <<'PYEOF' || fail=1
+import json, sys, glob, os
+out, summ = sys.argv[1], sys.argv[2]
+runs = [json.load(open(p)) for p in glob.glob(out + "/actuator_swap/*/*/run.json")]
+print("standin: %d runs: %s" % (len(runs), [(r["scenario"], r["outcome"], r.get("reason", "")) for r in runs]))
+ok = True
+if sorted(r["scenario"] for r in runs) != ["sine_full_state", "sine_observer"]:
+    print("FAIL: expected the two tracking runs"); ok = False
+for r in runs:
+    if r["outcome"] != "completed" or r.get("truth") is not False or r["actuator"] != "external":
+        print("FAIL: run", r); ok = False
+rep = json.load(open(out + "/report.json"))
+def walk(x):
+    if isinstance(x, dict):
+        if "run_id" in x and "state_source" in x: yield x
+        for v in x.values(): yield from walk(v)
+    elif isinstance(x, list):
+        for v in x: yield from walk(v)
+scored = list(walk(rep))
+for s in scored:
+    if s["state_source"] != "measured" or "measured, not true state" not in s["state_note"] \
+            or s["assumption"]["status"] != "unavailable":
+        print("FAIL: scored", s["run_id"], s["state_source"], s["state_note"], s["assumption"]["status"]); ok = False
+if len(scored) != 2: print("FAIL: report has %d scored runs" % len(scored)); ok = False
+md = open(out + "/summary.md").read()
+if "measured, not true state" not in md: print("FAIL: summary.md does not say 'measured, not true state'"); ok = False
+s = json.load(open(summ))
+print("standin: %d AMP_CMD, enabled %.2f s, final state %s, watchdog trips %d" % (
+    s["amp_frames"], s["enabled_time_s"], s["final_state"], s["watchdog_trips"]))
+if s["amp_enable_frames"] < 1000 or s["final_state"] != "Disabled" or s["watchdog_trips"] != 0:
+    print("FAIL: the stand-in was not driven (or not left Disabled)"); ok = False
+sys.exit(0 if ok else 1)
+PYEOF
+fi
+
+if [ "$WHAT" = all ] || [ "$WHAT" = interlocks ]; then
+  # misbehaviour | expected interlock | bound on (disable − misbehaviour start) [s]
+  #   out-of-range / soft limit / bad CRC: detection ≤ 5 frames; + ramp 0.05 + 1 ms + 0.1 slack
+  #   stop-sending: + sensor_timeout_s 0.1 of the standin profile
+  for case in "out-of-range-angle@0.5:sensor_out_of_range:0.16" "out-of-range-angle@0.5=29:soft_limit_angle:0.16" \
+              "bad-crc@0.5:e2e_burst:0.17" "stop-sending@0.5:sensor_stale:0.26"; do
+    IFS=: read -r mis why bound <<<"$case"
+    tag=$(echo "$mis" | tr '@=.' '___')
+    start_standin "$tmp/standin_$tag.json" --misbehave "$mis"
+    rc=$(bench "$tmp/il_$tag" standin tools/standin_actuator/tests/interlock_suite.yaml)
+    stop_standin
+    $PY - "$tmp/il_$tag" "$tmp/standin_$tag.json" "$mis" "$why" "$bound" "$rc" <<'PYEOF' || fail=1
+import json, sys, glob
+out, summ, mis, why, bound, rc = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], float(sys.argv[5]), sys.argv[6]
+runs = glob.glob(out + "/interlocks/*/*/run.json")
+ok = len(runs) == 1
+if not ok:
+    print("FAIL %s: %d run records (bench exit %s)" % (mis, len(runs), rc)); print(open(out + ".out").read()[-2000:]); sys.exit(1)
+run = json.load(open(runs[0]))
+status = json.load(open(runs[0].replace("run.json", "status.json")))
+s = json.load(open(summ))
+reason = run.get("reason", "")
+stops = " | ".join(status.get("stop_reasons", []))
+lat = s.get("disable_latency_s")
+print("%s: outcome %s, reason: %s" % (mis, run["outcome"], reason[:200]))
+print("   stand-in: misbehaviour at %.3f s, amplifier disabled by %s after %s s (bound %.3f s)" % (
+    s["misbehave_start_s"] or -1, (s.get("disable_after_misbehave") or {}).get("by"),
+    "%.4f" % lat if lat is not None else "never", bound))
+if run["outcome"] not in ("aborted", "error"): print("FAIL: outcome", run["outcome"]); ok = False
+if ("interlock: " + why) not in reason: print("FAIL: run.json reason lacks 'interlock: %s'" % why); ok = False
+if ("interlock: " + why) not in stops: print("FAIL: status.json stop_reasons lack it: " + stops[:300]); ok = False
+if lat is None or lat > bound: print("FAIL: amplifier not disabled within %.3f s" % bound); ok = False
+if (s.get("disable_after_misbehave") or {}).get("by") != "amp_cmd": print("FAIL: disabled by the watchdog, not by the interlock"); ok = False
+rep = open(out + "/summary.md").read()
+if why not in rep: print("FAIL: the report (summary.md) does not show the stop reason"); ok = False
+sys.exit(0 if ok else 1)
+PYEOF
+  done
+fi
+exit $fail
