@@ -94,7 +94,7 @@ endif()
 # Actuator profiles + capability negotiation (issue 6, docs/actuator-contract.md) — owned by the actuator /
 # safety engineer; this block only. Pure (YAML → validated profile; negotiate(profile, run) → run/skip/error).
 if(TARGET finhil::hil_io)
-  target_sources(finhil_bench PRIVATE src/actuator_profile.cpp)
+  target_sources(finhil_bench PRIVATE src/actuator_profile.cpp src/actuator_probe.cpp)
   target_link_libraries(finhil_bench PUBLIC finhil::hil_io)   # actuator_profile.hpp exposes hil_io::SafetyConfig
 
   finhil_gtest(NAME finhil_bench_actuator_profile_test
@@ -113,6 +113,18 @@ if(TARGET finhil::hil_io)
       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(finhil_actuator_cli PROPERTIES
       LABELS "bench;actuator;standin" SKIP_RETURN_CODE 77 TIMEOUT 120)
+  endif()
+  # End to end (needs the orchestrator and the nodes): the same suite against the emulator and the stand-in
+  # actuator, and the interlocks firing when the stand-in misbehaves (tools/standin_actuator/tests/).
+  if(FINHIL_BUILD_TESTS AND TARGET finhil::dds AND TARGET finhil::reports)
+    foreach(case emulator standin interlocks)
+      add_test(NAME finhil_actuator_swap_${case}
+        COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+                bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/bench_swap_test.sh $<TARGET_FILE:finhil> ${case}
+        WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(finhil_actuator_swap_${case} PROPERTIES
+        LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 240 RESOURCE_LOCK finhil_bench_e2e)
+    endforeach()
   endif()
 endif()
 # ---------------------------------------------------------------------------------------------------------

@@ -39,8 +39,12 @@ const finhil::cli::Registrar reg_bench{
                       "or SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT");
       run->add_flag("--attach", o->b.attach, "Do not start nodes: use finhil-plant/finhil-controller already running "
                                              "(same domain/partition, e.g. on other hosts)");
-      run->add_option("--actuator", o->actuator, "emulator (default) | external (a real actuator: no ground truth; implies --attach)")
-          ->check(CLI::IsMember({"emulator", "external"}));
+      run->add_option("--actuator", o->actuator,
+                      "Actuator profile: a name (config/actuators/NAME.yaml: emulator, standin, external-socketcan) or "
+                      "a file (docs/actuator-contract.md); default: the emulator. 'external' = attached nodes, no truth");
+      run->add_flag("--dry-run", o->b.dry_run,
+                    "Validate suites and the actuator profile, negotiate every run, probe an external actuator's bus "
+                    "(pre-run checks); print what would run. Starts nothing, enables no amplifier");
       run->add_flag("-q,--quiet", o->quiet, "Only the final summary");
       run->add_flag("--json-lines", o->json_lines, "One JSON object per event on stdout (CI)");
       run->add_option("--progress", o->progress, "auto | tty | plain | quiet | json-lines")
@@ -61,8 +65,10 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("--controller-arg", o->b.controller_args, "Extra argument for the controller node (repeatable)")
           ->allow_extra_args(false);
       run->add_option("--format", o->b.formats, "Report formats: junit,json,html,md (any subset)")->capture_default_str();
-      return [o]() -> int {
+      return [o, run]() -> int {
         o->b.out = o->out;
+        // issue 6: an explicit --actuator other than the legacy 'external' is an actuator profile
+        if (run->count("--actuator") > 0 && o->actuator != "external") o->b.actuator_profile = o->actuator;
         if (!o->shard.empty()) o->b.shard = fb::parse_shard(o->shard);
         o->b.external_actuator = o->actuator == "external";
         if (o->json_lines || o->progress == "json-lines") o->b.progress = fb::ProgressMode::kJsonLines;

@@ -336,7 +336,8 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
     (void)C.number(s["heartbeat_timeout_s"], "safety.heartbeat_timeout_s", sc.heartbeat_timeout_s, 0.0, 60.0, true);
     (void)C.number(s["sensor_timeout_s"], "safety.sensor_timeout_s", sc.sensor_timeout_s, 0.0, 60.0, true);
     (void)C.number(s["status_timeout_s"], "safety.status_timeout_s", sc.status_timeout_s, 0.0, 60.0);
-    (void)C.number(s["prerun_window_s"], "safety.prerun_window_s", p.prerun_window_s, 0.0, 60.0, true);
+    if (C.number(s["prerun_window_s"], "safety.prerun_window_s", p.prerun_window_s, 0.0, 60.0, true))
+      sc.prerun_window_s = p.prerun_window_s;
     if (C.number(s["prerun_min_sensor_frames"], "safety.prerun_min_sensor_frames", v, 0, 100000))
       sc.prerun_min_sensor_frames = static_cast<std::uint32_t>(v);
     for (const char* k : {"limit_debounce_samples", "e2e_burst_errors", "prerun_min_sensor_frames"}) {
@@ -462,31 +463,30 @@ Negotiation negotiate(const ActuatorProfile& p, const RunSpec& run) {
     return error("scenario '" + run.plan.scenario + "' pins can_uri '" + run.plan.can_uri + "' but " + who +
                  " is on '" + p.bus + "'");
 
-  hil_io::SafetyConfig s = p.safety;
-  s.gear_ratio = card.gear();
-  if (p.from_card) {
+  hil_io::RunSafetyInputs in;
+  in.gear_ratio = card.gear();
+  in.lockstep = run.plan.time_mode == TimeMode::kLockstep;
+  in.control_period_s = run.plan.control_period_s;
+  in.controller_uses_tachometer = true;  // the controller node refines it with its design (uses_tachometer)
+  in.sensors_from_card = p.from_card;
+  {
     const double k = card.pot.shaft == plant::PotentiometerParams::Shaft::kMotor ? card.gear() : 1.0;
-    s.pot_range_min_rad = std::min(card.pot.range_min * k, card.pot.range_max * k);
-    s.pot_range_max_rad = std::max(card.pot.range_min * k, card.pot.range_max * k);
-    s.pot_rate_hz = card.pot.rate_hz;
-    s.use_tachometer = card.tach.present;
-    s.tach_range_radps = card.tach.v_range / card.tach.volts_per_krpm * 1000.0 * kRpmToRadps;
+    in.card_pot_min_rad = card.pot.range_min * k;
+    in.card_pot_max_rad = card.pot.range_max * k;
   }
+  in.card_pot_rate_hz = card.pot.rate_hz;
+  in.card_tach_present = card.tach.present;
+  in.card_tach_range_radps = card.tach.v_range / card.tach.volts_per_krpm * 1000.0 * kRpmToRadps;
+  // the profile's soft limits, checked against the reference before they are clamped into the pot range
+  const double lim = std::min(p.safety.angle_max_rad, -p.safety.angle_min_rad);
+  hil_io::SafetyConfig s = hil_io::resolve_for_run(p.safety, in);
   const double control_rate = 1.0 / run.plan.control_period_s;
-  if (run.plan.time_mode == TimeMode::kLockstep) {
-    // lockstep: Pot_Tick = k (control ticks); the emulator streams only after START
-    s.pot_rate_hz = control_rate;
-    s.prerun_require_sensors = false;
-  }
   // the soft limits must not cut through the commanded motion
   const double peak = reference_peak_fin_rad(run.plan.reference, card.gear());
-  const double lim = std::min(s.angle_max_rad, -s.angle_min_rad);
-  if (peak > lim)
+  const double peak_lim = std::min({lim, s.angle_max_rad, -s.angle_min_rad});
+  if (peak > peak_lim)
     return error("scenario '" + run.plan.scenario + "' commands a peak fin angle of " + fmt(peak / kDeg) +
-                 " deg, beyond the soft limit " + fmt(lim / kDeg) + " deg of " + who);
-  // keep the soft limits inside this run's potentiometer range (the card's range for the emulator)
-  s.angle_min_rad = std::max(s.angle_min_rad, s.pot_range_min_rad);
-  s.angle_max_rad = std::min(s.angle_max_rad, s.pot_range_max_rad);
+                 " deg, beyond the soft limit " + fmt(peak_lim / kDeg) + " deg of " + who);
   if (const std::string err = hil_io::validate(s); !err.empty()) return error(who + ": " + err);
   n.safety = s;
 

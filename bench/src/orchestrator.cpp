@@ -22,6 +22,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "finhil/bench/actuator_probe.hpp"    // issue 6
+#include "finhil/bench/actuator_profile.hpp"  // issue 6
 #include "finhil/bench/run_slot.hpp"
 #include "finhil/dds/participant.hpp"
 #include "finhil/hil_io/rt/process.hpp"
@@ -432,6 +434,38 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<RunRef> runs = all_runs(suites);
   const std::size_t n_all = runs.size();
   if (shard) runs = select_shard(suites, runs, *shard);
+
+  // issue 6: the actuator profile and capability negotiation (run / skip with the reason / contradiction)
+  std::optional<ActuatorProfile> profile;
+  std::vector<RunRef> negotiated;
+  std::vector<std::pair<std::string, std::string>> negotiated_skips;
+  if (!o.actuator_profile.empty() || o.dry_run) {
+    try {
+      profile = resolve_actuator_profile(o.actuator_profile.empty() ? "emulator" : o.actuator_profile);
+    } catch (const std::exception& e) {
+      err << "finhil bench: --actuator: " << e.what() << "\n";
+      return 2;
+    }
+    if (o.dry_run) {
+      std::vector<const RunSpec*> specs;
+      for (const auto& r : runs) specs.push_back(&suites[r.suite].runs[r.run]);
+      return dry_run(*profile, specs, out, err);
+    }
+    std::string contradictions;
+    for (const auto& r : runs) {
+      const RunSpec& spec = suites[r.suite].runs[r.run];
+      const Negotiation n = negotiate(*profile, spec);
+      if (n.decision == Decision::kError) contradictions += "\n  " + spec.plan.run_id + ": " + n.reason;
+      else if (n.decision == Decision::kSkip) negotiated_skips.emplace_back(spec.plan.run_id, n.reason);
+      else negotiated.push_back(r);
+    }
+    if (!contradictions.empty()) {
+      err << "finhil bench: actuator '" << profile->name << "' contradicts the suite (nothing run):" << contradictions
+          << "\n";
+      return 2;
+    }
+  }
+  const bool issue6_external = profile && profile->kind == ActuatorKind::kExternal;
   std::vector<std::string> names;
   for (const auto& s : suites) names.push_back(s.name);
 
@@ -484,6 +518,11 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   if (o.external_actuator) caps = {"tachometer"};
   else caps.insert(known_capabilities().begin(), known_capabilities().end());
   std::vector<RunRef> todo;
+  if (profile) {  // issue 6: negotiated above
+    for (const auto& [id, why] : negotiated_skips) progress.skipped(id, why);
+    runs.clear();
+    todo = negotiated;
+  }
   for (const auto& r : runs) {
     const RunSpec& spec = suites[r.suite].runs[r.run];
     std::string missing;
@@ -500,7 +539,8 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<reports::ScoredRun> scored(todo.size());
   std::vector<bool> have(todo.size(), false);
   std::atomic<bool> infra{false};
-  const int slots = std::max(1, std::min<int>(o.jobs, static_cast<int>(std::max<std::size_t>(todo.size(), 1))));
+  const int issue6_jobs = issue6_external ? 1 : o.jobs;  // issue 6: one physical actuator, one slot
+  const int slots = std::max(1, std::min<int>(issue6_jobs, static_cast<int>(std::max<std::size_t>(todo.size(), 1))));
   auto slot_main = [&](int slot) {
     SlotConfig c;
     c.index = slot;
@@ -515,6 +555,13 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     c.controller_exe = controller_exe;
     c.plant_args = o.plant_args;
     c.controller_args = o.controller_args;
+    if (profile) {  // issue 6: the profile's bus and safety limits
+      c.external_actuator = c.external_actuator || issue6_external;
+      if (issue6_external) c.can_uri = profile->bus;
+      c.controller_args.insert(c.controller_args.end(),
+                               {"--safety", hil_io::to_kv(profile->safety), "--safety-sensors",
+                                profile->from_card ? "card" : "declared"});
+    }
     c.run_timeout_s = o.timeout_s;
     c.startup_timeout_s = o.startup_timeout_s;
     c.on_spawn = [&](pid_t pid, const std::string& exe) { registry.add(pid, exe); };

@@ -1,4 +1,5 @@
 #include "controller_node.hpp"
+#include "safety_gate.hpp"  // issue 6: actuator safety interlocks
 
 #include <array>
 #include <chrono>
@@ -176,6 +177,7 @@ struct Inputs {
   bool sync_seen = false;
   std::uint32_t sync_tick = 0;
   std::uint64_t rx_n = 0, tach_seen = 0;
+  SafetyGate* gate = nullptr;  // issue 6: sees every classified frame
 
   Inputs(ControllerNode::Run& run, const ControllerNodeOptions& o)
       : r(run), opt(o), rx(0), use_tach(run.controller->uses_tachometer()) {}
@@ -183,6 +185,7 @@ struct Inputs {
   void on_frame(const CanFrame& f, std::int64_t now_ns) noexcept {
     ++rx_n;
     const hil_io::FrameCheck c = rx.on_frame(f, now_ns);
+    if (gate != nullptr) gate->on_frame(c, rx, now_ns);  // issue 6
     if (c.message == nullptr) return;
     const bool ok = hil_io::is_usable(c.status);
     if (!ok) {
@@ -365,6 +368,15 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   if (!run_) throw std::logic_error("run() without arm()");
   Run& r = *run_;
   Inputs in(r, opt_);
+  // ---- issue 6: safety interlocks (pre-run gate, soft limits, E2E burst, node loss, ramp-down + disable)
+  SafetyGate gate(SafetyGate::resolve(opt_.safety_kv, opt_.safety_sensors_from_card, r.card, r.lockstep, r.T,
+                                      r.controller->uses_tachometer()),
+                  r.lockstep, std::llround(r.T * 1e9));
+  in.gate = &gate;
+  if (!r.lockstep) {  // frames queued since ARM are old: the pre-run window starts now, at START
+    while (r.bus->poll(in.buf.data(), in.buf.size()) > 0) {
+    }
+  }
   ctl::Controller& c = *r.controller;
   hil_io::AliveCounter amp_counter;
   std::uint64_t tx = 0, tx_fail = 0;
@@ -393,9 +405,10 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     const ctl::Command cmd = c.update(m, ref);
     hil_io::AmplifierCommand a;
     a.counter = amp_counter.next();
-    a.enable = true;
+    const hil_io::AmpOutput g = gate.cycle(k, cmd.u_c);  // issue 6: the interlocks own Amp_Enable
+    a.enable = g.enable;
     a.tick = answer_tick;
-    a.u_c_V = cmd.u_c;
+    a.u_c_V = g.u_c_V;
     CanFrame f;
     (void)hil_io::encode(a, f);
     if (r.bus->send(f) == hil_io::SendResult::kOk) ++tx;
@@ -403,7 +416,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     const auto compute = static_cast<std::uint32_t>(std::min<std::int64_t>(rt::monotonic_ns() - c0, 0xFFFFFFFF));
     const std::uint32_t flags = (m.theta_m_valid ? 0U : 1U) | (in.e2e_error ? 2U : 0U) |
                                 (cmd.result == ctl::ControlResult::kSaturated ? 4U : 0U);
-    const TelemetryRow row{t,     cmd.u_c,   m.theta_m, in.use_tach && m.omega_m_valid ? m.omega_m : nan,
+    const TelemetryRow row{t,     g.u_c_V,   m.theta_m, in.use_tach && m.omega_m_valid ? m.omega_m : nan,
                            ref.x1, ref.x2,    ref.x2_dot, cmd.xhat1, cmd.xhat2, cmd.mu, cmd.p, cmd.rho,
                            compute, flags};
     if (!r.ring->push(row))
@@ -452,6 +465,12 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     rt::PeriodicLoop loop(lc, clock);
     const std::int64_t wait_ns = std::llround(opt_.rt_wait_s * 1e9);
     const auto res = loop.run([&](const rt::CycleInfo& ci) {
+      if (ci.tick < r.N && gate.stopping_for(ctx.stop.load(std::memory_order_relaxed), rt::monotonic_ns())) {
+        in.drain(ci.wake_ns);  // issue 6: ramp down (then Amp_Enable = 0) before leaving on STOP/ABORT/signal
+        control(ci.tick, in.pot_tick, false);
+        k_done = ci.tick + 1;
+        return rt::CycleAction::kContinue;
+      }
       if (ctx.stop.load(std::memory_order_relaxed) != 0) return rt::CycleAction::kStop;
       in.drain(ci.wake_ns);
       // React to the period's sensor frame: spin (non-blocking polls) a bounded time for it.
@@ -470,6 +489,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     summaries_.push(loop.summary());
   }
   r.pub->stop();
+  gate.send_disable(*r.bus, amp_counter, in.pot_tick);  // issue 6: leave the actuator Disabled
   telemetry_writer_->wait_for_acknowledgments(std::chrono::milliseconds(3000));
   const hil_io::BusCounters bc = r.bus->counters();
   std::fprintf(stderr,
@@ -492,6 +512,10 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     rep.reason = s == static_cast<int>(dds::StopRequest::kStop) ? "STOP received"
                  : s == static_cast<int>(dds::StopRequest::kAbort) ? "ABORT received"
                                                                     : "node shutting down (signal)";
+  }
+  if (gate.tripped()) {  // issue 6: the interlock's stop reason reaches RunResult → run.json / status.json
+    if (rep.outcome == msg::OUTCOME_COMPLETED) rep.outcome = msg::OUTCOME_ABORTED;
+    rep.reason += (rep.reason.empty() ? "" : "; ") + gate.reason();
   }
   if (r.ring->dropped() != 0)
     rep.reason += (rep.reason.empty() ? "" : "; ") + std::to_string(r.ring->dropped()) + " telemetry samples dropped";

@@ -1,5 +1,6 @@
 // finhil-controller — the controller under test as a long-lived DDS node (docs/nodes.md).
 #include <finhil/dds/node_cli.hpp>
+#include <finhil/hil_io/interlocks.hpp>
 #include <finhil/hil_io/rt/process.hpp>
 
 #include "controller_node.hpp"
@@ -15,6 +16,10 @@ int main(int argc, char** argv) {
   dds::add_common_options(app, common);
   std::string pot_source;
   app.add_option("--pot-source", pot_source, "counts (the card's ADC calibration, default) or angle (the frame's)");
+  // issue 6: the actuator profile's safety limits (set by `finhil bench run --actuator PROFILE`)
+  std::string safety_kv, safety_sensors = "card";
+  app.add_option("--safety", safety_kv, "safety interlock limits, key=value,... (hil_io::to_kv; docs/actuator-contract.md)");
+  app.add_option("--safety-sensors", safety_sensors, "card (sensor ranges from the plant card, default) or declared (from --safety)");
   const std::atomic<bool>& stop = finhil::hil_io::rt::install_stop_signal_handlers();
   return dds::node_main(
       app, common, argc, argv, finhil::msg::ROLE_CONTROLLER, "controller", cn::controller_config_keys(), stop,
@@ -25,6 +30,13 @@ int main(int argc, char** argv) {
             throw dds::ConfigError("--pot-source: value '" + pot_source + "': must be counts or angle");
           o.pot_from_counts = pot_source == "counts";
         }
+        if (safety_sensors != "card" && safety_sensors != "declared")
+          throw dds::ConfigError("--safety-sensors: value '" + safety_sensors + "': must be card or declared");
+        finhil::hil_io::SafetyConfig probe;
+        if (const std::string err = finhil::hil_io::parse_kv(safety_kv, probe); !err.empty())
+          throw dds::ConfigError("--safety: " + err);
+        o.safety_kv = safety_kv;
+        o.safety_sensors_from_card = safety_sensors == "card";
         return std::make_unique<cn::ControllerNode>(p, c, o);
       });
 }

@@ -213,6 +213,8 @@ std::string validate(const SafetyConfig& c) {
   if (!(c.e2e_burst_window_s > 0.0) || c.e2e_burst_window_s > 60.0)
     return bad("e2e_burst_window_s must be in (0, 60]", c.e2e_burst_window_s);
   if (!(c.ramp_time_s >= 0.0) || c.ramp_time_s > 2.0) return bad("ramp_time_s must be in [0, 2]", c.ramp_time_s);
+  if (!(c.prerun_window_s > 0.0) || c.prerun_window_s > 60.0)
+    return bad("prerun_window_s must be in (0, 60]", c.prerun_window_s);
   if (c.prerun_min_sensor_frames > 100000)
     return bad("prerun_min_sensor_frames must be ≤ 100000", c.prerun_min_sensor_frames);
   return {};
@@ -226,7 +228,7 @@ struct KvField {
   std::uint32_t SafetyConfig::*u;
   bool SafetyConfig::*b;
 };
-constexpr std::array<KvField, 19> kKv{{
+constexpr std::array<KvField, 21> kKv{{
     {"angle_min_rad", &SafetyConfig::angle_min_rad, nullptr, nullptr, nullptr},
     {"angle_max_rad", &SafetyConfig::angle_max_rad, nullptr, nullptr, nullptr},
     {"rate_max_radps", &SafetyConfig::rate_max_radps, nullptr, nullptr, nullptr},
@@ -236,6 +238,7 @@ constexpr std::array<KvField, 19> kKv{{
     {"tach_range_radps", &SafetyConfig::tach_range_radps, nullptr, nullptr, nullptr},
     {"gear_ratio", &SafetyConfig::gear_ratio, nullptr, nullptr, nullptr},
     {"use_tachometer", nullptr, nullptr, nullptr, &SafetyConfig::use_tachometer},
+    {"tach_loss_stops", nullptr, nullptr, nullptr, &SafetyConfig::tach_loss_stops},
     {"pot_rate_hz", &SafetyConfig::pot_rate_hz, nullptr, nullptr, nullptr},
     {"rate_estimate_window_s", &SafetyConfig::rate_estimate_window_s, nullptr, nullptr, nullptr},
     {"heartbeat_timeout_s", &SafetyConfig::heartbeat_timeout_s, nullptr, nullptr, nullptr},
@@ -244,6 +247,7 @@ constexpr std::array<KvField, 19> kKv{{
     {"e2e_burst_errors", nullptr, nullptr, &SafetyConfig::e2e_burst_errors, nullptr},
     {"e2e_burst_window_s", &SafetyConfig::e2e_burst_window_s, nullptr, nullptr, nullptr},
     {"ramp_time_s", &SafetyConfig::ramp_time_s, nullptr, nullptr, nullptr},
+    {"prerun_window_s", &SafetyConfig::prerun_window_s, nullptr, nullptr, nullptr},
     {"prerun_min_sensor_frames", nullptr, nullptr, &SafetyConfig::prerun_min_sensor_frames, nullptr},
     {"prerun_require_sensors", nullptr, nullptr, nullptr, &SafetyConfig::prerun_require_sensors},
 }};
@@ -300,6 +304,26 @@ std::string parse_kv(const std::string& text, SafetyConfig& cfg) {
   if (std::string err = validate(c); !err.empty()) return err;
   cfg = c;
   return {};
+}
+
+SafetyConfig resolve_for_run(SafetyConfig s, const RunSafetyInputs& in) {
+  s.gear_ratio = in.gear_ratio;
+  if (in.sensors_from_card) {
+    s.pot_range_min_rad = std::min(in.card_pot_min_rad, in.card_pot_max_rad);
+    s.pot_range_max_rad = std::max(in.card_pot_min_rad, in.card_pot_max_rad);
+    s.pot_rate_hz = in.card_pot_rate_hz;
+    s.use_tachometer = in.card_tach_present;
+    s.tach_range_radps = in.card_tach_range_radps;
+  }
+  s.use_tachometer = s.use_tachometer && in.controller_uses_tachometer;
+  if (in.lockstep) {
+    s.pot_rate_hz = 1.0 / in.control_period_s;  // Pot_Tick = k
+    s.prerun_require_sensors = false;
+    s.prerun_min_sensor_frames = 1;
+  }
+  s.angle_min_rad = std::max(s.angle_min_rad, s.pot_range_min_rad);
+  s.angle_max_rad = std::min(s.angle_max_rad, s.pot_range_max_rad);
+  return s;
 }
 
 // ---------------------------------------------------------------------------------------------- BurstDetector
@@ -383,6 +407,11 @@ void SafetySupervisor::trip(StopReason r, std::int64_t now_ns, double value, dou
   phase_ = Phase::kStopped;
 }
 
+void SafetySupervisor::refuse(const PreRunReport& report, std::int64_t now_ns) noexcept {
+  const StopEvent& f = report.first_failure;
+  trip(f.reason == StopReason::kNone ? StopReason::kPreRunBusSilent : f.reason, now_ns, f.value, f.limit, f.message);
+}
+
 void SafetySupervisor::request_stop(StopReason r, std::int64_t now_ns, double value) noexcept {
   trip(r == StopReason::kNone ? StopReason::kOperatorAbort : r, now_ns, value, 0.0, MessageId::kAmplifierCommand);
 }
@@ -450,7 +479,8 @@ void SafetySupervisor::on_pot(const PotentiometerFrame& p, std::int64_t now_ns) 
   } else {
     angle_violations_ = 0;
   }
-  if (!cfg_.use_tachometer && hist_count_ >= 2) {
+  const bool tach_rate = cfg_.use_tachometer && tach_valid_ && have_tach_ && now_ns - last_tach_ns_ <= sensor_timeout_ns_;
+  if (!tach_rate && hist_count_ >= 2) {
     // newest sample vs. the most recent one at least rate_estimate_window_s older
     const std::size_t newest = (hist_head_ + kPotHistory - 1U) % kPotHistory;
     const double min_ticks = std::max(1.0, cfg_.rate_estimate_window_s * cfg_.pot_rate_hz);
@@ -459,6 +489,7 @@ void SafetySupervisor::on_pot(const PotentiometerFrame& p, std::int64_t now_ns) 
       const auto dticks = static_cast<std::uint16_t>(hist_tick_[newest] - hist_tick_[i]);
       if (static_cast<double>(dticks) >= min_ticks) {
         rate_ = (hist_angle_[newest] - hist_angle_[i]) * cfg_.pot_rate_hz / static_cast<double>(dticks);
+        rate_from_tach_ = false;
         check_rate(now_ns);
         break;
       }
@@ -473,15 +504,18 @@ void SafetySupervisor::on_tach(const TachometerFrame& t, std::int64_t now_ns) no
   tach_ = t;
   if (!cfg_.use_tachometer || phase_ != Phase::kRunning) return;
   if (any_flag(t.status)) {
-    trip(StopReason::kSensorFault, now_ns, flag_bits(t.status), 0.0, MessageId::kTachometer);
+    tach_valid_ = false;  // the rate limit falls back to the potentiometer
+    if (cfg_.tach_loss_stops) trip(StopReason::kSensorFault, now_ns, flag_bits(t.status), 0.0, MessageId::kTachometer);
     return;
   }
+  tach_valid_ = true;
   if (cfg_.tach_range_radps > 0.0 &&
       std::fabs(t.speed_radps) > cfg_.tach_range_radps * (1.0 + kTachRangeToleranceFraction)) {
     trip(StopReason::kSensorOutOfRange, now_ns, t.speed_radps, cfg_.tach_range_radps, MessageId::kTachometer);
     return;
   }
   rate_ = t.speed_radps * cfg_.gear_ratio;
+  rate_from_tach_ = true;
   check_rate(now_ns);
 }
 
@@ -490,7 +524,7 @@ void SafetySupervisor::check_rate(std::int64_t now_ns) noexcept {
   if (std::fabs(rate_) > cfg_.rate_max_radps) {
     if (++rate_violations_ >= cfg_.limit_debounce_samples)
       trip(StopReason::kSoftLimitRate, now_ns, rate_, rate_ > 0.0 ? cfg_.rate_max_radps : -cfg_.rate_max_radps,
-           cfg_.use_tachometer ? MessageId::kTachometer : MessageId::kPotentiometer);
+           rate_from_tach_ ? MessageId::kTachometer : MessageId::kPotentiometer);
   } else {
     rate_violations_ = 0;
   }
@@ -519,7 +553,8 @@ StopReason SafetySupervisor::poll(std::int64_t now_ns) noexcept {
     trip(StopReason::kActuatorHeartbeatLost, now_ns, sec(a), cfg_.heartbeat_timeout_s, MessageId::kHeartbeatActuator);
   } else if (const std::int64_t b = age(have_pot_, last_pot_ns_); b > sensor_timeout_ns_) {
     trip(StopReason::kSensorStale, now_ns, sec(b), cfg_.sensor_timeout_s, MessageId::kPotentiometer);
-  } else if (const std::int64_t c = age(have_tach_, last_tach_ns_); cfg_.use_tachometer && c > sensor_timeout_ns_) {
+  } else if (const std::int64_t c = age(have_tach_, last_tach_ns_);
+             cfg_.use_tachometer && cfg_.tach_loss_stops && c > sensor_timeout_ns_) {
     trip(StopReason::kSensorStale, now_ns, sec(c), cfg_.sensor_timeout_s, MessageId::kTachometer);
   } else if (const std::int64_t d = age(have_status_, last_status_ns_);
              status_timeout_ns_ > 0 && d > status_timeout_ns_) {

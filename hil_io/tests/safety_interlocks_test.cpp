@@ -346,6 +346,63 @@ TEST(SafetySensors, AngleOutsidePotRangeIsImplausible) {
   EXPECT_LE(L.first_disabled_after_stop, L.bound_ns());
 }
 
+TEST(SafetySensors, TachometerLossFallsBackToThePotentiometer) {
+  Loop L;
+  L.start();
+  L.act.speed_radps = 100.0;
+  L.run_ms(5);
+  L.act.send_tach = false;  // the tachometer is lost: no stop by default, the rate now comes from the POT
+  L.run_ms(200);
+  EXPECT_FALSE(L.sup.tripped()) << format_stop(L.sup.event());
+  for (int i = 0; i < 50 && !L.sup.tripped(); ++i) {
+    L.act.angle_rad += 6e-3;  // 6 rad/s at the fin > 5.24 rad/s
+    L.tick_once();
+  }
+  ASSERT_TRUE(L.sup.tripped());
+  EXPECT_EQ(L.sup.event().reason, StopReason::kSoftLimitRate);
+  EXPECT_EQ(L.sup.event().message, MessageId::kPotentiometer) << "rate from the potentiometer";
+
+  SafetyConfig strict;
+  strict.tach_loss_stops = true;
+  Loop S(strict);
+  S.start();
+  S.act.send_tach = false;
+  S.run_ms(100);
+  ASSERT_TRUE(S.sup.tripped());
+  EXPECT_EQ(S.sup.event().reason, StopReason::kSensorStale);
+  EXPECT_EQ(S.sup.event().message, MessageId::kTachometer);
+}
+
+TEST(SafetyRunResolution, CardLockstepAndTachometer) {
+  SafetyConfig base;
+  base.angle_max_rad = 0.5;
+  RunSafetyInputs in;
+  in.gear_ratio = 0.02;
+  in.sensors_from_card = true;
+  in.card_pot_min_rad = -0.3;
+  in.card_pot_max_rad = 0.4;
+  in.card_tach_present = true;
+  in.controller_uses_tachometer = false;
+  in.lockstep = true;
+  in.control_period_s = 0.002;
+  const SafetyConfig s = resolve_for_run(base, in);
+  EXPECT_EQ(s.gear_ratio, 0.02);
+  EXPECT_EQ(s.pot_range_min_rad, -0.3);
+  EXPECT_EQ(s.angle_max_rad, 0.4) << "soft limit clamped into the card's potentiometer range";
+  EXPECT_EQ(s.angle_min_rad, -0.3);
+  EXPECT_FALSE(s.use_tachometer) << "the controller does not read TACH (the node filters it out)";
+  EXPECT_EQ(s.pot_rate_hz, 500.0) << "lockstep: Pot_Tick counts control ticks";
+  EXPECT_FALSE(s.prerun_require_sensors);
+  EXPECT_EQ(s.prerun_min_sensor_frames, 1U);
+  EXPECT_EQ(validate(s), "");
+  in.sensors_from_card = false;
+  in.lockstep = false;
+  const SafetyConfig e = resolve_for_run(base, in);
+  EXPECT_EQ(e.pot_range_max_rad, base.pot_range_max_rad) << "declared sensors stay";
+  EXPECT_EQ(e.pot_rate_hz, base.pot_rate_hz);
+  EXPECT_TRUE(e.prerun_require_sensors);
+}
+
 TEST(SafetySensors, FaultFlagStops) {
   Loop L;
   L.start();

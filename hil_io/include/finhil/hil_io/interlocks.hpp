@@ -1,7 +1,8 @@
 #pragma once
 // finhil::hil_io — actuator safety interlocks (issue 6). Pure and real-time safe: no allocation, no
 // exceptions, no locking, no I/O, no clock reads. The caller passes the time in (CLOCK_MONOTONIC ns in real
-// time; in lockstep the wall clock as well, so that timeouts stay wall-clock bounds). The same component
+// time; in lockstep the virtual time t_k = k·T of the tick being handled: heartbeats and status come every N
+// ticks there, and a silent plant is caught by the lockstep timeout). The same component
 // runs in the controller node (it owns the amplifier command) and can run in the bench's passive listener.
 //
 //   SafetySupervisor sup(cfg, now);              // phase kPreRun: observes, never enables the amplifier
@@ -97,11 +98,14 @@ struct SafetyConfig {
   double pot_range_max_rad = 0.6108652381980153;
   double tach_range_radps = 349.0;      ///< |ω_m| beyond = implausible (≤ 0: no check)
   double gear_ratio = 0.01;             ///< θ_L/θ_m = K1 K2 (fin rate from the tachometer)
-  bool use_tachometer = true;           ///< fin rate from TACH (and TACH freshness supervised); else from POT
+  bool use_tachometer = true;           ///< fin rate from TACH while it is valid and fresh; else from POT
+  /// A TACH fault flag or a stale TACH stops the run. Off by default: losing the tachometer is a sensor fault
+  /// the controllers are tested against (they fall back to the potentiometer); the rate limit then uses POT.
+  bool tach_loss_stops = false;
   double pot_rate_hz = 1000.0;          ///< POT sample rate: Pot_Tick steps → time for the POT rate estimate
   double rate_estimate_window_s = 0.005;  ///< baseline of the POT difference quotient
   // node loss and E2E
-  double heartbeat_timeout_s = 0.3;     ///< 3 heartbeat periods
+  double heartbeat_timeout_s = 0.5;     ///< 5 heartbeat periods (two lost heartbeats never trip)
   double sensor_timeout_s = 0.05;       ///< POT/TACH freshness
   double status_timeout_s = 0.1;        ///< ACT_STATUS freshness (10 periods); ≤ 0 disables
   std::uint32_t e2e_burst_errors = 5;   ///< N errors …
@@ -109,7 +113,8 @@ struct SafetyConfig {
   // abort sequence
   double ramp_time_s = 0.05;            ///< |u_c| → 0 linearly over this time, then Amp_Enable = 0
   // pre-run
-  std::uint32_t prerun_min_sensor_frames = 10;  ///< usable POT (and TACH) frames needed in the window
+  double prerun_window_s = 0.5;         ///< how long the bench/node observes the bus before deciding
+  std::uint32_t prerun_min_sensor_frames = 1;   ///< usable POT (and TACH) frames needed in the window (profiles raise it)
   bool prerun_require_sensors = true;   ///< false: an actuator that streams only after START (lockstep)
 };
 inline constexpr std::uint32_t kMaxBurstErrors = 64;
@@ -123,6 +128,23 @@ inline constexpr std::uint32_t kMaxBurstErrors = 64;
 /// Parse to_kv() text (any subset of the keys, comma separated) over `cfg`; then validate(). Returns "" on
 /// success, else the problem naming the key/value. Not real-time.
 [[nodiscard]] std::string parse_kv(const std::string& text, SafetyConfig& cfg);
+
+/// What a run adds to an actuator's limits (one code path for the bench's negotiation and the controller node).
+struct RunSafetyInputs {
+  double gear_ratio = 0.01;          ///< θ_L/θ_m of the run's plant card (after overrides)
+  bool lockstep = false;
+  double control_period_s = 1e-3;
+  bool controller_uses_tachometer = true;  ///< the node filters TACH out for controllers that do not use it
+  bool sensors_from_card = false;    ///< emulator: the card's sensors replace the profile's
+  double card_pot_min_rad = -0.6108652381980153, card_pot_max_rad = 0.6108652381980153;  ///< at the fin
+  double card_pot_rate_hz = 1000.0;
+  bool card_tach_present = true;
+  double card_tach_range_radps = 349.0;
+};
+/// base (an actuator profile's limits) resolved for one run: gear ratio; the card's sensors when
+/// sensors_from_card; lockstep (Pot_Tick = control ticks, no frames before START: one frame of each suffices);
+/// tachometer use; soft limits clamped into the potentiometer range. Not real-time.
+[[nodiscard]] SafetyConfig resolve_for_run(SafetyConfig base, const RunSafetyInputs& in);
 
 /// Sliding-window burst detector: trips when `errors` events fall within `window_ns` (inclusive).
 class BurstDetector {
@@ -232,6 +254,8 @@ class SafetySupervisor {
   /// Pre-run passed: supervise the run from now on (timeouts restart at now_ns).
   void arm(std::int64_t now_ns) noexcept;  // real-time
 
+  /// The pre-run checks failed: latch report.first_failure as the stop (the amplifier was never enabled).
+  void refuse(const PreRunReport& report, std::int64_t now_ns) noexcept;  // real-time
   /// External stop (Ctrl-C, bench STOP/ABORT, node loss, lockstep timeout, internal error). First wins.
   void request_stop(StopReason r, std::int64_t now_ns, double value = 0.0) noexcept;  // real-time
 
@@ -279,6 +303,8 @@ class SafetySupervisor {
   TachometerFrame tach_{};
   int angle_violations_ = 0, rate_violations_ = 0;
   double rate_ = 0.0;
+  bool rate_from_tach_ = false;
+  bool tach_valid_ = true;
   // POT difference quotient history (tick, angle)
   static constexpr std::size_t kPotHistory = 64;
   std::array<std::uint16_t, kPotHistory> hist_tick_{};
