@@ -26,9 +26,10 @@ void BM_Update(benchmark::State& st, const std::string& name, const ParamMap& pa
   }
 }
 
-void BM_PaperLoop(benchmark::State& st, const std::string& name) {
+void BM_PaperLoop(benchmark::State& st, const std::string& name, plant::Integrator integ) {
   auto pp = card();
   pp.dt = 1e-5;  // 10 µs plant step
+  pp.integrator = integ;
   const Reference ref = paper_reference(RefAxis::kFin);
   const ReferenceGenerator gen(ref, pp.gear());
   auto c = make_controller(name, pp, {}, 1e-3, ref);
@@ -49,8 +50,16 @@ BENCHMARK_CAPTURE(BM_Update, robust_full_state, std::string("robust_full_state")
 BENCHMARK_CAPTURE(BM_Update, robust_output, std::string("robust_output"), ParamMap{});
 BENCHMARK_CAPTURE(BM_Update, robust_observer_full, std::string("robust_observer"), ParamMap{});
 BENCHMARK_CAPTURE(BM_Update, robust_observer_reduced, std::string("robust_observer"), ParamMap{{"variant", "reduced"}});
-BENCHMARK_CAPTURE(BM_PaperLoop, pid, std::string("pid"))->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PaperLoop, robust_full_state, std::string("robust_full_state"))->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PaperLoop, robust_output, std::string("robust_output"))->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_PaperLoop, robust_observer, std::string("robust_observer"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, pid_rk4, std::string("pid"), plant::Integrator::kRk4)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, pid_exponential, std::string("pid"), plant::Integrator::kExponential)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_full_state_rk4, std::string("robust_full_state"), plant::Integrator::kRk4)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_full_state_exponential, std::string("robust_full_state"), plant::Integrator::kExponential)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_output_rk4, std::string("robust_output"), plant::Integrator::kRk4)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_output_exponential, std::string("robust_output"), plant::Integrator::kExponential)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_observer_rk4, std::string("robust_observer"), plant::Integrator::kRk4)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_PaperLoop, robust_observer_exponential, std::string("robust_observer"), plant::Integrator::kExponential)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -51,15 +51,14 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
   long n_err = 0, n_est = 0, n_sat = 0;
   bool inside_all_since_entry = true;
   long c_pot = 0, c_tach = 0, c_ctrl = 0;  // steps until the next event (countdowns: no division per step)
-  for (long s = 0; s < n_total; ++s) {
+  // Event-driven: at an event step (sensor sample or control tick) the sensors / controller run, then the plant
+  // advances to the next event in one advance_steps() call (the integrator loop stays inside the plant; the
+  // same steps as stepping one at a time, so the results are bit for bit those of per-step stepping).
+  for (long s = 0; s < n_total;) {
     const bool ev_pot = c_pot == 0, ev_tach = c_tach == 0, ev_ctrl = c_ctrl == 0;
     c_pot = (ev_pot ? n_pot : c_pot) - 1;
     c_tach = (ev_tach ? n_tach : c_tach) - 1;
     c_ctrl = (ev_ctrl ? n_ctrl : c_ctrl) - 1;
-    if (!(ev_pot || ev_tach || ev_ctrl)) {
-      plant.step(x, u_c, dist, nullptr);
-      continue;
-    }
     const double t = static_cast<double>(s) * dt;
     if (ev_pot) {
       const plant::PotReading pr = sensors.sample_pot(x);
@@ -132,7 +131,14 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
         res.samples.push_back(ls);
       }
     }
-    plant.step(x, u_c, dist, nullptr);
+    // Steps until the next event of any kind (this step included), not past the end.
+    const long n_adv = std::min(std::min(c_pot, c_tach), c_ctrl) + 1;
+    const long n_run = std::min(n_adv, n_total - s);
+    plant.advance_steps(x, n_run, u_c, dist, nullptr);
+    c_pot -= n_run - 1;
+    c_tach -= n_run - 1;
+    c_ctrl -= n_run - 1;
+    s += n_run;
   }
   M.stayed = M.entered && inside_all_since_entry;
   M.saturation_fraction = M.cycles ? static_cast<double>(n_sat) / static_cast<double>(M.cycles) : 0.0;

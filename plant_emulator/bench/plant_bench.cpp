@@ -50,6 +50,49 @@ void BM_Step_L_Extras_Backlash(benchmark::State& st) {
   run_steps(st, p, false);
 }
 
+// 100 steps per call through advance_steps() (one 1 ms control period at dt = 10 µs); reported per step.
+void run_period(benchmark::State& st, fp::PlantParams p) {
+  p.dt = 1e-5;
+  const fp::FinActuator plant(p);
+  fp::PlantState x = plant.initial_state();
+  const fp::Disturbance d = plant.nominal_disturbance();
+  double u = 2.0;  // NOLINT
+  for (auto _ : st) {
+    plant.advance_steps(x, 100, u, d);
+    u = x.theta_L > 0.1 ? -2.0 : 2.0;
+    benchmark::DoNotOptimize(x);
+  }
+  st.SetItemsProcessed(st.iterations() * 100);
+  st.counters["ns_per_step"] =
+      benchmark::Counter(static_cast<double>(st.iterations()) * 100.0,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+fp::PlantParams expo(fp::PlantParams p) {
+  p.integrator = fp::Integrator::kExponential;
+  return p;
+}
+void BM_Step_Exp_L(benchmark::State& st) { run_steps(st, expo(fp::PlantParams{}), false); }
+void BM_Step_Exp_L0(benchmark::State& st) {
+  fp::PlantParams p;
+  p.L = 0.0;
+  run_steps(st, expo(p), false);
+}
+void BM_Period_Rk4_L(benchmark::State& st) { run_period(st, fp::PlantParams{}); }
+void BM_Period_Exp_L(benchmark::State& st) { run_period(st, expo(fp::PlantParams{})); }
+void BM_Period_Exp_L0(benchmark::State& st) {
+  fp::PlantParams p;
+  p.L = 0.0;
+  run_period(st, expo(p));
+}
+void BM_Period_Exp_L_Eq15_Lag(benchmark::State& st) {
+  fp::PlantParams p;
+  p.load.model = fp::LoadModel::kEq15;
+  p.load.d = {0.0756, -0.3, 0.002, 0.0002, 0.001};
+  p.extras.amplifier_lag_tau = 1e-4;
+  p.extras.viscous_friction = 1e-5;
+  run_period(st, expo(p));
+}
+
 void BM_SamplePot(benchmark::State& st) {
   fp::PotentiometerParams pot;
   pot.noise_sigma = 1e-3;
@@ -94,6 +137,12 @@ BENCHMARK(BM_Step_L0);
 BENCHMARK(BM_Step_L_Extras);
 BENCHMARK(BM_Step_L0_Extras);
 BENCHMARK(BM_Step_L_Extras_Backlash);
+BENCHMARK(BM_Step_Exp_L);
+BENCHMARK(BM_Step_Exp_L0);
+BENCHMARK(BM_Period_Rk4_L);
+BENCHMARK(BM_Period_Exp_L);
+BENCHMARK(BM_Period_Exp_L0);
+BENCHMARK(BM_Period_Exp_L_Eq15_Lag);
 BENCHMARK(BM_SamplePot);
 BENCHMARK(BM_SampleTach);
 BENCHMARK(BM_ScheduleAt);

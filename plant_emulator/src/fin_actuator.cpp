@@ -54,6 +54,106 @@ inline double dead_zone(double x, double half) noexcept {
   return 0.0;
 }
 
+// e^{M h} of a small dense matrix (n ≤ 10) by scaling and squaring of a 24-term Taylor series, in long
+// double (setup only). ‖M h‖ is scaled to ≤ 1/2, where 24 terms leave a truncation below 1e-30.
+void expm_small(int n, const long double (*Min)[10], long double h, long double (*E)[10]) {
+  long double X[10][10]{}, T[10][10]{}, S[10][10]{}, Y[10][10]{};
+  long double norm = 0.0L;
+  for (int r = 0; r < n; ++r) {
+    long double row = 0.0L;
+    for (int c = 0; c < n; ++c) row += std::fabs(Min[r][c] * h);
+    norm = std::max(norm, row);
+  }
+  int sq = 0;
+  long double scale = h;
+  while (norm > 0.5L) {
+    norm *= 0.5L;
+    scale *= 0.5L;
+    ++sq;
+  }
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) X[r][c] = Min[r][c] * scale;
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) S[r][c] = T[r][c] = (r == c) ? 1.0L : 0.0L;
+  for (int k = 1; k <= 24; ++k) {
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c) {
+        long double acc = 0.0L;
+        for (int j = 0; j < n; ++j) acc += T[r][j] * X[j][c];
+        Y[r][c] = acc / static_cast<long double>(k);
+      }
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c) {
+        T[r][c] = Y[r][c];
+        S[r][c] += Y[r][c];
+      }
+  }
+  for (int q = 0; q < sq; ++q) {
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c) {
+        long double acc = 0.0L;
+        for (int j = 0; j < n; ++j) acc += S[r][j] * S[j][c];
+        Y[r][c] = acc;
+      }
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c) S[r][c] = Y[r][c];
+  }
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) E[r][c] = S[r][c];
+}
+
+// Linear part z = [θ_m, ω_m, (i_a), (u_amp)] of the smooth model and the ZOH/ETD coefficients for dt:
+// one exponential of the augmented matrix [[A, e_ω, 0, b], [0, N, 0], [0, 0, 0]] (N: the nilpotent shift that
+// generates s^k/k!) gives Φ, Γ and the forcing columns H_k = ∫ e^{A(h−s)} e_ω s^k/k! ds at once.
+void init_exponential(FinActuator::ExpCoefficients& e, const PlantParams& p, double I_eq) {
+  constexpr int K = FinActuator::kExpOrder;
+  const bool has_L = p.L > 0.0, has_lag = p.extras.amplifier_lag_tau > 0.0;
+  const int iI = has_L ? 2 : -1;
+  const int iU = has_lag ? (has_L ? 3 : 2) : -1;
+  const int m = 2 + (has_L ? 1 : 0) + (has_lag ? 1 : 0);
+  e = FinActuator::ExpCoefficients{};
+  e.m = m;
+  const long double I = I_eq, Kt = p.K_t, Ke = p.K_e, R = p.R_c, bv = p.extras.viscous_friction;
+  long double A[4][4]{}, b[4]{};
+  A[0][1] = 1.0L;                                        // θ̇_m = ω_m
+  A[1][1] = -bv / I;                                     // viscous friction (linear)
+  if (has_L) {
+    A[1][iI] += Kt / I;                                  // I_eq ω̇ = K_t i_a − b_v ω …
+    A[iI][iI] = -R / p.L;                                // L di/dt = u − R i − K_e ω
+    A[iI][1] = -Ke / p.L;
+    if (has_lag) A[iI][iU] = 1.0L / p.L; else b[iI] = 1.0L / p.L;
+  } else {
+    A[1][1] += -Kt * Ke / (R * I);                       // i = (u − K_e ω)/R_c: eq. (12)
+    if (has_lag) A[1][iU] = Kt / (R * I); else b[1] = Kt / (R * I);
+  }
+  if (has_lag) {
+    const long double it = 1.0L / p.extras.amplifier_lag_tau;
+    A[iU][iU] = -it;
+    b[iU] = it;
+  }
+  const int n = m + (K + 1) + 1;
+  long double M[10][10]{}, E[10][10]{};
+  for (int r = 0; r < m; ++r)
+    for (int c = 0; c < m; ++c) M[r][c] = A[r][c];
+  M[1][m] = 1.0L;                                        // forcing q_0 enters ω̇
+  for (int j = 0; j < K; ++j) M[m + j][m + j + 1] = 1.0L; // q_j' = q_{j+1}
+  for (int r = 0; r < m; ++r) M[r][m + K + 1] = b[r];     // constant input u*
+  expm_small(n, M, static_cast<long double>(p.dt), E);
+  long double fact = 1.0L;
+  for (int r = 0; r < m; ++r) {
+    for (int c = 0; c < m; ++c) {
+      e.A[r][c] = static_cast<double>(A[r][c]);
+      e.Phi[r][c] = static_cast<double>(E[r][c]);
+    }
+    e.b[r] = static_cast<double>(b[r]);
+    e.Gamma[r] = static_cast<double>(E[r][m + K + 1]);
+  }
+  for (int k = 0; k <= K; ++k) {
+    if (k > 0) fact *= static_cast<long double>(k);
+    for (int r = 0; r < m; ++r) e.G[k][r] = static_cast<double>(fact * E[r][m + k]);  // G_k = k! H_k
+  }
+}
+
 }  // namespace
 
 FinActuator::FinActuator(PlantParams params) : p_(std::move(params)) {
@@ -91,6 +191,8 @@ FinActuator::FinActuator(PlantParams params) : p_(std::move(params)) {
   c_.has_backlash = has_backlash_;
   c_.has_stops = has_stops_;
   c_.has_coulomb = has_coulomb_;
+  use_exp_ = p_.integrator == Integrator::kExponential && !has_coulomb_ && !has_backlash_ && !has_stops_;
+  if (use_exp_) init_exponential(e_, p_, I_eq_);
 }
 
 PlantState FinActuator::initial_state(double theta_L0) const noexcept {
@@ -234,11 +336,247 @@ struct Model {
 
 }  // namespace
 
+namespace {
+
+// n(θ_m, ω_m) = −K1K2 (T_L + T_extra)/I_eq as a polynomial: a0 + a1 θ + a2 θ² + a3 θ³ + b1 ω + b2 ω².
+struct LoadPoly {
+  double a0, a1, a2, a3, b1, b2;
+};
+LoadPoly load_poly(const detail::PlantCoefficients& c, const Disturbance& dist) noexcept {
+  const double g = c.gear, qU2 = c.half_rho_A * dist.U * dist.U, k = -g * c.inv_I_eq;
+  LoadPoly q{};
+  if (dist.model == LoadModel::kEq14) {
+    q = {k * dist.extra_torque, k * qU2 * dist.d[0] * g, 0.0, k * qU2 * dist.d[1] * g * g * g, 0.0, 0.0};
+  } else {
+    q = {k * (qU2 * dist.d[4] + dist.extra_torque), k * qU2 * dist.d[0] * g, k * qU2 * dist.d[1] * g * g, 0.0,
+         k * qU2 * dist.d[2] * g, k * qU2 * dist.d[3] * g * g};
+  }
+  return q;
+}
+
+// n steps of the exponential integrator on z (dimension M), load law LM, Taylor order K of the forcing.
+// Per step: Taylor coefficients of z and of n along the trajectory from z (the exact derivative recursion
+// z_{k+1} = (A z_k + δ_k0 b u* + e_ω n_k)/(k+1)), then z⁺ = Φ z + Γ u* + Σ n_k G_k.
+template <int M, LoadModel LM, int K>
+[[gnu::always_inline]] inline void exp_kernel(const FinActuator::ExpCoefficients& e, double (&z)[4], long n,
+                                              double u, const LoadPoly& q) noexcept {
+  double A[M][M], Phi[M][M], G[K + 1][M], bu[M], gu[M];
+  for (int r = 0; r < M; ++r) {
+    for (int c = 0; c < M; ++c) {
+      A[r][c] = e.A[r][c];
+      Phi[r][c] = e.Phi[r][c];
+    }
+    for (int k = 0; k <= K; ++k) G[k][r] = e.G[k][r];
+    bu[r] = e.b[r] * u;
+    gu[r] = e.Gamma[r] * u;
+  }
+  double y[M];
+  for (int r = 0; r < M; ++r) y[r] = z[r];
+  for (long s = 0; s < n; ++s) {
+    double zk[K + 1][M];
+    double nk[K + 1];
+    double th[K + 1], w[K + 1];
+    for (int r = 0; r < M; ++r) zk[0][r] = y[r];
+    th[0] = y[0];
+    w[0] = y[1];
+    const double t0 = th[0], w0 = w[0];
+    if constexpr (LM == LoadModel::kEq14) {
+      nk[0] = q.a0 + t0 * (q.a1 + q.a3 * t0 * t0);
+    } else {
+      nk[0] = q.a0 + t0 * (q.a1 + q.a2 * t0) + w0 * (q.b1 + q.b2 * w0);
+    }
+    for (int k = 0; k < K; ++k) {
+      const double inv = 1.0 / static_cast<double>(k + 1);
+      for (int r = 0; r < M; ++r) {
+        double acc = (k == 0) ? bu[r] : 0.0;
+        for (int c = 0; c < M; ++c) acc += A[r][c] * zk[k][c];
+        if (r == 1) acc += nk[k];
+        zk[k + 1][r] = acc * inv;
+      }
+      th[k + 1] = zk[k + 1][0];
+      w[k + 1] = zk[k + 1][1];
+      const int j = k + 1;  // coefficient of s^j of n(θ(s), ω(s))
+      if constexpr (LM == LoadModel::kEq14) {
+        // θ² and θ³ series (Cauchy products) up to s^j.
+        double sq = 0.0;  // [θ²]_j
+        for (int i = 0; i <= j; ++i) sq += th[i] * th[j - i];
+        double cu = 0.0;  // [θ³]_j = Σ [θ²]_i θ_{j−i}
+        for (int i = 0; i <= j; ++i) {
+          double sqi = 0.0;
+          for (int l = 0; l <= i; ++l) sqi += th[l] * th[i - l];
+          cu += sqi * th[j - i];
+        }
+        (void)sq;
+        nk[j] = q.a1 * th[j] + q.a3 * cu;
+      } else {
+        double sq = 0.0, ww = 0.0;
+        for (int i = 0; i <= j; ++i) {
+          sq += th[i] * th[j - i];
+          ww += w[i] * w[j - i];
+        }
+        nk[j] = q.a1 * th[j] + q.a2 * sq + q.b1 * w[j] + q.b2 * ww;
+      }
+    }
+    for (int r = 0; r < M; ++r) {
+      double acc = gu[r];
+      for (int c = 0; c < M; ++c) acc += Phi[r][c] * y[c];
+      for (int k = 0; k <= K; ++k) acc += G[k][r] * nk[k];
+      zk[0][r] = acc;
+    }
+    for (int r = 0; r < M; ++r) y[r] = zk[0][r];
+  }
+  for (int r = 0; r < M; ++r) z[r] = y[r];
+}
+
+// eq. (14) load (n depends on θ_m only), Taylor order 2, rearranged for a short dependency chain per step:
+// with L = A z + b u*, n' = dn/dθ(θ0) = a1 + 3 a3 θ0², the Taylor coefficients are n1 = n' ω0 and
+// n2 = n' (L_ω + n0)/2 + 3 a3 θ0 ω0² (θ2 = ω̇/2 = (L_ω + n0)/2), so
+//   z⁺ = Φ z + Γ u* + G1 n1 + G2 (n' L_ω/2 + 3 a3 θ0 ω0²) + (G0 + G2 n'/2) n0,
+// algebraically identical to the order-2 recursion, but n0 (the cubic) is only needed by the last FMA.
+template <int M>
+[[gnu::always_inline]] inline void exp_kernel_eq14_k2(const FinActuator::ExpCoefficients& e, double (&z)[4],
+                                                      long n, double u, const LoadPoly& q) noexcept {
+  double Phi[M][M], G0[M], G1[M], G2h[M], gu[M], Aw[M];
+  for (int r = 0; r < M; ++r) {
+    for (int c = 0; c < M; ++c) Phi[r][c] = e.Phi[r][c];
+    G0[r] = e.G[0][r];
+    G1[r] = e.G[1][r];
+    G2h[r] = 0.5 * e.G[2][r];
+    gu[r] = e.Gamma[r] * u;
+    Aw[r] = e.A[1][r];
+  }
+  const double buw = e.b[1] * u;
+  const double a0 = q.a0, a1 = q.a1, a3 = q.a3, a3x3 = 3.0 * q.a3;
+  double y[M];
+  for (int r = 0; r < M; ++r) y[r] = z[r];
+  for (long s = 0; s < n; ++s) {
+    const double th = y[0], w = y[1];
+    const double th2 = th * th;
+    const double n0 = a0 + th * (a1 + a3 * th2);        // n(θ0)
+    const double np = a1 + a3x3 * th2;                   // n'(θ0)
+    double Lw = buw;
+    for (int c = 0; c < M; ++c) Lw += Aw[c] * y[c];      // L_ω = (A z + b u*)_ω
+    const double n1 = np * w;
+    const double n2p = np * Lw + 2.0 * a3x3 * th * w * w;  // 2 × (n2 without its n0 part)
+    double yn[M];
+    for (int r = 0; r < M; ++r) {
+      double lin = gu[r];
+      for (int c = 0; c < M; ++c) lin += Phi[r][c] * y[c];
+      const double forc = G1[r] * n1 + G2h[r] * n2p;
+      const double c0 = G0[r] + G2h[r] * np;
+      yn[r] = (lin + forc) + c0 * n0;
+    }
+    for (int r = 0; r < M; ++r) y[r] = yn[r];
+  }
+  for (int r = 0; r < M; ++r) z[r] = y[r];
+}
+
+template <int M>
+void exp_dispatch(const FinActuator::ExpCoefficients& e, double (&z)[4], long n, double u, const LoadPoly& q,
+                  LoadModel lm) noexcept {
+  constexpr int K = FinActuator::kExpOrder;
+  if (lm == LoadModel::kEq14) {
+    exp_kernel_eq14_k2<M>(e, z, n, u, q);
+  } else {
+    exp_kernel<M, LoadModel::kEq15, K>(e, z, n, u, q);
+  }
+}
+
+}  // namespace
+
+void FinActuator::exp_steps(PlantState& x, long n, double u_target, const Disturbance& dist) const noexcept {
+  const LoadPoly q = load_poly(c_, dist);
+  double z[4] = {x.theta_m, x.omega_m, 0.0, 0.0};
+  const int iI = has_L_ ? 2 : -1, iU = has_lag_ ? (has_L_ ? 3 : 2) : -1;
+  if (iI >= 0) z[iI] = x.i_a;
+  if (iU >= 0) z[iU] = x.u_amp;
+  switch (e_.m) {
+    case 2: exp_dispatch<2>(e_, z, n, u_target, q, dist.model); break;
+    case 3: exp_dispatch<3>(e_, z, n, u_target, q, dist.model); break;
+    default: exp_dispatch<4>(e_, z, n, u_target, q, dist.model); break;
+  }
+  x.theta_m = z[0];
+  x.omega_m = z[1];
+  x.u_amp = iU >= 0 ? z[iU] : u_target;
+  x.i_a = iI >= 0 ? z[iI] : (x.u_amp - p_.K_e * x.omega_m) / p_.R_c;
+  x.theta_L = gear_ * x.theta_m;
+  x.omega_L = gear_ * x.omega_m;
+}
+
 void FinActuator::step(PlantState& x, double u_c, const Disturbance& dist, PlantOutputs* out) const noexcept {
-  step_h(x, u_c, dist, p_.dt, out);
+  if (use_exp_ && out == nullptr) {
+    exp_steps(x, 1, amplifier_target(u_c), dist);
+    x.t += p_.dt;
+  } else {
+    step_h(x, u_c, dist, p_.dt, out);
+  }
   // Keep t on the grid k·dt (no drift from repeated addition) when it started on it.
   const double k = std::floor(x.t / p_.dt + 0.5);
   if (std::fabs(x.t - k * p_.dt) <= 1e-6 * p_.dt) x.t = k * p_.dt;
+}
+
+void FinActuator::advance_steps(PlantState& x, long n, double u_c, const Disturbance& dist,
+                                PlantOutputs* out) const noexcept {
+  if (n <= 0) return;
+  if (out != nullptr) {
+    for (long k = 0; k < n; ++k) {
+      PlantOutputs one{};
+      step(x, u_c, dist, &one);
+      if (k == 0) {
+        *out = one;
+      } else {
+        one.e_electrical += out->e_electrical;
+        one.e_copper += out->e_copper;
+        one.e_friction += out->e_friction;
+        one.e_load += out->e_load;
+        one.e_stop += out->e_stop;
+        one.e_backlash += out->e_backlash;
+        *out = one;
+      }
+    }
+    return;
+  }
+  const double t0 = x.t;
+  const double u_target = amplifier_target(u_c);
+  if (use_exp_) {
+    exp_steps(x, n, u_target, dist);
+  } else {
+    const Model m(c_, u_target, dist);
+    Vec y{};
+    y[kThM] = x.theta_m;
+    y[kWM] = x.omega_m;
+    y[kIA] = x.i_a;
+    y[kUA] = x.u_amp;
+    y[kThL] = x.theta_L;
+    y[kWL] = x.omega_L;
+    // The algebraic components are not read by the right-hand side (rhs uses u* without lag, computes i_a
+    // when L = 0 and θ_L, ω_L without backlash), so looping here equals n calls of step_h bit for bit.
+    if (has_backlash_) {
+      for (long k = 0; k < n; ++k) m.rk4<false, true>(y, p_.dt);
+    } else {
+      for (long k = 0; k < n; ++k) m.rk4<false, false>(y, p_.dt);
+    }
+    x.theta_m = y[kThM];
+    x.omega_m = y[kWM];
+    x.u_amp = has_lag_ ? y[kUA] : u_target;
+    x.i_a = has_L_ ? y[kIA] : (x.u_amp - p_.K_e * x.omega_m) / p_.R_c;
+    if (has_backlash_) {
+      x.theta_L = y[kThL];
+      x.omega_L = y[kWL];
+    } else {
+      x.theta_L = gear_ * x.theta_m;
+      x.omega_L = gear_ * x.omega_m;
+    }
+  }
+  // Time: as n calls of step() would leave it (on the grid when t0 was on it).
+  const double k0 = std::floor(t0 / p_.dt + 0.5);
+  if (std::fabs(t0 - k0 * p_.dt) <= 1e-6 * p_.dt) {
+    x.t = (k0 + static_cast<double>(n)) * p_.dt;
+  } else {
+    for (long k = 0; k < n; ++k) x.t += p_.dt;
+    const double k1 = std::floor(x.t / p_.dt + 0.5);
+    if (std::fabs(x.t - k1 * p_.dt) <= 1e-6 * p_.dt) x.t = k1 * p_.dt;
+  }
 }
 
 void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, double h,
@@ -319,6 +657,12 @@ void FinActuator::advance(PlantState& x, double duration, double u_c, const Dist
     rest = duration - static_cast<double>(n_full) * p_.dt;
   }
   const double t_end = x.t + duration;
+  if (out == nullptr) {
+    advance_steps(x, static_cast<long>(n_full), u_c, dist, nullptr);
+    if (rest > 0.0) step_h(x, u_c, dist, rest, nullptr);
+    x.t = t_end;
+    return;
+  }
   PlantOutputs acc{};
   PlantOutputs one{};
   for (long long k = 0; k < n_full; ++k) {

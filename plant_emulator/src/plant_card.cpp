@@ -20,7 +20,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-enum class Kind : std::uint8_t { kDouble, kInt, kBool, kLoadModel, kShaft };
+enum class Kind : std::uint8_t { kDouble, kInt, kBool, kLoadModel, kShaft, kIntegrator };
 
 struct Range {
   double lo;
@@ -74,7 +74,8 @@ const std::vector<Field>& fields() {
       FD("K1", p.K1, POS, "-", "first gear ratio"),
       FD("K2", p.K2, POS, "-", "second gear ratio (theta_L = K1 K2 theta_m)"),
       FD("theta_L_max", p.theta_L_max, rng(0.0, false, std::numbers::pi / 2, true), "rad", "mechanical fin limit"),
-      FD("dt", p.dt, rng(0.0, false, 1.0e-3, true), "s", "RK4 integration step"),
+      FD("dt", p.dt, rng(0.0, false, 1.0e-3, true), "s", "integration step"),
+      FE("integrator", Kind::kIntegrator, "optional, default rk4: rk4 | exponential (docs/plant.md)"),
       FE("load.model", Kind::kLoadModel, "torque-coefficient law: eq14 | eq15"),
       FD("load.d1", p.load.d[0], ANY, "1/rad", "C_Q coefficient d1"),
       FD("load.d2", p.load.d[1], ANY, "1/rad^3 (eq14) or 1/rad^2 (eq15)", "C_Q coefficient d2"),
@@ -231,6 +232,15 @@ void assign(PlantParams& p, const Field& f, const YAML::Node& n, const std::stri
           fail(origin, m, head + "expected one of: eq14, eq15");
         }
         break;
+      case Kind::kIntegrator:
+        if (text == "rk4") {
+          p.integrator = Integrator::kRk4;
+        } else if (text == "exponential") {
+          p.integrator = Integrator::kExponential;
+        } else {
+          fail(origin, m, head + "expected one of: rk4, exponential");
+        }
+        break;
       case Kind::kShaft:
         if (text == "fin") {
           p.pot.shaft = PotentiometerParams::Shaft::kFin;
@@ -263,6 +273,7 @@ std::string value_text(PlantParams& p, const Field& f) {
     case Kind::kBool: return f.b(p) ? "true" : "false";
     case Kind::kLoadModel: return p.load.model == LoadModel::kEq14 ? "eq14" : "eq15";
     case Kind::kShaft: return p.pot.shaft == PotentiometerParams::Shaft::kFin ? "fin" : "motor";
+    case Kind::kIntegrator: return p.integrator == Integrator::kRk4 ? "rk4" : "exponential";
   }
   return {};
 }
@@ -381,6 +392,7 @@ PlantParams parse_plant_card(const std::string& yaml_text, const std::string& or
   PlantParams p;
   for (const auto& f : fields()) {
     auto it = leaves.find(f.key);
+    if (it == leaves.end() && f.kind == Kind::kIntegrator) continue;  // optional: default rk4
     if (it == leaves.end()) {
       fail(origin, std::nullopt, std::string("missing key '") + f.key + "' (" + f.what +
                                      (f.kind == Kind::kDouble ? std::string(", ") + range_text(f) : std::string{}) + ")");

@@ -1,5 +1,5 @@
 finhil_gtest(NAME finhil_plant_tests
-  SOURCES test_dynamics.cpp test_sensors.cpp test_card.cpp test_schedule.cpp
+  SOURCES test_dynamics.cpp test_sensors.cpp test_card.cpp test_schedule.cpp test_integrators.cpp
   LIBS finhil::plant
   LABELS plant unit)
 # Separate binary: it replaces the global operator new to count allocations.

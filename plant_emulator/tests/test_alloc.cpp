@@ -70,7 +70,35 @@ TEST(PlantAlloc, StepSensorsAndScheduleAllocateNothing) {
   }
   plant.advance(x, 1.05e-3, -2.0, sched.at(x.t), &o);
   (void)plant.evaluate(x, 1.0, sched.at(x.t));
+  plant.advance_steps(x, 50, 1.0, sched.at(x.t));
+  plant.advance_steps(x, 50, 1.0, sched.at(x.t), &o);
   const long n = g_allocs.load() - before;
   EXPECT_EQ(n, 0) << "real-time path allocated " << n << " times";
   EXPECT_GT(x.t, 0.04);
+}
+
+TEST(PlantAlloc, ExponentialIntegratorAllocatesNothing) {
+  for (int variant = 0; variant < 3; ++variant) {
+    fp::PlantParams p;
+    p.integrator = fp::Integrator::kExponential;
+    if (variant == 1) p.L = 0.0;
+    if (variant == 2) {
+      p.extras.amplifier_lag_tau = 1e-4;
+      p.load.model = fp::LoadModel::kEq15;
+    }
+    const fp::FinActuator plant(p);  // setup (may allocate)
+    ASSERT_TRUE(plant.uses_exponential());
+    const fp::Disturbance d = plant.nominal_disturbance();
+    fp::PlantState x = plant.initial_state(0.1);
+    fp::PlantOutputs o;
+    const long before = g_allocs.load();
+    for (int k = 0; k < 100; ++k) {
+      plant.advance_steps(x, 50, k % 2 ? 2.0 : -1.0, d);
+      plant.step(x, 1.0, d);
+      plant.advance(x, 1e-3, 0.5, d);
+    }
+    plant.step(x, 1.0, d, &o);
+    const long n = g_allocs.load() - before;
+    EXPECT_EQ(n, 0) << "exponential path allocated " << n << " times (variant " << variant << ")";
+  }
 }

@@ -92,6 +92,32 @@ class FinActuator {
   /// Integrate one step of length h (0 < h; used by advance() for a shortened last step). Real-time safe.
   void step_h(PlantState& x, double u_c, const Disturbance& dist, double h, PlantOutputs* out) const noexcept;
 
+  /// Advance by n whole steps of params().dt with u_c held (the fast path of a closed loop: the integrator
+  /// loop runs inside, the constants of the step are set up once). The state is bitwise the same as n calls of
+  /// step(x, u_c, dist) (x.t too: it ends on the grid k·dt when it started on it). `out` as for advance().
+  /// Real-time safe.
+  void advance_steps(PlantState& x, long n, double u_c, const Disturbance& dist,
+                     PlantOutputs* out = nullptr) const noexcept;  // real-time
+
+  /// True when steps without PlantOutputs use the exponential integrator (integrator = exponential and no
+  /// Coulomb friction, backlash or end stops); false: RK4.
+  [[nodiscard]] bool uses_exponential() const noexcept { return use_exp_; }
+
+  /// Coefficients of the exponential integrator (internal; exposed for tests). Linear state z = [θ_m, ω_m,
+  /// (i_a if L > 0), (u_amp if lag)], ż = A z + b u* + e_ω n(θ_m, ω_m), n = −K1K2 (T_L + T_extra)/I_eq.
+  /// Over one step: z⁺ = Φ z + Γ u* + Σ_k n_k G_k with n(s) ≈ Σ_k n_k s^k (Taylor coefficients along the
+  /// trajectory, k ≤ kExpOrder), G_k = ∫₀^dt e^{A(dt−s)} e_ω s^k ds — all from one augmented matrix exponential.
+  static constexpr int kExpOrder = 3;
+  struct ExpCoefficients {
+    int m = 0;                       ///< linear state dimension (2..4)
+    double A[4][4]{};                ///< continuous system matrix
+    double b[4]{};                   ///< input column (u*)
+    double Phi[4][4]{};              ///< e^{A dt}
+    double Gamma[4]{};               ///< ∫₀^dt e^{A s} ds · b
+    double G[kExpOrder + 1][4]{};    ///< forcing columns for s^k
+  };
+  [[nodiscard]] const ExpCoefficients& exp_coefficients() const noexcept { return e_; }
+
  private:
   PlantParams p_;
   // Derived constants (computed once in the constructor).
@@ -101,6 +127,9 @@ class FinActuator {
   double I_fin_ = 0.0;      // fin-side inertia I_s4 + I_L (backlash model)
   bool has_L_ = false, has_lag_ = false, has_backlash_ = false, has_stops_ = false, has_coulomb_ = false;
   detail::PlantCoefficients c_{};
+  bool use_exp_ = false;
+  ExpCoefficients e_{};
+  void exp_steps(PlantState& x, long n, double u_target, const Disturbance& dist) const noexcept;
 };
 
 /// One potentiometer reading.

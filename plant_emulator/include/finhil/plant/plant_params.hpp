@@ -13,6 +13,13 @@ enum class LoadModel : std::uint8_t {
   kEq15,  ///< C_Q = d1 θ + d2 θ² + d3 θ̇ + d4 θ̇² + d5              (paper eq. 15)
 };
 
+/// Fixed-step integrator of the plant (card key `integrator`, optional, default rk4).
+enum class Integrator : std::uint8_t {
+  kRk4,          ///< classical RK4 on the whole state (reference; every extra)
+  kExponential,  ///< exact ZOH exponential of the linear part + Taylor-polynomial forcing of the load (ETD);
+                 ///< falls back to RK4 with Coulomb friction, backlash or end stops (docs/plant.md)
+};
+
 /// Load-torque coefficients and flow. T_L = C_Q(θ_L, θ̇_L) · ½ ρ_f A_R U².
 struct LoadParams {
   LoadModel model = LoadModel::kEq14;
@@ -92,7 +99,8 @@ struct PlantParams {
   PotentiometerParams pot;
   TachometerParams tach;
   ExtrasParams extras;
-  double dt = 2.0e-5;      ///< RK4 integration step [s]
+  double dt = 2.0e-5;      ///< integration step [s]
+  Integrator integrator = Integrator::kRk4;  ///< optional card key `integrator: rk4 | exponential`
 
   /// Reflected inertia at the motor, eq. (11).
   [[nodiscard]] constexpr double I_eq() const noexcept {
