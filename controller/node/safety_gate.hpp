@@ -4,11 +4,13 @@
 //  * resolves the actuator profile's limits (`--safety KV`, `--safety-sensors card|declared`) for the run;
 //  * keeps the supervisor's clock: CLOCK_MONOTONIC in real time, virtual time k·T in lockstep;
 //  * gates the amplifier: disabled until the pre-run checks pass (lockstep: on tick 0's frames; real time: on
-//    the frames received between START and tick 0, with a grace of kRealtimeGraceTicks ticks), then the
+//    the frames received between START and tick 0, then for up to prerun_window_s more while frames are
+//    still missing — the emulator starts streaming at the same start time), then the
 //    controller's u_c; after any stop the ramp-down, then Amp_Enable = 0;
 //  * turns the latched stop into the RunResult reason ("interlock: <name>: …") and sends Amp_Enable = 0 at the
 //    end of every run so an external actuator is left Disabled (not in watchdog Fault).
 // Real-time methods are marked; they call only the supervisor's real-time methods and one clock read.
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <stdexcept>
@@ -25,7 +27,6 @@ namespace finhil::controller_node {
 
 class SafetyGate {
  public:
-  static constexpr std::uint64_t kRealtimeGraceTicks = 20;
 
   /// The profile's limits for this run. Throws std::invalid_argument naming the problem.
   static hil_io::SafetyConfig resolve(const std::string& kv, bool sensors_from_card, const plant::PlantParams& card,
@@ -50,7 +51,11 @@ class SafetyGate {
   }
 
   SafetyGate(const hil_io::SafetyConfig& cfg, bool lockstep, std::int64_t T_ns)
-      : lockstep_(lockstep), T_ns_(T_ns), sup_(cfg, lockstep ? 0 : hil_io::rt::monotonic_ns()) {}
+      : lockstep_(lockstep),
+        T_ns_(T_ns),
+        grace_ticks_(std::max<std::int64_t>(
+            20, static_cast<std::int64_t>(cfg.prerun_window_s * 1e9) / std::max<std::int64_t>(T_ns, 1))),
+        sup_(cfg, lockstep ? 0 : hil_io::rt::monotonic_ns()) {}
 
   /// Every frame the node's ContractReceiver classified (now_ns: the node's time; unused in lockstep).
   void on_frame(const hil_io::FrameCheck& c, const hil_io::ContractReceiver& rx, std::int64_t now_ns) noexcept {  // real-time
@@ -67,7 +72,7 @@ class SafetyGate {
       if (pr.ok) {
         sup_.arm(now);
         armed_at_tick_ = static_cast<std::int64_t>(k);
-      } else if (lockstep_ || static_cast<std::int64_t>(k) - first_tick_ >= static_cast<std::int64_t>(kRealtimeGraceTicks)) {
+      } else if (lockstep_ || static_cast<std::int64_t>(k) - first_tick_ >= grace_ticks_) {
         sup_.refuse(pr, now);
       }
     }
@@ -125,6 +130,7 @@ class SafetyGate {
  private:
   bool lockstep_;
   std::int64_t T_ns_;
+  std::int64_t grace_ticks_;
   hil_io::SafetySupervisor sup_;
   std::int64_t virtual_ns_ = 0;
   std::int64_t first_tick_ = -1;
