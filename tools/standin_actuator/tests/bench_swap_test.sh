@@ -2,12 +2,14 @@
 # Issue 6 end to end: the same suite against the emulator and against the stand-in real actuator (only the
 # actuator profile changes), and the safety interlocks firing when the stand-in misbehaves.
 # Run inside tools/netns/confine.sh (python-can joins its group on the default-route interface).
-#   bench_swap_test.sh FINHIL_EXE [emulator|standin|interlocks|all]
+#   bench_swap_test.sh FINHIL_EXE [emulator|standin|dryrun|interlocks|all]
 # Checks
 #  emulator:   `--actuator emulator` runs every run of scenarios/actuator_swap.yaml to completion, with truth.
 #  standin:    `--actuator standin`: the two tracking runs complete, scored from measured data ("measured, not
 #              true state", assumption unavailable, actuator external, truth false); the load-rig run is skipped
 #              with the reason; the stand-in saw the amplifier enabled and left it Disabled.
+#  dryrun:     --dry-run validates/negotiates/probes and enables nothing; bad profile, unknown bus and a
+#              contradicting suite exit 2.
 #  interlocks: per misbehaviour (stop-sending, out-of-range angle, soft-limit angle, bad CRCs) the run is
 #              aborted with "interlock: <reason>" in run.json and status.json stop_reasons, and the stand-in saw
 #              the amplifier disabled within the stated bound after the misbehaviour started
@@ -93,6 +95,29 @@ if s["amp_enable_frames"] < 1000 or s["final_state"] != "Disabled" or s["watchdo
     print("FAIL: the stand-in was not driven (or not left Disabled)"); ok = False
 sys.exit(0 if ok else 1)
 PYEOF
+fi
+
+if [ "$WHAT" = all ] || [ "$WHAT" = dryrun ]; then
+  # --dry-run: validates, negotiates, probes the external bus; starts nothing and enables no amplifier
+  start_standin "$tmp/standin_dry.json"
+  "$FINHIL" bench run scenarios/actuator_swap.yaml --actuator standin --dry-run -o "$tmp/dry" >"$tmp/dry.out" 2>&1; rc=$?
+  stop_standin
+  [ "$rc" = 0 ] || { bad "dry-run against a healthy stand-in: exit $rc"; cat "$tmp/dry.out"; }
+  for t in "would start: finhil-controller only" "run  sine_full_state" "skip  load_step_needs_rig" \
+           "2 would run, 1 skipped, 0 contradictions" "pre-run checks passed"; do
+    grep -qF -- "$t" "$tmp/dry.out" || { bad "dry-run output lacks '$t'"; }
+  done
+  $PY -c "import json,sys; s=json.load(open('$tmp/standin_dry.json')); sys.exit(0 if s['amp_frames']==0 and s['enabled_time_s']==0 else 1)" \
+    || bad "dry-run sent amplifier commands"
+  [ ! -e "$tmp/dry/actuator_swap" ] || bad "dry-run wrote run records"
+  "$FINHIL" bench run scenarios/actuator_swap.yaml --actuator standin --dry-run >"$tmp/dry2.out" 2>&1; rc=$?
+  [ "$rc" = 1 ] && grep -q "prerun_bus_silent" "$tmp/dry2.out" || { bad "dry-run without an actuator: exit $rc"; cat "$tmp/dry2.out"; }
+  printf 'kind: external\nbus: "canbus://x"\n' >"$tmp/bad_bus.yaml"
+  "$FINHIL" bench run scenarios/actuator_swap.yaml --actuator "$tmp/bad_bus.yaml" -o "$tmp/badbus" >"$tmp/dry3.out" 2>&1; rc=$?
+  [ "$rc" = 2 ] && grep -q "bad_bus.yaml:2:6: bus" "$tmp/dry3.out" || { bad "unknown bus: exit $rc"; cat "$tmp/dry3.out"; }
+  "$FINHIL" bench run tools/standin_actuator/tests/contradiction_suite.yaml --actuator standin -o "$tmp/contra" >"$tmp/dry4.out" 2>&1; rc=$?
+  [ "$rc" = 2 ] && grep -q "contradicts the suite" "$tmp/dry4.out" || { bad "contradiction: exit $rc"; cat "$tmp/dry4.out"; }
+  note "dryrun: checked"
 fi
 
 if [ "$WHAT" = all ] || [ "$WHAT" = interlocks ]; then
