@@ -428,43 +428,60 @@ template <int M, LoadModel LM, int K>
   for (int r = 0; r < M; ++r) z[r] = y[r];
 }
 
-// eq. (14) load (n depends on θ_m only), Taylor order 2, rearranged for a short dependency chain per step:
-// with L = A z + b u*, n' = dn/dθ(θ0) = a1 + 3 a3 θ0², the Taylor coefficients are n1 = n' ω0 and
-// n2 = n' (L_ω + n0)/2 + 3 a3 θ0 ω0² (θ2 = ω̇/2 = (L_ω + n0)/2), so
-//   z⁺ = Φ z + Γ u* + G1 n1 + G2 (n' L_ω/2 + 3 a3 θ0 ω0²) + (G0 + G2 n'/2) n0,
-// algebraically identical to the order-2 recursion, but n0 (the cubic) is only needed by the last FMA.
+// eq. (14) load (n depends on θ_m only), Taylor order 3 of the forcing, rearranged for a short dependency
+// chain per step. With L = A z + b u* (L_ω its ω entry, AL_ω = (A L)_ω = (A² z + A b u*)_ω), n' = a1 + 3 a3 θ0²,
+// θ1 = ω0, θ2 = (L_ω + n0)/2, θ3 = ω2/3 = (AL_ω + A_ωω n0 + n1)/6, the Taylor coefficients of n(θ(s)) are
+//   n1 = n' ω0,
+//   n2 = n' θ2 + 3 a3 θ0 θ1²                     = n2' + (n'/2) n0,
+//   n3 = n' θ3 + 6 a3 θ0 θ1 θ2 + a3 θ1³          = n3' + (n' A_ωω/6 + 3 a3 θ0 ω0) n0,
+// all affine in n0, so z⁺ = Φz + Γu* + G1 n1 + G2 n2' + G3 n3' + (G0 + G2 n'/2 + G3 c3) n0 — algebraically the
+// order-3 recursion of exp_kernel, but the cubic n0 is needed only by the last FMA (the step is latency-bound).
 template <int M>
-[[gnu::always_inline]] inline void exp_kernel_eq14_k2(const FinActuator::ExpCoefficients& e, double (&z)[4],
-                                                      long n, double u, const LoadPoly& q) noexcept {
-  double Phi[M][M], G0[M], G1[M], G2h[M], gu[M], Aw[M];
+[[gnu::always_inline]] inline void exp_kernel_eq14(const FinActuator::ExpCoefficients& e, double (&z)[4], long n,
+                                                   double u, const LoadPoly& q) noexcept {
+  double Phi[M][M], G0[M], G1[M], G2[M], G3[M], gu[M], Aw[M], A2w[M];
   for (int r = 0; r < M; ++r) {
     for (int c = 0; c < M; ++c) Phi[r][c] = e.Phi[r][c];
     G0[r] = e.G[0][r];
     G1[r] = e.G[1][r];
-    G2h[r] = 0.5 * e.G[2][r];
+    G2[r] = e.G[2][r];
+    G3[r] = e.G[3][r];
     gu[r] = e.Gamma[r] * u;
     Aw[r] = e.A[1][r];
+    double a2 = 0.0;
+    for (int c = 0; c < M; ++c) a2 += e.A[1][c] * e.A[c][r];
+    A2w[r] = a2;
   }
-  const double buw = e.b[1] * u;
+  double abw = 0.0;
+  for (int c = 0; c < M; ++c) abw += e.A[1][c] * e.b[c];
+  const double buw = e.b[1] * u, abuw = abw * u, Aww = e.A[1][1];
   const double a0 = q.a0, a1 = q.a1, a3 = q.a3, a3x3 = 3.0 * q.a3;
+  constexpr double k6 = 1.0 / 6.0;
   double y[M];
   for (int r = 0; r < M; ++r) y[r] = z[r];
   for (long s = 0; s < n; ++s) {
     const double th = y[0], w = y[1];
     const double th2 = th * th;
-    const double n0 = a0 + th * (a1 + a3 * th2);        // n(θ0)
-    const double np = a1 + a3x3 * th2;                   // n'(θ0)
-    double Lw = buw;
-    for (int c = 0; c < M; ++c) Lw += Aw[c] * y[c];      // L_ω = (A z + b u*)_ω
+    const double n0 = a0 + th * (a1 + a3 * th2);  // n(θ0)
+    const double np = a1 + a3x3 * th2;             // n'(θ0)
+    double Lw = buw, ALw = abuw;
+    for (int c = 0; c < M; ++c) {
+      Lw += Aw[c] * y[c];
+      ALw += A2w[c] * y[c];
+    }
     const double n1 = np * w;
-    const double n2p = np * Lw + 2.0 * a3x3 * th * w * w;  // 2 × (n2 without its n0 part)
+    const double tw = a3x3 * th * w;  // 3 a3 θ0 ω0
+    const double n2p = 0.5 * np * Lw + tw * w;
+    const double n3p = (k6 * np) * ALw + ((k6 * np) * n1 + (tw * Lw + a3 * w * w * w));
+    const double c2 = 0.5 * np, c3 = k6 * np * Aww + tw;
     double yn[M];
     for (int r = 0; r < M; ++r) {
-      double lin = gu[r];
-      for (int c = 0; c < M; ++c) lin += Phi[r][c] * y[c];
-      const double forc = G1[r] * n1 + G2h[r] * n2p;
-      const double c0 = G0[r] + G2h[r] * np;
-      yn[r] = (lin + forc) + c0 * n0;
+      // Summed as a balanced tree (the compiler may not reassociate): the step is latency-bound.
+      double lin0 = gu[r] + Phi[r][0] * th, lin1 = Phi[r][1] * w;
+      for (int c = 2; c < M; ++c) lin1 += Phi[r][c] * y[c];
+      const double f12 = G1[r] * n1 + G2[r] * n2p;
+      const double c0 = G0[r] + G2[r] * c2 + G3[r] * c3;
+      yn[r] = ((lin0 + lin1) + f12) + (G3[r] * n3p + c0 * n0);
     }
     for (int r = 0; r < M; ++r) y[r] = yn[r];
   }
@@ -476,7 +493,7 @@ void exp_dispatch(const FinActuator::ExpCoefficients& e, double (&z)[4], long n,
                   LoadModel lm) noexcept {
   constexpr int K = FinActuator::kExpOrder;
   if (lm == LoadModel::kEq14) {
-    exp_kernel_eq14_k2<M>(e, z, n, u, q);
+    exp_kernel_eq14<M>(e, z, n, u, q);
   } else {
     exp_kernel<M, LoadModel::kEq15, K>(e, z, n, u, q);
   }

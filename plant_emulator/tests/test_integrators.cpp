@@ -68,10 +68,12 @@ void check_accuracy(const char* name, const fp::PlantParams& p) {
     std::printf("   %-22s %5.0f   rk4          %.2e        %.2e        %.2e\n", "", dt * 1e6, r.th, r.w, r.i);
     std::printf("   %-22s %5.0f   exponential  %.2e        %.2e        %.2e\n", "", dt * 1e6, e.th, e.w, e.i);
     // The exponential integrator is exact on the linear part; its error (the Taylor forcing of the slow load)
-    // must be at least as small as RK4's at the same step, on every state.
-    EXPECT_LE(e.th, std::max(r.th, 1e-11)) << name << " dt " << dt;
-    EXPECT_LE(e.w, std::max(r.w, 1e-11)) << name << " dt " << dt;
-    EXPECT_LE(e.i, std::max(r.i, 1e-11)) << name << " dt " << dt;
+    // must be at least as small as RK4's at the same step, on every state — down to the round-off floor of
+    // 200 000 steps in double (kFloor = 2e-11 relative; RK4 reaches it only without the stiff L > 0 mode).
+    constexpr double kFloor = 2e-11;
+    EXPECT_LE(e.th, std::max(r.th, kFloor)) << name << " dt " << dt;
+    EXPECT_LE(e.w, std::max(r.w, kFloor)) << name << " dt " << dt;
+    EXPECT_LE(e.i, std::max(r.i, kFloor)) << name << " dt " << dt;
     EXPECT_LT(e.w, 1e-8) << name << " dt " << dt;
   }
 }
