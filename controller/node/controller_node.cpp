@@ -459,7 +459,8 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     const std::int64_t start_rt = ctx.start_time_ns + std::llround(r.plan.start_delay_s() * 1e9);
     rt::LoopConfig lc;
     lc.period_ns = T_ns;
-    lc.max_cycles = r.N;
+    lc.max_cycles = 0;  // ends after tick N − 1
+    lc.overrun = rt::OverrunPolicy::kCatchUp;  // one telemetry sample per tick: late ticks run back to back
     lc.start_ns = start_rt > 0 ? rt::realtime_to_monotonic_ns(start_rt) + std::llround(opt_.rt_phase_s * 1e9) : 0;
     rt::MonotonicClock clock;
     rt::PeriodicLoop loop(lc, clock);
@@ -471,7 +472,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
         k_done = ci.tick + 1;
         return rt::CycleAction::kContinue;
       }
-      if (ctx.stop.load(std::memory_order_relaxed) != 0) return rt::CycleAction::kStop;
+      if (ctx.stop.load(std::memory_order_relaxed) != 0 || ci.tick >= r.N) return rt::CycleAction::kStop;
       in.drain(ci.wake_ns);
       // React to the period's sensor frame: spin (non-blocking polls) a bounded time for it.
       const std::int64_t until = ci.wake_ns + wait_ns;
@@ -482,7 +483,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
         publish_counters(loop);
         summaries_.push(loop.summary());
       }
-      return rt::CycleAction::kContinue;
+      return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
     });
     (void)res;
     publish_counters(loop);

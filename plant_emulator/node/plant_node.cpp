@@ -651,6 +651,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     lc.period_ns = T_ns;
     lc.max_cycles = r.N;
     lc.start_ns = start_rt > 0 ? rt::realtime_to_monotonic_ns(start_rt) : 0;
+    lc.overrun = rt::OverrunPolicy::kCatchUp;  // the physics needs every period (late ones run back to back)
     rt::MonotonicClock clock;
     rt::PeriodicLoop loop(lc, clock);
     bool armed = false;
@@ -679,7 +680,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
             publish_counters(loop);
             summaries_.push(loop.summary());
           }
-          return rt::CycleAction::kContinue;
+          return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
         },
         nullptr);
     (void)res;

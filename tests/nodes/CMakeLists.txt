@@ -7,3 +7,12 @@ add_executable(finhil_run_driver run_driver.cpp)
 target_link_libraries(finhil_run_driver PRIVATE finhil::controller finhil::plant finhil::hil_io finhil::dds)
 finhil_warnings(finhil_run_driver)
 set_target_properties(finhil_run_driver PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+
+# Process-level node tests (each < ~15 s; bounded by TIMEOUT).
+foreach(case lockstep_identity serve_many tach_filtered late_joiner bad_config bad_plan kill9 realtime)
+  add_test(NAME nodes_${case}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/nodes_test.sh $<TARGET_FILE_DIR:finhil-plant> $<TARGET_FILE_DIR:finhil_run_driver> ${case}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(nodes_${case} PROPERTIES LABELS "nodes;process" TIMEOUT 60 SKIP_RETURN_CODE 77
+    RESOURCE_LOCK finhil_nodes_cpu)
+endforeach()

@@ -28,6 +28,8 @@
 #include <finhil/controller/reference.hpp>
 #include <finhil/dds/dds.hpp>
 #include <finhil/dds/node_host.hpp>
+#include <finhil/hil_io/bus.hpp>
+#include <finhil/hil_io/candump_log.hpp>
 #include <finhil/hil_io/codec.hpp>
 #include <finhil/hil_io/rt/clock.hpp>
 #include <finhil/plant/plant_card.hpp>
@@ -143,7 +145,7 @@ int main(int argc, char** argv) {
   std::string expect = "completed";
   std::string expect_reason;
   std::string plant_name = "plant", controller_name = "controller";
-  std::string truth_csv;
+  std::string truth_csv, candump;
   bool compare = false, no_wait_nodes = false, plan_only = false;
   std::string raw_card_text;
   int domain = -1;
@@ -169,6 +171,7 @@ int main(int argc, char** argv) {
   app.add_option("--plant-name", plant_name);
   app.add_option("--controller-name", controller_name);
   app.add_option("--truth-csv", truth_csv);
+  app.add_option("--candump", candump, "record the run's CAN bus (passive listener, node 3) to this candump log");
   app.add_flag("--compare-in-process", compare);
   app.add_flag("--no-wait-nodes", no_wait_nodes, "publish without waiting for the nodes' status first");
   app.add_flag("--plan-only", plan_only, "publish the plan and exit after --arm-delay (late-joiner setup)");
@@ -188,6 +191,7 @@ int main(int argc, char** argv) {
 
     std::mutex mu;
     std::condition_variable cv;
+    std::atomic<bool> run_active{false};
     std::map<std::string, msg::NodeStatus> status;
     std::map<std::string, msg::RunResult> results;
     std::map<std::uint32_t, std::vector<msg::TruthSample>> truth;
@@ -196,20 +200,55 @@ int main(int argc, char** argv) {
     std::string design_json;
     std::string last_state_log;
 
+    std::map<std::string, std::int64_t> last_status_ns;  // receipt time (CLOCK_REALTIME) per node
+    std::string lost_node;
     dds::ReaderHooks<msg::NodeStatus> sh;
     sh.on_data = [&](const msg::NodeStatus& s, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(mu);
       status[s.node_name()] = s;
+      last_status_ns[s.node_name()] = now_rt();
       cv.notify_all();
     };
     sh.on_liveliness_changed = [&](const dds::LivelinessStatus& l) {
-      if (l.not_alive_count_change > 0) {
+      std::fprintf(stderr, "driver: status liveliness: alive %d (%+d), not alive %d (%+d)\n", l.alive_count,
+                   l.alive_count_change, l.not_alive_count, l.not_alive_count_change);
+      // A writer that lost its lease (not_alive +1), or one that vanished while alive (alive −1 without
+      // not_alive: Fast DDS removes a dead process's writer that way when it notices the process is gone
+      // first) — during a run, before that node's result, both mean "node lost".
+      if (l.not_alive_count_change > 0 || (l.alive_count_change < 0 && l.not_alive_count_change == 0)) {
         std::lock_guard<std::mutex> lk(mu);
-        liveliness_lost_ns.push_back(now_rt());
+        if (run_active.load() && results.size() < 2) liveliness_lost_ns.push_back(now_rt());
         cv.notify_all();
       }
     };
     dds::StatusReader status_reader(dp, std::move(sh));
+    // Status silence watchdog: every node publishes NodeStatus every 100 ms; silent for longer than the
+    // liveliness lease (500 ms) during a run, before its result → lost. (Fast DDS 2.9 does not raise
+    // NOT_ALIVE for one of two writers on the status topic — docs/nodes.md — so the bench must do this too.)
+    std::atomic<bool> watch_stop{false};
+    std::thread silence_watch([&] {
+      while (!watch_stop.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        std::lock_guard<std::mutex> lk(mu);
+        if (!run_active.load() || !lost_node.empty()) continue;
+        const std::int64_t now = now_rt();
+        for (const auto& [n, t] : last_status_ns) {
+          if (results.count(n) == 0 && now - t > 500'000'000) {
+            lost_node = n;
+            liveliness_lost_ns.push_back(now);
+            cv.notify_all();
+          }
+        }
+      }
+    });
+    struct Joiner {
+      std::atomic<bool>& f;
+      std::thread& t;
+      ~Joiner() {
+        f.store(true);
+        t.join();
+      }
+    } joiner{watch_stop, silence_watch};
     dds::ReaderHooks<msg::RunResult> rh;
     rh.on_data = [&](const msg::RunResult& r, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(mu);
@@ -318,6 +357,19 @@ int main(int argc, char** argv) {
       truth_reader.wait_for_matched(1, std::chrono::seconds(5));
       telem_reader.wait_for_matched(1, std::chrono::seconds(5));
     }
+    std::unique_ptr<finhil::hil_io::CandumpLogWriter> log;
+    std::unique_ptr<finhil::hil_io::Bus> listener;
+    std::mutex log_mu;
+    if (!candump.empty()) {
+      log = std::make_unique<finhil::hil_io::CandumpLogWriter>(candump, "can0");
+      std::string uri = can_uri + (can_uri.find('?') == std::string::npos ? "?" : "&") + "node=3";
+      listener = finhil::hil_io::make_bus(uri);
+      listener->set_receive_callback([&](const finhil::hil_io::CanFrame& f) {
+        std::lock_guard<std::mutex> g(log_mu);
+        log->write(f);
+      });
+      listener->open();
+    }
     const auto t_wall0 = std::chrono::steady_clock::now();
     msg::RunControl rc;
     rc.run_id(run_id);
@@ -341,6 +393,7 @@ int main(int argc, char** argv) {
       rc.command(msg::CMD_START);
       rc.start_time_ns(start_ns);
       rc.sequence_number(2);
+      run_active.store(true);
       control_writer.write(rc);
     }
     const std::uint64_t N = static_cast<std::uint64_t>(std::llround(duration / period));
@@ -369,9 +422,23 @@ int main(int argc, char** argv) {
         cv.wait_for(lk, std::chrono::milliseconds(500), [&] { return count(truth) >= N && count(telem) >= N; });
       }
     } else {
-      wait_for([&] { return results.size() >= 2; });
+      // Not started (a rejection): give the other node a moment to reject too, then ABORT the run so that
+      // a node that armed releases it (the bench does the same).
+      std::unique_lock<std::mutex> lk(mu);
+      cv.wait_for(lk, std::chrono::milliseconds(1000), [&] { return results.size() >= 2; });
+      lk.unlock();
+      rc.command(msg::CMD_ABORT);
+      rc.sequence_number(3);
+      rc.reason("rejected by a node");
+      control_writer.write(rc);
+      control_writer.wait_for_acknowledgments(std::chrono::seconds(2));
     }
     const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wall0).count();
+    if (listener) {
+      listener->close();
+      std::lock_guard<std::mutex> g(log_mu);
+      log->flush();
+    }
     // End of run: dispose the run's plan so that later nodes no longer get it (docs/dds-qos.md).
     plan_writer.dispose(plan);
 
@@ -400,7 +467,8 @@ int main(int argc, char** argv) {
     if (outcome != "rejected") {
       if (lost) {
         outcome = "error";
-        cause = "node lost: NodeStatus liveliness lost";
+        cause = "node lost: " + (lost_node.empty() ? std::string("?") : lost_node) +
+                " (NodeStatus liveliness: silent longer than the 500 ms lease)";
       }
       for (const auto& [n, r] : results) {
         if (r.outcome() == msg::OUTCOME_ERROR && outcome != "error") {
