@@ -571,6 +571,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     lc.period_ns = T_ns;
     lc.max_cycles = r.N;
     rt::PeriodicLoop loop(lc, src);
+    std::int64_t send_ns = 0, wait_ns = 0, integrate_ns = 0;
     const std::int64_t wall_timeout_ns =
         std::llround(std::max(r.watchdog_s, 1e-3) * opt_.lockstep_timeout_factor * 1e9);
     cy.watchdog.arm(0);
@@ -588,7 +589,9 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           if (static_cast<std::int64_t>(k) % hb_every == 0) cy.send_heartbeat(t_ns);
           cy.send_sync(static_cast<std::uint32_t>(k), t_ns);  // closes tick k: its sensor frames precede it
           // Wait (wall clock, bounded) for the controller's answer to tick k.
-          const std::int64_t deadline = rt::monotonic_ns() + wall_timeout_ns;
+          const std::int64_t w0 = rt::monotonic_ns();
+          send_ns += w0 - ci.wake_ns;
+          const std::int64_t deadline = w0 + wall_timeout_ns;
           bool answered = false;
           while (!answered) {
             const std::size_t n = r.bus->poll(cy.buf.data(), cy.buf.size());
@@ -619,7 +622,10 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
             cy.enter_safe("watchdog: no valid amplifier frame", static_cast<double>(t_ns) * 1e-9);
             cy.send_status(static_cast<std::uint32_t>(k), t_ns);
           }
+          const std::int64_t i0 = rt::monotonic_ns();
+          wait_ns += i0 - w0;
           push_row(cy.integrate_tick(k, t_ns, true), true);
+          integrate_ns += rt::monotonic_ns() - i0;
           k_done = k + 1;
           if ((k & 63U) == 0) publish_counters(loop);
           return rt::CycleAction::kContinue;
@@ -628,6 +634,13 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     (void)res;
     publish_counters(loop);
     summaries_.push(loop.summary());
+    const double kd = static_cast<double>(std::max<std::uint64_t>(k_done, 1));
+    std::fprintf(stderr,
+                 "%s: run %s lockstep cycle breakdown: {\"ticks\": %llu, \"sample_encode_send_us\": %.3f, "
+                 "\"wait_amplifier_us\": %.3f, \"integrate_rk4_us\": %.3f, \"rk4_steps_per_tick\": %ld}\n",
+                 common_.host.node_name.c_str(), r.plan.run_id().c_str(), static_cast<unsigned long long>(k_done),
+                 static_cast<double>(send_ns) * 1e-3 / kd, static_cast<double>(wait_ns) * 1e-3 / kd,
+                 static_cast<double>(integrate_ns) * 1e-3 / kd, r.n_ctrl);
     if (timed_out) {
       rep.outcome = msg::OUTCOME_ERROR;
       rep.reason = "lockstep timeout at tick " + std::to_string(timeout_tick) + " (no amplifier frame within " +

@@ -16,3 +16,11 @@ foreach(case lockstep_identity serve_many tach_filtered late_joiner bad_config b
   set_tests_properties(nodes_${case} PROPERTIES LABELS "nodes;process" TIMEOUT 60 SKIP_RETURN_CODE 77
     RESOURCE_LOCK finhil_nodes_cpu)
 endforeach()
+
+# Multi-host: bench, plant and controller in three network namespaces on a bridge (lan profile, udp CAN
+# across the bridge). Skips (77) where namespaces cannot be created.
+add_test(NAME nodes_multihost
+  COMMAND ${PROJECT_SOURCE_DIR}/tools/netns/multihost.sh run $<TARGET_FILE_DIR:finhil-plant> $<TARGET_FILE_DIR:finhil_run_driver> --duration 1
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(nodes_multihost PROPERTIES LABELS "nodes;process;netns" TIMEOUT 90 SKIP_RETURN_CODE 77
+  RESOURCE_LOCK finhil_nodes_cpu)

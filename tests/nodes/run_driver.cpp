@@ -250,9 +250,11 @@ int main(int argc, char** argv) {
       }
     } joiner{watch_stop, silence_watch};
     dds::ReaderHooks<msg::RunResult> rh;
+    std::int64_t results_done_ns = 0;
     rh.on_data = [&](const msg::RunResult& r, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(mu);
       if (r.run_id() == run_id) results[r.node_name()] = r;
+      if (results.size() == 2 && results_done_ns == 0) results_done_ns = now_rt();
       cv.notify_all();
     };
     dds::ResultReader result_reader(dp, std::move(rh));
@@ -387,9 +389,10 @@ int main(int argc, char** argv) {
       std::lock_guard<std::mutex> lk(mu);
       started = armed(plant_name) && armed(controller_name) && results.empty();
     }
-    std::int64_t start_ns = 0;
+    std::int64_t start_ns = 0, start_pub_ns = 0;
     if (started) {
-      start_ns = now_rt() + static_cast<std::int64_t>(start_delay * 1e9);
+      start_pub_ns = now_rt();
+      start_ns = start_pub_ns + static_cast<std::int64_t>(start_delay * 1e9);
       rc.command(msg::CMD_START);
       rc.start_time_ns(start_ns);
       rc.sequence_number(2);
@@ -496,7 +499,10 @@ int main(int argc, char** argv) {
     js.precision(17);
     js << "{\"run_id\": " << json_str(run_id) << ", \"mode\": " << json_str(mode) << ", \"outcome\": "
        << json_str(outcome) << ", \"cause\": " << json_str(cause) << ", \"wall_s\": " << wall_s
-       << ", \"sim_s\": " << duration << ", \"speedup\": " << (wall_s > 0 ? duration / wall_s : 0.0)
+       << ", \"sim_s\": " << duration
+       << ", \"run_wall_s\": " << (results_done_ns > 0 && start_pub_ns > 0 ? 1e-9 * static_cast<double>(results_done_ns - start_pub_ns) : 0.0)
+       << ", \"speedup\": "
+       << (results_done_ns > start_pub_ns && start_pub_ns > 0 ? duration / (1e-9 * static_cast<double>(results_done_ns - start_pub_ns)) : 0.0)
        << ", \"truth_samples\": " << tr.size() << ", \"telemetry_samples\": " << te.size()
        << ", \"truth_hash\": \"" << std::hex << fnv.h << std::dec << "\"";
     js << ", \"results\": {";
@@ -529,6 +535,13 @@ int main(int argc, char** argv) {
         break;
       }
     js << ", \"first_safe_state_t_s\": " << safe_t;
+    {
+      std::vector<std::uint32_t> cns;
+      for (const auto& e : te) cns.push_back(e.compute_ns());
+      std::sort(cns.begin(), cns.end());
+      const auto pct = [&](double q) { return cns.empty() ? 0U : cns[std::min(cns.size() - 1, static_cast<std::size_t>(q * static_cast<double>(cns.size())))]; };
+      js << ", \"controller_compute_ns\": {\"p50\": " << pct(0.5) << ", \"p99\": " << pct(0.99) << "}";
+    }
 
     if (compare && outcome == "completed") {
       finhil::plant::PlantParams pp = finhil::plant::parse_plant_card(card_text, card);
