@@ -165,37 +165,54 @@ class RobustOutputController final : public Controller {
  public:
   explicit RobustOutputController(Design d) : Controller(std::move(d)) {
     deriv_.configure(design_.deriv_tau, design_.control_period);
+    pointwise_ = design_.gamma_rule == GammaRule::kPointwise33;
+    gamma_fixed_ = design_.gamma.value_or(0.0);
+    half_over_ = 0.5;
+    c2_ = design_.C2.value_or(1.0);
+    c1q1_ = design_.C1.value_or(0.0) * design_.Q(0, 0);
   }
   void reset(double theta_m0, double omega_m0) noexcept override {
     theta_ = theta_m0;
+    omega0_ = omega_m0;
+    first_ = true;
     deriv_.reset(theta_m0, omega_m0);
   }
   Command update(const Measurement& m, const RefSample& r) noexcept override {
     Command c;
-    double v = deriv_.v;
-    if (m.theta_m_valid) {
-      theta_ = m.theta_m;
-      v = deriv_.step(theta_);  // θ̇_m from the angle only (no tachometer)
+    if (m.theta_m_valid) theta_ = m.theta_m; else c.result = ControlResult::kStaleAngle;
+    const double e1 = theta_ - r.x1;
+    double e2 = 0.0;
+    if (design_.deriv_of_error) {
+      // x̃2 = filtered derivative of the angle error θ − θ^d: no lag-induced bias when tracking (no tachometer)
+      if (first_) deriv_.reset(e1, omega0_ - r.x2);
+      e2 = m.theta_m_valid && !first_ ? deriv_.step(e1) : deriv_.v;
     } else {
-      c.result = ControlResult::kStaleAngle;
+      // earlier realisation: filtered derivative of θ, minus θ̇^d
+      const double v = m.theta_m_valid ? deriv_.step(theta_) : deriv_.v;
+      e2 = v - r.x2;
     }
-    const double e1 = theta_ - r.x1, e2 = v - r.x2;
+    first_ = false;
     const double y = design_.C(0) * e1 + design_.C(1) * e2;  // ỹ = C x̃, C = BᵀP (eq. 31, 38)
-    const double p2 = -(*design_.gamma) * y;
+    const double rho = design_.rho_fn(theta_, r.x2 + e2, r);
+    // pointwise (33): γ ≥ ρ²/(2(C2 + C1 x̃ᵀQᵀQx̃)) at this state; q1 x̃1² ≤ x̃ᵀQᵀQx̃ (QᵀQ diagonal)
+    const double gamma =
+        pointwise_ ? design_.gamma_lin + half_over_ * rho * rho / (c2_ + c1q1_ * e1 * e1) : gamma_fixed_;
+    const double p2 = -gamma * y;
     const double u = -design_.W(0) * e1 + p2 + design_.rho_fn.feedforward(r);
     c.u_unsat = u;
     c.u_c = clip(u, design_.u_c_max, c.result);
     c.xhat1 = theta_;
-    c.xhat2 = v;
+    c.xhat2 = r.x2 + e2;
     c.mu = y;
     c.p = p2;
-    c.rho = design_.rho_fn(theta_, v, r);
+    c.rho = rho;
     return c;
   }
 
  private:
   DirtyDerivative deriv_;
-  double theta_ = 0.0;
+  double theta_ = 0.0, omega0_ = 0.0, gamma_fixed_ = 0.0, half_over_ = 0.5, c2_ = 1.0, c1q1_ = 0.0;
+  bool first_ = true, pointwise_ = false;
 };
 
 // ---------------------------------------------------------------------------------------------------------

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "finhil/controller/linalg.hpp"
+#include "finhil/plant/fin_actuator.hpp"
 
 namespace finhil::controller {
 
@@ -331,6 +332,7 @@ const char* to_string(GammaRule g) noexcept {
     case GammaRule::kCone44: return "cone";
     case GammaRule::kLipschitz46: return "lipschitz";
     case GammaRule::kConeIsotropic44: return "cone_isotropic";
+    case GammaRule::kPointwise33: return "pointwise";
   }
   return "?";
 }
@@ -466,23 +468,61 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
     case ControllerKind::kRobustOutput: {
       const Poles2 target = target_poles(P);
       const Poly2 cp = poly_from_roots(target);
-      // γ: the shared linear velocity gain plus the same maximum robust velocity gain κ/(b1 T) that the
-      // full-state boundary layer adds at ρ_max (fair comparison; see docs/controllers.md).
-      const double kappa = P.number("kappa", 0.2);
-      if (!(kappa > 0.0)) P.fail("kappa", num(kappa), "must be > 0");
-      const double gamma_def = (cp.c1 + d.a1) / d.b1 + kappa / (d.b1 * control_period);
-      const double gamma = P.has("gamma") ? P.required_after_default("gamma") : gamma_def;
-      if (!(gamma > 0.0))
-        P.fail(P.has("gamma") ? "gamma" : "poles", num(gamma),
-               "gamma must be > 0 (target poles slower than the motor's own pole a1 = " + num(d.a1) + ")");
-      P.record("gamma", gamma);
       const double abs_a1 = -d.a1;
-      const double lam = P.number("lambda", 0.9 * abs_a1);
+      const double T = control_period;
+      // γ rule. pointwise (default unless a fixed `gamma` is given): (33) evaluated in every cycle at the
+      // measured state, γ(x,t) = γ_lin + ρ(x,t)²/(2(C2 + C1 q1 x̃1²)); the fixed rules keep one γ ≥ γ_min.
+      const bool gamma_given = P.has("gamma");
+      const std::string rule = P.choice("gamma_rule", gamma_given ? "cone" : "pointwise",
+                                        {"pointwise", "cone", "cone_isotropic", "lipschitz", "general"});
+      d.gamma_rule = rule == "pointwise" ? GammaRule::kPointwise33
+                     : rule == "cone" ? GammaRule::kCone44
+                     : rule == "cone_isotropic" ? GammaRule::kConeIsotropic44
+                     : rule == "lipschitz" ? GammaRule::kLipschitz46
+                                           : GammaRule::kGeneral33;
+      const bool pointwise = d.gamma_rule == GammaRule::kPointwise33;
+      const bool iso = d.gamma_rule == GammaRule::kConeIsotropic44;
+      if (pointwise && gamma_given)
+        P.fail("gamma", P.raw("gamma"), "gamma_rule=pointwise computes gamma in every cycle; give C2 or kappa "
+                                        "(or choose a fixed rule: cone|cone_isotropic|lipschitz|general)");
+      // γ_lin: the shared target poles' velocity gain. Pointwise: W + γ_lin C IS the shared linear part.
+      const double gamma_lin = (cp.c1 + d.a1) / d.b1;
+      // κ: the robust velocity gain at the largest ρ, κ/(b1 T) (full state: the same rule for its boundary layer)
+      const double kappa = P.number("kappa", pointwise ? 1.0 : 0.2);
+      if (!(kappa > 0.0)) P.fail("kappa", num(kappa), "must be > 0");
+      double gamma = 0.0;
+      if (pointwise) {
+        if (!(gamma_lin > 0.0))
+          P.fail("poles", poles_str(target),
+                 "the linear part's velocity gain (c1 + a1)/b1 must be > 0 (target poles slower than the motor's "
+                 "own pole a1 = " + num(d.a1) + ")");
+      } else {
+        const double gamma_def = gamma_lin + kappa / (d.b1 * T);
+        gamma = gamma_given ? P.required_after_default("gamma") : gamma_def;
+        if (!(gamma > 0.0))
+          P.fail(gamma_given ? "gamma" : "poles", num(gamma),
+                 "gamma must be > 0 (target poles slower than the motor's own pole a1 = " + num(d.a1) + ")");
+        P.record("gamma", gamma);
+      }
+      // λ (the SPR zero): 0.9|a1|, and for pointwise also below c0/(c1 + a1) so that w1 = c0/b1 − γ_lin λ > 0.
+      double lam_def = 0.9 * abs_a1;
+      if (pointwise) lam_def = std::min(lam_def, 0.9 * cp.c0 / (cp.c1 + d.a1));
+      const double lam = P.number("lambda", lam_def);
       if (!(lam > 0.0 && lam < abs_a1))
         P.fail("lambda", num(lam), "SPR needs 0 < lambda < |a1| = " + num(abs_a1) + " (zero of H(s) at -lambda)");
-      const double C1 = P.number("C1", 0.5);
+      const double C1 = P.number("C1", pointwise ? 0.2 : 0.5);
       if (!(C1 > 0.0 && C1 < 1.0)) P.fail("C1", num(C1), "must be in (0, 1) (eq. 33)");
       d.C1 = C1;
+      const double tau_def = std::max(control_period, 1.0 / (5.0 * std::sqrt(cp.c0)));
+      d.deriv_tau = P.number("deriv_tau", tau_def);
+      if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
+      d.deriv_of_error = P.choice("derivative_of", "error", {"error", "angle"}) == "error";
+      // Angle resolution δ (motor side): one pot LSB plus 2σ of its noise.
+      {
+        const double per_motor = plant.pot.shaft == plant::PotentiometerParams::Shaft::kFin ? 1.0 / d.gear : 1.0;
+        d.angle_resolution = (plant::Sensors::pot_lsb(plant.pot) + 2.0 * plant.pot.noise_sigma) * per_motor;
+        d.output_step = d.angle_resolution * (lam + (1.0 - std::exp(-T / d.deriv_tau)) / T);
+      }
       make_bounding(P, d, plant);
       reference_ranges(d, ref);
       // Cone bound of e over the physical region |θ_L| ≤ θ_L,max, |ω_m| ≤ b1 u_c,max/|a1| (no-load speed).
@@ -497,16 +537,15 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
       d.m2 = m2;
       d.m2_theta = ma;
       d.m2_omega = mb;
-      const std::string rule = P.choice("gamma_rule", "cone", {"cone", "cone_isotropic", "lipschitz", "general"});
-      d.gamma_rule = rule == "cone" ? GammaRule::kCone44
-                     : rule == "cone_isotropic" ? GammaRule::kConeIsotropic44
-                     : rule == "lipschitz" ? GammaRule::kLipschitz46
-                                           : GammaRule::kGeneral33;
-      const bool iso = d.gamma_rule == GammaRule::kConeIsotropic44;
-      // w1: default = the shared target poles' stiffness, raised until the angle term of (44) uses at most
-      // half of γ: m2θ²/(C1 q1) ≤ γ with q1 = 2 w1 λ (QᵀQ(1,1) below).
-      double w1 = cp.c0 / d.b1 - gamma * lam;
-      if (!iso) w1 = std::max(w1, ma * ma / (2.0 * C1 * gamma * lam));
+      // w1. pointwise: the shared target poles (W + γ_lin C places them). Fixed rules: the target stiffness,
+      // raised until the angle term of (44) uses at most half of γ: m2θ²/(C1 q1) ≤ γ with q1 = 2 w1 λ.
+      double w1 = 0.0;
+      if (pointwise) {
+        w1 = (cp.c0 - (cp.c1 + d.a1) * lam) / d.b1;
+      } else {
+        w1 = cp.c0 / d.b1 - gamma * lam;
+        if (!iso) w1 = std::max(w1, ma * ma / (2.0 * C1 * gamma * lam));
+      }
       if (P.has("w1")) w1 = P.required_after_default("w1"); else P.record("w1", w1);
       if (!(w1 > 0.0)) P.fail("w1", num(w1), "must be > 0 (A - BW Hurwitz); lower lambda or gamma");
       d.W << w1, 0.0;
@@ -521,34 +560,57 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(d.P);
       d.P_eig = es.eigenvalues();
       d.C = d.B.transpose() * d.P;
-      d.gamma = gamma;
-      d.K = d.W + gamma * d.C;
-      d.poles = eig2(d.A - d.B * d.K);
       spr_check(d, Abar, d.C);
       const double q1 = d.Q(0, 0), q2 = d.Q(1, 1), lq = std::min(q1, q2);
-      // S = the x̃-dependent part of 2γ_min: γ_min = ½ (m1²/C2 + S)
-      const double S = iso ? m2 * m2 / (C1 * lq) : ma * ma / (C1 * q1) + mb * mb / (C1 * q2);
-      if (d.gamma_rule == GammaRule::kLipschitz46 && m1 > 0.0)
-        P.fail("gamma_rule", rule, "Lipschitz bound (45) needs e(0,t) = 0 but m1 = " + num(m1) + " V along the reference");
       double C2 = 0.0;
-      if (P.has("C2")) {
-        C2 = P.required_after_default("C2");
-        if (!(C2 > 0.0)) P.fail("C2", num(C2), "must be > 0 (eq. 33)");
+      if (pointwise) {
+        // C2 from the gain limits below: at ρ_max the robust gain ρ²/(2 C2) adds Δγ to γ_lin.
+        const double nu = P.number("noise_ratio", 1.0);
+        if (!(nu > 0.0)) P.fail("noise_ratio", num(nu), "must be > 0");
+        if (P.has("C2")) {
+          C2 = P.required_after_default("C2");
+          if (!(C2 > 0.0)) P.fail("C2", num(C2), "must be > 0 (eq. 33)");
+        } else {
+          // The robust gain at ρ_max, Δγ = ρ_max²/(2 C2), is the smaller of (a) the discrete-time limit κ/(b1 T)
+          // and (b) the resolution limit: one resolution step δ of the angle must not move the robust term by
+          // more than ν ρ_max (Δγ Δy ≤ ν ρ_max) — below that the certificate would claim what the sensor cannot see.
+          double dgamma = kappa / (d.b1 * T);
+          if (d.output_step > 0.0) dgamma = std::min(dgamma, nu * d.rho_max / d.output_step);
+          C2 = std::max(d.rho_max * d.rho_max / (2.0 * dgamma), 1e-12);
+          P.record("C2", C2);
+        }
+        d.gamma_lin = gamma_lin;
+        gamma = gamma_lin + d.rho_max * d.rho_max / (2.0 * C2);
+        d.gamma_min = d.rho_max * d.rho_max / (2.0 * C2);
+        d.K = d.W + gamma_lin * d.C;  // the linear part (= the shared target poles)
       } else {
-        const double den = 2.0 * gamma - S;
-        if (!(den > 0.0))
-          P.fail("gamma", num(gamma), "below the bound: (44) needs gamma > " + num(0.5 * S) +
-                                          " for any C2 (rule " + rule + "; raise gamma, C1 or w1)");
-        C2 = std::max(m1 * m1 / den, 1e-12);
-        P.record("C2", C2);
+        // S = the x̃-dependent part of 2γ_min: γ_min = ½ (m1²/C2 + S)
+        const double S = iso ? m2 * m2 / (C1 * lq) : ma * ma / (C1 * q1) + mb * mb / (C1 * q2);
+        if (d.gamma_rule == GammaRule::kLipschitz46 && m1 > 0.0)
+          P.fail("gamma_rule", rule,
+                 "Lipschitz bound (45) needs e(0,t) = 0 but m1 = " + num(m1) + " V along the reference");
+        if (P.has("C2")) {
+          C2 = P.required_after_default("C2");
+          if (!(C2 > 0.0)) P.fail("C2", num(C2), "must be > 0 (eq. 33)");
+        } else {
+          const double den = 2.0 * gamma - S;
+          if (!(den > 0.0))
+            P.fail("gamma", num(gamma), "below the bound: (44) needs gamma > " + num(0.5 * S) +
+                                            " for any C2 (rule " + rule + "; raise gamma, C1 or w1)");
+          C2 = std::max(m1 * m1 / den, 1e-12);
+          P.record("C2", C2);
+        }
+        const double gmin = 0.5 * (m1 * m1 / C2 + S);
+        d.gamma_min = gmin;
+        if (gamma < gmin * (1.0 - 1e-9))
+          P.fail("gamma", num(gamma), "below the bound gamma_min = " + num(gmin) + " (" + rule + " rule, C1 = " +
+                                          num(C1) + ", C2 = " + num(C2) + ", m1 = " + num(m1) + ", m2_theta = " +
+                                          num(ma) + ", m2_omega = " + num(mb) + ")");
+        d.K = d.W + gamma * d.C;
       }
       d.C2 = C2;
-      const double gmin = 0.5 * (m1 * m1 / C2 + S);
-      d.gamma_min = gmin;
-      if (gamma < gmin * (1.0 - 1e-9))
-        P.fail("gamma", num(gamma), "below the bound gamma_min = " + num(gmin) + " (" + rule + " rule, C1 = " +
-                                        num(C1) + ", C2 = " + num(C2) + ", m1 = " + num(m1) + ", m2_theta = " +
-                                        num(ma) + ", m2_omega = " + num(mb) + ")");
+      d.gamma = gamma;
+      d.poles = eig2(d.A - d.B * d.K);
       d.certificate = CertificateKind::kOutputBall;
       d.R = std::sqrt(C2 / ((1.0 - C1) * lq));  // eq. (42)
       // V̇ ≤ −(1 − C1) x̃ᵀ D x̃ + C2 (D = QᵀQ, or λmin I for the isotropic rule): V̇ < 0 outside the ellipse
@@ -561,13 +623,39 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
       d.theta_m_bound_deg = d.theta_m_bound_rad * kRad2Deg;
       d.theta_L_bound_deg = d.theta_m_bound_deg * d.gear;
       d.certificate_note =
-          "eq. (41)-(42): Vdot < 0 for ||x~|| > R = sqrt(C2/((1-C1) lmin(Q'Q))) (norm over rad, rad/s); certified "
-          "invariant region V = x~'Px~ <= V_bound (smallest level set containing {x~'Q'Qx~ <= C2/(1-C1)}); valid "
-          "while |theta_L| <= theta_L_max and |omega_m| <= b1 u_c_max/|a1| (region of the cone bound); the law "
-          "uses a filtered angle derivative for the velocity part of C x~";
-      const double tau_def = std::max(control_period, 1.0 / (5.0 * std::sqrt(cp.c0)));
-      d.deriv_tau = P.number("deriv_tau", tau_def);
-      if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
+          pointwise
+              ? "eq. (33)/(40) pointwise: gamma(x,t) = gamma_lin + rho(x,t)^2/(2(C2 + C1 q1 x~1^2)) >= "
+                "rho^2/(2(C2 + C1 x~'Q'Qx~)) in every cycle => Vdot <= -(1-C1) x~'Q'Qx~ + C2, Vdot < 0 for ||x~|| > R "
+                "= sqrt(C2/((1-C1) lmin(Q'Q))) (eq. 42; norm over rad, rad/s); certified invariant region V = x~'Px~ "
+                "<= V_bound (smallest level set containing {x~'Q'Qx~ <= C2/(1-C1)}); no cone bound needed; rho is "
+                "evaluated at the measured angle; the law uses a filtered derivative of the angle error for x~2"
+              : "eq. (41)-(42): Vdot < 0 for ||x~|| > R = sqrt(C2/((1-C1) lmin(Q'Q))) (norm over rad, rad/s); "
+                "certified invariant region V = x~'Px~ <= V_bound (smallest level set containing {x~'Q'Qx~ <= "
+                "C2/(1-C1)}); valid while |theta_L| <= theta_L_max and |omega_m| <= b1 u_c_max/|a1| (region of the "
+                "cone bound); the law uses a filtered angle derivative for the velocity part of C x~";
+      // Sampled linearised loop at the largest gain (γ = gamma): z = [θ̃_k, ω̃_k, v_{k−1}, θ̃_{k−1}],
+      // v_k = α v_{k−1} + β(θ̃_k − θ̃_{k−1}), u_k = −(w1 + γλ) θ̃_k − γ v_k, x̃_{k+1} = Φ x̃_k + Γ u_k.
+      {
+        const Discrete dz = discretize_zoh(d.A, Eigen::MatrixXd(d.B), T);
+        const double al = std::exp(-T / d.deriv_tau), be = (1.0 - al) / T;
+        const double k1 = w1 + gamma * lam, k2 = gamma;
+        Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+        // u = −(k1 + k2 β) θ̃_k − k2 α v_{k−1} + k2 β θ̃_{k−1}
+        const Eigen::RowVector4d u(-(k1 + k2 * be), 0.0, -k2 * al, k2 * be);
+        for (int i = 0; i < 2; ++i) {
+          M(i, 0) = dz.Phi(i, 0);
+          M(i, 1) = dz.Phi(i, 1);
+          M.row(i) += dz.Gamma(i, 0) * u;
+        }
+        M.row(2) << be, 0.0, al, -be;
+        M(3, 0) = 1.0;
+        d.discrete_radius = Eigen::EigenSolver<Eigen::Matrix4d>(M).eigenvalues().cwiseAbs().maxCoeff();
+      }
+      if (pointwise && !(d.discrete_radius < 1.0))
+        P.fail(P.has("C2") ? "C2" : "kappa", P.has("C2") ? num(C2) : num(kappa),
+               "too small a C2 (too large a kappa): at rho_max the pointwise gain gamma = " + num(gamma) +
+                   " makes the sampled loop unstable (spectral radius " + num(d.discrete_radius) + " >= 1 at T = " +
+                   num(T) + " s)");
       d.uses_tachometer = false;
       break;
     }
@@ -589,8 +677,8 @@ std::vector<std::string> parameter_keys(ControllerKind kind) {
               "rho_margin", "rho_extra", "variant", "observer_placement", "observer_poles", "observer_ratio",
               "observer_radius"};
     case ControllerKind::kRobustOutput:
-      return {"bandwidth", "zeta", "poles", "gamma", "lambda", "w1", "C1", "C2", "m1", "m2", "m2_theta", "m2_omega", "gamma_rule", "kappa",
-              "deriv_tau", "lumping", "rho_margin", "rho_extra"};
+      return {"bandwidth", "zeta", "poles", "gamma", "lambda", "w1", "C1", "C2", "m1", "m2", "m2_theta", "m2_omega",
+              "gamma_rule", "kappa", "deriv_tau", "derivative_of", "noise_ratio", "lumping", "rho_margin", "rho_extra"};
   }
   return {};
 }

@@ -65,7 +65,10 @@ std::string design_to_json(const Design& d, int indent) {
   if (d.kind == ControllerKind::kRobustOutput)
     j["output"] = {{"lambda", d.spr_lambda}, {"gamma_min", opt(d.gamma_min)}, {"gamma_rule", to_string(d.gamma_rule)},
                    {"m1", opt(d.m1)},         {"m2", opt(d.m2)},               {"deriv_tau_s", d.deriv_tau},
-                   {"m2_theta", opt(d.m2_theta)}, {"m2_omega", opt(d.m2_omega)}};
+                   {"m2_theta", opt(d.m2_theta)}, {"m2_omega", opt(d.m2_omega)},
+                   {"gamma_lin", d.gamma_lin}, {"derivative_of", d.deriv_of_error ? "error" : "angle"},
+                   {"angle_resolution_rad", d.angle_resolution}, {"output_step", d.output_step},
+                   {"discrete_radius", d.discrete_radius}};
   if (d.kind == ControllerKind::kRobustObserver)
     j["observer"] = {{"variant", to_string(d.observer)}, {"placement", d.observer_placement},
                      {"G_discrete", {d.G_discrete(0), d.G_discrete(1)}}};
@@ -112,8 +115,16 @@ std::string design_to_text(const Design& d) {
       row("C1, C2", n(d.C1.value_or(0)) + ", " + n(d.C2.value_or(0)));
       row("m1 [V], m2 [V/|x~|]", n(d.m1.value_or(0)) + ", " + n(d.m2.value_or(0)));
       row("m2_theta, m2_omega", n(d.m2_theta.value_or(0)) + " V/rad, " + n(d.m2_omega.value_or(0)) + " V/(rad/s)");
-      row("derivative filter tau [s]", n(d.deriv_tau));
-      row("effective K = W + gamma C", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
+      row("derivative filter tau [s]", n(d.deriv_tau) + (d.deriv_of_error ? "  (of the angle error)" : "  (of the angle)"));
+      if (d.gamma_rule == GammaRule::kPointwise33) {
+        row("gamma(x,t)", "gamma_lin + rho^2/(2(C2 + C1 q1 x~1^2)), gamma_lin = " + n(d.gamma_lin) +
+                              ", max on reference " + n(d.gamma.value_or(0)));
+        row("angle resolution [rad]", n(d.angle_resolution) + "  (motor side; output step " + n(d.output_step) + ")");
+        row("linear part K = W + gamma_lin C", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
+      } else {
+        row("effective K = W + gamma C", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
+      }
+      row("sampled loop radius", n(d.discrete_radius) + "  (at the largest gain; < 1 required)");
     } else {
       row("K = [k1 k2]", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
     }

@@ -33,6 +33,23 @@ TEST(PaperScenario, RobustControllersBeatPidOnRmsFinError) {
   std::cout << scenario_table(paper_rows());
 }
 
+TEST(PaperScenario, RobustControllersClearlyBeatPidOnTheFinAxis) {
+  // fin axis (the load matters): each robust controller at most 0.6x the PID's RMS fin error
+  const double pid = row(RefAxis::kFin, "pid").metrics.rms_err_fin_deg;
+  for (const char* n : {"robust_full_state", "robust_output", "robust_observer"})
+    EXPECT_LT(row(RefAxis::kFin, n).metrics.rms_err_fin_deg, 0.6 * pid) << n;
+}
+
+TEST(PaperScenario, OutputControllerEntersAndStaysInItsCertifiedRegion) {
+  for (RefAxis axis : {RefAxis::kMotor, RefAxis::kFin}) {
+    const auto& m = row(axis, "robust_output").metrics;
+    EXPECT_TRUE(m.has_certificate);
+    EXPECT_TRUE(m.entered) << to_string(axis);
+    EXPECT_TRUE(m.stayed) << to_string(axis);
+    EXPECT_LT(m.entry_time, 1.0);
+  }
+}
+
 TEST(PaperScenario, FullStateEntersAndStaysInItsCertifiedRegion) {
   for (RefAxis axis : {RefAxis::kMotor, RefAxis::kFin}) {
     const auto& m = row(axis, "robust_full_state").metrics;

@@ -114,7 +114,7 @@ TEST(Design, BoundingFunctionIsExactMaxOverTheBox) {
 
 TEST(Design, OutputControllerKypSprAndGammaBound) {
   const auto pp = card();
-  const Design d = make_design("robust_output", pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+  const Design d = make_design("robust_output", pp, {{"gamma_rule", "cone"}}, 1e-3, paper_reference(RefAxis::kFin));
   EXPECT_TRUE(d.spr_holds) << d.spr_detail;
   EXPECT_LT(d.lyapunov_residual, 1e-9);
   EXPECT_FALSE(d.uses_tachometer);
@@ -149,6 +149,55 @@ TEST(Design, OutputControllerKypSprAndGammaBound) {
   EXPECT_THROW((void)make_design("robust_output", pp, {{"gamma_rule", "cone_isotropic"}}, 1e-3,
                                  paper_reference(RefAxis::kFin)),
                DesignError);
+  // a fixed gamma selects the fixed (cone) rule by default
+  EXPECT_EQ(make_design("robust_output", pp, {{"gamma", "0.05"}, {"w1", "2"}}, 1e-3).gamma_rule, GammaRule::kCone44);
+}
+
+TEST(Design, OutputControllerPointwiseGammaRule) {
+  const auto pp = card();
+  for (RefAxis axis : {RefAxis::kFin, RefAxis::kMotor}) {
+    const Design d = make_design("robust_output", pp, {}, 1e-3, paper_reference(axis));
+    EXPECT_EQ(d.gamma_rule, GammaRule::kPointwise33);
+    EXPECT_TRUE(d.spr_holds) << d.spr_detail;
+    EXPECT_FALSE(d.uses_tachometer);
+    // the linear part W + γ_lin C is the shared target (double pole at −150): the PID's rule uses the same
+    const Eigen::Matrix2d Acl = d.A - d.B * d.K;
+    EXPECT_NEAR(-Acl.trace(), 300.0, 1e-6);
+    EXPECT_NEAR(Acl.determinant(), 22500.0, 1e-6);
+    EXPECT_NEAR(d.gamma_lin, d.K(1), 1e-15);
+    // KYP with Ā = A − BW, C = BᵀP
+    const Eigen::Matrix2d Ab = d.A - d.B * d.W;
+    EXPECT_LT((Ab.transpose() * d.P + d.P * Ab + d.Q).norm() / d.Q.norm(), 1e-9);
+    EXPECT_NEAR((d.B.transpose() * d.P - d.C).norm(), 0.0, 1e-12);
+    // C2 rule: Δγ = min(κ/(b1 T), ρ_max/Δy) with κ = 1, ν = 1; γ = γ_lin + ρ_max²/(2 C2)
+    const double dg = std::min(1.0 / (d.b1 * 1e-3), d.rho_max / d.output_step);
+    EXPECT_NEAR(*d.C2, d.rho_max * d.rho_max / (2.0 * dg), 1e-12 * *d.C2);
+    EXPECT_NEAR(*d.gamma, d.gamma_lin + dg, 1e-12);
+    EXPECT_NEAR(*d.gamma_min, dg, 1e-12);
+    // resolution: 12-bit pot over ±35° of fin → motor side / (K1 K2)
+    EXPECT_NEAR(d.angle_resolution, (70.0 * M_PI / 180.0) / 4095.0 / 0.01, 1e-3 * d.angle_resolution);
+    EXPECT_LT(d.discrete_radius, 1.0);
+    EXPECT_GT(d.discrete_radius, 0.0);
+    // (40) pointwise: γ(x,t) ≥ ρ²/(2(C2 + C1 x̃ᵀQᵀQx̃)) for the law's γ at any error (x̃1, x̃2)
+    const double C1 = *d.C1, C2 = *d.C2, q1 = d.Q(0, 0), q2 = d.Q(1, 1);
+    for (double rho = 0.0; rho < 5.0; rho += 0.25)
+      for (double e1 = -1.0; e1 <= 1.0; e1 += 0.05)
+        for (double e2 = -200.0; e2 <= 200.0; e2 += 20.0) {
+          const double g = d.gamma_lin + 0.5 * rho * rho / (C2 + C1 * q1 * e1 * e1);
+          EXPECT_GE(g * (1 + 1e-12), rho * rho / (2.0 * (C2 + C1 * (q1 * e1 * e1 + q2 * e2 * e2))));
+        }
+    EXPECT_NEAR(d.R, std::sqrt(C2 / ((1 - C1) * std::min(q1, q2))), 1e-12 * d.R);
+  }
+  // fin axis: the discrete-time limit binds (κ/(b1T)); motor axis (ρ_max 100× smaller): the resolution limit
+  const Design fin = make_design("robust_output", pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+  const Design mot = make_design("robust_output", pp, {}, 1e-3, paper_reference(RefAxis::kMotor));
+  EXPECT_NEAR(*fin.gamma_min, 1.0 / (fin.b1 * 1e-3), 1e-12);
+  EXPECT_NEAR(*mot.gamma_min, mot.rho_max / mot.output_step, 1e-12);
+  EXPECT_LT(fin.theta_L_bound_deg, 1.5);  // certified fin-angle bound (paper scenario on the fin axis)
+  // C2 given: it is used; too small → the sampled loop would be unstable → rejected
+  const Design c = make_design("robust_output", pp, {{"C2", "50"}}, 1e-3, paper_reference(RefAxis::kFin));
+  EXPECT_DOUBLE_EQ(*c.C2, 50.0);
+  EXPECT_GT(c.R, fin.R);
 }
 
 TEST(Design, ObserverPolesPlacedLeftOfController) {
@@ -184,7 +233,11 @@ TEST(Design, BadParametersRejectedWithClearMessages) {
   has(error_of("robust_full_state", {{"epsilon", "-0.5"}}), "must be > 0");
   has(error_of("robust_observer", {{"observer_poles", "10"}}), "observer_poles");
   has(error_of("robust_observer", {{"observer_poles", "-100+50j,20"}}), "observer_poles");
-  has(error_of("robust_output", {{"C2", "1e-9"}}), "below the bound");
+  has(error_of("robust_output", {{"gamma_rule", "cone"}, {"C2", "1e-9"}}), "below the bound");
+  has(error_of("robust_output", {{"C2", "1e-9"}}), "sampled loop unstable");
+  has(error_of("robust_output", {{"gamma", "0.05"}, {"gamma_rule", "pointwise"}}), "computes gamma in every cycle");
+  has(error_of("robust_output", {{"noise_ratio", "0"}}), "'noise_ratio'");
+  has(error_of("robust_output", {{"derivative_of", "tach"}}), "error|angle");
   has(error_of("robust_output", {{"gamma", "1e-7"}, {"w1", "1"}}), "below the bound");
   has(error_of("robust_output", {{"C1", "1.5"}}), "'C1'");
   has(error_of("robust_full_state", {{"bogus", "1"}}), "unknown parameter key");

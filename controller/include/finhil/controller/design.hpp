@@ -21,8 +21,10 @@ enum class ObserverVariant : std::uint8_t { kNone, kFullOrder, kReducedOrder };
 /// How γ's lower bound is computed (docs/controllers.md): cone = (44) in componentwise form (QᵀQ diagonal,
 /// |e| ≤ m1 + m2θ|x̃1| + m2ω|x̃2|); cone_isotropic = (44) as printed (λmin(QᵀQ), m2 on ‖x̃‖);
 /// lipschitz = (46) corrected (the paper prints 4 C1, the derivation gives 2 C1); general = (33), whose
-/// maximum equals the componentwise (44) for a cone-bounded ρ (Cauchy–Schwarz is tight).
-enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kConeIsotropic44, kLipschitz46 };
+/// maximum equals the componentwise (44) for a cone-bounded ρ (Cauchy–Schwarz is tight); pointwise = (33)
+/// evaluated in every cycle at the measured state: γ(x,t) = γ_lin + ρ(x,t)²/(2(C2 + C1 q1 x̃1²)) ≥ the bound
+/// of (40) at that point (docs/controllers.md, "pointwise γ").
+enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kConeIsotropic44, kLipschitz46, kPointwise33 };
 
 [[nodiscard]] const char* to_string(ControllerKind k) noexcept;
 [[nodiscard]] const char* to_string(CertificateKind k) noexcept;
@@ -64,6 +66,18 @@ struct Design {
   Eigen::RowVector2d C = Eigen::RowVector2d::Zero();  ///< C = BᵀP (output of eq. 31)
   double spr_lambda = 0.0;                 ///< C ∝ [λ 1]: the output is y = λθ̃ + θ̃̇
   double deriv_tau = 0.0;                  ///< [s] filter of the angle derivative (output control, PID)
+  /// Output control, gamma_rule = pointwise: γ(x,t) = gamma_lin + ρ(x,t)²/(2(C2 + C1 Q(0,0) x̃1²)) in every
+  /// cycle; `gamma` is then its maximum along the reference (x̃ = 0) and gamma_min = ρ_max²/(2 C2).
+  double gamma_lin = 0.0;                  ///< [V/(rad/s)] the γ floor: W + gamma_lin C = the shared linear part
+  /// Output control: x̃2 is the filtered derivative of the angle ERROR θ − θ^d (true: unbiased, lags only
+  /// on x̃2) or, false, the filtered derivative of θ minus θ̇^d (the earlier realisation; lags on all of θ̇).
+  bool deriv_of_error = true;
+  /// Output control: motor-side angle resolution δ the design assumes (pot LSB + 2σ noise) and the output's
+  /// response to one step δ of the measured angle, Δy = δ(λ + (1 − e^{−T/τ})/T) (derivative-of-error form).
+  double angle_resolution = 0.0, output_step = 0.0;
+  /// Output control: spectral radius of the sampled linearised loop (ZOH plant, derivative filter, one
+  /// sample of computation-free delay) at the largest gain that runs (γ = gamma); < 1 is required.
+  double discrete_radius = 0.0;
 
   // Observer (eq. 53–66)
   ObserverVariant observer = ObserverVariant::kNone;
