@@ -312,6 +312,21 @@ struct RunSlot::Impl {
     }
   }
 
+  // Publishes a plan; every kPlansPerWriter plans the writer is recreated (its transient-local history of
+  // finished runs dies with it; the nodes match the new writer and get the new plan as late joiners).
+  static constexpr int kPlansPerWriter = 200;
+  int plans_in_writer = 0;
+  bool publish_plan(const msg::Plan& m) {
+    if (plans_in_writer >= kPlansPerWriter) {
+      plan_w.reset();
+      plan_w = std::make_unique<dds::PlanWriter>(*dp);
+      plan_w->wait_for_matched(static_cast<int>(roles().size()), std::chrono::milliseconds(3000));
+      plans_in_writer = 0;
+    }
+    ++plans_in_writer;
+    return plan_w->write(m);
+  }
+
   void send_control(const std::string& run_id, msg::RunCommand cmd, std::int64_t start_ns, const std::string& why) {
     msg::RunControl c;
     c.run_id(run_id);
@@ -373,7 +388,7 @@ struct RunSlot::Impl {
         std::lock_guard<std::mutex> lk(store.mu);
         lost_before = static_cast<std::size_t>(store.liveliness_lost);
       }
-      if (!plan_w->write(to_msg(plan))) {
+      if (!publish_plan(to_msg(plan))) {
         fail("error", "DDS refused the plan", true);
       } else {
         plan_published = true;
@@ -445,6 +460,9 @@ struct RunSlot::Impl {
           store.cv.wait_for(lk, std::chrono::milliseconds(10));
         }
       }
+
+      // A node that armed while another rejected (or a timeout) must not stay armed: ABORT returns it to IDLE.
+      if (!res.outcome.empty() && plan_published) send_control(id, msg::CMD_ABORT, 0, res.reason);
 
       // 3. START → results
       if (res.outcome.empty()) {
@@ -531,11 +549,10 @@ struct RunSlot::Impl {
       }
     }
     store.end();
-    if (plan_published) {
-      msg::Plan key;
-      key.run_id(id);
-      plan_w->dispose(key);
-    }
+    // No dispose(): with Fast DDS 2.9 here a disposed Plan instance stops every later plan from reaching
+    // the nodes (measured: ARM then "no plan received"). The writer's history (max_instances 256) is kept
+    // bounded by recreating the writer instead (publish_plan).
+    (void)plan_published;
     if (rec) {
       try {
         data.bus = rec->finish(run_dir / "can.log", lockstep, plan.duration_s, plan.control_period_s);
