@@ -30,13 +30,17 @@ scenarios:
     # unpublished). On ours gamma = 100 (V per unit of y = lambda*e + de/dt) drives the amplifier into
     # saturation on 100 % of the ticks (in-process: RMS fin error 0.126 deg, 36x the PID's), so the numbers do
     # not transfer: we keep the paper's C1 = 0.2 and let the design rule choose gamma >= gamma_min and C2
-    # (docs/scenarios.md, "The paper suite").
+    # (docs/scenarios.md, "The paper suite"). Since the pointwise-gamma design (docs/controllers.md) gamma is
+    # (33) evaluated every cycle and C2 comes from the discrete-time / sensor-resolution limits; in-process:
+    # RMS 0.0032 deg (PID 0.0035), peak 0.0081, certificate entered at t = 0 and kept, margin 0.76.
     description: Robust output control (no tachometer), the paper's C1 = 0.2, gamma and C2 from the design bound
     controller: {name: robust_output, params: {C1: 0.2}}
     criteria:
       rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
       peak_fin_error_deg_max: 0.015
       saturation_fraction_max: 0.25
+      entered_certificate: true       # the certified region (0.097 deg of fin) is now honest and kept
+      margin_min: 0.0
     expect: pass
 
   - name: paper_robust_observer # Fig. 4: observer gain "G = 200" read as the observer pole radius [rad/s]
