@@ -625,7 +625,14 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     err << "finhil bench: cannot write reports: " << e.what() << "\n";
     return 2;
   }
-  int rc = reports::exit_code(report);
+  // 1: some run did not meet its expect (an ERROR run never does). 2: a record of a run that completed is
+  // malformed (e.g. a criterion the reporter does not know: bad input), or the bench itself failed. A run
+  // that did not complete lacks records by nature (no design.json after a rejection): that alone is 1.
+  int rc = 0;
+  for (const auto& r : report.runs) {
+    if (!r.met_expect) rc = std::max(rc, 1);
+    if (r.bad_records && r.outcome == "completed") rc = 2;
+  }
   if (infra.load() || interrupted || not_run > 0) rc = 2;
   const double wall = std::chrono::duration<double>(Clock::now() - t_start).count();
   const auto& sm = report.summary;

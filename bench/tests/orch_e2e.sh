@@ -75,7 +75,8 @@ error_classes)
   $check outcome "$work/rejected" good completed "" || exit 1
   grep -q 'verdict="ERROR"\|ERROR' "$work/rejected/junit.xml" || fail "rejected: junit does not say ERROR"
   # (c) the controller node killed -9 mid-run (real time): ERROR naming the cause, nothing hangs
-  bench bench/tests/orch_suites/realtime_long.yaml --out "$work/crash" --json-lines >"$work/crash.jsonl" 2>"$work/crash.err" &
+  "$finhil" bench run --domain "$dom" --can-port "$port" --bin-dir "$bindir" bench/tests/orch_suites/realtime_long.yaml \
+    --out "$work/crash" --json-lines >"$work/crash.jsonl" 2>"$work/crash.err" &
   bpid=$!
   for _ in $(seq 1 300); do grep -q '"run_start"' "$work/crash.jsonl" 2>/dev/null && break; sleep 0.05; done
   sleep 1.2
@@ -91,13 +92,14 @@ error_classes)
   bench bench/tests/orch_suites/realtime_long.yaml --out "$work/timeout" --timeout 1 --progress plain; rc=$?
   [ $rc -eq 1 ] || fail "timeout: exit $rc, expected 1"
   $check outcome "$work/timeout" long_realtime error "run timeout" || exit 1
-  [ -z "$(pgrep -f "partition finhil-$bpid")" ] || fail "node processes left behind"
+  [ -z "$(pgrep -f "finhil-(plant|controller) --domain $dom ")" ] || fail "node processes left behind"
   ;;
 
 kill9_resume)
   need_nodes
   out="$work/out"
-  bench scenarios/robustness.yaml --out "$out" --json-lines >"$work/first.jsonl" 2>"$work/first.err" &
+  "$finhil" bench run --domain "$dom" --can-port "$port" --bin-dir "$bindir" scenarios/robustness.yaml --out "$out" \
+    --json-lines >"$work/first.jsonl" 2>"$work/first.err" &
   bpid=$!
   for _ in $(seq 1 600); do [ "$(grep -c '"run_end"' "$work/first.jsonl" 2>/dev/null)" -ge 3 ] && break; sleep 0.05; done
   kill -9 "$bpid"; wait "$bpid" 2>/dev/null
