@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # tools/bench-nodes.sh — node benchmarks (docs/nodes.md "Performance"); prints one JSON object.
 #   tools/bench-nodes.sh [BIN_DIR] [TEST_BIN_DIR] [--lockstep-s 10] [--realtime-s 60] [--fifo PRIO]
+#                        [--watchdog-s 0.2]   (the real-time run's plant watchdog: a measurement run on a
+#                        shared box must not end at the first 20 ms stall; the safety test uses 20 ms)
 # 1. lockstep: paper scenario (robust_full_state, 1 kHz), plant + controller + driver processes, udp CAN
 #    on loopback: simulated seconds per wall second (START → both results) and the plant's per-cycle
 #    breakdown (sample+encode+send, wait for the amplifier frame = controller round trip, RK4 integration).
@@ -11,12 +13,13 @@ set -u
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${1:-$ROOT/build/bin}; TBIN=${2:-$ROOT/build/tests}
 shift $(( $# >= 2 ? 2 : $# ))
-LS=10; RTS=60; FIFO=0
+LS=10; RTS=60; FIFO=0; WD=0.2
 while [ $# -gt 0 ]; do
   case "$1" in
     --lockstep-s) LS=$2; shift 2 ;;
     --realtime-s) RTS=$2; shift 2 ;;
     --fifo) FIFO=$2; shift 2 ;;
+    --watchdog-s) WD=$2; shift 2 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -39,7 +42,7 @@ run_pair() {  # run_pair NAME CAN driver-args...
 run_pair lockstep "udp://239.74.163.2:43210?iface=127.0.0.1" --duration "$LS" ||
   { echo "{\"error\": \"lockstep run failed\"}"; cat "$WORK"/lockstep*.log >&2; exit 1; }
 run_pair realtime "udp://239.74.163.2:43211?iface=127.0.0.1" --mode realtime --duration "$RTS" \
-  --start-delay 0.5 --candump "$WORK/rt-can.log" ||
+  --start-delay 0.5 --watchdog-s "$WD" --candump "$WORK/rt-can.log" ||
   { echo "{\"error\": \"real-time run failed\"}"; cat "$WORK"/realtime*.log >&2; exit 1; }
 
 /usr/bin/python3 - "$WORK" "$LS" "$RTS" "$FIFO" <<'EOF'

@@ -384,6 +384,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   misses_ = 0;
   const std::int64_t T_ns = std::llround(r.T * 1e9);
   const double nan = std::numeric_limits<double>::quiet_NaN();
+  const bool has_bound = r.design.kind != ctl::ControllerKind::kPid;
   const auto publish_counters = [&](const rt::PeriodicLoop& loop) {
     cycles_.store(loop.stats().cycles, std::memory_order_relaxed);
     misses_.store(loop.stats().deadline_misses, std::memory_order_relaxed);
@@ -417,7 +418,8 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     const std::uint32_t flags = (m.theta_m_valid ? 0U : 1U) | (in.e2e_error ? 2U : 0U) |
                                 (cmd.result == ctl::ControlResult::kSaturated ? 4U : 0U);
     const TelemetryRow row{t,     g.u_c_V,   m.theta_m, in.use_tach && m.omega_m_valid ? m.omega_m : nan,
-                           ref.x1, ref.x2,    ref.x2_dot, cmd.xhat1, cmd.xhat2, cmd.mu, cmd.p, cmd.rho,
+                           ref.x1, ref.x2,    ref.x2_dot, cmd.xhat1, cmd.xhat2, cmd.mu, cmd.p,
+                           has_bound ? cmd.rho : nan,  // PID: no bounding function → ρ unavailable
                            compute, flags};
     if (!r.ring->push(row))
       while (block && !r.ring->push(row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
