@@ -65,7 +65,10 @@ class SafetyGate {
   /// The amplifier command of tick k for the controller's request u_c.
   hil_io::AmpOutput cycle(std::uint64_t k, double u_c) noexcept {  // real-time
     const std::int64_t now = lockstep_ ? static_cast<std::int64_t>(k) * T_ns_ : hil_io::rt::monotonic_ns();
-    if (first_tick_ < 0) first_tick_ = static_cast<std::int64_t>(k);
+    if (first_tick_ < 0) {
+      first_tick_ = static_cast<std::int64_t>(k);
+      t0_ns_ = now - static_cast<std::int64_t>(k) * T_ns_;  // the run's t = 0 on the supervisor's clock
+    }
     (void)sup_.poll(now);
     if (sup_.phase() == hil_io::SafetySupervisor::Phase::kPreRun) {
       const hil_io::PreRunReport pr = sup_.pre_run(now);
@@ -112,7 +115,9 @@ class SafetyGate {
   /// "" when no stop was latched; else "interlock: <reason>: … ; amplifier disabled N ms after the stop".
   [[nodiscard]] std::string reason() const {
     if (!sup_.tripped()) return {};
-    std::string s = "interlock: " + hil_io::format_stop(sup_.event());
+    hil_io::StopEvent e = sup_.event();
+    e.t_ns -= t0_ns_;  // t relative to the run's start (tick 0)
+    std::string s = "interlock: " + hil_io::format_stop(e);
     char b[160];
     if (disabled_tick_ >= 0 && sup_.disabled_at_ns() > 0) {
       std::snprintf(b, sizeof b, "; amplifier disabled %.1f ms after the stop (tick %lld; bound: ramp %.0f ms + 1 period)",
@@ -134,6 +139,7 @@ class SafetyGate {
   hil_io::SafetySupervisor sup_;
   std::int64_t virtual_ns_ = 0;
   std::int64_t first_tick_ = -1;
+  std::int64_t t0_ns_ = 0;
   std::int64_t armed_at_tick_ = -1;
   std::int64_t disabled_tick_ = -1;
 };
