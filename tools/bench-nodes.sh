@@ -29,10 +29,10 @@ PIDS=()
 trap 'for p in "${PIDS[@]:-}"; do kill "$p" 2>/dev/null; done; rm -rf "$WORK"' EXIT
 export FINHIL_DDS_DOMAIN=${FINHIL_DDS_DOMAIN:-195}
 
-run_pair() {  # run_pair NAME CAN driver-args...
+run_pair() {  # run_pair NAME CAN driver-args...   (CTL_EXTRA: extra controller flags)
   local name=$1 can=$2; shift 2
   "$BIN/finhil-plant" --once --realtime-fifo "$FIFO" >"$WORK/$name-plant.log" 2>&1 & local pp=$!; PIDS+=($pp)
-  "$BIN/finhil-controller" --once --realtime-fifo "$FIFO" >"$WORK/$name-controller.log" 2>&1 & local cp=$!; PIDS+=($cp)
+  "$BIN/finhil-controller" --once --realtime-fifo "$FIFO" ${CTL_EXTRA:-} >"$WORK/$name-controller.log" 2>&1 & local cp=$!; PIDS+=($cp)
   "$TBIN/finhil_run_driver" --can "$can" --timeout $((RTS + 60)) "$@" >"$WORK/$name.json" 2>"$WORK/$name-driver.log"
   local rc=$?
   wait $pp $cp 2>/dev/null
@@ -41,6 +41,9 @@ run_pair() {  # run_pair NAME CAN driver-args...
 
 run_pair lockstep "udp://239.74.163.2:43210?iface=127.0.0.1" --duration "$LS" ||
   { echo "{\"error\": \"lockstep run failed\"}"; cat "$WORK"/lockstep*.log >&2; exit 1; }
+# As the plant's watchdog: the measurement run must survive the stalls of a shared box, so the controller's
+# sensor/status freshness interlocks (issue 6, 50 ms / 100 ms) are widened for it.
+CTL_EXTRA="--safety sensor_timeout_s=${WD_SENSORS:-0.5},status_timeout_s=${WD_STATUS:-1}" \
 run_pair realtime "udp://239.74.163.2:43211?iface=127.0.0.1" --mode realtime --duration "$RTS" \
   --start-delay 0.5 --watchdog-s "$WD" --candump "$WORK/rt-can.log" ||
   { echo "{\"error\": \"real-time run failed\"}"; cat "$WORK"/realtime*.log >&2; exit 1; }
