@@ -576,9 +576,22 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
       progress.message("finhil bench: slot " + std::to_string(slot) + ": " + slot_error);
       return;
     }
+    int runs_in_slot = 0;
     for (;;) {
       if (stop.load()) break;
       const std::size_t i = next.fetch_add(1);
+      if (i < todo.size() && runs_in_slot >= kRunsPerSlot) {
+        rs->shutdown();
+        rs.reset();
+        try {
+          rs = std::make_unique<RunSlot>(c);
+        } catch (const std::exception& e) {
+          infra = true;
+          progress.message("finhil bench: slot " + std::to_string(slot) + ": DDS: " + e.what());
+          return;
+        }
+        runs_in_slot = 0;
+      }
       if (i >= todo.size()) break;
       const RunSpec& spec = suites[todo[i].suite].runs[todo[i].run];
       const fs::path dir = o.out / spec.plan.suite / spec.plan.scenario / spec.plan.run_id;
@@ -590,6 +603,7 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
       } else {
         progress.started(spec.plan.run_id, slot);
         sr = rs->execute(spec, dir, stop);
+        ++runs_in_slot;
         if (sr.infrastructure_error) infra = true;
       }
       reports::ScoredRun s = reports::score_run(dir);

@@ -107,6 +107,51 @@ struct RunSlot::Impl {
     plan_w = std::make_unique<dds::PlanWriter>(*dp);
     control_w = std::make_unique<dds::RunControlWriter>(*dp);
 
+    make_data_readers();
+
+    dds::ReaderHooks<msg::NodeStatus> sh;
+    sh.on_data = [this](const msg::NodeStatus& s, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.nodes[s.node_name()] = NodeSeen{s, Clock::now()};
+      if (!store.run_id.empty() && s.run_id() == store.run_id) store.run_status[s.node_name()] = s;
+      store.cv.notify_all();
+    };
+    sh.on_liveliness_changed = [this](const dds::LivelinessStatus& l) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.status_alive = l.alive_count;
+      if (l.not_alive_count_change > 0) store.liveliness_lost += l.not_alive_count_change;
+      store.cv.notify_all();
+    };
+    sh.on_requested_deadline_missed = [this](const dds::DeadlineStatus& d) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.deadline_missed = d.total_count;
+    };
+    status_r = std::make_unique<dds::StatusReader>(*dp, std::move(sh));
+
+    dds::ReaderHooks<msg::RunResult> rh;
+    rh.on_data = [this](const msg::RunResult& r, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      if (r.run_id() != store.run_id || store.run_id.empty()) return;
+      store.results[r.node_name()] = r;
+      store.cv.notify_all();
+    };
+    result_r = std::make_unique<dds::ResultReader>(*dp, std::move(rh));
+  }
+
+  // Truth, telemetry and design readers. The data readers allow 16 instances (= runs) each
+  // (config/dds/*.xml) while the nodes keep their instances registered: the orchestrator therefore replaces
+  // the whole slot (participant + nodes) every kRunsPerSlot runs (run_slot.hpp).
+  void make_data_readers() {
+    design_r.reset();
+    telemetry_r.reset();
+    truth_r.reset();
+    {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.truth_matches = 0;
+      store.telemetry_matches = 0;
+      truth_matches_at_spawn = 0;
+      telemetry_matches_at_spawn = 0;
+    }
     dds::ReaderHooks<msg::TruthBatch> th;
     th.on_data = [this](const msg::TruthBatch& b, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(store.mu);
@@ -152,33 +197,6 @@ struct RunSlot::Impl {
     };
     design_r = std::make_unique<dds::DesignReader>(*dp, std::move(dh));
 
-    dds::ReaderHooks<msg::NodeStatus> sh;
-    sh.on_data = [this](const msg::NodeStatus& s, const dds::SampleMeta&) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      store.nodes[s.node_name()] = NodeSeen{s, Clock::now()};
-      if (!store.run_id.empty() && s.run_id() == store.run_id) store.run_status[s.node_name()] = s;
-      store.cv.notify_all();
-    };
-    sh.on_liveliness_changed = [this](const dds::LivelinessStatus& l) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      store.status_alive = l.alive_count;
-      if (l.not_alive_count_change > 0) store.liveliness_lost += l.not_alive_count_change;
-      store.cv.notify_all();
-    };
-    sh.on_requested_deadline_missed = [this](const dds::DeadlineStatus& d) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      store.deadline_missed = d.total_count;
-    };
-    status_r = std::make_unique<dds::StatusReader>(*dp, std::move(sh));
-
-    dds::ReaderHooks<msg::RunResult> rh;
-    rh.on_data = [this](const msg::RunResult& r, const dds::SampleMeta&) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      if (r.run_id() != store.run_id || store.run_id.empty()) return;
-      store.results[r.node_name()] = r;
-      store.cv.notify_all();
-    };
-    result_r = std::make_unique<dds::ResultReader>(*dp, std::move(rh));
   }
 
   ~Impl() { stop_nodes(); }

@@ -45,6 +45,11 @@ struct SlotRunResult {
   double wall_s = 0.0;
 };
 
+/// Runs one slot may execute: the truth/telemetry readers allow 16 instances (runs) each (config/dds/*.xml)
+/// and the nodes keep theirs registered, so the orchestrator replaces a slot (new participant, new nodes)
+/// after this many runs. (Recreating only the readers was tried: they did not match the nodes' writers again.)
+inline constexpr int kRunsPerSlot = 12;
+
 class RunSlot {
  public:
   /// Creates the DDS participant and endpoints (throws std::runtime_error on DDS failure).
