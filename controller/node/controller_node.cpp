@@ -65,12 +65,6 @@ ctl::Reference to_reference(const msg::ReferenceDef& r) {
   return o;
 }
 
-std::string with_node_id(const std::string& uri, int node) {
-  if (uri.rfind("udp:", 0) != 0 && uri.rfind("inproc:", 0) != 0) return uri;
-  if (uri.find("node=") != std::string::npos) return uri;
-  return uri + (uri.find('?') == std::string::npos ? "?" : "&") + "node=" + std::to_string(node);
-}
-
 hil_io::IdFilter exact(std::uint32_t id) { return hil_io::IdFilter{id, 0x7FFU | CanFrame::kExtendedFlag, false}; }
 
 }  // namespace
@@ -123,15 +117,10 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
   const auto bad = [](const std::string& field, const std::string& why) {
     throw std::invalid_argument("plan." + field + ": " + why);
   };
-  if (p.time_mode() != msg::TIME_LOCKSTEP && p.time_mode() != msg::TIME_REALTIME) bad("time_mode", "unknown value");
-  r->lockstep = p.time_mode() == msg::TIME_LOCKSTEP;
-  if (!(p.duration_s() > 0.0) || !std::isfinite(p.duration_s()) || p.duration_s() > 86400.0)
-    bad("duration_s", "must be in (0, 86400] s, got " + std::to_string(p.duration_s()));
-  if (!(p.control_period_s() > 0.0) || p.control_period_s() > 0.065535)
-    bad("control_period_s", "must be in (0, 0.065535] s, got " + std::to_string(p.control_period_s()));
-  r->T = p.control_period_s();
-  r->N = static_cast<std::uint64_t>(std::llround(p.duration_s() / r->T));
-  if (r->N == 0) bad("duration_s", "shorter than one control period");
+  const dds::PlanBasics basics = dds::plan_basics(p, common.can_uri, static_cast<int>(hil_io::NodeId::kController));
+  r->lockstep = basics.lockstep;
+  r->T = basics.T;
+  r->N = basics.N;
   if (p.controller().name().empty()) bad("controller.name", "empty");
   if (p.plant_card_yaml().empty()) bad("plant_card_yaml", "empty");
   try {
@@ -152,14 +141,12 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
   }
   r->controller = ctl::make_controller(r->design);
   r->design_json = ctl::design_to_json(r->design);
-  r->can_uri = !common.can_uri.empty() ? common.can_uri : p.can_uri();
-  if (r->can_uri.empty()) bad("can_uri", "empty (and no --can override)");
+  r->can_uri = basics.can_uri;
   try {
     (void)hil_io::parse_bus_uri(r->can_uri);
   } catch (const std::exception& e) {
     bad("can_uri", e.what());
   }
-  r->can_uri = with_node_id(r->can_uri, static_cast<int>(hil_io::NodeId::kController));
   return r;
 }
 
@@ -402,11 +389,12 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     if (!in.pot_fresh) m.theta_m_valid = false;
     if (!in.use_tach || !in.tach_fresh) m.omega_m_valid = false;
     if (k == 0) c.reset(m.theta_m, 0.0);
+    if (gate.begin(k)) c.reset(m.theta_m, 0.0);  // issue 6: enabled late by the pre-run gate: start from rest
     const ctl::RefSample ref = r.reference->motor(t);
     const ctl::Command cmd = c.update(m, ref);
     hil_io::AmplifierCommand a;
     a.counter = amp_counter.next();
-    const hil_io::AmpOutput g = gate.cycle(k, cmd.u_c);  // issue 6: the interlocks own Amp_Enable
+    const hil_io::AmpOutput g = gate.command(cmd.u_c);  // issue 6: the interlocks own Amp_Enable
     a.enable = g.enable;
     a.tick = answer_tick;
     a.u_c_V = g.u_c_V;

@@ -62,27 +62,39 @@ class SafetyGate {
     sup_.on_frame(c, rx, lockstep_ ? virtual_ns_ : now_ns);
   }
 
-  /// The amplifier command of tick k for the controller's request u_c.
-  hil_io::AmpOutput cycle(std::uint64_t k, double u_c) noexcept {  // real-time
-    const std::int64_t now = lockstep_ ? static_cast<std::int64_t>(k) * T_ns_ : hil_io::rt::monotonic_ns();
+  /// Start of tick k, before the controller's update: clock, timeouts, the pre-run gate. Returns true when
+  /// the amplifier gets enabled at this tick after disabled ticks (the caller restarts its controller from
+  /// rest, so nothing wound up while the gate held the amplifier off).
+  bool begin(std::uint64_t k) noexcept {  // real-time
+    now_ = lockstep_ ? static_cast<std::int64_t>(k) * T_ns_ : hil_io::rt::monotonic_ns();
+    k_ = k;
     if (first_tick_ < 0) {
       first_tick_ = static_cast<std::int64_t>(k);
-      t0_ns_ = now - static_cast<std::int64_t>(k) * T_ns_;  // the run's t = 0 on the supervisor's clock
+      t0_ns_ = now_ - static_cast<std::int64_t>(k) * T_ns_;  // the run's t = 0 on the supervisor's clock
     }
-    (void)sup_.poll(now);
-    if (sup_.phase() == hil_io::SafetySupervisor::Phase::kPreRun) {
-      const hil_io::PreRunReport pr = sup_.pre_run(now);
-      if (pr.ok) {
-        sup_.arm(now);
-        armed_at_tick_ = static_cast<std::int64_t>(k);
-      } else if (lockstep_ || static_cast<std::int64_t>(k) - first_tick_ >= grace_ticks_) {
-        sup_.refuse(pr, now);
-      }
+    (void)sup_.poll(now_);
+    if (sup_.phase() != hil_io::SafetySupervisor::Phase::kPreRun) return false;
+    const hil_io::PreRunReport pr = sup_.pre_run(now_);
+    if (pr.ok) {
+      sup_.arm(now_);
+      armed_at_tick_ = static_cast<std::int64_t>(k);
+      return armed_at_tick_ > first_tick_;
     }
-    const hil_io::AmpOutput o = sup_.command(now, u_c);
-    if (o.stopping && !o.enable && disabled_tick_ < 0) disabled_tick_ = static_cast<std::int64_t>(k);
-    virtual_ns_ = static_cast<std::int64_t>(k + 1) * T_ns_;
+    if (lockstep_ || static_cast<std::int64_t>(k) - first_tick_ >= grace_ticks_) sup_.refuse(pr, now_);
+    return false;
+  }
+
+  /// The amplifier command of the tick begun last, for the controller's request u_c.
+  hil_io::AmpOutput command(double u_c) noexcept {  // real-time
+    const hil_io::AmpOutput o = sup_.command(now_, u_c);
+    if (o.stopping && !o.enable && disabled_tick_ < 0) disabled_tick_ = static_cast<std::int64_t>(k_);
+    virtual_ns_ = static_cast<std::int64_t>(k_ + 1) * T_ns_;
     return o;
+  }
+
+  hil_io::AmpOutput cycle(std::uint64_t k, double u_c) noexcept {  // real-time
+    (void)begin(k);
+    return command(u_c);
   }
 
   /// ctx.stop was raised (1 STOP, 2 ABORT, 3 signal — dds::StopRequest). Returns true while the ramp-down
@@ -140,6 +152,8 @@ class SafetyGate {
   std::int64_t virtual_ns_ = 0;
   std::int64_t first_tick_ = -1;
   std::int64_t t0_ns_ = 0;
+  std::int64_t now_ = 0;
+  std::uint64_t k_ = 0;
   std::int64_t armed_at_tick_ = -1;
   std::int64_t disabled_tick_ = -1;
 };
