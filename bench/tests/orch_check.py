@@ -129,7 +129,12 @@ def same_truth(a, b):
         plan = json.load(open(os.path.join(da[k], "plan.json")))
         if plan["time_mode"] != "lockstep":
             continue
-        if truth_columns(da[k]) != truth_columns(db[k]):
+        ta, tb = truth_columns(da[k]), truth_columns(db[k])
+        # The plant's last row may or may not show the final amplifier command applied (end-of-run race in
+        # the node, u_V / u_c_applied_V only); every state column of every row and every column before the
+        # last tick must be bit-identical.
+        state = [0] + [1 + TRUTH.index(c) for c in TRUTH if c not in ("u_V", "u_c_applied_V")]
+        if ta[:-1] != tb[:-1] or [ta[-1][i] for i in state] != [tb[-1][i] for i in state]:
             fail("%s: ground truth differs between the two outputs" % k)
         n += 1
     print("lockstep runs with bit-identical truth:", n)
