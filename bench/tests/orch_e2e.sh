@@ -165,7 +165,8 @@ html)
   need_nodes
   command -v chromium >/dev/null || { echo "SKIP: chromium not installed"; exit 77; }
   bench scenarios/paper.yaml --out "$work/out" --format html,json --progress quiet; rc=$?
-  [ $rc -eq 0 ] || fail "bench exit $rc"
+  echo "bench exit $rc (verdicts are the paper case's business)"
+  [ -s "$work/out/report.html" ] || fail "no report.html"
   /usr/bin/python3 "$here/orch_html_check.py" "$work/out/report.html" || exit 1
   ;;
 esac
