@@ -1,5 +1,6 @@
 #include "finhil/dds/node_host.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
@@ -11,6 +12,30 @@ void log_line(const NodeHostConfig& c, const std::string& what) {
   std::fflush(stderr);
 }
 }  // namespace
+
+PlanBasics plan_basics(const msg::Plan& p, const std::string& can_override, int can_node_id) {
+  const auto bad = [](const std::string& field, const std::string& why) {
+    throw std::invalid_argument("plan." + field + ": " + why);
+  };
+  PlanBasics b;
+  if (p.time_mode() != msg::TIME_LOCKSTEP && p.time_mode() != msg::TIME_REALTIME) bad("time_mode", "unknown value");
+  b.lockstep = p.time_mode() == msg::TIME_LOCKSTEP;
+  if (!(p.duration_s() > 0.0) || !std::isfinite(p.duration_s()) || p.duration_s() > 86400.0)
+    bad("duration_s", "must be in (0, 86400] s, got " + std::to_string(p.duration_s()));
+  if (!(p.control_period_s() > 0.0) || p.control_period_s() > 0.065535)
+    bad("control_period_s", "must be in (0, 0.065535] s (SYNC carries it in µs), got " +
+                                std::to_string(p.control_period_s()));
+  b.T = p.control_period_s();
+  b.N = static_cast<std::uint64_t>(std::llround(p.duration_s() / b.T));
+  if (b.N == 0) bad("duration_s", "shorter than one control period");
+  b.can_uri = !can_override.empty() ? can_override : p.can_uri();
+  if (b.can_uri.empty()) bad("can_uri", "empty (and no --can override)");
+  if ((b.can_uri.rfind("udp:", 0) == 0 || b.can_uri.rfind("inproc:", 0) == 0) &&
+      b.can_uri.find("node=") == std::string::npos)
+    b.can_uri += (b.can_uri.find('?') == std::string::npos ? "?" : "&") + std::string("node=") +
+                 std::to_string(can_node_id);
+  return b;
+}
 
 std::map<std::string, std::string> to_map(const std::vector<msg::KeyValue>& kv) {
   std::map<std::string, std::string> m;

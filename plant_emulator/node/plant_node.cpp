@@ -52,12 +52,6 @@ long steps_per(double period, double dt, const std::string& what) {
   return n;
 }
 
-std::string with_node_id(const std::string& uri, int node) {
-  if (uri.rfind("udp:", 0) != 0 && uri.rfind("inproc:", 0) != 0) return uri;
-  if (uri.find("node=") != std::string::npos) return uri;
-  return uri + (uri.find('?') == std::string::npos ? "?" : "&") + "node=" + std::to_string(node);
-}
-
 bool is_plant_tx_id(std::uint32_t id) {
   return id == hil_io::can_id::kSync || id == hil_io::can_id::kPotentiometer || id == hil_io::can_id::kTachometer ||
          id == hil_io::can_id::kActuatorStatus || id == hil_io::can_id::heartbeat(hil_io::NodeId::kActuator);
@@ -116,16 +110,10 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
   const auto bad = [](const std::string& field, const std::string& why) {
     throw std::invalid_argument("plan." + field + ": " + why);
   };
-  if (p.time_mode() != msg::TIME_LOCKSTEP && p.time_mode() != msg::TIME_REALTIME) bad("time_mode", "unknown value");
-  r->lockstep = p.time_mode() == msg::TIME_LOCKSTEP;
-  if (!(p.duration_s() > 0.0) || !std::isfinite(p.duration_s()) || p.duration_s() > 86400.0)
-    bad("duration_s", "must be in (0, 86400] s, got " + std::to_string(p.duration_s()));
-  if (!(p.control_period_s() > 0.0) || p.control_period_s() > 0.065535)
-    bad("control_period_s", "must be in (0, 0.065535] s (SYNC carries it in µs), got " +
-                                std::to_string(p.control_period_s()));
-  r->T = p.control_period_s();
-  r->N = static_cast<std::uint64_t>(std::llround(p.duration_s() / r->T));
-  if (r->N == 0) bad("duration_s", "shorter than one control period");
+  const dds::PlanBasics basics = dds::plan_basics(p, common.can_uri, static_cast<int>(hil_io::NodeId::kActuator));
+  r->lockstep = basics.lockstep;
+  r->T = basics.T;
+  r->N = basics.N;
   if (p.plant_card_yaml().empty()) bad("plant_card_yaml", "empty");
   try {
     r->pp = plant::parse_plant_card(p.plant_card_yaml(), "plan.plant_card_yaml");
@@ -197,14 +185,12 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
   }
   r->watchdog_s = p.watchdog_s() > 0.0 ? p.watchdog_s() : opt.watchdog_s;
   if (!std::isfinite(r->watchdog_s) || r->watchdog_s > 10.0) bad("watchdog_s", "must be in [0, 10] s");
-  r->can_uri = !common.can_uri.empty() ? common.can_uri : p.can_uri();
-  if (r->can_uri.empty()) bad("can_uri", "empty (and no --can override)");
+  r->can_uri = basics.can_uri;
   try {
     (void)hil_io::parse_bus_uri(r->can_uri);
   } catch (const std::exception& e) {
     bad("can_uri", e.what());
   }
-  r->can_uri = with_node_id(r->can_uri, static_cast<int>(hil_io::NodeId::kActuator));
   r->e_scale = r->pp.c1() / r->pp.b1();
   return r;
 }

@@ -143,6 +143,18 @@ class NodeHost {
   std::unique_ptr<RunControlReader> control_reader_;
 };
 
+/// The run-independent facts every node checks in a plan (docs/run-protocol.md): time mode, duration,
+/// control period (SYNC carries it in µs: ≤ 65.535 ms), tick count N = round(duration / T), the CAN URI
+/// (`can_override` wins over plan.can_uri; `node=<can_node_id>` is appended to udp/inproc URIs that have
+/// none). Throws std::invalid_argument("plan.<field>: why").
+struct PlanBasics {
+  bool lockstep = true;
+  double T = 1e-3;
+  std::uint64_t N = 0;
+  std::string can_uri;
+};
+[[nodiscard]] PlanBasics plan_basics(const msg::Plan& plan, const std::string& can_override, int can_node_id);
+
 /// KeyValue sequence → map (later duplicates win).
 [[nodiscard]] std::map<std::string, std::string> to_map(const std::vector<msg::KeyValue>& kv);
 /// Short human names of the enums (for logs and reasons).
