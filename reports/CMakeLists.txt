@@ -22,7 +22,7 @@ finhil_library(NAME finhil_reports ALIAS finhil::reports
     ${CMAKE_CURRENT_SOURCE_DIR}/src/html.cpp
     ${FINHIL_REPORT_ASSETS_HPP})
 target_include_directories(finhil_reports PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json)
+target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json PRIVATE finhil::controller finhil::plant)
 
 # ---- tests ----
 finhil_gtest(NAME finhil_reports_tests

@@ -4,11 +4,15 @@
 #include <cmath>
 #include <functional>
 #include <iomanip>
+#include <map>
+#include <memory>
 #include <numbers>
 #include <set>
 #include <sstream>
 #include <system_error>
 
+#include "finhil/controller/bounding.hpp"
+#include "finhil/plant/plant_card.hpp"
 #include "finhil/reports/records.hpp"
 
 namespace finhil::reports {
@@ -115,6 +119,10 @@ const std::vector<CriterionDef>& criterion_defs() {
   static const std::vector<CriterionDef> defs = {
       {"margin_min", "margin", "1", true, [](const ScoredRun& r) { return r.stability.margin; }},
       {"entry_time_s_max", "entry_time_s", "s", false, [](const ScoredRun& r) { return r.stability.entry_time_s; }},
+      // bool: true ⇒ the error enters the certified region and stays for every t ≥ T_settle; false ⇒ it must not.
+      {"entered_certificate", "entered_certificate", "bool", false, [](const ScoredRun& r) {
+         return r.stability.applicable && r.stability.samples_after_settle > 0 ? (r.stability.stays_after_settle ? 1.0 : 0.0) : kNaN;
+       }},
       {"rms_fin_error_deg_max", "rms_fin_error_deg", "deg", false, [](const ScoredRun& r) { return r.metrics.rms_fin_error_deg; }},
       {"peak_fin_error_deg_max", "peak_fin_error_deg", "deg", false, [](const ScoredRun& r) { return r.metrics.peak_fin_error_deg; }},
       {"rms_motor_error_deg_max", "rms_motor_error_deg", "deg", false, [](const ScoredRun& r) { return r.metrics.rms_motor_error_deg; }},
@@ -274,6 +282,9 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
   // ---- plan.json ----
   json criteria_obj = json::object();
   double u_c_max = kNaN;
+  std::string card_yaml;                          // plan.json plant_card_yaml (the true plant's card)
+  std::map<std::string, std::string> overrides;   // plan.json plant_overrides
+  bool have_card = false;
   if (L.has_plan) {
     try {
       if (r.suite.empty()) r.suite = get_str(L.plan, "suite", fp);
@@ -281,6 +292,27 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
       r.settle_time_s = get_num(L.plan, "settle_time_s", fp);
       r.duration_s = get_num(L.plan, "duration_s", fp);
       u_c_max = get_num(L.plan, "u_c_max_V", fp);
+      card_yaml = get_str(L.plan, "plant_card_yaml", fp);
+      have_card = !card_yaml.empty();
+      if (L.plan.contains("plant_overrides") && !L.plan["plant_overrides"].is_null()) {
+        const json& ov = L.plan["plant_overrides"];
+        auto val = [&](const json& v) {
+          if (v.is_string()) return v.get<std::string>();
+          if (v.is_number()) return v.dump();
+          throw RecordError(fp + ": key 'plant_overrides': expected string or number values, got " + v.dump());
+        };
+        if (ov.is_array()) {
+          for (const auto& e : ov) {
+            if (!e.is_object() || !e.contains("key") || !e.contains("value") || !e["key"].is_string())
+              throw RecordError(fp + ": key 'plant_overrides': expected [{key, value}, ...], got " + e.dump());
+            overrides[e["key"].get<std::string>()] = val(e["value"]);
+          }
+        } else if (ov.is_object()) {
+          for (auto it = ov.begin(); it != ov.end(); ++it) overrides[it.key()] = val(it.value());
+        } else {
+          throw RecordError(fp + ": key 'plant_overrides': expected an array or object, got " + ov.dump());
+        }
+      }
       if (L.plan.contains("controller") && L.plan["controller"].is_object())
         r.controller = get_str(L.plan["controller"], "name", fp, "controller.");
       else if (L.plan.contains("controller") && L.plan["controller"].is_string())
@@ -322,6 +354,8 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
   // ---- design.json ----
   Certificate& cert = r.certificate;
   bool have_P = false;
+  std::string rho_lumping;  // design.json rho.lumping ("" when absent)
+  double rho_margin = kNaN, rho_extra = kNaN;
   if (L.has_design) {
     try {
       if (r.controller.empty()) r.controller = get_str(L.design, "controller", fd);
@@ -338,6 +372,14 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
       }
       if (!finite(u_c_max)) u_c_max = get_num(plant, "u_c_max_V", fd, "plant.");
       if (!finite(u_c_max)) u_c_max = get_num(plant, "u_c_max", fd, "plant.");
+      if (L.design.contains("rho") && L.design["rho"].is_object()) {
+        const json& rj = L.design["rho"];
+        rho_lumping = get_str(rj, "lumping", fd, "rho.");
+        rho_margin = get_num(rj, "margin", fd, "rho.");
+        rho_extra = get_num(rj, "extra", fd, "rho.");
+        if (!rho_lumping.empty() && rho_lumping != "paper" && rho_lumping != "feedforward")
+          throw RecordError(fd + ": key 'rho.lumping': expected paper|feedforward, got \"" + rho_lumping + "\"");
+      }
       const json c = L.design.value("certificate", json::object());
       const std::string kind = get_str(c, "kind", fd, "certificate.");
       if (kind.empty() || kind == "none") cert.kind = CertificateKind::none;
@@ -587,29 +629,32 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
         r.notes.push_back("no sample with available x~ after the settle time: margin unavailable");
       }
     }
-    // Assumption 2: |e_true| ≤ ρ.
+    // Assumption 2: ρ(x,t) ≥ |e(x,σ)| at the TRUE state (docs/reports.md §Assumption 2).
     Assumption& a = r.assumption;
-    if (!r.truth) {
-      a.status = AssumptionStatus::unavailable;
-      a.detail = "assumption check unavailable: no ground truth (measured, not true state)";
-    } else if (!T.available("rho")) {
-      a.status = cert.kind == CertificateKind::none ? AssumptionStatus::not_applicable : AssumptionStatus::unavailable;
-      a.detail = cert.kind == CertificateKind::none ? "controller has no bounding function rho (no certificate)"
-                                                    : "assumption check unavailable: column rho not recorded";
-    } else if (!T.available("e_true")) {
-      a.status = AssumptionStatus::unavailable;
-      a.detail = "assumption check unavailable: column e_true not recorded";
-    } else {
+    const bool has_e = T.available("e_true"), has_rho_tel = T.available("rho"), has_TL = T.available("T_L_Nm");
+    // Statistic only: |e_true| against the controller's telemetry rho (evaluated at the controller's state).
+    if (r.truth && has_e && has_rho_tel) {
       const auto& e = *T.find("e_true");
       const auto& rho = *T.find("rho");
-      std::size_t viol = 0;
       double mr = 0.0;
       for (std::size_t k = 0; k < T.rows; ++k) {
         if (!finite(e[k]) || !finite(rho[k])) continue;
-        ++a.samples;
+        ++a.telemetry_samples;
         const double ae = std::fabs(e[k]);
-        const double ratio = rho[k] > 0 ? ae / rho[k] : (ae > 0 ? INFINITY : 0.0);
-        mr = std::max(mr, ratio);
+        mr = std::max(mr, rho[k] > 0 ? ae / rho[k] : (ae > 0 ? INFINITY : 0.0));
+        if (ae > rho[k] * (1.0 + 1e-9) + 1e-12) ++a.telemetry_exceed;
+      }
+      if (a.telemetry_samples > 0) a.telemetry_max_ratio = mr;
+    }
+    // The verdict: |e| against ρ_true, sample by sample.
+    auto judge = [&](const std::vector<double>& e_abs, const std::vector<double>& rho, const std::string& what) {
+      std::size_t viol = 0;
+      double mr = 0.0;
+      for (std::size_t k = 0; k < T.rows; ++k) {
+        if (!finite(e_abs[k]) || !finite(rho[k])) continue;
+        ++a.samples;
+        const double ae = e_abs[k];
+        mr = std::max(mr, rho[k] > 0 ? ae / rho[k] : (ae > 0 ? INFINITY : 0.0));
         if (ae > rho[k] * (1.0 + 1e-9) + 1e-12) {
           if (viol == 0) a.first_violation_t_s = t[k];
           ++viol;
@@ -617,20 +662,89 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
       }
       if (a.samples == 0) {
         a.status = AssumptionStatus::unavailable;
-        a.detail = "assumption check unavailable: no row with both e_true and rho";
-      } else {
-        a.max_ratio = mr;
-        a.violation_fraction = static_cast<double>(viol) / static_cast<double>(a.samples);
-        a.status = viol > 0 ? AssumptionStatus::violated : AssumptionStatus::held;
-        std::ostringstream o;
-        if (viol > 0)
-          o << "|e_true| exceeded rho in " << viol << " of " << a.samples << " samples (first at t = "
-            << fmt(a.first_violation_t_s) << " s, max |e|/rho = " << fmt(mr) << ")";
-        else
-          o << "|e_true| <= rho in all " << a.samples << " samples (max |e|/rho = " << fmt(mr) << ")";
-        a.detail = o.str();
+        a.detail = "assumption check unavailable: no row with both " + what;
+        return;
       }
+      a.max_ratio = mr;
+      a.violation_fraction = static_cast<double>(viol) / static_cast<double>(a.samples);
+      a.status = viol > 0 ? AssumptionStatus::violated : AssumptionStatus::held;
+      std::ostringstream o;
+      if (viol > 0)
+        o << what << ": |e| exceeded rho in " << viol << " of " << a.samples << " samples (first at t = "
+          << fmt(a.first_violation_t_s) << " s, max |e|/rho = " << fmt(mr) << ")";
+      else
+        o << what << ": |e| <= rho in all " << a.samples << " samples (max |e|/rho = " << fmt(mr) << ")";
+      a.detail = o.str();
+    };
+    const bool have_bf = have_card && !rho_lumping.empty() && finite(rho_margin) && finite(rho_extra);
+    if (!r.truth) {
+      a.status = AssumptionStatus::unavailable;
+      a.detail = "assumption check unavailable: no ground truth (measured, not true state)";
+    } else if (cert.kind == CertificateKind::none && (!has_rho_tel || have_bf)) {
+      a.status = AssumptionStatus::not_applicable;
+      a.detail = "controller has no bounding function rho (no certificate)";
+    } else if (have_bf && (has_TL || has_e)) {
+      try {
+        plant::PlantParams pp = plant::parse_plant_card(card_yaml, fp + ": key 'plant_card_yaml'");
+        plant::apply_overrides(pp, overrides, fp + ": key 'plant_overrides'");
+        const auto lump = rho_lumping == "paper" ? controller::Lumping::kPaper : controller::Lumping::kFeedforward;
+        const controller::BoundingFunction bf(pp, lump, rho_margin, rho_extra);
+        const auto& th = *T.find("theta_m_rad");
+        const auto& om = *T.find("omega_m_radps");
+        const auto& th_d = *T.find("theta_d_m_rad");
+        const auto& om_d = *T.find("omega_d_m_radps");
+        const auto al_d = T.get_or_nan("alpha_d_m_radps2");
+        const double b1 = pp.b1(), c1 = pp.c1(), gr = pp.gear();
+        std::vector<double> e_abs(T.rows, kNaN), rho_t(T.rows, kNaN);
+        std::size_t no_alpha = 0;
+        for (std::size_t k = 0; k < T.rows; ++k) {
+          controller::RefSample ref{th_d[k], om_d[k], finite(al_d[k]) ? al_d[k] : 0.0};
+          if (!finite(al_d[k]) && lump == controller::Lumping::kPaper) ++no_alpha;
+          if (has_TL) {
+            // Full e of the design's lumping from the true load torque: (k + c1 T_L)/b1.
+            const double TL = (*T.find("T_L_Nm"))[k];
+            e_abs[k] = std::fabs((bf.known_term(ref) + c1 * TL) / b1);
+            rho_t[k] = bf(th[k], om[k], ref);
+          } else if (lump == controller::Lumping::kFeedforward) {
+            e_abs[k] = std::fabs((*T.find("e_true"))[k]);  // = |c1 T_L / b1| = |e| for this lumping
+            rho_t[k] = bf(th[k], om[k], ref);
+          } else {
+            // Paper lumping without T_L_Nm: e_true is the load part |c1 T_L / b1| only; compare it with the
+            // load part of the bound, margin · max_box |c1 T_L| / b1 + extra.
+            e_abs[k] = std::fabs((*T.find("e_true"))[k]);
+            const controller::Interval TLr = bf.load_torque_range(gr * th[k], gr * om[k]);
+            rho_t[k] = rho_margin * std::max(std::fabs(c1 * TLr.lo), std::fabs(c1 * TLr.hi)) / b1 + rho_extra;
+          }
+        }
+        if (no_alpha > 0)
+          r.notes.push_back("assumption check: alpha_d_m_radps2 missing in " + std::to_string(no_alpha) +
+                            " rows, taken as 0 in the paper lumping's known term");
+        a.method = std::string("bounding function at the true state (") + rho_lumping + " lumping, " +
+                   (has_TL ? "e from T_L_Nm" : (lump == controller::Lumping::kFeedforward ? "e = e_true" : "load part: e_true vs margin*max_box|c1 T_L|/b1 + extra")) + ")";
+        judge(e_abs, rho_t, "rho(true state) vs true e");
+      } catch (const std::exception& ex) {  // the bench accepted this card: a failure here is a malformed record
+        a.status = AssumptionStatus::unavailable;
+        a.detail = std::string("assumption check: cannot rebuild the plant from plan.json: ") + ex.what();
+        bad(fp + ": " + a.detail);
+      }
+    } else if (!has_rho_tel) {
+      a.status = AssumptionStatus::unavailable;
+      a.detail = "assumption check unavailable: no bounding function (plan.json plant_card_yaml / design.json rho) and column rho not recorded";
+    } else if (!has_e) {
+      a.status = AssumptionStatus::unavailable;
+      a.detail = "assumption check unavailable: column e_true not recorded";
+    } else {
+      // Old records without the plant card or design rho: fall back to the telemetry column.
+      a.method = "telemetry rho (records give no plant card / design rho: controller-state rho, approximate)";
+      const auto& e = *T.find("e_true");
+      std::vector<double> e_abs(T.rows);
+      for (std::size_t k = 0; k < T.rows; ++k) e_abs[k] = std::fabs(e[k]);
+      judge(e_abs, *T.find("rho"), "telemetry rho vs e_true");
     }
+    if (a.telemetry_samples > 0 && a.method.rfind("telemetry", 0) != 0)
+      a.detail += "; statistic (not a verdict): |e_true| > telemetry rho (controller's state) in " +
+                  std::to_string(a.telemetry_exceed) + " of " + std::to_string(a.telemetry_samples) +
+                  " samples, max ratio " + fmt(a.telemetry_max_ratio);
     // Tracking error after settle.
     double sf = 0, pf = 0, sm = 0, pm = 0;
     std::size_t nf = 0, nm = 0;
@@ -752,7 +866,10 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
           for (const auto& d : defs) list += (list.empty() ? "" : ", ") + std::string(d.name);
           throw RecordError(fp + ": key 'criteria." + it.key() + "': unknown criterion (supported: " + list + ")");
         }
-        if (!it.value().is_null() && !it.value().is_number())
+        if (it.key() == "entered_certificate") {
+          if (!it.value().is_null() && !it.value().is_boolean())
+            throw RecordError(fp + ": key 'criteria.entered_certificate': expected true|false or null, got " + it.value().dump());
+        } else if (!it.value().is_null() && !it.value().is_number())
           throw RecordError(fp + ": key 'criteria." + it.key() + "': expected a number or null, got " + it.value().dump());
       }
       for (const auto& d : defs) {
@@ -766,9 +883,31 @@ ScoredRun score_run(const fs::path& run_dir, const ScoreOptions& opt) {
         c.unit = d.unit;
         c.is_min = d.is_min;
         c.implicit = implicit;
-        c.limit = implicit ? 0.0 : criteria_obj[d.name].get<double>();
+        const bool is_bool = c.name == "entered_certificate";
+        c.limit = implicit ? 0.0 : (is_bool ? (criteria_obj[d.name].get<bool>() ? 1.0 : 0.0) : criteria_obj[d.name].get<double>());
         c.value = d.value(r);
-        if (c.name == "margin_min" && !r.stability.applicable) {
+        if (is_bool) {
+          const bool want = c.limit != 0.0;
+          if (!r.stability.applicable) {
+            c.applicable = false;
+            c.passed = true;
+            c.detail = "not applicable: the controller has no certificate";
+          } else if (!finite(c.value)) {
+            c.passed = false;
+            c.detail = "no sample with available x~ after the settle time: never counted as passed";
+          } else {
+            const bool got = c.value != 0.0;
+            c.passed = got == want;
+            // Distance in the margin's sense: > 0 when the criterion holds.
+            c.margin = want ? r.stability.margin : -r.stability.margin;
+            c.margin_normalized = c.margin;
+            c.detail = std::string(got ? "entered the certified region (entry t = " + fmt(r.stability.entry_time_s) +
+                                             " s) and stayed for t >= T_settle"
+                                       : "not inside the certified region for all t >= T_settle (sup sqrt(V/V_bound) = " +
+                                             fmt(r.stability.sup_ratio) + ")") +
+                       (want ? ", required: entered and stays" : ", required: must NOT stay") + (c.passed ? ": holds" : ": violated");
+          }
+        } else if (c.name == "margin_min" && !r.stability.applicable) {
           c.applicable = false;
           c.passed = true;
           c.detail = "not applicable: the controller has no certificate (scored by the other criteria only)";
@@ -906,7 +1045,11 @@ json to_json(const ScoredRun& r) {
                      {"violation_fraction", num(a.violation_fraction)},
                      {"first_violation_t_s", num(a.first_violation_t_s)},
                      {"samples", a.samples},
-                     {"detail", a.detail}};
+                     {"method", a.method},
+                     {"detail", a.detail},
+                     {"telemetry_rho", {{"max_ratio", num(a.telemetry_max_ratio)},
+                                        {"exceed", a.telemetry_exceed},
+                                        {"samples", a.telemetry_samples}}}};
   const Metrics& m = r.metrics;
   j["metrics"] = {{"rms_fin_error_deg", num(m.rms_fin_error_deg)},
                   {"peak_fin_error_deg", num(m.peak_fin_error_deg)},
@@ -1006,6 +1149,13 @@ ScoredRun scored_run_from_json(const json& j) {
     r.assumption.first_violation_t_s = rd(a, "first_violation_t_s");
     r.assumption.samples = a.value("samples", std::size_t{0});
     r.assumption.detail = a.value("detail", "");
+    r.assumption.method = a.value("method", "");
+    if (a.contains("telemetry_rho") && a["telemetry_rho"].is_object()) {
+      const json& tr = a["telemetry_rho"];
+      r.assumption.telemetry_max_ratio = rd(tr, "max_ratio");
+      r.assumption.telemetry_exceed = tr.value("exceed", std::size_t{0});
+      r.assumption.telemetry_samples = tr.value("samples", std::size_t{0});
+    }
     const json& m = j.at("metrics");
     Metrics& M = r.metrics;
     M.rms_fin_error_deg = rd(m, "rms_fin_error_deg");

@@ -51,13 +51,22 @@ struct Stability {
   std::size_t samples_after_settle = 0;
 };
 
+// Assumption 2: ρ(x,t) ≥ max over the box |e(x,σ)|, checked at the TRUE state (docs/reports.md §Assumption 2):
+// ρ_true(t) = the design's bounding function (plant card + overrides from plan.json, lumping/margin/extra from
+// design.json rho) evaluated at the true θ_m, ω_m and the reference; e(t) the true lumped uncertainty of the
+// same lumping. The controller's telemetry rho (evaluated at ITS state, e.g. x̂) is kept as a statistic only.
 struct Assumption {
   AssumptionStatus status = AssumptionStatus::unavailable;
-  double max_ratio = kNaN;           // max |e_true| / rho
-  double violation_fraction = kNaN;  // fraction of checked samples with |e_true| > rho
+  std::string method;                // "bounding function at the true state (...)" | "telemetry rho (...)" | ""
+  double max_ratio = kNaN;           // max |e| / rho_true
+  double violation_fraction = kNaN;  // fraction of checked samples with |e| > rho_true (rel. tol 1e-9)
   double first_violation_t_s = kNaN;
   std::size_t samples = 0;
   std::string detail;
+  // Statistic (not a verdict): |e_true| against the controller's telemetry column rho.
+  double telemetry_max_ratio = kNaN;
+  std::size_t telemetry_exceed = 0;
+  std::size_t telemetry_samples = 0;
 };
 
 struct Metrics {
