@@ -580,7 +580,9 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     for (;;) {
       if (stop.load()) break;
       const std::size_t i = next.fetch_add(1);
-      if (i < todo.size() && runs_in_slot >= kRunsPerSlot) {
+      // --fresh-nodes: a new slot (participant, writers, nodes) per run, so that the --once nodes see
+      // neither old plans nor old run control (transient-local) of the slot's earlier runs.
+      if (i < todo.size() && runs_in_slot >= (o.fresh_nodes ? 1 : kRunsPerSlot)) {
         rs->shutdown();
         rs.reset();
         try {
