@@ -27,9 +27,13 @@ target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json PRIVATE
 # ---- tests ----
 finhil_gtest(NAME finhil_reports_tests
   SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_reports.cpp
-  LIBS finhil::reports
+  LIBS finhil::reports finhil::controller finhil::plant
   LABELS reports unit
   TIMEOUT 60)
+if(TARGET finhil_reports_tests)
+  target_compile_definitions(finhil_reports_tests PRIVATE
+    FINHIL_TEST_PLANT_CARD="${PROJECT_SOURCE_DIR}/config/plant/reference_fin.yaml")
+endif()
 
 if(FINHIL_BUILD_TESTS)
   # Independent check: margin and entry time recomputed with NumPy from the CSV + design.json, compared with

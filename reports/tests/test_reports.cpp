@@ -10,6 +10,8 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "finhil/controller/bounding.hpp"
+#include "finhil/plant/plant_card.hpp"
 #include "finhil/reports/atomic_file.hpp"
 #include "finhil/reports/records.hpp"
 #include "finhil/reports/report.hpp"
@@ -530,4 +532,136 @@ TEST(Report, FindRunDirsRecursively) {
   ASSERT_EQ(dirs.size(), 2u);
   EXPECT_EQ(dirs[0].filename(), "r1");
   EXPECT_THROW(find_run_dirs({root / "missing"}), RecordError);
+}
+
+// ---- entered_certificate (bool criterion) ----
+TEST(Score, EnteredCertificateTrueAndFalse) {
+  // s -> 0.05, V = s^2 <= 0.04 after ~0.2 s: the error enters the region and stays for t >= T_settle = 1 s.
+  for (const bool want : {true, false}) {
+    Synth S = decay_run(0.5, 0.1, 0.05);
+    S.plan["criteria"] = {{"entered_certificate", want}};
+    const fs::path d = tmpdir(want ? "entered_true" : "entered_false");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    const CriterionResult* c = nullptr;
+    for (const auto& x : r.criteria)
+      if (x.name == "entered_certificate") c = &x;
+    ASSERT_NE(c, nullptr);
+    EXPECT_DOUBLE_EQ(c->value, 1.0);
+    EXPECT_EQ(c->passed, want) << c->detail;
+    EXPECT_EQ(r.verdict, want ? Verdict::pass : Verdict::fail);
+    EXPECT_NEAR(c->margin, want ? r.stability.margin : -r.stability.margin, 1e-15);
+  }
+  // Never settles inside (s -> 0.5, V = 0.25 > 0.04): true fails, false passes.
+  for (const bool want : {true, false}) {
+    Synth S = decay_run(0.5, 0.1, 0.5);
+    S.plan["criteria"] = {{"entered_certificate", want}, {"margin_min", nullptr}};  // no implicit margin_min
+    const fs::path d = tmpdir(want ? "never_true" : "never_false");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    ASSERT_FALSE(r.criteria.empty());
+    EXPECT_EQ(r.verdict, want ? Verdict::fail : Verdict::pass);
+  }
+  // A number is not a bool: malformed plan.
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.plan["criteria"] = {{"entered_certificate", 1}};
+  const fs::path d = tmpdir("entered_bad");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.verdict, Verdict::error);
+  EXPECT_NE(r.reasons.front().find("criteria.entered_certificate"), std::string::npos);
+}
+
+// ---- Assumption 2 at the true state ----
+namespace {
+std::string card_text() {
+  std::ifstream in(FINHIL_TEST_PLANT_CARD);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+// A run on the reference card whose true load uses d1_true (box: 0.0378..0.1134); the telemetry rho column is
+// the controller's rho scaled by tel_scale (as if evaluated at a state far from the true one).
+Synth card_run(double d1_true, double tel_scale, const char* lumping = "feedforward") {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  const std::string card = card_text();
+  finhil::plant::PlantParams pp = finhil::plant::parse_plant_card(card, FINHIL_TEST_PLANT_CARD);
+  const auto lump = std::string(lumping) == "paper" ? finhil::controller::Lumping::kPaper : finhil::controller::Lumping::kFeedforward;
+  const finhil::controller::BoundingFunction bf(pp, lump, 1.2, 0.001);
+  S.plan["plant_card_yaml"] = card;
+  S.plan["plant_overrides"] = json::array({{{"key", "load.d1"}, {"value", std::to_string(d1_true)}}});
+  S.design["rho"] = {{"lumping", lumping}, {"margin", 1.2}, {"extra", 0.001}};
+  const double q = 0.5 * pp.load.rho_f * pp.load.A_R, U = pp.load.U, g = pp.gear();
+  for (auto& row : S.rows) {
+    const double thL = g * row["theta_m_rad"];
+    const double TL = (d1_true * thL + pp.load.d[1] * thL * thL * thL) * q * U * U;
+    row["T_L_Nm"] = TL;
+    row["e_true"] = std::fabs(pp.c1() / pp.b1() * TL);
+    const finhil::controller::RefSample ref{row["theta_d_m_rad"], row["omega_d_m_radps"], row["alpha_d_m_radps2"]};
+    row["rho"] = tel_scale * bf(row["theta_m_rad"], row["omega_m_radps"], ref);
+  }
+  return S;
+}
+}  // namespace
+
+TEST(Score, AssumptionUsesBoundingFunctionAtTrueStateNotTelemetryRho) {
+  // True load inside the box, telemetry rho 20x too small: the old comparison would flag, the new must not.
+  Synth S = card_run(0.0756, 0.05);
+  const fs::path d = tmpdir("assume_true_state");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_GT(r.assumption.telemetry_exceed, 0u);  // the old method's verdict would have been "violated"
+  EXPECT_GT(r.assumption.telemetry_max_ratio, 1.0);
+  EXPECT_EQ(r.assumption.status, AssumptionStatus::held) << r.assumption.detail;
+  EXPECT_NE(r.assumption.method.find("true state"), std::string::npos);
+  EXPECT_LE(r.assumption.max_ratio, 1.0);
+  EXPECT_GT(r.assumption.max_ratio, 0.3);  // |e| is a sizeable part of rho (the check is not vacuous)
+  EXPECT_EQ(r.verdict, Verdict::pass);
+  // Round trip keeps the statistic.
+  const ScoredRun back = scored_run_from_json(to_json(r));
+  EXPECT_EQ(back.assumption.telemetry_exceed, r.assumption.telemetry_exceed);
+  EXPECT_EQ(back.assumption.method, r.assumption.method);
+}
+
+TEST(Score, AssumptionFlagsTrueLoadOutsideTheBox) {
+  // d1 = 0.25 > d1_max = 0.1134 (x2.2): |e| exceeds margin 1.2 * max_box|e| + extra; telemetry rho generous.
+  Synth S = card_run(0.25, 100.0);
+  S.plan["expect"] = "outside_certificate";
+  const fs::path d = tmpdir("assume_outside_box");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.assumption.telemetry_exceed, 0u);  // the old method would have missed it
+  EXPECT_EQ(r.assumption.status, AssumptionStatus::violated) << r.assumption.detail;
+  EXPECT_GT(r.assumption.max_ratio, 1.0);
+  EXPECT_EQ(r.verdict, Verdict::outside_certificate);
+  EXPECT_TRUE(r.met_expect);
+}
+
+TEST(Score, AssumptionPaperLumpingComparesFullE) {
+  // Paper lumping: e = (a1 x2^d - x2dot^d + c1 T_L)/b1 from T_L_Nm; inside the box -> held; without T_L_Nm the
+  // load part e_true is compared with the load part of the bound (also held); outside the box -> violated.
+  {
+    Synth S = card_run(0.0756, 1.0, "paper");
+    const fs::path d = tmpdir("assume_paper");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    EXPECT_EQ(r.assumption.status, AssumptionStatus::held) << r.assumption.detail;
+    EXPECT_NE(r.assumption.method.find("T_L_Nm"), std::string::npos);
+  }
+  {
+    Synth S = card_run(0.0756, 1.0, "paper");
+    for (auto& row : S.rows) row["T_L_Nm"] = std::nan("");
+    const fs::path d = tmpdir("assume_paper_noTL");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    EXPECT_EQ(r.assumption.status, AssumptionStatus::held) << r.assumption.detail;
+    EXPECT_NE(r.assumption.method.find("load part"), std::string::npos);
+  }
+  {
+    Synth S = card_run(0.4, 1.0, "paper");
+    for (auto& row : S.rows) row["T_L_Nm"] = std::nan("");
+    const fs::path d = tmpdir("assume_paper_out");
+    S.write_to(d);
+    EXPECT_EQ(score_run(d).assumption.status, AssumptionStatus::violated);
+  }
 }
