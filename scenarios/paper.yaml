@@ -1,7 +1,12 @@
 # The paper's Section 7 (Figs. 2-4) on finhil's reference fin, plus the full-state robust controller.
-# Command 5 sin(2*pi*3t) deg on the MOTOR angle (as the paper states it), 2 s, lockstep, 1 kHz control.
-# Every scenario must meet its `expect`; the PID's criteria are loose, the robust controllers' tighter.
-# What was adapted to our plant and why: docs/scenarios.md, "The paper suite".
+# Command 5 sin(2*pi*3t) deg on the FIN angle (the command a vehicle sends), 2 s, lockstep, 1 kHz control.
+# On the motor axis (as the paper states it: 5 deg motor = 0.05 deg fin, ~3 LSB of the 12-bit fin
+# potentiometer) every controller is quantisation-bound and the PID is only ~8 % worse; that comparison stays
+# available in-process: `finhil loop paper`. Every scenario must meet its `expect`; the PID's criteria are
+# loose, the robust controllers' tighter than the PID's measured error (so a PID-level controller fails them).
+# Thresholds from two bench runs (real processes, DDS, udp CAN, lockstep; identical both times), RMS/peak fin
+# error after 1 s: PID 0.0667/0.0986 deg, robust output 0.0308/0.0645, observer 0.0316/0.0427, full state
+# 0.0317/0.0413; no saturation. What was adapted to our plant and why: docs/scenarios.md, "The paper suite".
 suite: paper
 description: Paper Figs. 2-4 (PID, robust output with the paper's C1=0.2, observer G=200 as pole radius) plus robust full state
 
@@ -11,8 +16,8 @@ defaults:
   settle_time_s: 1.0            # the paper's plots settle within 1 s; issue 2 scores "after 1 s"
   time_mode: lockstep
   control_period_s: 0.001
-  reference: {kind: sine, axis: motor, amplitude_deg: 5, frequency_hz: 3}
-  criteria:                     # motor-axis command: 5 deg motor = 0.05 deg fin (gear K1*K2 = 0.01)
+  reference: {kind: sine, axis: fin, amplitude_deg: 5, frequency_hz: 3}
+  criteria:
     deadline_misses_max: 0
     e2e_errors_max: 0
 
@@ -21,44 +26,48 @@ scenarios:
     description: PID baseline (tuned by the controller's rule to the robust controllers' bandwidth)
     controller: {name: pid}
     criteria:
-      rms_fin_error_deg_max: 0.02     # loose: 2 deg RMS at the motor (the command's own RMS is 3.5 deg)
-      peak_fin_error_deg_max: 0.05
-      saturation_fraction_max: 0.5
+      rms_fin_error_deg_max: 0.08     # loose: measured 0.0667 (2x the robust controllers'); command RMS 3.5 deg
+      peak_fin_error_deg_max: 0.12    # measured 0.0986
+      saturation_fraction_max: 0.5    # measured 0
     expect: pass
 
   - name: paper_robust_output   # Fig. 3. The paper picks gamma = 100, C1 = 0.2, C2 = 10 for ITS plant (parameters
     # unpublished). On ours gamma = 100 (V per unit of y = lambda*e + de/dt) drives the amplifier into
-    # saturation on 100 % of the ticks (in-process: RMS fin error 0.126 deg, 36x the PID's), so the numbers do
-    # not transfer: we keep the paper's C1 = 0.2 and let the design rule choose gamma >= gamma_min and C2
-    # (docs/scenarios.md, "The paper suite"). Since the pointwise-gamma design (docs/controllers.md) gamma is
-    # (33) evaluated every cycle and C2 comes from the discrete-time / sensor-resolution limits; in-process:
-    # RMS 0.0032 deg (PID 0.0035), peak 0.0081, certificate entered at t = 0 and kept, margin 0.76.
+    # saturation on 100 % of the ticks, so the numbers do not transfer: we keep the paper's C1 = 0.2 and let
+    # the design rule choose gamma >= gamma_min and C2 (docs/scenarios.md, "The paper suite").
+    # Bench: RMS 0.0308 deg, peak 0.0645, certified region 1.03 deg of fin entered at t = 0.002 s and kept,
+    # margin 0.57.
     description: Robust output control (no tachometer), the paper's C1 = 0.2, gamma and C2 from the design bound
     controller: {name: robust_output, params: {C1: 0.2}}
     criteria:
-      rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
-      peak_fin_error_deg_max: 0.015
-      saturation_fraction_max: 0.25
-      entered_certificate: true       # the certified region (0.097 deg of fin) is now honest and kept
-      margin_min: 0.0
+      rms_fin_error_deg_max: 0.04     # measured 0.0308; below the PID's 0.0667
+      peak_fin_error_deg_max: 0.085   # measured 0.0645; below the PID's 0.0986
+      saturation_fraction_max: 0.25   # measured 0
+      entered_certificate: true
+      margin_min: 0.3                 # measured 0.57
     expect: pass
 
   - name: paper_robust_observer # Fig. 4: observer gain "G = 200" read as the observer pole radius [rad/s]
+    # Bench: RMS 0.0316 deg, peak 0.0427, observer error RMS 0.163 deg (motor), margin 0.998.
     description: Robust control via an observer (no tachometer), Butterworth observer of radius 200 rad/s
     controller: {name: robust_observer, params: {observer_placement: butterworth, observer_radius: 200}}
     criteria:
-      rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
-      peak_fin_error_deg_max: 0.015
-      saturation_fraction_max: 0.25
+      rms_fin_error_deg_max: 0.04     # measured 0.0316; below the PID's 0.0667
+      peak_fin_error_deg_max: 0.06    # measured 0.0427
+      saturation_fraction_max: 0.25   # measured 0
+      observer_rms_error_deg_max: 0.25  # motor deg; measured 0.163
+      entered_certificate: true       # certified region 21.4 deg of fin (the Lyapunov ball; conservative)
+      margin_min: 0.5                 # measured 0.998
     expect: pass
 
   - name: paper_robust_full_state  # Section 4 (not plotted in the paper): the certificate must hold
+    # Bench: RMS 0.0317 deg, peak 0.0413, certified region 21.4 deg of fin entered at t = 0, margin 0.998.
     description: Robust full-state feedback (uses the tachometer); enters its certified region and stays
     controller: {name: robust_full_state}
     criteria:
-      rms_fin_error_deg_max: 0.006    # 0.6 deg RMS at the motor
-      peak_fin_error_deg_max: 0.015
-      saturation_fraction_max: 0.25
+      rms_fin_error_deg_max: 0.04     # measured 0.0317; below the PID's 0.0667
+      peak_fin_error_deg_max: 0.06    # measured 0.0413
+      saturation_fraction_max: 0.25   # measured 0
       entered_certificate: true
-      margin_min: 0.0
+      margin_min: 0.5                 # measured 0.998
     expect: pass
