@@ -418,6 +418,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   r.pub->start();
   std::uint64_t k_done = 0;
   bool timed_out = false;
+  std::uint64_t stale_ticks = 0;
   if (r.lockstep) {
     SyncTickSource src(in, ctx.stop);
     rt::LoopConfig lc;
@@ -426,6 +427,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     lc.lockstep_timeout_ns = std::llround(opt_.lockstep_timeout_s * 1e9);
     rt::PeriodicLoop loop(lc, src);
     const auto res = loop.run([&](const rt::CycleInfo& ci) {
+      if (!in.pot_fresh || in.pot_tick != static_cast<std::uint16_t>(ci.tick & 0xFFFFU)) ++stale_ticks;
       control(ci.tick, static_cast<std::uint16_t>(ci.tick & 0xFFFFU), true);
       k_done = ci.tick + 1;
       if ((ci.tick & 63U) == 0) publish_counters(loop);
@@ -485,13 +487,14 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   const hil_io::BusCounters bc = r.bus->counters();
   std::fprintf(stderr,
                "%s: run %s CAN summary: {\"rx\": %llu, \"tx\": %llu, \"filtered\": %llu, \"tach_frames_seen\": %llu, "
-               "\"pot_updates\": %llu, \"tach_updates\": %llu, \"uses_tachometer\": %s}\n",
+               "\"pot_updates\": %llu, \"tach_updates\": %llu, \"uses_tachometer\": %s, \"dropped\": %llu, \"stale_ticks\": %llu}\n",
                common_.host.node_name.c_str(), r.plan.run_id().c_str(), static_cast<unsigned long long>(bc.rx),
                static_cast<unsigned long long>(bc.tx), static_cast<unsigned long long>(bc.filtered),
                static_cast<unsigned long long>(in.tach_seen),
                static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kPotentiometer)),
                static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kTachometer)),
-               in.use_tach ? "true" : "false");
+               in.use_tach ? "true" : "false", static_cast<unsigned long long>(bc.dropped),
+               static_cast<unsigned long long>(stale_ticks));
   rep.t_end_s = static_cast<double>(k_done) * r.T;
   const int s = ctx.stop.load();
   if (timed_out) {

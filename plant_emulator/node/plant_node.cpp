@@ -88,6 +88,7 @@ struct PlantNode::Run {
   long n_ctrl = 50, n_pot = 50, n_tach = 50;
   std::uint64_t N = 0;
   std::string can_uri;
+  bool own_barrier = false;  // lockstep on udp: see the own copies of a tick's frames before its SYNC
   double e_scale = 0.0;  // c1 / b1 of the card's nominal model (truth e_bound, feed-forward lumping)
 
   // built at ARM only
@@ -187,7 +188,8 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
   if (!std::isfinite(r->watchdog_s) || r->watchdog_s > 10.0) bad("watchdog_s", "must be in [0, 10] s");
   r->can_uri = basics.can_uri;
   try {
-    (void)hil_io::parse_bus_uri(r->can_uri);
+    const hil_io::BusUri bu = hil_io::parse_bus_uri(r->can_uri);
+    r->own_barrier = r->lockstep && bu.kind == hil_io::BusKind::kUdp && !bu.receive_own && bu.bitrate == 0;
   } catch (const std::exception& e) {
     bad("can_uri", e.what());
   }
@@ -558,6 +560,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     lc.max_cycles = r.N;
     rt::PeriodicLoop loop(lc, src);
     std::int64_t send_ns = 0, wait_ns = 0, integrate_ns = 0;
+    std::uint64_t barrier_timeouts = 0;
     const std::int64_t wall_timeout_ns =
         std::llround(std::max(r.watchdog_s, 1e-3) * opt_.lockstep_timeout_factor * 1e9);
     cy.watchdog.arm(0);
@@ -573,6 +576,26 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           cy.sample_and_send(s0, static_cast<std::uint32_t>(k), t_ns);
           if (static_cast<std::int64_t>(k) % status_every == 0) cy.send_status(static_cast<std::uint32_t>(k), t_ns);
           if (static_cast<std::int64_t>(k) % hb_every == 0) cy.send_heartbeat(t_ns);
+          // Delivery barrier (udp): loopback multicast does not promise order across sends (a sender that
+          // migrates between CPUs queues its datagrams on different per-CPU backlogs; under load one backlog
+          // can be processed after the other), so SYNC(k) could overtake POT(k)/TACH(k) and the controller
+          // would compute tick k from tick k-1's measurement: a different, load-dependent trajectory. The
+          // kernel delivers one multicast datagram to every member socket of this host in one pass, so once
+          // this node's own socket holds the copies of everything it sent, so does the controller's: SYNC(k)
+          // is sent only then (normally at once: loopback delivers within sendto).
+          if (r.own_barrier) {
+            const std::int64_t bdl = rt::monotonic_ns() + 100'000'000;
+            for (;;) {
+              const hil_io::BusCounters bc = r.bus->counters();
+              if (bc.own_ignored >= bc.tx) break;
+              if (rt::monotonic_ns() >= bdl) {
+                ++barrier_timeouts;
+                break;
+              }
+              (void)r.io->poll();
+              if (r.io->stopped()) r.io->restart();
+            }
+          }
           cy.send_sync(static_cast<std::uint32_t>(k), t_ns);  // closes tick k: its sensor frames precede it
           // Wait (wall clock, bounded) for the controller's answer to tick k.
           const std::int64_t w0 = rt::monotonic_ns();
@@ -580,7 +603,11 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           const std::int64_t deadline = w0 + wall_timeout_ns;
           bool answered = false;
           while (!answered) {
-            const std::size_t n = r.bus->poll(cy.buf.data(), cy.buf.size());
+            // One frame at a time, and nothing after the answer to tick k: a frame that follows it (the
+            // controller's final Amp_Enable = 0 frame, which echoes tick N-1 too) must not be applied in tick
+            // k just because it happened to arrive in the same batch (wall-clock race → u_amp/u_c_applied of
+            // the last truth row differed between runs). It stays queued for the next tick's wait.
+            const std::size_t n = r.bus->poll(cy.buf.data(), 1);
             for (std::size_t i = 0; i < n; ++i) {
               const CanFrame& f = cy.buf[i];
               hil_io::AmplifierCommand a;
@@ -623,10 +650,11 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     const double kd = static_cast<double>(std::max<std::uint64_t>(k_done, 1));
     std::fprintf(stderr,
                  "%s: run %s lockstep cycle breakdown: {\"ticks\": %llu, \"sample_encode_send_us\": %.3f, "
-                 "\"wait_amplifier_us\": %.3f, \"integrate_rk4_us\": %.3f, \"rk4_steps_per_tick\": %ld}\n",
+                 "\"wait_amplifier_us\": %.3f, \"integrate_rk4_us\": %.3f, \"rk4_steps_per_tick\": %ld, \"delivery_barrier_timeouts\": %llu}\n",
                  common_.host.node_name.c_str(), r.plan.run_id().c_str(), static_cast<unsigned long long>(k_done),
                  static_cast<double>(send_ns) * 1e-3 / kd, static_cast<double>(wait_ns) * 1e-3 / kd,
-                 static_cast<double>(integrate_ns) * 1e-3 / kd, r.n_ctrl);
+                 static_cast<double>(integrate_ns) * 1e-3 / kd, r.n_ctrl,
+                 static_cast<unsigned long long>(barrier_timeouts));
     if (timed_out) {
       rep.outcome = msg::OUTCOME_ERROR;
       rep.reason = "lockstep timeout at tick " + std::to_string(timeout_tick) + " (no amplifier frame within " +

@@ -9,7 +9,7 @@ finhil_warnings(finhil_run_driver)
 set_target_properties(finhil_run_driver PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 
 # Process-level node tests (each < ~15 s; bounded by TIMEOUT).
-foreach(case lockstep_identity serve_many tach_filtered late_joiner bad_config bad_plan kill9 realtime)
+foreach(case lockstep_identity lockstep_repeat serve_many tach_filtered late_joiner bad_config bad_plan kill9 realtime)
   add_test(NAME nodes_${case}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/nodes_test.sh $<TARGET_FILE_DIR:finhil-plant> $<TARGET_FILE_DIR:finhil_run_driver> ${case}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

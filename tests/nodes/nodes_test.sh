@@ -20,9 +20,9 @@ trap cleanup EXIT
 fail() { echo "FAIL [$CASE]: $*"; for f in "$WORK"/*.log; do [ -f "$f" ] && { echo "--- $f"; tail -20 "$f"; }; done; exit 1; }
 
 declare -A DOMAIN=([lockstep_identity]=170 [kill9]=171 [late_joiner]=172 [bad_config]=173 [bad_plan]=174
-                   [tach_filtered]=175 [realtime]=176 [serve_many]=177)
+                   [tach_filtered]=175 [realtime]=176 [serve_many]=177 [lockstep_repeat]=178)
 declare -A PORT=([lockstep_identity]=43170 [kill9]=43171 [late_joiner]=43172 [bad_config]=43173 [bad_plan]=43174
-                 [tach_filtered]=43175 [realtime]=43176 [serve_many]=43177)
+                 [tach_filtered]=43175 [realtime]=43176 [serve_many]=43177 [lockstep_repeat]=43178)
 export FINHIL_DDS_DOMAIN=${DOMAIN[$CASE]:-179}
 CAN="udp://239.74.163.2:${PORT[$CASE]:-43179}?iface=127.0.0.1"
 DRV="$TBIN/finhil_run_driver"
@@ -55,6 +55,27 @@ lockstep_identity)
   h1=$(jget "$WORK/run1.json" "['truth_hash']"); h2=$(jget "$WORK/run2.json" "['truth_hash']")
   [ "$h1" = "$h2" ] || fail "truth hashes differ across runs: $h1 vs $h2"
   echo "PASS: bit-identical across runs ($h1) and to the in-process loop"
+  ;;
+lockstep_repeat)
+  # Determinism under load (regression: SYNC(k) overtaking tick k's sensor frames on the loopback multicast
+  # path made 1 in ~9 double runs differ): 5 lockstep runs while two busy loops compete for the 2 cores;
+  # every run must give the same truth hash and the controller must have computed every tick from that
+  # tick's own POT frame (stale_ticks 0).
+  for _ in 1 2; do (while :; do :; done) & PIDS+=($!); done
+  for i in 1 2 3 4 5; do
+    start_plant --once; start_controller --once
+    "$DRV" --can "$CAN" --duration 1 --compare-in-process --timeout 30 --run-id "rep-$i" >"$WORK/run$i.json" 2>"$WORK/driver$i.log" ||
+      fail "run $i: $(cat "$WORK/run$i.json")"
+    wait_pid $PLANT_PID 10; [ "$RC" = 0 ] || fail "plant --once exit code"
+    wait_pid $CTL_PID 10; [ "$RC" = 0 ] || fail "controller --once exit code"
+    h=$(jget "$WORK/run$i.json" "['truth_hash']")
+    st=$(sed -n 's/.*"stale_ticks": \([0-9]*\).*/\1/p' "$WORK/controller.log")
+    echo "run $i: $h stale_ticks=$st $(jget "$WORK/run$i.json" "['compare']")"
+    [ "$st" = 0 ] || fail "run $i: controller used a stale measurement on $st ticks"
+    [ $i = 1 ] && h1=$h
+    [ "$h" = "$h1" ] || fail "run $i: truth hash $h differs from run 1 ($h1)"
+  done
+  echo "PASS: 5 lockstep runs under load, identical truth ($h1), no stale tick"
   ;;
 serve_many)
   # One long-lived pair of nodes serves several runs (different controllers) one after another.
