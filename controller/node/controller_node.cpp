@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
@@ -227,10 +228,12 @@ class SyncTickSource final : public rt::TickSource {
   SyncTickSource(Inputs& in, const std::atomic<int>& stop) : in_(in), stop_(stop) {}
   rt::TickEvent wait_tick(std::int64_t timeout_ns) noexcept override {
     const std::int64_t deadline = rt::monotonic_ns() + timeout_ns;
+    last_frame_ns_ = rt::monotonic_ns();  // the answer to the previous tick was just sent
     for (;;) {
       // Frames one at a time so the measurement is the one of the SYNC's tick.
       const std::size_t n = in_.r.bus->poll(&f_, 1);
       if (n == 1) {
+        last_frame_ns_ = rt::monotonic_ns();
         in_.on_frame(f_, 0);
         if (in_.sync_seen) {
           in_.sync_seen = false;
@@ -241,6 +244,14 @@ class SyncTickSource final : public rt::TickSource {
       if (stop_.load(std::memory_order_relaxed) != 0) return rt::TickEvent{rt::TickEvent::Status::kStop, 0};
       const std::int64_t now = rt::monotonic_ns();
       if (now >= deadline) return rt::TickEvent{rt::TickEvent::Status::kTimeout, 0};
+      // Spin (non-blocking reactor polls) for a short while before blocking: the plant's next frames come
+      // within microseconds, and a blocked receiver makes each of the plant's sendto() calls pay a wake-up
+      // (and often a context switch) — the dominant lockstep cost. Bounded, so a stalled plant costs no CPU.
+      if (now - last_frame_ns_ < kSpinNs) {
+        (void)in_.r.io->poll();
+        if (in_.r.io->stopped()) in_.r.io->restart();
+        continue;
+      }
       in_.r.io->run_one_for(std::chrono::nanoseconds(std::min<std::int64_t>(deadline - now, 20'000'000)));
       if (in_.r.io->stopped()) in_.r.io->restart();
     }
@@ -250,6 +261,12 @@ class SyncTickSource final : public rt::TickSource {
   Inputs& in_;
   const std::atomic<int>& stop_;
   CanFrame f_{};
+  // FINHIL_LOCKSTEP_SPIN_US (default 0): see plant_node.cpp
+  const std::int64_t kSpinNs = [] {
+    const char* e = std::getenv("FINHIL_LOCKSTEP_SPIN_US");
+    return e != nullptr ? std::max<std::int64_t>(0, std::atoll(e)) * 1000 : std::int64_t{0};
+  }();
+  std::int64_t last_frame_ns_ = rt::monotonic_ns();
 };
 
 }  // namespace

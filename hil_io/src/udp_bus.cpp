@@ -35,6 +35,14 @@ struct UdpBus::Impl {
   std::uint32_t last_drops = 0;
   bool have_drops = false;
   std::array<std::uint8_t, 4096> rx_buf{};
+  // cork()/flush() batch
+  static constexpr std::size_t kBatch = 64;
+  bool corked = false;
+  std::size_t batched = 0;
+  std::array<std::array<std::uint8_t, kMsgpackMaxFrameBytes>, kBatch> batch_buf{};
+  std::array<CanFrame, kBatch> batch_frames{};
+  std::array<iovec, kBatch> batch_iov{};
+  std::array<mmsghdr, kBatch> batch_msg{};
   alignas(cmsghdr) std::array<char, 256> ctrl{};
 };
 
@@ -233,6 +241,21 @@ void UdpBus::close() noexcept {
 SendResult UdpBus::send(const CanFrame& frame) noexcept {
   if (!is_open()) return SendResult::kNotOpen;
   if ((frame.fd && !cfg_.fd) || frame.dlc > (frame.fd ? 64 : 8)) return SendResult::kInvalidFrame;
+  if (impl_->corked && !impl_->emu) {
+    auto& m = *impl_;
+    if (m.batched == Impl::kBatch) {
+      (void)flush();
+      m.corked = true;
+    }
+    CanFrame f = frame;
+    f.timestamp_ns = realtime_now_ns();
+    const std::size_t n = encode_msgpack_can(f, cfg_.node, m.batch_buf[m.batched]);
+    if (n == 0) return SendResult::kInvalidFrame;
+    m.batch_iov[m.batched] = iovec{m.batch_buf[m.batched].data(), n};
+    m.batch_frames[m.batched] = f;
+    ++m.batched;
+    return SendResult::kOk;
+  }
   if (impl_->emu) {
     if (!impl_->emu->submit(frame)) {
       count_tx_dropped();
@@ -241,6 +264,42 @@ SendResult UdpBus::send(const CanFrame& frame) noexcept {
     return SendResult::kOk;
   }
   return transmit_now(frame);
+}
+
+void UdpBus::cork() noexcept { impl_->corked = true; }
+
+SendResult UdpBus::flush() noexcept {
+  auto& m = *impl_;
+  m.corked = false;
+  SendResult res = SendResult::kOk;
+  std::size_t done = 0;
+  while (done < m.batched) {
+    const std::size_t cnt = m.batched - done;
+    for (std::size_t i = 0; i < cnt; ++i) {
+      mmsghdr& h = m.batch_msg[i];
+      h = mmsghdr{};
+      h.msg_hdr.msg_name = &m.dest;
+      h.msg_hdr.msg_namelen = m.dest_len;
+      h.msg_hdr.msg_iov = &m.batch_iov[done + i];
+      h.msg_hdr.msg_iovlen = 1;
+    }
+    const int s = ::sendmmsg(m.tx_fd, m.batch_msg.data(), static_cast<unsigned>(cnt), MSG_DONTWAIT);
+    if (s <= 0) {
+      if (s < 0 && errno == EINTR) continue;
+      const bool wb = s < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS);
+      for (std::size_t i = done; i < m.batched; ++i) wb ? count_tx_dropped() : count_error();
+      res = wb ? SendResult::kWouldBlock : SendResult::kError;
+      break;
+    }
+    const std::int64_t now = monotonic_now_ns();
+    for (std::size_t i = 0; i < static_cast<std::size_t>(s); ++i) {
+      count_tx();
+      record_load(now, m.batch_frames[done + i]);
+    }
+    done += static_cast<std::size_t>(s);
+  }
+  m.batched = 0;
+  return res;
 }
 
 SendResult UdpBus::transmit_now(const CanFrame& frame) noexcept {

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -17,6 +18,7 @@
 #include <finhil/hil_io/e2e.hpp>
 #include <finhil/hil_io/fault_injection.hpp>
 #include <finhil/hil_io/rt/runtime.hpp>
+#include <finhil/hil_io/udp_bus.hpp>
 #include <finhil/plant/disturbance_schedule.hpp>
 #include <finhil/plant/fin_actuator.hpp>
 #include <finhil/plant/plant_card.hpp>
@@ -29,6 +31,12 @@ using hil_io::CanFrame;
 namespace {
 
 constexpr std::size_t kMaxDelayed = 4096;
+/// Lockstep: how long the plant polls without blocking for the controller's answer before it sleeps in epoll
+/// (FINHIL_LOCKSTEP_SPIN_US, default 0: on 2 shared cores a spinning waiter steals the CPU the other node needs).
+std::int64_t lockstep_spin_ns() {
+  const char* e = std::getenv("FINHIL_LOCKSTEP_SPIN_US");
+  return e != nullptr ? std::max<std::int64_t>(0, std::atoll(e)) * 1000 : 0;
+}
 
 /// One ground-truth row (trivially copyable: goes through the SPSC ring).
 struct TruthRow {
@@ -94,6 +102,7 @@ struct PlantNode::Run {
   // built at ARM only
   std::unique_ptr<boost::asio::io_context> io;
   std::unique_ptr<hil_io::Bus> bus;
+  hil_io::UdpBus* udp = nullptr;  // lockstep on udp without emulation: batched sends (cork/flush)
   std::unique_ptr<hil_io::FaultEngine> tx_engine, rx_engine;  // lockstep (virtual time)
   std::unique_ptr<rt::SpscRing<TruthRow>> ring;
   std::unique_ptr<rt::Publisher> pub;
@@ -258,6 +267,7 @@ void PlantNode::arm(const msg::Plan& plan) {
                                                                           hil_io::FaultPath::kSend, 1, kMaxDelayed});
   }
   bus->open();
+  if (r->own_barrier) r->udp = dynamic_cast<hil_io::UdpBus*>(bus.get());
   r->bus = std::move(bus);
   std::size_t cap = 1024;
   while (cap < r->N + 16 && cap < (std::size_t{1} << 17)) cap <<= 1U;
@@ -561,6 +571,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     rt::PeriodicLoop loop(lc, src);
     std::int64_t send_ns = 0, wait_ns = 0, integrate_ns = 0;
     std::uint64_t barrier_timeouts = 0;
+    const std::int64_t kLockstepSpinNs = lockstep_spin_ns();
     const std::int64_t wall_timeout_ns =
         std::llround(std::max(r.watchdog_s, 1e-3) * opt_.lockstep_timeout_factor * 1e9);
     cy.watchdog.arm(0);
@@ -573,6 +584,9 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           if (ctx.stop.load(std::memory_order_relaxed) != 0) return rt::CycleAction::kStop;
           cy.release_due(t_ns);
           const long s0 = static_cast<long>(k) * r.n_ctrl;
+          // udp: tick k's frames leave in one sendmmsg (one datagram each): the controller wakes once, not
+          // once per frame (each wake-up used to preempt this node inside sendto).
+          if (r.udp != nullptr) r.udp->cork();
           cy.sample_and_send(s0, static_cast<std::uint32_t>(k), t_ns);
           if (static_cast<std::int64_t>(k) % status_every == 0) cy.send_status(static_cast<std::uint32_t>(k), t_ns);
           if (static_cast<std::int64_t>(k) % hb_every == 0) cy.send_heartbeat(t_ns);
@@ -583,6 +597,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           // kernel delivers one multicast datagram to every member socket of this host in one pass, so once
           // this node's own socket holds the copies of everything it sent, so does the controller's: SYNC(k)
           // is sent only then (normally at once: loopback delivers within sendto).
+          if (r.udp != nullptr && r.udp->flush() != hil_io::SendResult::kOk) ++cy.tx_fail;
           if (r.own_barrier) {
             const std::int64_t bdl = rt::monotonic_ns() + 100'000'000;
             for (;;) {
@@ -620,6 +635,11 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
             if (answered) break;
             const std::int64_t now = rt::monotonic_ns();
             if (now >= deadline) break;
+            if (now - w0 < kLockstepSpinNs) {  // spin briefly (the answer takes microseconds), then block
+              (void)r.io->poll();
+              if (r.io->stopped()) r.io->restart();
+              continue;
+            }
             r.io->run_one_for(std::chrono::nanoseconds(std::min<std::int64_t>(deadline - now, 1'000'000)));
             if (r.io->stopped()) r.io->restart();
           }

@@ -28,6 +28,11 @@ class UdpBus final : public Bus {
   [[nodiscard]] bool is_open() const noexcept override;
   SendResult send(const CanFrame& frame) noexcept override;  // real-time
   [[nodiscard]] const BusUri& config() const noexcept { return cfg_; }
+  /// Batching (lockstep nodes): after cork(), send() queues frames (up to 64; bit-rate emulation off) and
+  /// flush() transmits them in order with one sendmmsg() — still one CAN frame per datagram (python-can wire
+  /// format), but one system call and one wake-up of each receiver instead of one per frame. real-time
+  void cork() noexcept;
+  SendResult flush() noexcept;  // real-time; also uncorks. kOk if every queued frame went out
 
  private:
   struct Impl;
