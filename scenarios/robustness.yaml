@@ -41,8 +41,11 @@ scenarios:
         - {t_start_s: 0.4, u_mps: 20, ramp_s: 0.05}
         - {t_start_s: 1.0, u_mps: 12, ramp_s: 0.05}
 
-  - name: load_step             # a sudden extra 5 N*m at the fin (bounded by rho_extra only if designed so)
+  - name: load_step             # a sudden extra 5 N*m at the fin. Eq. (14) has no such term, so the design covers
+    # it through rho_extra >= |c1/b1| * 5 N*m = 0.206 V (0.25 V): the designer who expects load steps says so,
+    # and Assumption 2 then holds at the true state (without it: outside certificate once the fin returns to 0).
     description: Sudden load change (extra fin torque) at 0.75 s with the full-state robust controller
+    controller: {name: robust_full_state, params: {rho_extra: 0.25}}
     reference: {kind: trapezoid, axis: fin, amplitude_deg: 6, t_start_s: 0.1, ramp_s: 0.2, hold_s: 1.0}
     disturbance:
       load:
@@ -72,11 +75,10 @@ scenarios:
     start_delay_s: 0.2
     can_faults:
       - {kind: drop, id: any, probability: 0.05}
-    criteria:                   # dropped frames are E2E-counter gaps and may cost deadlines in real time
-      rms_fin_error_deg_max: 0.8
+    criteria:                   # dropped frames are E2E-counter gaps; deadline misses are reported, not judged:
+      rms_fin_error_deg_max: 0.8  # on a shared VM without an RT kernel they measure the host, not the controller
       peak_fin_error_deg_max: 2.5
       e2e_errors_max: 1000
-      deadline_misses_max: 1000
 
   - name: sensor_noise          # potentiometer noise (0.03 deg), tachometer noise and a 0.2 deg noise burst
     description: Sensor noise on both channels plus a potentiometer noise burst

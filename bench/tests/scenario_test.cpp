@@ -466,7 +466,7 @@ TEST(ShippedSuites, PaperSuite) {
     EXPECT_EQ(r.plan.time_mode, TimeMode::kLockstep);
     EXPECT_DOUBLE_EQ(r.plan.duration_s, 2.0);
     EXPECT_EQ(r.plan.reference.kind, RefKind::kSine);
-    EXPECT_EQ(r.plan.reference.axis, RefAxis::kMotor);
+    EXPECT_EQ(r.plan.reference.axis, RefAxis::kFin);  // the comparison the paper makes, on the fin (docs/scenarios.md)
     EXPECT_DOUBLE_EQ(r.plan.reference.amplitude_rad, 5.0 * kDeg);
     EXPECT_DOUBLE_EQ(r.plan.reference.frequency_hz, 3.0);
     EXPECT_EQ(r.expect, Expect::kPass);
