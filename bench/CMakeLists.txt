@@ -123,7 +123,9 @@ if(TARGET finhil::hil_io)
                 bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/bench_swap_test.sh $<TARGET_FILE:finhil> ${case}
         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
       set_tests_properties(finhil_actuator_swap_${case} PROPERTIES
-        LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 240 RESOURCE_LOCK finhil_bench_e2e)
+        # Real time against a Python real-time stand-in: run alone, so the parallel fuzzer builds at the start of
+        # a ctest -j run cannot starve it (a starved start-up is an infrastructure ERROR, not an interlock).
+        LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
     endforeach()
   endif()
 endif()

@@ -36,7 +36,7 @@ start_standin() {  # start_standin SUMMARY [ARGS...]
 }
 stop_standin() { kill "$standin_pid" 2>/dev/null; wait "$standin_pid" 2>/dev/null; standin_pid=""; }
 bench() {  # bench OUT ACTUATOR SUITE
-  "$FINHIL" bench run "$3" --actuator "$2" -o "$1" --progress plain --format json,md >"$1.out" 2>&1
+  "$FINHIL" bench run "$3" --actuator "$2" -o "$1" --progress plain --format json,md --startup-timeout 60 >"$1.out" 2>&1
   echo $?
 }
 
