@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "finhil/dds/node_host.hpp"
 #include "finhil/reports/atomic_file.hpp"
 
 namespace fs = std::filesystem;
@@ -129,15 +130,6 @@ const char* to_string(msg::NodeRole r) noexcept {
   }
   return "unknown";
 }
-const char* to_string(msg::RunOutcome o) noexcept {
-  switch (o) {
-    case msg::OUTCOME_COMPLETED: return "completed";
-    case msg::OUTCOME_ABORTED: return "aborted";
-    case msg::OUTCOME_ERROR: return "error";
-    case msg::OUTCOME_REJECTED: return "rejected";
-  }
-  return "unknown";
-}
 
 json node_status_json(const msg::NodeStatus& s) {
   return json{{"node_name", s.node_name()},
@@ -178,7 +170,7 @@ json status_json(const RunData& d) {
   json results = json::array();
   for (const auto& r : d.results)
     results.push_back(json{{"node_name", r.node_name()},
-                           {"outcome", to_string(r.outcome())},
+                           {"outcome", dds::to_string(r.outcome())},
                            {"reason", r.reason()},
                            {"t_end_s", num(r.t_end_s())}});
   j["results"] = results;

@@ -1,4 +1,5 @@
 // One orchestrator slot: DDS endpoints, node processes, the run protocol (docs/run-protocol.md) and the records.
+#include "finhil/dds/node_host.hpp"
 #include "finhil/bench/run_slot.hpp"
 
 #include <algorithm>
@@ -444,7 +445,7 @@ struct RunSlot::Impl {
           bool all_armed = true;
           for (const auto& role : roles()) {
             if (auto o = node_outcome_locked(role); o && o->first != msg::OUTCOME_COMPLETED)
-              rejected += (rejected.empty() ? "" : "; ") + role + " " + to_string(o->first) + ": " + o->second;
+              rejected += (rejected.empty() ? "" : "; ") + role + " " + finhil::dds::to_string(o->first) + ": " + o->second;
             const auto name = node_of_role_locked(role);
             auto it = name ? store.run_status.find(*name) : store.run_status.end();
             if (it == store.run_status.end() || it->second.state() != msg::NS_ARMED) all_armed = false;
@@ -529,9 +530,9 @@ struct RunSlot::Impl {
         for (const auto& role : roles()) {
           auto o = node_outcome_locked(role);
           if (!o) continue;
-          reasons.push_back(role + ": " + to_string(o->first) + (o->second.empty() ? "" : ": " + o->second));
+          reasons.push_back(role + ": " + finhil::dds::to_string(o->first) + (o->second.empty() ? "" : ": " + o->second));
           if (res.outcome.empty() && o->first != msg::OUTCOME_COMPLETED) {
-            res.outcome = to_string(o->first);
+            res.outcome = finhil::dds::to_string(o->first);
             res.reason = role + ": " + o->second;
           }
         }

@@ -52,7 +52,6 @@ struct RunOutcome {
 [[nodiscard]] nlohmann::json node_status_json(const msg::NodeStatus& s);
 [[nodiscard]] const char* to_string(msg::NodeState s) noexcept;
 [[nodiscard]] const char* to_string(msg::NodeRole r) noexcept;
-[[nodiscard]] const char* to_string(msg::RunOutcome o) noexcept;
 
 /// Writes plan.json (to_json(spec)), design.json (when received), timeseries.csv, status.json, logs/<node>.log
 /// (from `logs`, node → text), then run.json. `dir` must exist; can.log is put there by the CanRecorder.
