@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "finhil/hil_io/bus.hpp"
+#include "finhil/hil_io/bus_emulation.hpp"
 #include "finhil/hil_io/inproc_bus.hpp"
 #include "finhil/hil_io/udp_bus.hpp"
 
@@ -47,6 +48,16 @@ std::string udp_uri(const std::string& extra = "") {
   const unsigned pid = static_cast<unsigned>(::getpid());
   const std::string group = "239.74.200." + std::to_string(1 + pid % 250);
   return "udp://" + group + ":" + std::to_string(44000 + pid % 2000) + (extra.empty() ? "" : "?" + extra);
+}
+// How many frames of a back-to-back burst (started at or after `t0`) can have won the bus before a frame submitted
+// at `t_submit`: the one on the wire when the burst began plus one per frame time since. A test thread that is
+// preempted between the burst and the high-priority send lets more of the burst start; the arbitration property
+// is that the late frame overtakes every frame that had not started, which this bound checks without timing luck.
+std::size_t started_before(std::chrono::steady_clock::time_point t0, std::chrono::steady_clock::time_point t_submit,
+                           const CanFrame& burst_frame, std::uint32_t bitrate) {
+  const auto waited = std::chrono::duration_cast<std::chrono::nanoseconds>(t_submit - t0).count();
+  const std::int64_t ft = frame_time_ns(burst_frame, BusTiming{bitrate, 0, false});
+  return 2U + static_cast<std::size_t>(waited / ft);
 }
 }  // namespace
 
@@ -120,7 +131,9 @@ TEST(InprocBus, EmulatedBusArbitratesAcrossMembersAndPacesFrames) {
   // a burst of low-priority frames from a, then one high-priority frame from b: b's frame overtakes all of a's
   // frames that had not started yet
   for (int i = 0; i < 20; ++i) ASSERT_EQ(a->send(frame(0x700, static_cast<std::uint8_t>(i))), SendResult::kOk);
+  const auto t_submit = std::chrono::steady_clock::now();
   ASSERT_EQ(b->send(frame(0x080, 0xFF)), SendResult::kOk);
+  const std::size_t may_have_started = started_before(t0, t_submit, frame(0x700, 0), 125000);
   const auto got = collect(*rx, 21);
   const auto elapsed = std::chrono::steady_clock::now() - t0;
   ASSERT_EQ(got.size(), 21U);
@@ -128,7 +141,7 @@ TEST(InprocBus, EmulatedBusArbitratesAcrossMembersAndPacesFrames) {
   for (; pos < got.size(); ++pos) {
     if (got[pos].id == 0x080U) break;
   }
-  EXPECT_LE(pos, 2U);  // at most the frame(s) already on the bus before it
+  EXPECT_LE(pos, may_have_started);  // at most the frame(s) already on the bus before it
   // 21 frames of ≥ 63 bits at 125 kbit/s take ≥ 10.6 ms: the emulated bus is no faster than a real one
   EXPECT_GE(std::chrono::duration_cast<std::chrono::microseconds>(elapsed).count(), 21 * 63 * 8);
   for (std::size_t i = 1; i < got.size(); ++i) EXPECT_GE(got[i].timestamp_ns, got[i - 1].timestamp_ns);
@@ -194,13 +207,16 @@ TEST(UdpBus, EmulatedSenderArbitratesItsQueue) {
   const std::string uri = udp_uri("bitrate=125000");
   auto a = open_bus(uri + "&node=1");
   auto rx = open_bus(uri + "&node=3");
+  const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < 10; ++i) ASSERT_EQ(a->send(frame(0x700, static_cast<std::uint8_t>(i))), SendResult::kOk);
+  const auto t_submit = std::chrono::steady_clock::now();
   ASSERT_EQ(a->send(frame(0x080, 0xFF)), SendResult::kOk);
+  const std::size_t may_have_started = started_before(t0, t_submit, frame(0x700, 0), 125000);
   const auto got = collect(*rx, 11);
   ASSERT_EQ(got.size(), 11U);
   std::size_t pos = 0;
   while (pos < got.size() && got[pos].id != 0x080U) ++pos;
-  EXPECT_LE(pos, 1U);
+  EXPECT_LE(pos, may_have_started);
   EXPECT_EQ(a->send(CanFrame{.id = 1, .fd = true, .dlc = 12}), SendResult::kOk);  // FD allowed by default
   CanFrame bad;
   bad.dlc = 9;
