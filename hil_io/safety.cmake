@@ -24,8 +24,8 @@ if(FINHIL_BUILD_TESTS)
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_standin_selftest PROPERTIES LABELS "safety;standin" SKIP_RETURN_CODE 77 TIMEOUT 60)
   add_test(NAME finhil_standin_conformance
-    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture -- bash -c
-            "${Python3_EXECUTABLE} tools/standin_actuator/standin_actuator.py --fifo 5 --duration 9 & sleep 1; ${Python3_EXECUTABLE} tools/standin_actuator/conformance.py --slack-s 0.02; rc=$?; wait; exit $rc"
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+            bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/conformance_test.sh ${Python3_EXECUTABLE}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_standin_conformance PROPERTIES
     LABELS "safety;standin" SKIP_RETURN_CODE 77 TIMEOUT 60 RESOURCE_LOCK finhil_udp_43113)

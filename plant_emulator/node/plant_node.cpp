@@ -508,7 +508,9 @@ struct Cycle {
     sf.period_s = r.T;
     CanFrame f;
     (void)hil_io::encode(sf, f);
-    send(f, t_ns);
+    // SYNC is the emulator's lockstep clock, not a frame of the actuator's contract: CAN faults (even
+    // `id: any`) never touch it, so a lost frame is a stale input of that tick, never a stopped clock.
+    send_now(f);
   }
 
   /// Integrate [t_k, t_k+1) with u_c held (ZOH); sensors faster than the control rate are sampled (and

@@ -6,8 +6,7 @@ udp_multicast for the stand-in). Independent of finhil's C++ code.
   # real hardware (1 Mbit/s classic CAN on can0):
   /usr/bin/python3 tools/standin_actuator/conformance.py --interface socketcan --channel can0
   # the stand-in, inside a loopback-only network namespace:
-  tools/netns/confine.sh -- bash -c '/usr/bin/python3 tools/standin_actuator/standin_actuator.py & sleep 1;
-      /usr/bin/python3 tools/standin_actuator/conformance.py'
+  tools/netns/confine.sh -- bash tools/standin_actuator/tests/conformance_test.sh /usr/bin/python3
 
 Checks (section numbers of docs/actuator-contract.md §Conformance): C1 heartbeat, C2 status while disabled,
 C3 sensor frames and rates, C4 no SYNC/foreign ids, C5 E2E-invalid commands rejected, C6 enable, C7 sign and

@@ -425,6 +425,10 @@ class Actuator:
             self.receive(t)
             if self.state == ST_BOOT and t >= boot_s:
                 self.set_state(t, ST_DISABLED, "boot complete")
+                if a.ready_file:
+                    with open(a.ready_file + ".tmp", "w") as fh:
+                        fh.write(f"{t:.6f}\n")
+                    os.replace(a.ready_file + ".tmp", a.ready_file)
             # own watchdog (armed while Enabled)
             if self.state == ST_ENABLED and self.last_amp_t is not None and t - self.last_amp_t > a.watchdog_s:
                 self.set_state(t, ST_FAULT, "watchdog: no valid AMP_CMD for %.3f s" % (t - self.last_amp_t))
@@ -511,6 +515,8 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=0.0, help="exit after this many seconds (0: until SIGTERM)")
     ap.add_argument("--misbehave", action="append", default=[], help="kind@T[=value] (see above); repeatable")
     ap.add_argument("--summary", help="write a JSON summary here at exit")
+    ap.add_argument("--ready-file", help="create this file once boot is complete and POT/TACH/ACT_STATUS flow "
+                    "(scripts wait on it instead of guessing how long a loaded machine needs to start Python)")
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--fifo", type=int, default=0, metavar="PRIO",
                     help="run with SCHED_FIFO at this priority if permitted (the loop sleeps between ticks)")

@@ -6,6 +6,7 @@
 #         probe → 0 against a healthy stand-in, 1 with the right pre-run stop reason against a misbehaving one
 #         (enabled at start, no heartbeat, bad CRCs, no actuator at all). probe never enables the amplifier.
 set -u
+. "$(dirname "$0")/wait_ready.sh"
 FINHIL=$1
 PY=/usr/bin/python3
 ROOT=$(cd "$(dirname "$0")/../../.." && pwd)
@@ -29,9 +30,10 @@ expect_text() {  # expect_text TEXT WHAT  (in the last command's stdout+stderr)
 port=43191
 uri="udp://239.74.163.2:$port?iface=127.0.0.1"
 start_standin() {
-  $PY tools/standin_actuator/standin_actuator.py --port $port --duration 20 "$@" 2>"$tmp/standin.err" &
+  rm -f "$tmp/ready"
+  $PY tools/standin_actuator/standin_actuator.py --port $port --duration 60 --ready-file "$tmp/ready" "$@" 2>"$tmp/standin.err" &
   standin_pid=$!
-  sleep 1.0
+  wait_ready "$tmp/ready" "$standin_pid" || { echo "FAIL: the stand-in did not finish booting"; cat "$tmp/standin.err"; exit 1; }
 }
 stop_standin() { kill "$standin_pid" 2>/dev/null; wait "$standin_pid" 2>/dev/null; standin_pid=""; }
 

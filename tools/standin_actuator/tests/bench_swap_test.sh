@@ -15,6 +15,7 @@
 #              the amplifier disabled within the stated bound after the misbehaviour started
 #              (t_detect + ramp 50 ms + 1 period, + the detection time of the interlock, + 100 ms scheduling slack).
 set -u
+. "$(dirname "$0")/wait_ready.sh"
 FINHIL=$1
 WHAT=${2:-all}
 PY=/usr/bin/python3
@@ -30,9 +31,10 @@ bad() { echo "FAIL: $*"; fail=1; }
 export FINHIL_DDS_DOMAIN=${FINHIL_DDS_DOMAIN:-$((100 + $$ % 100))}
 start_standin() {  # start_standin SUMMARY [ARGS...]
   local summary=$1; shift
-  $PY tools/standin_actuator/standin_actuator.py --fifo 5 --duration 120 --summary "$summary" "$@" 2>>"$tmp/standin.log" &
+  rm -f "$tmp/ready"
+  $PY tools/standin_actuator/standin_actuator.py --fifo 5 --duration 120 --summary "$summary" --ready-file "$tmp/ready" "$@" 2>>"$tmp/standin.log" &
   standin_pid=$!
-  sleep 1.0
+  wait_ready "$tmp/ready" "$standin_pid" || { bad "the stand-in did not finish booting"; cat "$tmp/standin.log"; exit 1; }
 }
 stop_standin() { kill "$standin_pid" 2>/dev/null; wait "$standin_pid" 2>/dev/null; standin_pid=""; }
 bench() {  # bench OUT ACTUATOR SUITE
