@@ -67,19 +67,15 @@ scenarios:
       - {kind: tach_loss, t_start_s: 0.75}
     expect: pass
 
-  - name: can_loss_5pct         # 5 % of all frames dropped; real time (a lockstep tick waits for its frames)
-    description: 5 % CAN frame loss on every id, real time, observer-based robust control
+  - name: can_loss_5pct         # 5 % of all frames dropped, in virtual time: deterministic, bit-identical reruns
+    description: 5 % CAN frame loss on every id (lockstep, seeded), observer-based robust control
     controller: {name: robust_observer, params: {observer_placement: butterworth, observer_radius: 200}}
-    time_mode: realtime
     duration_s: 1.0
-    start_delay_s: 0.2
     can_faults:
       - {kind: drop, id: any, probability: 0.05}
-    criteria:                   # dropped frames are E2E-counter gaps; deadline misses are reported, not judged:
-      rms_fin_error_deg_max: 0.8  # on a shared VM without an RT kernel they measure the host, not the controller
-      peak_fin_error_deg_max: 2.5
-      e2e_errors_max: 1000
-      deadline_misses_max: 2000   # = every cycle of both nodes: overrides the suite default 0 (reported, not judged)
+    criteria:                   # a lost POT is a stale input of its tick (the E2E counter gap is no error);
+      rms_fin_error_deg_max: 0.1  # a lost AMP_CMD holds the previous command (ZOH) for a tick
+      peak_fin_error_deg_max: 0.3
 
   - name: sensor_noise          # potentiometer noise (0.03 deg), tachometer noise and a 0.2 deg noise burst
     description: Sensor noise on both channels plus a potentiometer noise burst

@@ -73,7 +73,7 @@ TEST(OrchPlan, FieldsLandInTheMessage) {
   EXPECT_DOUBLE_EQ(m.flow()[1].u_mps(), 20.0);
   EXPECT_EQ(m.controller().name(), "robust_observer");
   const auto c = fb::to_msg(can->plan);
-  EXPECT_EQ(c.time_mode(), finhil::msg::TIME_REALTIME);
+  EXPECT_EQ(c.time_mode(), finhil::msg::TIME_LOCKSTEP);  // faults in virtual time
   ASSERT_EQ(c.can_faults().size(), 1u);
   EXPECT_EQ(c.can_faults()[0].kind(), finhil::msg::CF_DROP);
   EXPECT_DOUBLE_EQ(c.can_faults()[0].probability(), 0.05);

@@ -501,7 +501,7 @@ struct Cycle {
     }
   }
 
-  void send_sync(std::uint32_t k, std::int64_t t_ns) noexcept {
+  void send_sync(std::uint32_t k) noexcept {
     hil_io::SyncFrame sf;
     sf.counter = c_sync.next();
     sf.tick = k;
@@ -613,7 +613,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
               if (r.io->stopped()) r.io->restart();
             }
           }
-          cy.send_sync(static_cast<std::uint32_t>(k), t_ns);  // closes tick k: its sensor frames precede it
+          cy.send_sync(static_cast<std::uint32_t>(k));  // closes tick k: its sensor frames precede it
           // Wait (wall clock, bounded) for the controller's answer to tick k.
           const std::int64_t w0 = rt::monotonic_ns();
           send_ns += w0 - ci.wake_ns;
