@@ -7,6 +7,9 @@ finhil_library(NAME finhil_plant ALIAS finhil::plant
     src/plant_card.cpp
     src/disturbance_schedule.cpp)
 target_link_libraries(finhil_plant PRIVATE yaml-cpp)
+# The integrator kernels are small fixed-size loops on a latency-bound chain: -O3 unrolls them and keeps the
+# state in registers (the in-process loop benchmark, docs/plant.md).
+set_source_files_properties(src/fin_actuator.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 
 if(FINHIL_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
   add_subdirectory(tests)

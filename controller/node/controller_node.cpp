@@ -250,6 +250,7 @@ class SyncTickSource final : public rt::TickSource {
       if (now - last_frame_ns_ < kSpinNs) {
         (void)in_.r.io->poll();
         if (in_.r.io->stopped()) in_.r.io->restart();
+        rt::spin_pause();
         continue;
       }
       in_.r.io->run_one_for(std::chrono::nanoseconds(std::min<std::int64_t>(deadline - now, 20'000'000)));
@@ -261,11 +262,7 @@ class SyncTickSource final : public rt::TickSource {
   Inputs& in_;
   const std::atomic<int>& stop_;
   CanFrame f_{};
-  // FINHIL_LOCKSTEP_SPIN_US (default 0): see plant_node.cpp
-  const std::int64_t kSpinNs = [] {
-    const char* e = std::getenv("FINHIL_LOCKSTEP_SPIN_US");
-    return e != nullptr ? std::max<std::int64_t>(0, std::atoll(e)) * 1000 : std::int64_t{0};
-  }();
+  const std::int64_t kSpinNs = rt::lockstep_spin_budget_ns();  // FINHIL_LOCKSTEP_SPIN_US
   std::int64_t last_frame_ns_ = rt::monotonic_ns();
 };
 

@@ -1,5 +1,8 @@
 // finhil::hil_io::rt — clock helpers.
+#include <sched.h>
+
 #include <cerrno>
+#include <cstdlib>
 #include <ctime>
 
 #include "finhil/hil_io/rt/clock.hpp"
@@ -22,6 +25,14 @@ std::int64_t realtime_minus_monotonic() noexcept {
 }  // namespace
 
 std::int64_t monotonic_ns() noexcept { return read_clock(CLOCK_MONOTONIC); }
+
+std::int64_t lockstep_spin_budget_ns() noexcept {
+  const char* e = std::getenv("FINHIL_LOCKSTEP_SPIN_US");
+  if (e == nullptr || *e == '\0') return 0;
+  const long long us = std::atoll(e);
+  return us > 0 ? us * kNsPerUs : 0;
+}
+void spin_pause() noexcept { (void)::sched_yield(); }
 std::int64_t realtime_ns() noexcept { return read_clock(CLOCK_REALTIME); }
 
 std::int64_t realtime_to_monotonic_ns(std::int64_t realtime_instant_ns) noexcept {

@@ -34,7 +34,18 @@ struct UdpBus::Impl {
   std::atomic<bool> open{false};
   std::uint32_t last_drops = 0;
   bool have_drops = false;
-  std::array<std::uint8_t, 4096> rx_buf{};
+  // receive batch: one recvmmsg takes every datagram that is waiting (a syscall is the dominant cost of a
+  // lockstep tick on a paravirtualised VM); a datagram longer than a slot is truncated (MSG_TRUNC) → error.
+  static constexpr std::size_t kRxBatch = 16;
+  static constexpr std::size_t kRxSlot = 1024;
+  std::array<std::array<std::uint8_t, kRxSlot>, kRxBatch> rx_buf{};
+  std::array<sockaddr_storage, kRxBatch> rx_src{};
+  std::array<iovec, kRxBatch> rx_iov{};
+  std::array<mmsghdr, kRxBatch> rx_msg{};
+  struct alignas(cmsghdr) Ctrl {
+    std::array<char, 256> b;
+  };
+  std::array<Ctrl, kRxBatch> rx_ctrl{};
   // cork()/flush() batch
   static constexpr std::size_t kBatch = 64;
   bool corked = false;
@@ -43,7 +54,6 @@ struct UdpBus::Impl {
   std::array<CanFrame, kBatch> batch_frames{};
   std::array<iovec, kBatch> batch_iov{};
   std::array<mmsghdr, kBatch> batch_msg{};
-  alignas(cmsghdr) std::array<char, 256> ctrl{};
 };
 
 namespace {
@@ -176,44 +186,54 @@ void UdpBus::open() {
     void operator()(const boost::system::error_code& ec) const {
       auto& im = *self->impl_;
       if (ec || !im.open.load()) return;
-      for (;;) {
-        sockaddr_storage src{};
-        iovec iov{im.rx_buf.data(), im.rx_buf.size()};
-        msghdr msg{};
-        msg.msg_name = &src;
-        msg.msg_namelen = sizeof src;
-        msg.msg_iov = &iov;
-        msg.msg_iovlen = 1;
-        msg.msg_control = im.ctrl.data();
-        msg.msg_controllen = im.ctrl.size();
-        const ssize_t n = ::recvmsg(im.rx_fd, &msg, MSG_DONTWAIT);
-        if (n < 0) {
+      for (;;) {  // until EAGAIN: Asio's reactor is edge-triggered
+        for (std::size_t i = 0; i < Impl::kRxBatch; ++i) {
+          im.rx_iov[i] = iovec{im.rx_buf[i].data(), im.rx_buf[i].size()};
+          msghdr& h = im.rx_msg[i].msg_hdr;
+          h = msghdr{};
+          h.msg_name = &im.rx_src[i];
+          h.msg_namelen = sizeof im.rx_src[i];
+          h.msg_iov = &im.rx_iov[i];
+          h.msg_iovlen = 1;
+          h.msg_control = im.rx_ctrl[i].b.data();
+          h.msg_controllen = im.rx_ctrl[i].b.size();
+          im.rx_msg[i].msg_len = 0;
+        }
+        const int got = ::recvmmsg(im.rx_fd, im.rx_msg.data(), static_cast<unsigned>(Impl::kRxBatch), MSG_DONTWAIT,
+                                   nullptr);
+        if (got < 0) {
           if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) self->count_error();
           if (errno == EINTR) continue;
           break;
         }
-        const RecvAncillary anc = parse_ancillary(msg.msg_control, msg.msg_controllen);
-        if (anc.has_drop_count) {
-          if (im.have_drops) self->count_dropped(drop_delta(im.last_drops, anc.drop_count));
-          else if (anc.drop_count != 0) self->count_dropped(anc.drop_count);
-          im.last_drops = anc.drop_count;
-          im.have_drops = true;
+        for (int i = 0; i < got; ++i) {
+          const msghdr& msg = im.rx_msg[static_cast<std::size_t>(i)].msg_hdr;
+          const std::size_t n = im.rx_msg[static_cast<std::size_t>(i)].msg_len;
+          const RecvAncillary anc = parse_ancillary(msg.msg_control, msg.msg_controllen);
+          if (anc.has_drop_count) {
+            if (im.have_drops) self->count_dropped(drop_delta(im.last_drops, anc.drop_count));
+            else if (anc.drop_count != 0) self->count_dropped(anc.drop_count);
+            im.last_drops = anc.drop_count;
+            im.have_drops = true;
+          }
+          const bool own = same_addr(im.rx_src[static_cast<std::size_t>(i)], msg.msg_namelen, im.tx_local,
+                                     im.tx_local_len);
+          if (own && !self->cfg_.receive_own) {
+            self->count_own_ignored();
+            continue;
+          }
+          CanFrame f;
+          if ((msg.msg_flags & MSG_TRUNC) != 0 ||
+              decode_msgpack_can(std::span<const std::uint8_t>(im.rx_buf[static_cast<std::size_t>(i)].data(), n), f) !=
+                  MsgpackDecodeResult::kOk) {
+            self->count_error();
+            continue;
+          }
+          if (f.fd && !self->cfg_.fd) continue;  // like python-can with fd=False: FD frames ignored
+          f.timestamp_ns = anc.has_timestamp ? anc.timestamp_ns : realtime_now_ns();
+          if (im.emu && !own) im.emu->observe_foreign(f, monotonic_now_ns());  // the medium is shared with that node
+          self->deliver(f);
         }
-        const bool own = same_addr(src, msg.msg_namelen, im.tx_local, im.tx_local_len);
-        if (own && !self->cfg_.receive_own) {
-          self->count_own_ignored();
-          continue;
-        }
-        CanFrame f;
-        if (decode_msgpack_can(std::span<const std::uint8_t>(im.rx_buf.data(), static_cast<std::size_t>(n)), f) !=
-            MsgpackDecodeResult::kOk) {
-          self->count_error();
-          continue;
-        }
-        if (f.fd && !self->cfg_.fd) continue;  // like python-can with fd=False: FD frames ignored
-        f.timestamp_ns = anc.has_timestamp ? anc.timestamp_ns : realtime_now_ns();
-        if (im.emu && !own) im.emu->observe_foreign(f, monotonic_now_ns());  // the medium is shared with that node
-        self->deliver(f);
       }
       im.rx_desc.async_wait(boost::asio::posix::stream_descriptor::wait_read, *this);
     }

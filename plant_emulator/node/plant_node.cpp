@@ -31,13 +31,6 @@ using hil_io::CanFrame;
 namespace {
 
 constexpr std::size_t kMaxDelayed = 4096;
-/// Lockstep: how long the plant polls without blocking for the controller's answer before it sleeps in epoll
-/// (FINHIL_LOCKSTEP_SPIN_US, default 0: on 2 shared cores a spinning waiter steals the CPU the other node needs).
-std::int64_t lockstep_spin_ns() {
-  const char* e = std::getenv("FINHIL_LOCKSTEP_SPIN_US");
-  return e != nullptr ? std::max<std::int64_t>(0, std::atoll(e)) * 1000 : 0;
-}
-
 /// One ground-truth row (trivially copyable: goes through the SPSC ring).
 struct TruthRow {
   double t_s, theta_m, omega_m, i_a, theta_L, omega_L, T_L, u_amp, u_c_applied, U, e_bound;
@@ -573,7 +566,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     rt::PeriodicLoop loop(lc, src);
     std::int64_t send_ns = 0, wait_ns = 0, integrate_ns = 0;
     std::uint64_t barrier_timeouts = 0;
-    const std::int64_t kLockstepSpinNs = lockstep_spin_ns();
+    const std::int64_t kLockstepSpinNs = rt::lockstep_spin_budget_ns();
     const std::int64_t wall_timeout_ns =
         std::llround(std::max(r.watchdog_s, 1e-3) * opt_.lockstep_timeout_factor * 1e9);
     cy.watchdog.arm(0);
@@ -640,6 +633,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
             if (now - w0 < kLockstepSpinNs) {  // spin briefly (the answer takes microseconds), then block
               (void)r.io->poll();
               if (r.io->stopped()) r.io->restart();
+              rt::spin_pause();
               continue;
             }
             r.io->run_one_for(std::chrono::nanoseconds(std::min<std::int64_t>(deadline - now, 1'000'000)));

@@ -17,6 +17,14 @@ inline constexpr std::int64_t kNsPerS = 1'000'000'000;
 
 /// CLOCK_MONOTONIC now [ns].                                                            // real-time
 [[nodiscard]] std::int64_t monotonic_ns() noexcept;
+/// Lockstep waits: how long a waiter polls without blocking (cooperatively, see spin_pause) after its last
+/// frame before it sleeps in epoll. FINHIL_LOCKSTEP_SPIN_US, default 0 = always block: spinning gains ≈ 20 %
+/// on an idle 2-core VM (docs/nodes.md "Performance") but starves the peer when the cores are shared with
+/// other work (a parallel build: 2.7× instead of 11×), which is the normal state of a CI machine. Setup only.
+[[nodiscard]] std::int64_t lockstep_spin_budget_ns() noexcept;
+/// One turn of a cooperative spin: hands the CPU to a runnable thread on this core (sched_yield) and returns
+/// at once when there is none, so two spinning waiters on one core still let the peer they wait for run.
+void spin_pause() noexcept;                                                              // real-time
 /// CLOCK_REALTIME now [ns since the Unix epoch].                                        // real-time
 [[nodiscard]] std::int64_t realtime_ns() noexcept;
 /// Convert a CLOCK_REALTIME instant (e.g. a run-control "start at") into CLOCK_MONOTONIC, using the current
