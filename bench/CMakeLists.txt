@@ -117,7 +117,7 @@ if(TARGET finhil::hil_io)
   # End to end (needs the orchestrator and the nodes): the same suite against the emulator and the stand-in
   # actuator, and the interlocks firing when the stand-in misbehaves (tools/standin_actuator/tests/).
   if(FINHIL_BUILD_TESTS AND TARGET finhil::dds AND TARGET finhil::reports)
-    foreach(case emulator standin dryrun interlocks)
+    foreach(case emulator standin dryrun interlocks sigint)
       add_test(NAME finhil_actuator_swap_${case}
         COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
                 bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/bench_swap_test.sh $<TARGET_FILE:finhil> ${case}

@@ -516,6 +516,20 @@ struct RunSlot::Impl {
           store.cv.wait_for(lk, std::chrono::milliseconds(10));
         }
         if (!lk.owns_lock()) lk.lock();
+        // An aborted run (signal, node loss, timeout): the surviving nodes ramp down and disable the amplifier
+        // on ABORT; wait (bounded) for their results so the records — the CAN log above all — show how the
+        // hardware was left, not just that the bench gave up.
+        if (!res.outcome.empty()) {
+          const auto grace_end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                    std::chrono::duration<double>(cfg.abort_grace_s));
+          for (;;) {
+            bool all = true;
+            for (const auto& role : roles())
+              if (!node_outcome_locked(role)) all = false;
+            if (all || Clock::now() >= grace_end) break;
+            store.cv.wait_for(lk, std::chrono::milliseconds(10));
+          }
+        }
         // 4. drain: every sample of each series (bounded)
         if (res.outcome.empty()) {
           const auto drain_end = Clock::now() + seconds(cfg.drain_timeout_s);

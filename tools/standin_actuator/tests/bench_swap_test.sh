@@ -2,7 +2,7 @@
 # Issue 6 end to end: the same suite against the emulator and against the stand-in real actuator (only the
 # actuator profile changes), and the safety interlocks firing when the stand-in misbehaves.
 # Run inside tools/netns/confine.sh (python-can joins its group on the default-route interface).
-#   bench_swap_test.sh FINHIL_EXE [emulator|standin|dryrun|interlocks|all]
+#   bench_swap_test.sh FINHIL_EXE [emulator|standin|dryrun|interlocks|sigint|all]
 # Checks
 #  emulator:   `--actuator emulator` runs every run of scenarios/actuator_swap.yaml to completion, with truth.
 #  standin:    `--actuator standin`: the two tracking runs complete, scored from measured data ("measured, not
@@ -14,6 +14,10 @@
 #              aborted with "interlock: <reason>" in run.json and status.json stop_reasons, and the stand-in saw
 #              the amplifier disabled within the stated bound after the misbehaviour started
 #              (t_detect + ramp 50 ms + 1 period, + the detection time of the interlock, + 100 ms scheduling slack).
+#  sigint:     Ctrl-C (SIGINT to `finhil bench`) while the stand-in's amplifier is enabled: the controller ramps
+#              u_c down to 0 and then sends Amp_Enable = 0 (the bench's CAN log shows the ramp; the stand-in was
+#              disabled by AMP_CMD, not by its watchdog), within 0.3 s of the signal; the run is recorded as
+#              interrupted, the bench exits 2.
 set -u
 . "$(dirname "$0")/wait_ready.sh"
 FINHIL=$1
@@ -170,5 +174,68 @@ if why not in rep: print("FAIL: the report (summary.md) does not show the stop r
 sys.exit(0 if ok else 1)
 PYEOF
   done
+fi
+if [ "$WHAT" = all ] || [ "$WHAT" = sigint ]; then
+  start_standin "$tmp/standin_sigint.json" --verbose
+  "$FINHIL" bench run tools/standin_actuator/tests/interlock_suite.yaml --actuator standin -o "$tmp/sigint" \
+    --progress plain --format json,md --startup-timeout 60 >"$tmp/sigint.out" 2>&1 &
+  bench_pid=$!
+  for _ in $(seq 1 1200); do  # ≤ 60 s for start-up, then 0.4 s of closed-loop tracking
+    grep -q '"state": "Enabled"' "$tmp/standin.log" && break
+    kill -0 "$bench_pid" 2>/dev/null || break
+    sleep 0.05
+  done
+  sleep 0.4
+  t_int=$(date +%s.%N)
+  kill -INT "$bench_pid"
+  wait "$bench_pid"; rc=$?
+  stop_standin
+  $PY - "$tmp/sigint" "$tmp/standin_sigint.json" "$t_int" "$rc" <<'PYEOF' || fail=1
+import glob, json, struct, sys
+out, summ, t_int, rc = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
+ok = True
+def bad(m):
+    global ok
+    print("FAIL sigint: " + m); ok = False
+s = json.load(open(summ))
+states = [e for e in s["events"] if e["event"] == "state"]
+print("sigint: bench exit %d; stand-in states: %s" % (rc, [(e["state"], e["why"], e["t_s"]) for e in states]))
+if rc != 2: bad("bench exit %d, want 2 (interrupted)" % rc)
+en = [i for i, e in enumerate(states) if e["state"] == "Enabled"]
+if not en: bad("the amplifier was never enabled (nothing to interrupt)")
+else:
+    after = states[en[0] + 1:]
+    if not after or after[0]["state"] != "Disabled" or after[0]["why"] != "Amp_Enable = 0":
+        bad("the stand-in was not disabled by an AMP_CMD with Amp_Enable = 0: %s" % after[:1])
+if s.get("watchdog_trips", 0) != 0: bad("the stand-in's own watchdog tripped")
+runs = glob.glob(out + "/interlocks/*/*/run.json")
+if len(runs) != 1: bad("%d run records" % len(runs)); print(open(out + ".out").read()[-1500:]); sys.exit(1)
+run = json.load(open(runs[0]))
+print("sigint: run outcome %s, reason: %s" % (run["outcome"], run.get("reason", "")[:200]))
+if "interrupted" not in run.get("reason", ""): bad("run.json reason does not say interrupted")
+status = json.load(open(runs[0].replace("run.json", "status.json")))
+stops = status.get("stop_reasons", [])
+if not any("interrupted" in r for r in stops): bad("status.json stop_reasons lack the interruption: %s" % stops)
+if not any("interlock: bench_abort" in r for r in stops): bad("status.json lacks the controller's ramp-down (interlock: bench_abort): %s" % stops)
+# The bench's CAN log: AMP_CMD (0x101) frames, realtime timestamps. Amp_Enable = bit 12, Amp_Uc = int16 LE at byte 4.
+amp = []
+for line in open(runs[0].replace("run.json", "can.log")):
+    ts, _, fr = line.split()
+    cid, data = fr.split("#")
+    if int(cid, 16) != 0x101: continue
+    b = bytes.fromhex(data)
+    amp.append((float(ts.strip("()")), bool(b[1] & 0x10), struct.unpack_from("<h", b, 4)[0] * 1e-3))
+first_off = next((i for i, a in enumerate(amp) if i > 0 and not a[1] and amp[i - 1][1]), None)
+if first_off is None: bad("no AMP_CMD with Amp_Enable = 0 after enabled ones in can.log"); sys.exit(1)
+t_off = amp[first_off][0]
+ramp = [a for a in amp[:first_off] if a[0] >= t_int]
+peak = max((abs(a[2]) for a in amp[:first_off] if a[0] < t_int), default=0.0)
+print("sigint: disable %.1f ms after SIGINT; %d ramp frames, |u_c| %.3f V -> %.3f V (tracking peak %.3f V)" % (
+    1e3 * (t_off - t_int), len(ramp), abs(ramp[0][2]) if ramp else float("nan"), abs(ramp[-1][2]) if ramp else float("nan"), peak))
+if not 0.0 <= t_off - t_int <= 0.3: bad("disable %.3f s after the signal (bound 0.3 s)" % (t_off - t_int))
+if len(ramp) < 20: bad("only %d frames between the signal and the disable: no ramp" % len(ramp))
+elif abs(ramp[-1][2]) > 0.05 * max(peak, 0.1): bad("u_c not ramped to ~0 before Amp_Enable = 0: %.3f V" % ramp[-1][2])
+sys.exit(0 if ok else 1)
+PYEOF
 fi
 exit $fail

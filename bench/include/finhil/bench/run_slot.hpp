@@ -32,6 +32,8 @@ struct SlotConfig {
   double arm_timeout_s = 15.0;      ///< ARM → both ARMED (or a rejection)
   double run_timeout_s = 0.0;       ///< START → both results; 0: 20 s + 3 × (duration + start delay)
   double drain_timeout_s = 3.0;     ///< results → all N samples of each series
+  double abort_grace_s = 1.0;       ///< after an ABORT (signal, node loss, timeout): wait ≤ this for the nodes
+                                    ///< to ramp down, disable and report before the records close
   /// Called when a node process was started / has been reaped (the orchestrator keeps a pid file).
   std::function<void(pid_t, const std::string& exe)> on_spawn;
   std::function<void(pid_t)> on_reap;
