@@ -265,7 +265,7 @@ struct SensorStatus {
 struct PotentiometerFrame {
   std::uint8_t counter = 0;
   SensorStatus status;
-  std::uint16_t tick = 0;     ///< sample tick (mod 2^16); in lockstep = k of the preceding SYNC
+  std::uint16_t tick = 0;     ///< sample tick (mod 2^16); in lockstep = k of the SYNC that closes the tick
   std::uint16_t counts = 0;   ///< raw ADC counts as read (12-bit ADC: 0..4095)
   double angle_rad = 0.0;     ///< calibrated fin angle θ_L [rad], 5e-5 rad (0.00286°) steps, ±1.6384 rad
 };
