@@ -108,8 +108,7 @@ struct SocketCanBus::Impl {
   boost::asio::posix::stream_descriptor desc;
   std::atomic<bool> open{false};
   bool fd_frames = false;
-  std::uint32_t last_drops = 0;
-  bool have_drops = false;
+  DropCounter drops;
   alignas(canfd_frame) std::array<std::uint8_t, CANFD_MTU> buf{};
   alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t)) + 64> ctrl{};
 };
@@ -163,7 +162,7 @@ void SocketCanBus::open() {
   }
   m.fd = s;
   m.desc.assign(s);
-  m.have_drops = false;
+  m.drops.reset();
   m.open.store(true);
   apply_kernel_filters();
   struct Reader {
@@ -186,10 +185,7 @@ void SocketCanBus::open() {
         }
         const RecvAncillary anc = parse_ancillary(msg.msg_control, msg.msg_controllen);
         if (anc.has_drop_count) {
-          if (im.have_drops) self->count_dropped(drop_delta(im.last_drops, anc.drop_count));
-          else if (anc.drop_count != 0) self->count_dropped(anc.drop_count);
-          im.last_drops = anc.drop_count;
-          im.have_drops = true;
+          if (const std::uint32_t d = im.drops.update(anc.drop_count); d != 0) self->count_dropped(d);
         }
         CanFrame f;
         if (!from_kernel_frame(im.buf.data(), static_cast<std::size_t>(n), f)) {

@@ -32,8 +32,7 @@ struct UdpBus::Impl {
   socklen_t tx_local_len = 0;
   std::optional<detail::EmulatedTransmitter> emu;
   std::atomic<bool> open{false};
-  std::uint32_t last_drops = 0;
-  bool have_drops = false;
+  DropCounter drops;
   // receive batch: one recvmmsg takes every datagram that is waiting (a syscall is the dominant cost of a
   // lockstep tick on a paravirtualised VM); a datagram longer than a slot is truncated (MSG_TRUNC) → error.
   static constexpr std::size_t kRxBatch = 16;
@@ -170,7 +169,7 @@ void UdpBus::open() {
     throw;
   }
   m.rx_desc.assign(m.rx_fd);
-  m.have_drops = false;
+  m.drops.reset();
   if (cfg_.bitrate > 0) {
     BusTiming t{cfg_.bitrate, cfg_.data_bitrate, cfg_.worst_case_stuffing};
     m.emu.emplace(io(), t, [this](const ScheduledFrame& s) {
@@ -211,10 +210,7 @@ void UdpBus::open() {
           const std::size_t n = im.rx_msg[static_cast<std::size_t>(i)].msg_len;
           const RecvAncillary anc = parse_ancillary(msg.msg_control, msg.msg_controllen);
           if (anc.has_drop_count) {
-            if (im.have_drops) self->count_dropped(drop_delta(im.last_drops, anc.drop_count));
-            else if (anc.drop_count != 0) self->count_dropped(anc.drop_count);
-            im.last_drops = anc.drop_count;
-            im.have_drops = true;
+            if (const std::uint32_t d = im.drops.update(anc.drop_count); d != 0) self->count_dropped(d);
           }
           const bool own = same_addr(im.rx_src[static_cast<std::size_t>(i)], msg.msg_namelen, im.tx_local,
                                      im.tx_local_len);

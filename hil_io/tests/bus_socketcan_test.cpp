@@ -163,3 +163,15 @@ TEST(SocketCanBus, VcanRoundTripWithKernelFilter) {
   EXPECT_EQ(got[0].id, 0x181U);
   EXPECT_GT(got[0].timestamp_ns, 0);
 }
+
+// The per-socket drop bookkeeping both receive paths use: the first reading counts in full, then differences,
+// across the 32-bit wrap; reset() at (re)open starts over.
+TEST(SocketCanAncillary, DropCounterCountsDifferencesAcrossTheWrap) {
+  DropCounter d;
+  EXPECT_EQ(d.update(3U), 3U);
+  EXPECT_EQ(d.update(3U), 0U);
+  EXPECT_EQ(d.update(10U), 7U);
+  d.reset();
+  EXPECT_EQ(d.update(0xFFFFFFFEU), 0xFFFFFFFEU);
+  EXPECT_EQ(d.update(1U), 3U);  // 0xFFFFFFFE → 0xFFFFFFFF → 0 → 1
+}

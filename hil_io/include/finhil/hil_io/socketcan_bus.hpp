@@ -37,6 +37,20 @@ struct RecvAncillary {
 [[nodiscard]] RecvAncillary parse_ancillary(const void* control, std::size_t controllen) noexcept;
 /// Difference of the kernel's cumulative 32-bit drop counter, wrap-safe.
 [[nodiscard]] std::uint32_t drop_delta(std::uint32_t previous, std::uint32_t current) noexcept;
+/// SO_RXQ_OVFL bookkeeping of one socket (socketcan and udp backends): the first reading counts in full, later
+/// ones by their wrap-safe difference. `reset()` at open.                                 // real-time
+struct DropCounter {
+  std::uint32_t last = 0;
+  bool have = false;
+  /// Frames dropped by the kernel since the previous reading.
+  [[nodiscard]] std::uint32_t update(std::uint32_t cumulative) noexcept {
+    const std::uint32_t d = have ? drop_delta(last, cumulative) : cumulative;
+    last = cumulative;
+    have = true;
+    return d;
+  }
+  void reset() noexcept { *this = DropCounter{}; }
+};
 
 class SocketCanBus final : public Bus {
  public:
