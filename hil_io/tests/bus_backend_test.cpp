@@ -15,6 +15,7 @@
 #include "finhil/hil_io/bus.hpp"
 #include "finhil/hil_io/bus_emulation.hpp"
 #include "finhil/hil_io/inproc_bus.hpp"
+#include "finhil/hil_io/msgpack_can.hpp"
 #include "finhil/hil_io/udp_bus.hpp"
 
 using namespace finhil::hil_io;
@@ -185,10 +186,15 @@ TEST(UdpBus, ReceiveOwnOptionAndGarbageDatagramsAreCounted) {
   inet_pton(AF_INET, u.group.c_str(), &d.sin_addr);
   const char junk[] = "\x91\x01not a frame";
   ASSERT_GT(::sendto(s, junk, sizeof junk, 0, reinterpret_cast<sockaddr*>(&d), sizeof d), 0);
+  // an oversized datagram (a valid frame followed by 3 kB): longer than a receive slot → truncated → an error,
+  // never a frame decoded from its first bytes
+  std::vector<std::uint8_t> big(4000, 0xC0);
+  ASSERT_GT(encode_msgpack_can(frame(0x124, 2), 9, std::span<std::uint8_t>(big.data(), big.size())), 0U);
+  ASSERT_GT(::sendto(s, big.data(), big.size(), 0, reinterpret_cast<sockaddr*>(&d), sizeof d), 0);
   ::close(s);
   const auto deadline = std::chrono::steady_clock::now() + 2s;
-  while (a->counters().errors == 0 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(1ms);
-  EXPECT_EQ(a->counters().errors, 1U);
+  while (a->counters().errors < 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(1ms);
+  EXPECT_EQ(a->counters().errors, 2U);
   EXPECT_EQ(a->counters().rx, 1U);
 }
 
