@@ -381,18 +381,18 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   ctl::Controller& c = *r.controller;
   hil_io::AliveCounter amp_counter;
   std::uint64_t tx = 0, tx_fail = 0;
-  cycles_ = 0;
-  misses_ = 0;
+  counters_.cycles = 0;
+  counters_.deadline_misses = 0;
   const std::int64_t T_ns = std::llround(r.T * 1e9);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const bool has_bound = r.design.kind != ctl::ControllerKind::kPid;
   const auto publish_counters = [&](const rt::PeriodicLoop& loop) {
-    cycles_.store(loop.stats().cycles, std::memory_order_relaxed);
-    misses_.store(loop.stats().deadline_misses, std::memory_order_relaxed);
-    can_tx_.store(tx, std::memory_order_relaxed);
-    can_rx_.store(in.rx_n, std::memory_order_relaxed);
-    can_errors_.store(tx_fail, std::memory_order_relaxed);
-    e2e_errors_.store(in.rx.monitor().total_errors(), std::memory_order_relaxed);
+    counters_.cycles.store(loop.stats().cycles, std::memory_order_relaxed);
+    counters_.deadline_misses.store(loop.stats().deadline_misses, std::memory_order_relaxed);
+    counters_.can_tx.store(tx, std::memory_order_relaxed);
+    counters_.can_rx.store(in.rx_n, std::memory_order_relaxed);
+    counters_.can_errors.store(tx_fail, std::memory_order_relaxed);
+    counters_.e2e_errors.store(in.rx.monitor().total_errors(), std::memory_order_relaxed);
   };
   /// One control cycle for tick k (same code in both modes). `answer_tick`: tick echoed in the frame.
   const auto control = [&](std::uint64_t k, std::uint16_t answer_tick, bool block) {
@@ -449,7 +449,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     });
     timed_out = res == rt::RunResult::kTimeout;
     publish_counters(loop);
-    summaries_.push(loop.summary());
+    counters_.push_summary(loop.summary());
   } else {
     if (!realtime_configured_) {
       rt::RealtimeOptions ro;
@@ -487,13 +487,13 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
       k_done = ci.tick + 1;
       if ((ci.tick & 127U) == 0) {
         publish_counters(loop);
-        summaries_.push(loop.summary());
+        counters_.push_summary(loop.summary());
       }
       return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
     });
     (void)res;
     publish_counters(loop);
-    summaries_.push(loop.summary());
+    counters_.push_summary(loop.summary());
   }
   r.pub->stop();
   gate.send_disable(*r.bus, amp_counter, in.pot_tick);  // issue 6: leave the actuator Disabled
@@ -531,19 +531,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
 }
 
 void ControllerNode::fill_status(msg::NodeStatus& s) {
-  rt::CycleStatsSummary cs;
-  while (summaries_.pop(cs)) last_summary_ = cs;
-  s.cycles(cycles_.load());
-  s.deadline_misses(misses_.load());
-  s.lateness_p50_us(static_cast<double>(last_summary_.lateness.p50_ns) * 1e-3);
-  s.lateness_p99_us(static_cast<double>(last_summary_.lateness.p99_ns) * 1e-3);
-  s.lateness_max_us(static_cast<double>(last_summary_.lateness.max_ns) * 1e-3);
-  s.can_tx(can_tx_.load());
-  s.can_rx(can_rx_.load());
-  s.can_errors(can_errors_.load());
-  s.e2e_errors(e2e_errors_.load());
-  s.watchdog_trips(0);
-  s.rss_mib(rt::rss_mib());
+  dds::fill_counters(s, counters_.read());
 }
 
 }  // namespace finhil::controller_node

@@ -534,9 +534,9 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
   if (!run_) throw std::logic_error("run() without arm()");
   Run& r = *run_;
   Cycle cy(r, opt_.over_current_A);
-  cycles_ = 0;
-  misses_ = 0;
-  watchdog_trips_ = 0;
+  counters_.cycles = 0;
+  counters_.deadline_misses = 0;
+  counters_.watchdog_trips = 0;
   const std::int64_t T_ns = std::llround(r.T * 1e9);
   const std::int64_t status_every = std::max<std::int64_t>(1, std::llround(0.01 / r.T));
   const std::int64_t hb_every = std::max<std::int64_t>(1, std::llround(0.1 / r.T));
@@ -545,13 +545,13 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     while (block && !r.ring->push(row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
   };
   const auto publish_counters = [&](const rt::PeriodicLoop& loop) {
-    cycles_.store(loop.stats().cycles, std::memory_order_relaxed);
-    misses_.store(loop.stats().deadline_misses, std::memory_order_relaxed);
-    can_tx_.store(cy.tx, std::memory_order_relaxed);
-    can_rx_.store(cy.rx_n, std::memory_order_relaxed);
-    can_errors_.store(cy.tx_fail, std::memory_order_relaxed);
-    e2e_errors_.store(cy.rx.monitor().total_errors(), std::memory_order_relaxed);
-    watchdog_trips_.store(cy.watchdog.trip_count(), std::memory_order_relaxed);
+    counters_.cycles.store(loop.stats().cycles, std::memory_order_relaxed);
+    counters_.deadline_misses.store(loop.stats().deadline_misses, std::memory_order_relaxed);
+    counters_.can_tx.store(cy.tx, std::memory_order_relaxed);
+    counters_.can_rx.store(cy.rx_n, std::memory_order_relaxed);
+    counters_.can_errors.store(cy.tx_fail, std::memory_order_relaxed);
+    counters_.e2e_errors.store(cy.rx.monitor().total_errors(), std::memory_order_relaxed);
+    counters_.watchdog_trips.store(cy.watchdog.trip_count(), std::memory_order_relaxed);
   };
   dds::RunReport rep;
   r.pub->start();
@@ -662,7 +662,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
         nullptr);
     (void)res;
     publish_counters(loop);
-    summaries_.push(loop.summary());
+    counters_.push_summary(loop.summary());
     const double kd = static_cast<double>(std::max<std::uint64_t>(k_done, 1));
     std::fprintf(stderr,
                  "%s: run %s lockstep cycle breakdown: {\"ticks\": %llu, \"sample_encode_send_us\": %.3f, "
@@ -721,14 +721,14 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           k_done = k + 1;
           if ((k & 127U) == 0) {
             publish_counters(loop);
-            summaries_.push(loop.summary());
+            counters_.push_summary(loop.summary());
           }
           return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
         },
         nullptr);
     (void)res;
     publish_counters(loop);
-    summaries_.push(loop.summary());
+    counters_.push_summary(loop.summary());
   }
   r.pub->stop();
   truth_writer_->wait_for_acknowledgments(std::chrono::milliseconds(3000));
@@ -751,19 +751,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
 }
 
 void PlantNode::fill_status(msg::NodeStatus& s) {
-  rt::CycleStatsSummary cs;
-  while (summaries_.pop(cs)) last_summary_ = cs;
-  s.cycles(cycles_.load());
-  s.deadline_misses(misses_.load());
-  s.lateness_p50_us(static_cast<double>(last_summary_.lateness.p50_ns) * 1e-3);
-  s.lateness_p99_us(static_cast<double>(last_summary_.lateness.p99_ns) * 1e-3);
-  s.lateness_max_us(static_cast<double>(last_summary_.lateness.max_ns) * 1e-3);
-  s.can_tx(can_tx_.load());
-  s.can_rx(can_rx_.load());
-  s.can_errors(can_errors_.load());
-  s.e2e_errors(e2e_errors_.load());
-  s.watchdog_trips(watchdog_trips_.load());
-  s.rss_mib(rt::rss_mib());
+  dds::fill_counters(s, counters_.read());
 }
 
 }  // namespace finhil::plant_node

@@ -8,8 +8,7 @@
 
 #include <finhil/dds/node_cli.hpp>
 #include <finhil/dds/node_host.hpp>
-#include <finhil/hil_io/rt/periodic_loop.hpp>
-#include <finhil/hil_io/rt/spsc_ring.hpp>
+#include <finhil/hil_io/rt/node_counters.hpp>
 
 namespace finhil::plant_node {
 
@@ -49,11 +48,7 @@ class PlantNode final : public dds::NodeBehaviour {
   std::unique_ptr<Run> run_;
   bool realtime_configured_ = false;
 
-  // Status counters (written by the cycle, read by the status thread).
-  std::atomic<std::uint64_t> cycles_{0}, misses_{0}, can_tx_{0}, can_rx_{0}, can_errors_{0}, e2e_errors_{0},
-      watchdog_trips_{0};
-  hil_io::rt::SpscRing<hil_io::rt::CycleStatsSummary> summaries_{8};
-  hil_io::rt::CycleStatsSummary last_summary_{};
+  hil_io::rt::NodeCounters counters_;  // written by the cycle, read by the status thread
 };
 
 }  // namespace finhil::plant_node

@@ -81,6 +81,23 @@ class NodeBehaviour {
   virtual void fill_status(msg::NodeStatus& status) = 0;
 };
 
+/// Copies a node's counter reading (any struct with NodeStatus's field names, e.g. hil_io::rt::NodeCounterValues)
+/// into its NodeStatus: the fill_status of both finhil nodes.
+template <class Values>
+void fill_counters(msg::NodeStatus& s, const Values& v) {
+  s.cycles(v.cycles);
+  s.deadline_misses(v.deadline_misses);
+  s.lateness_p50_us(v.lateness_p50_us);
+  s.lateness_p99_us(v.lateness_p99_us);
+  s.lateness_max_us(v.lateness_max_us);
+  s.can_tx(v.can_tx);
+  s.can_rx(v.can_rx);
+  s.can_errors(v.can_errors);
+  s.e2e_errors(v.e2e_errors);
+  s.watchdog_trips(v.watchdog_trips);
+  s.rss_mib(v.rss_mib);
+}
+
 class NodeHost {
  public:
   /// Creates the participant and the plan/run-control readers, status/result writers. Throws
