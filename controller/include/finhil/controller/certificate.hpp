@@ -1,0 +1,83 @@
+#pragma once
+// Sampled-data practical-stability certificate of the robust full-state loop (docs/certificate.md).
+//
+// The loop that runs: the design model ẋ̃ = A x̃ + B (v + w(t)) (eq. 16–24 with the feed-forward lumping) is
+// sampled at T with a zero-order hold, v_k = −K x̃ᵐ_k − ρ_k sat(ρ_k S x̃ᵐ_k / ε) (eq. 26–28 as implemented,
+// S = BᵀP), x̃ᵐ_k = x̃_k + n_k with |n_k,i| ≤ noise_i (quantisation + declared noise), ρ_k any value in
+// [0, rho_max] in every step, and |w(t)| ≤ ρ_k + δ within the step. The certificate is an ellipse
+// E = {x̃ᵀ M x̃ ≤ c} that this uncertain map sends into itself, proved on grids whose gaps are closed by explicit
+// Lipschitz bounds. Pure math: no I/O.
+#include <Eigen/Dense>
+#include <string>
+
+namespace finhil::controller {
+
+/// The sampled loop a certificate is proved for (motor side: rad, rad/s, V).
+struct SampledLoop {
+  double a1 = 0.0, b1 = 0.0;          ///< A = [[0, 1], [0, a1]], B = [0, b1]ᵀ
+  double T = 1e-3;                    ///< control period [s]
+  Eigen::RowVector2d K = Eigen::RowVector2d::Zero();
+  Eigen::RowVector2d S = Eigen::RowVector2d::Zero();  ///< s = S x̃ (= BᵀP x̃; μ = s ρ)
+  double epsilon = 1.0;               ///< boundary layer of eq. 27 [V²]
+  double rho_max = 0.0;               ///< largest ρ_k the law may evaluate [V]
+  double delta = 0.0;                 ///< |w(t)| ≤ ρ_k + δ [V]
+  Eigen::Vector2d noise = Eigen::Vector2d::Zero();  ///< |x̃ᵐ − x̃| ≤ noise, componentwise [rad, rad/s]
+};
+
+/// Grid resolution of one invariance check (the gaps are closed by Lipschitz terms, so any size is a proof;
+/// finer grids only make the closure margin smaller).
+struct CertificateGrid {
+  int boundary = 256;   ///< points on ∂E
+  int rho = 16;         ///< ρ values in [0, rho_max]
+  int tau = 16;         ///< switch times of the bang-bang disturbance in [0, T]
+};
+
+/// One invariance check of E = {xᵀMx ≤ c}. ratio = max over the grid of √(x⁺ᵀMx⁺/c); closure = the Lipschitz
+/// term that covers the gaps between grid points; proved = ratio + closure ≤ 1.
+struct InvarianceCheck {
+  double ratio = 0.0, closure = 0.0;
+  Eigen::Vector3d closure_terms = Eigen::Vector3d::Zero();  ///< the closure's parts: x, switch time τ, ρ
+  bool proved = false;
+  // The worst grid point (a witness that leaves a set that is too small).
+  Eigen::Vector2d x = Eigen::Vector2d::Zero();
+  double rho = 0.0, tau = 0.0;
+  int sign_noise = 1, sign_w = 1;
+};
+
+struct EllipseCertificate {
+  bool exists = false;
+  std::string reason;                           ///< why there is none, or how it was proved
+  Eigen::Matrix2d M = Eigen::Matrix2d::Identity();
+  double c = 0.0;
+  double c_grid = 0.0;                          ///< the level where the grid check alone (no closure) holds
+  double bound_motor_rad = 0.0;                 ///< √(c (M⁻¹)₁₁)
+  double bound_velocity_radps = 0.0;            ///< √(c (M⁻¹)₂₂)
+  double intersample_motor_rad = 0.0;           ///< max |x̃₁(t)| between samples starting in E
+  double spectral_radius = 0.0;                 ///< max over ρ of the linear-region loop's spectral radius
+  InvarianceCheck check;                        ///< the proving check
+  CertificateGrid grid;
+  int shapes_tried = 0;
+};
+
+/// Exact ZOH of A = [[0,1],[0,a1]], B = [0,b1]ᵀ over τ: Φ(τ) and G(τ) = ∫₀^τ e^{As} B ds.
+[[nodiscard]] Eigen::Matrix2d zoh_phi(double a1, double tau) noexcept;
+[[nodiscard]] Eigen::Vector2d zoh_gamma(double a1, double b1, double tau) noexcept;
+
+/// The implemented law's deviation from u_ff for a measured error (what RobustFullStateController applies):
+/// v = −K x̃ᵐ − ρ sat(ρ S x̃ᵐ / ε).
+[[nodiscard]] double sampled_law(const SampledLoop& L, const Eigen::Vector2d& x_meas, double rho) noexcept;
+
+/// One step of the sampled loop with a bang-bang disturbance: w = s_w (ρ + δ) on [0, T − τ), −s_w (ρ + δ)
+/// on [T − τ, T) (one switch), measurement error n. Exact (closed-form ZOH).
+[[nodiscard]] Eigen::Vector2d sampled_step(const SampledLoop& L, const Eigen::Vector2d& x, const Eigen::Vector2d& n,
+                                           double rho, double tau, int s_w) noexcept;
+
+/// Check E = {xᵀMx ≤ c} (see InvarianceCheck).
+[[nodiscard]] InvarianceCheck check_invariance(const SampledLoop& L, const Eigen::Matrix2d& M, double c,
+                                               const CertificateGrid& grid);
+
+/// The smallest proved invariant ellipse, shape M optimised for the angle projection. exists = false (with the
+/// reason) when the sampled loop is unstable at some ρ or no ellipse up to `c_limit_motor_rad` is invariant.
+[[nodiscard]] EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_motor_rad);
+
+}  // namespace finhil::controller
