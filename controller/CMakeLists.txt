@@ -6,6 +6,11 @@ finhil_library(NAME finhil_controller ALIAS finhil::controller
     src/bounding.cpp
     src/reference.cpp
     src/design.cpp
+    src/design_params.cpp
+    src/design_pid.cpp
+    src/design_full_state.cpp
+    src/design_output.cpp
+    src/design_observer.cpp
     src/design_report.cpp
     src/controllers.cpp
     src/closed_loop.cpp)
