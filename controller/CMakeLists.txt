@@ -8,6 +8,7 @@ finhil_library(NAME finhil_controller ALIAS finhil::controller
     src/design.cpp
     src/design_params.cpp
     src/design_pid.cpp
+    src/certificate_sampled.cpp
     src/design_full_state.cpp
     src/design_output.cpp
     src/design_observer.cpp
@@ -21,10 +22,12 @@ target_link_libraries(finhil_controller
 finhil_gtest(NAME finhil_controller_tests
   SOURCES
     tests/test_linalg.cpp
+    tests/test_certificate.cpp
     tests/test_design.cpp
     tests/test_reference.cpp
     tests/test_controllers.cpp
     tests/test_closed_loop.cpp
+    tests/test_saturation.cpp
     tests/alloc_guard.cpp
   LIBS finhil::controller nlohmann_json::nlohmann_json
   LABELS controller unit

@@ -351,7 +351,7 @@ void ControllerNode::arm(const msg::Plan& plan) {
   d.C1(g.C1.value_or(0.0));
   d.C2(g.C2.value_or(0.0));
   d.V_bound(g.certificate == ctl::CertificateKind::kNone ? 0.0 : g.V_bound);
-  d.R_bound(g.certificate == ctl::CertificateKind::kOutputBall ? g.R : 0.0);
+  d.R_bound(0.0);
   d.json(r->design_json);
   if (!design_writer_->write(d)) throw std::runtime_error("Design write refused for run '" + plan.run_id() + "'");
   telemetry_writer_->wait_for_matched(1, std::chrono::milliseconds(2000));

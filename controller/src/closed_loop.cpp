@@ -47,6 +47,7 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
   LoopMetrics& M = res.metrics;
   M.has_certificate = d.certificate != CertificateKind::kNone;
   M.bound = d.V_bound;
+  const Eigen::Matrix2d& Mc = d.sampled.ellipse.M;  // the certificate's shape (kind kSampledEllipsoid)
   double se2 = 0.0, se2m = 0.0, est_t2 = 0.0, est_w2 = 0.0;
   long n_err = 0, n_est = 0, n_sat = 0;
   bool inside_all_since_entry = true;
@@ -82,7 +83,7 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
       n_sat += sat ? 1 : 0;
       M.peak_u_c = std::max(M.peak_u_c, std::abs(c.u_c));
       const double e1 = x.theta_m - r.x1, e2 = x.omega_m - r.x2;
-      const double V = d.P(0, 0) * e1 * e1 + 2.0 * d.P(0, 1) * e1 * e2 + d.P(1, 1) * e2 * e2;
+      const double V = Mc(0, 0) * e1 * e1 + 2.0 * Mc(0, 1) * e1 * e2 + Mc(1, 1) * e2 * e2;
       if (M.has_certificate) {
         const bool inside = V <= M.bound;
         if (inside && !M.entered) {

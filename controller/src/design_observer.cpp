@@ -12,6 +12,9 @@ namespace finhil::controller::detail {
 void design_observer(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
   state_feedback_part(P, d, plant, ref);
   d.uses_tachometer = false;
+  d.certificate = CertificateKind::kNone;
+  d.certificate_note = "no sampled-data certificate for the observer loop (tracking error + estimation error) yet: "
+                       "the full-state certificate does not carry over (the separation argument is only local)";
   const std::string var = P.choice("variant", "full", {"full", "reduced"});
   d.observer = var == "full" ? ObserverVariant::kFullOrder : ObserverVariant::kReducedOrder;
   d.observer_placement = P.choice("observer_placement", "poles", {"poles", "butterworth"});

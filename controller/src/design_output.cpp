@@ -197,7 +197,9 @@ void c2_rule(Params& P, Design& d, OutputDesign& o) {
 /// The output-ball certificate, eqs. (41)–(42).
 void output_certificate(Design& d, const OutputDesign& o) {
   const double C1 = o.C1, C2 = o.C2, lq = o.lq;
-  d.certificate = CertificateKind::kOutputBall;
+  // The continuous-time ball of eqs. (41)–(42) assumes the exact velocity and no sampling; it is reported as
+  // information only and is not a certificate of the loop that runs (no sampled-data proof for this law yet).
+  d.certificate = CertificateKind::kNone;
   d.R = std::sqrt(C2 / ((1.0 - C1) * lq));  // eq. (42)
   // V̇ ≤ −(1 − C1) x̃ᵀ D x̃ + C2 (D = QᵀQ, or λmin I for the isotropic rule): V̇ < 0 outside the ellipse
   // x̃ᵀ D x̃ ≤ C2/(1 − C1); the certified (invariant) region is the smallest V level set containing it.
@@ -209,7 +211,9 @@ void output_certificate(Design& d, const OutputDesign& o) {
   d.theta_m_bound_deg = d.theta_m_bound_rad * kRad2Deg;
   d.theta_L_bound_deg = d.theta_m_bound_deg * d.gear;
   d.certificate_note =
-      o.pointwise
+      std::string("no sampled-data certificate for the output controller (its filtered derivative and the armature "
+                  "inductance are not covered by a proof yet); informative continuous-time ball only: ") +
+      (o.pointwise
           ? "eq. (33)/(40) pointwise: gamma(x,t) = gamma_lin + rho(x,t)^2/(2(C2 + C1 q1 x~1^2)) >= "
             "rho^2/(2(C2 + C1 x~'Q'Qx~)) in every cycle => Vdot <= -(1-C1) x~'Q'Qx~ + C2, Vdot < 0 for ||x~|| > R "
             "= sqrt(C2/((1-C1) lmin(Q'Q))) (eq. 42; norm over rad, rad/s); certified invariant region V = x~'Px~ "
@@ -218,7 +222,7 @@ void output_certificate(Design& d, const OutputDesign& o) {
           : "eq. (41)-(42): Vdot < 0 for ||x~|| > R = sqrt(C2/((1-C1) lmin(Q'Q))) (norm over rad, rad/s); "
             "certified invariant region V = x~'Px~ <= V_bound (smallest level set containing {x~'Q'Qx~ <= "
             "C2/(1-C1)}); valid while |theta_L| <= theta_L_max and |omega_m| <= b1 u_c_max/|a1| (region of the "
-            "cone bound); the law uses a filtered angle derivative for the velocity part of C x~";
+            "cone bound); the law uses a filtered angle derivative for the velocity part of C x~");
 }
 
 /// Spectral radius of the sampled linearised loop at the largest gain; pointwise: must be < 1.

@@ -244,8 +244,7 @@ const char* to_string(ControllerKind k) noexcept {
 const char* to_string(CertificateKind k) noexcept {
   switch (k) {
     case CertificateKind::kNone: return "none";
-    case CertificateKind::kLyapunovBall: return "lyapunov_ball";
-    case CertificateKind::kOutputBall: return "output_ball";
+    case CertificateKind::kSampledEllipsoid: return "sampled_ellipsoid";
   }
   return "?";
 }
@@ -287,7 +286,7 @@ std::vector<std::string> parameter_keys(ControllerKind kind) {
               "lumping", "rho_margin", "rho_extra"};
     case ControllerKind::kRobustFullState:
       return {"bandwidth", "zeta", "poles", "k1", "k2", "q11", "q12", "q22", "epsilon", "kappa", "lumping",
-              "rho_margin", "rho_extra"};
+              "rho_margin", "rho_extra", "noise_bound_pot_rad", "noise_bound_tach_radps", "require_certificate"};
     case ControllerKind::kRobustObserver:
       return {"bandwidth", "zeta", "poles", "k1", "k2", "q11", "q12", "q22", "epsilon", "kappa", "lumping",
               "rho_margin", "rho_extra", "variant", "observer_placement", "observer_poles", "observer_ratio",

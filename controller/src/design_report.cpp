@@ -18,7 +18,60 @@ json cplx_list(const std::vector<std::complex<double>>& v) {
 }
 json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 json mat(const Eigen::Matrix2d& M) { return json{{M(0, 0), M(0, 1)}, {M(1, 0), M(1, 1)}}; }
+constexpr double kR2D = 180.0 / 3.14159265358979323846;
 }  // namespace
+
+json certificate_to_json(const Design& d) {
+  json c{{"kind", to_string(d.certificate)}, {"note", d.certificate_note}};
+  if (d.certificate != CertificateKind::kSampledEllipsoid) return c;
+  const Design::SampledCertificate& s = d.sampled;
+  const EllipseCertificate& E = s.ellipse;
+  constexpr double r2d = 180.0 / 3.14159265358979323846;
+  const auto& b = s.box;
+  c["method"] = "zoh_sampled_invariant_ellipsoid";
+  c["origin"] = "derived";
+  c["state"] = {"theta_m_err_rad", "omega_m_err_radps"};
+  c["M"] = mat(E.M);
+  c["c"] = E.c;
+  c["bound_motor_deg"] = E.bound_motor_rad * r2d;
+  c["bound_fin_deg"] = E.bound_motor_rad * r2d * d.gear;
+  c["bound_velocity_radps"] = E.bound_velocity_radps;
+  c["intersample_peak_fin_deg"] = E.intersample_motor_rad * r2d * d.gear;
+  c["entry_time_s"] = nullptr;
+  c["inductance"] = {{"exists", s.inductance_exists}, {"note", s.inductance_note}};
+  if (s.inductance_exists)
+    c["inductance"].update({{"bound_fin_deg", s.inductance_bound_fin_deg}, {"bound_motor_deg", s.inductance_bound_motor_deg}});
+  c["assumptions"] = {
+      {"T_s", s.loop.T},
+      {"rho_max", s.loop.rho_max},
+      {"delta", s.loop.delta},
+      {"delta_feedforward", s.delta_feedforward},
+      {"delta_rho", s.delta_rho},
+      {"epsilon", s.loop.epsilon},
+      {"quantisation", {{"theta_m_rad", s.quantisation(0)}, {"omega_m_radps", s.quantisation(1)}}},
+      {"noise_bound", {{"theta_m_rad", s.noise_bound(0)}, {"omega_m_radps", s.noise_bound(1)}}},
+      {"u_c_max_V", d.u_c_max},
+      {"u_peak_bound_V", s.u_peak_bound},
+      {"saturation_free", s.saturation_free},
+      {"box", {{"d1_min", b.d_min[0]}, {"d1_max", b.d_max[0]}, {"d2_min", b.d_min[1]}, {"d2_max", b.d_max[1]},
+               {"d3_min", b.d_min[2]}, {"d3_max", b.d_max[2]}, {"d4_min", b.d_min[3]}, {"d4_max", b.d_max[3]},
+               {"d5_min", b.d_min[4]}, {"d5_max", b.d_max[4]}, {"U_min", b.U_min}, {"U_max", b.U_max}}},
+      {"no_can_loss", true},
+      {"no_stale_samples", true}};
+  c["proof"] = {{"grid", {{"boundary", E.grid.boundary}, {"rho", E.grid.rho}, {"tau", E.grid.tau}}},
+                {"ratio", E.check.ratio},
+                {"closure", E.check.closure},
+                {"closure_terms", {E.check.closure_terms(0), E.check.closure_terms(1), E.check.closure_terms(2)}},
+                {"c_grid", E.c_grid},
+                {"spectral_radius_max", E.spectral_radius},
+                {"shapes_tried", E.shapes_tried},
+                {"compute_s", s.compute_s}};
+  // Compatibility for readers of the earlier fields (the level of V = x~'Mx~ and its projections).
+  c["V_bound"] = E.c;
+  c["theta_m_bound_deg"] = E.bound_motor_rad * r2d;
+  c["theta_L_bound_deg"] = E.bound_motor_rad * r2d * d.gear;
+  return c;
+}
 
 std::string design_to_json(const Design& d, int indent) {
   json j;
@@ -48,15 +101,7 @@ std::string design_to_json(const Design& d, int indent) {
               {"feedforward_max", d.feedforward_max},
               {"horizon_s", d.reference_horizon},
               {"reference", d.reference_summary}};
-  j["certificate"] = {{"kind", to_string(d.certificate)},
-                      {"V_bound", d.V_bound},
-                      {"R", d.R},
-                      {"theta_m_bound_rad", d.theta_m_bound_rad},
-                      {"theta_m_bound_deg", d.theta_m_bound_deg},
-                      {"theta_L_bound_deg", d.theta_L_bound_deg},
-                      {"V_bound_tight", d.V_bound_tight},
-                      {"theta_L_bound_tight_deg", d.theta_L_bound_tight_deg},
-                      {"note", d.certificate_note}};
+  j["certificate"] = certificate_to_json(d);
   j["spr"] = {{"holds", d.spr_holds}, {"detail", d.spr_detail}};
   j["uses_tachometer"] = d.uses_tachometer;
   // Additions beyond docs/records.md:
@@ -149,17 +194,20 @@ std::string design_to_text(const Design& d) {
   row("max |u_ff| [V]", n(d.feedforward_max));
   row("reference", d.reference_summary + " (horizon " + n(d.reference_horizon) + " s)");
   os << "certificate: " << to_string(d.certificate) << "\n";
-  if (d.certificate == CertificateKind::kLyapunovBall) {
-    row("V = x~'Px~ <=", n(d.V_bound));
-    row("tighter: V <= eps/(2 lmin(P^-1 Q))", n(d.V_bound_tight) + "  (|theta_L error| <= " + n(d.theta_L_bound_tight_deg) + " deg)");
-  }
-  if (d.certificate == CertificateKind::kOutputBall) {
-    row("||x~|| <= R (eq. 42)", n(d.R));
-    row("V = x~'Px~ <= (invariant)", n(d.V_bound));
-  }
-  if (d.certificate != CertificateKind::kNone) {
+  if (d.certificate == CertificateKind::kSampledEllipsoid) {
+    const auto& E = d.sampled.ellipse;
+    row("E = {x~'Mx~ <= c}, M", m2(E.M));
+    row("c", n(E.c));
     row("|theta_m error| <= [deg]", n(d.theta_m_bound_deg));
     row("|theta_L error| <= [deg]", n(d.theta_L_bound_deg));
+    row("intersample peak, fin [deg]", n(E.intersample_motor_rad * kR2D * d.gear));
+    row("assumed: T, rho_max, delta [V]", n(d.sampled.loop.T) + " s, " + n(d.sampled.loop.rho_max) + ", " +
+                                              n(d.sampled.loop.delta) + " (feed-forward " + n(d.sampled.delta_feedforward) +
+                                              ", rho change " + n(d.sampled.delta_rho) + ")");
+    row("assumed: |measurement error| <=", n(d.sampled.loop.noise(0)) + " rad, " + n(d.sampled.loop.noise(1)) + " rad/s");
+    row("peak command inside E [V]", n(d.sampled.u_peak_bound) + (d.sampled.saturation_free ? " (no saturation)" : " (SATURATES)"));
+    row("inductance (3-state)", d.sampled.inductance_exists ? n(d.sampled.inductance_bound_fin_deg) + " deg fin" : d.sampled.inductance_note);
+    row("computed in [s]", n(d.sampled.compute_s));
   }
   row("note", d.certificate_note);
   os << "SPR / KYP\n";

@@ -40,13 +40,12 @@ TEST(PaperScenario, RobustControllersClearlyBeatPidOnTheFinAxis) {
     EXPECT_LT(row(RefAxis::kFin, n).metrics.rms_err_fin_deg, 0.6 * pid) << n;
 }
 
-TEST(PaperScenario, OutputControllerEntersAndStaysInItsCertifiedRegion) {
+TEST(PaperScenario, OnlyTheFullStateControllerCarriesASampledCertificate) {
+  // No sampled-data proof exists for the output and observer loops: no certificate, never a vacuous one.
   for (RefAxis axis : {RefAxis::kMotor, RefAxis::kFin}) {
-    const auto& m = row(axis, "robust_output").metrics;
-    EXPECT_TRUE(m.has_certificate);
-    EXPECT_TRUE(m.entered) << to_string(axis);
-    EXPECT_TRUE(m.stayed) << to_string(axis);
-    EXPECT_LT(m.entry_time, 1.0);
+    EXPECT_FALSE(row(axis, "robust_output").metrics.has_certificate);
+    EXPECT_FALSE(row(axis, "robust_observer").metrics.has_certificate);
+    EXPECT_FALSE(row(axis, "pid").metrics.has_certificate);
   }
 }
 

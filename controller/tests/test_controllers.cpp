@@ -108,7 +108,7 @@ TEST(Controllers, ResultCodes) {
 
 TEST(Controllers, RobustTermFollowsEq27) {
   const auto pp = card();
-  const Design d = make_design("robust_full_state", pp, {{"epsilon", "1e-3"}, {"lumping", "paper"}}, 1e-3);
+  const Design d = make_design("robust_full_state", pp, {{"epsilon", "1e-3"}, {"lumping", "paper"}, {"require_certificate", "0"}}, 1e-3);
   auto c = make_controller(d);
   const RefSample r{0.0, 0.0, 100.0};  // ẍ^d ≠ 0 → ρ > 0 even at θ = 0 (paper lumping)
   // outside the boundary layer |p| = ρ, p opposes μ

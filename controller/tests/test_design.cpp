@@ -33,9 +33,9 @@ TEST(Design, PlantCoefficientsMatchHandComputation) {
   EXPECT_NEAR(d.c1, -0.01 / Ieq, 1e-9);
 }
 
-TEST(Design, FullStatePolesLyapunovAndUltimateBoundByHand) {
+TEST(Design, FullStatePolesAndLyapunovByHand) {
   const auto pp = card();
-  const Design d = make_design("robust_full_state", pp, {{"poles", "-120,-200"}, {"epsilon", "0.01"}, {"q11", "1"}}, 1e-3);
+  const Design d = make_design("robust_full_state", pp, {{"poles", "-120,-200"}, {"q11", "1"}}, 1e-3);
   // poles where asked
   const Eigen::Matrix2d Acl = d.A - d.B * d.K;
   EXPECT_NEAR(-Acl.trace(), 320.0, 1e-9);
@@ -48,33 +48,20 @@ TEST(Design, FullStatePolesLyapunovAndUltimateBoundByHand) {
   EXPECT_NEAR(d.P(0, 0), P11, 1e-9 * P11);
   EXPECT_NEAR(d.P(0, 1), P12, 1e-9 * P12);
   EXPECT_NEAR(d.P(1, 1), P22, 1e-9 * P22);
-  // UUB: V ≤ λmax(P) ε / (2 λmin(Q)), λmin(Q) = 1; λmax of a 2×2 by hand
-  const double tr = P11 + P22, det = P11 * P22 - P12 * P12;
-  const double lmax = tr / 2 + std::sqrt(tr * tr / 4 - det);
-  const double Vb = lmax * 0.01 / 2.0;
-  EXPECT_NEAR(d.V_bound, Vb, 1e-12 * Vb);
-  // projection on the angle: max x1 on {xᵀPx ≤ c} = sqrt(c (P⁻¹)11) = sqrt(c P22/det)
-  EXPECT_NEAR(d.theta_m_bound_rad, std::sqrt(Vb * P22 / det), 1e-12);
+  // The certificate is the sampled-data ellipse; its projection is what the design reports.
+  EXPECT_EQ(d.certificate, CertificateKind::kSampledEllipsoid);
+  const auto& E = d.sampled.ellipse;
+  EXPECT_NEAR(d.theta_m_bound_rad, std::sqrt(E.c * E.M.inverse()(0, 0)), 1e-12);
   EXPECT_NEAR(d.theta_L_bound_deg, d.theta_m_bound_deg * 0.01, 1e-12);
   EXPECT_NEAR(d.theta_m_bound_deg, d.theta_m_bound_rad * 180.0 / M_PI, 1e-12);
-  EXPECT_EQ(d.certificate, CertificateKind::kLyapunovBall);
-  EXPECT_LE(d.V_bound_tight, d.V_bound * (1 + 1e-12));
-  EXPECT_GT(d.V_bound_tight, 0.0);
   EXPECT_TRUE(d.spr_holds);
   EXPECT_TRUE(d.uses_tachometer);
 }
 
-TEST(Design, UltimateBoundScalesWithEpsilonAndQ) {
-  const auto pp = card();
-  const Design a = make_design("robust_full_state", pp, {{"epsilon", "0.01"}, {"q11", "1"}}, 1e-3);
-  const Design b = make_design("robust_full_state", pp, {{"epsilon", "0.04"}, {"q11", "1"}}, 1e-3);
-  EXPECT_NEAR(b.V_bound / a.V_bound, 4.0, 1e-9);
-  const Design c = make_design("robust_full_state", pp, {{"epsilon", "0.01"}, {"q11", "2"}, {"q22", "2"}}, 1e-3);
-  const Design dflt = make_design("robust_full_state", pp, {}, 1e-3);
+TEST(Design, DefaultQShape) {
+  const Design dflt = make_design("robust_full_state", card(), {}, 1e-3);
   EXPECT_NEAR(dflt.Q(0, 0), 150.0 * 150.0, 1e-6);  // default Q = diag(ω_n², 1)
   EXPECT_NEAR(dflt.P(0, 1) / dflt.P(1, 1), 150.0, 1e-6);  // BᵀP ∝ [α1/2, 1]: sliding-variable weighting
-  // P doubles with Q, λmin(Q) doubles → V_bound unchanged, angle bound unchanged in P-norm scaling
-  EXPECT_NEAR(c.V_bound, a.V_bound, 1e-9 * a.V_bound);
 }
 
 TEST(Design, BoundingFunctionIsExactMaxOverTheBox) {
@@ -260,8 +247,11 @@ TEST(Design, JsonHasEveryRecordsKey) {
       EXPECT_TRUE(j.contains(k)) << name << " lacks " << k;
     for (const char* k : {"I_eq", "a1", "b1", "c1"}) EXPECT_TRUE(j["plant"].contains(k));
     for (const char* k : {"min", "max", "lumping"}) EXPECT_TRUE(j["rho"].contains(k));
-    for (const char* k : {"kind", "V_bound", "R", "theta_m_bound_rad", "theta_m_bound_deg", "theta_L_bound_deg"})
-      EXPECT_TRUE(j["certificate"].contains(k));
+    EXPECT_TRUE(j["certificate"].contains("kind"));
+    if (j["certificate"]["kind"] == "sampled_ellipsoid")
+      for (const char* k : {"method", "origin", "state", "M", "c", "bound_fin_deg", "bound_motor_deg",
+                            "intersample_peak_fin_deg", "assumptions", "inductance"})
+        EXPECT_TRUE(j["certificate"].contains(k)) << k;
     EXPECT_TRUE(j["spr"].contains("holds"));
     EXPECT_EQ(j["controller"], name);
     EXPECT_EQ(j["uses_tachometer"], d.uses_tachometer);

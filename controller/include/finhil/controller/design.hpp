@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "finhil/controller/bounding.hpp"
+#include "finhil/controller/certificate.hpp"
 #include "finhil/controller/reference.hpp"
 #include "finhil/controller/types.hpp"
 #include "finhil/plant/plant_params.hpp"
@@ -16,7 +17,9 @@
 namespace finhil::controller {
 
 enum class ControllerKind : std::uint8_t { kPid, kRobustFullState, kRobustOutput, kRobustObserver };
-enum class CertificateKind : std::uint8_t { kNone, kLyapunovBall, kOutputBall };
+/// kSampledEllipsoid: an invariant ellipse of the sampled loop that runs (docs/certificate.md); kNone: no
+/// certificate (the PID, or a design for which no sampled-data proof is built) — never a vacuous one.
+enum class CertificateKind : std::uint8_t { kNone, kSampledEllipsoid };
 enum class ObserverVariant : std::uint8_t { kNone, kFullOrder, kReducedOrder };
 /// How γ's lower bound is computed (docs/controllers.md): cone = (44) in componentwise form (QᵀQ diagonal,
 /// |e| ≤ m1 + m2θ|x̃1| + m2ω|x̃2|); cone_isotropic = (44) as printed (λmin(QᵀQ), m2 on ‖x̃‖);
@@ -113,6 +116,24 @@ struct Design {
   /// always ≤ V_bound; reported beside the formula, not used for the verdicts.
   double V_bound_tight = 0.0, theta_L_bound_tight_deg = 0.0;
   std::string certificate_note;
+  /// The sampled-data certificate (kind kSampledEllipsoid) and the assumptions it was proved under.
+  struct SampledCertificate {
+    EllipseCertificate ellipse;           ///< M, c, bounds, the proving check
+    SampledLoop loop;                     ///< the loop it was proved for (T, K, S, ε, ρ_max, δ, noise)
+    double delta_feedforward = 0.0;       ///< [V] ZOH error of u_ff within a step (+ the command's wire quantum)
+    double delta_rho = 0.0;               ///< [V] change of ρ within a step and between measured and true state
+    Eigen::Vector2d quantisation = Eigen::Vector2d::Zero();  ///< half LSB of pot (motor side) and tach [rad, rad/s]
+    Eigen::Vector2d noise_bound = Eigen::Vector2d::Zero();   ///< declared noise beyond quantisation [rad, rad/s]
+    double u_peak_bound = 0.0;            ///< [V] largest |u_c| the law can command inside E
+    bool saturation_free = false;         ///< u_peak_bound ≤ u_c_max
+    double compute_s = 0.0;               ///< wall time of the proof [s]
+    plant::UncertaintyBox box;            ///< the card's box the bounding function covers
+    // The same construction with the armature inductance as a third state (informative).
+    bool inductance_exists = false;
+    double inductance_bound_fin_deg = 0.0, inductance_bound_motor_deg = 0.0;
+    std::string inductance_note;
+  };
+  SampledCertificate sampled;
 
   // SPR / KYP (eq. 36–38)
   bool spr_holds = false;
