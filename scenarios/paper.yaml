@@ -42,9 +42,7 @@ scenarios:
     criteria:
       rms_fin_error_deg_max: 0.04     # measured 0.0308; below the PID's 0.0667
       peak_fin_error_deg_max: 0.085   # measured 0.0645; below the PID's 0.0986
-      saturation_fraction_max: 0.25   # measured 0
-      entered_certificate: true
-      margin_min: 0.3                 # measured 0.57
+      saturation_fraction_max: 0.25   # measured 0  (no sampled-data certificate: docs/certificate.md)
     expect: pass
 
   - name: paper_robust_observer # Fig. 4: observer gain "G = 200" read as the observer pole radius [rad/s]
@@ -56,12 +54,11 @@ scenarios:
       peak_fin_error_deg_max: 0.06    # measured 0.0427
       saturation_fraction_max: 0.25   # measured 0
       observer_rms_error_deg_max: 0.25  # motor deg; measured 0.163
-      entered_certificate: true       # certified region 21.4 deg of fin (the Lyapunov ball; conservative)
-      margin_min: 0.5                 # measured 0.998
+      # no sampled-data certificate for the observer loop yet (docs/certificate.md): no certificate criteria
     expect: pass
 
   - name: paper_robust_full_state  # Section 4 (not plotted in the paper): the certificate must hold
-    # Bench: RMS 0.0317 deg, peak 0.0413, certified region 21.4 deg of fin entered at t = 0, margin 0.998.
+    # Sampled-data certificate: 0.234 deg of fin (docs/certificate.md), entered at t = 0.
     description: Robust full-state feedback (uses the tachometer); enters its certified region and stays
     controller: {name: robust_full_state}
     criteria:
@@ -69,5 +66,6 @@ scenarios:
       peak_fin_error_deg_max: 0.06    # measured 0.0413
       saturation_fraction_max: 0.25   # measured 0
       entered_certificate: true
-      margin_min: 0.5                 # measured 0.998
+      certified_bound_deg_max: 0.25   # the design proves 0.234 deg
+      margin_min: 0.0
     expect: pass

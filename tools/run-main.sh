@@ -17,4 +17,4 @@ for b in "$bin" "$(dirname "$bin")/finhil-plant" "$(dirname "$bin")/finhil-contr
     exit 2
   fi
 done
-exec "$bin" bench run scenarios/paper.yaml --out out "$@"
+exec "$bin" bench run scenarios/paper.yaml scenarios/certificate.yaml --out out "$@"
