@@ -18,6 +18,12 @@ finhil_library(NAME finhil_reports ALIAS finhil::reports
     ${CMAKE_CURRENT_SOURCE_DIR}/src/records.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/atomic_file.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/score.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/score_records.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/score_certificate.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/score_assumptions.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/score_metrics.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/score_criteria.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/score_json.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/report.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/html.cpp
     ${FINHIL_REPORT_ASSETS_HPP})
@@ -33,6 +39,21 @@ finhil_gtest(NAME finhil_reports_tests
 if(TARGET finhil_reports_tests)
   target_compile_definitions(finhil_reports_tests PRIVATE
     FINHIL_TEST_PLANT_CARD="${PROJECT_SOURCE_DIR}/config/plant/reference_fin.yaml")
+endif()
+
+# The criterion names (and expect values) of the reporter, the bench's scenario validator and
+# docs/scenario-schema.json are the same lists (finhil::bench is defined after this folder; the name resolves at
+# generate time).
+if("bench" IN_LIST FINHIL_COMPONENTS)
+  finhil_gtest(NAME finhil_criteria_lists_test
+    SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_criteria_lists.cpp
+    LIBS finhil::reports finhil_bench
+    LABELS reports unit
+    TIMEOUT 30)
+  if(TARGET finhil_criteria_lists_test)
+    target_compile_definitions(finhil_criteria_lists_test PRIVATE
+      FINHIL_SCENARIO_SCHEMA="${PROJECT_SOURCE_DIR}/docs/scenario-schema.json")
+  endif()
 endif()
 
 if(FINHIL_BUILD_TESTS)

@@ -116,7 +116,8 @@ const std::vector<std::string> kScenarioKeys{
     "requires", "sweep", "compare_group"};
 const std::vector<std::string> kControllers{"pid", "robust_full_state", "robust_output", "robust_observer"};
 const std::vector<std::string> kCapabilities{"tachometer", "load_rig", "lockstep", "sensor_faults", "ground_truth"};
-const std::vector<std::string> kMoreCriteria{"entry_time_s_max",          "rms_motor_error_deg_max",
+const std::vector<std::string> kMoreCriteria{"certified_bound_deg_max",   "entry_time_s_max",
+                                             "rms_motor_error_deg_max",
                                              "peak_motor_error_deg_max",  "u_rms_V_max",
                                              "u_peak_V_max",              "can_errors_max",
                                              "watchdog_trips_max",        "lateness_p99_us_max",
@@ -611,7 +612,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
   if (auto f = get("can_faults")) parse_can_faults(*f, t);
   parse_criteria(all_layers(layers, "criteria"), t);
   if (auto f = get("expect")) {
-    if (auto e = enumeration(*f, {"pass", "fail", "outside_certificate"})) r.expect = static_cast<Expect>(*e);
+    if (auto e = enumeration(*f, {"pass", "fail", "outside_certificate", "error"})) r.expect = static_cast<Expect>(*e);
   }
   std::set<std::string> caps;
   if (auto f = get("requires")) {
@@ -1193,6 +1194,8 @@ void Loader::parse_criteria(const std::vector<Field>& layers, Template& t) {
         if (auto v = unsigned_int(f)) c.e2e_errors_max = *v;
       } else if (k == "entered_certificate") {
         if (auto v = boolean(f)) c.entered_certificate = *v;
+      } else if (k == "certified_bound_deg_max") {  // the fin-angle bound the design's certificate must prove
+        if (auto v = positive(f)) c.more[k] = *v;
       } else if (k == "can_errors_max" || k == "watchdog_trips_max") {
         if (auto v = unsigned_int(f)) c.more[k] = static_cast<double>(*v);
       } else {

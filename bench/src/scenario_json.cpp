@@ -20,7 +20,7 @@ const char* const kRefAxis[] = {"fin", "motor"};
 const char* const kLoadModel[] = {"eq14", "eq15"};
 const char* const kSensorFault[] = {"tach_loss", "tach_stuck", "tach_noise_burst", "pot_stuck", "pot_noise_burst"};
 const char* const kCanFault[] = {"drop", "delay", "corrupt", "repeat", "stuck", "babble", "bus_off"};
-const char* const kExpect[] = {"pass", "fail", "outside_certificate"};
+const char* const kExpect[] = {"pass", "fail", "outside_certificate", "error"};
 
 nlohmann::json kvs_to_json(const std::vector<KeyValue>& kvs) {
   nlohmann::json a = nlohmann::json::array();

@@ -125,7 +125,7 @@ scenarioz: []
      "criteria.saturation_fraction_max", "a fraction in [0, 1]"},
     {"criteria_negative_limit", "  - name: a\n    criteria: {u_peak_V_max: -1}\n", "-1", "criteria.u_peak_V_max",
      "a number >= 0"},
-    {"bad_expect", "  - name: a\n    expect: maybe\n", "maybe", "expect", "one of: pass | fail | outside_certificate"},
+    {"bad_expect", "  - name: a\n    expect: maybe\n", "maybe", "expect", "one of: pass | fail | outside_certificate | error"},
     {"unknown_capability", "  - name: a\n    requires: [tachometer, dynamometer]\n", "dynamometer", "requires[1]",
      "one of: tachometer"},
     {"amplitude_beyond_limit", "  - name: a\n    reference: {kind: sine, axis: fin, amplitude_deg: 40, frequency_hz: 1}\n",

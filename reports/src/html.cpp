@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -34,6 +35,8 @@ std::string f4(double v, int prec = 4) {
   return o.str();
 }
 
+constexpr double kBandZoom = 4.0;  // a band wider than this × the error's extent does not set the scale
+
 struct Trace {
   std::string label, color;
   const std::vector<double>* x;
@@ -51,6 +54,9 @@ struct PlotSpec {
   bool band = false;
   double band_lo = 0, band_hi = 0;
   std::string band_label;
+  // false: the y range follows the traces; the band is included only when it is within kBandZoom× their extent,
+  // else it is clipped and its off-scale edges are annotated (so a tiny error under a wide bound stays visible).
+  bool band_extends_range = true;
   double vline = std::nan("");
   std::string vline_label;
   bool logy = false;
@@ -78,12 +84,17 @@ std::string tick_label(double v, double step) {
   return o.str();
 }
 
-std::string svg_plot(const PlotSpec& p) {
-  const double W = 720, H = 270, L = 72, R = 16, T = 30, B = 44;
-  const double pw = W - L - R, ph = H - T - B;
-  // Ranges.
+double log_or_linear(const PlotSpec& p, double v) { return p.logy ? (v > 0 ? std::log10(v) : std::nan("")) : v; }
+
+struct Range {
+  double x0, x1, y0, y1;
+};
+
+// Axis ranges: the traces and horizontal lines; the band when it sets the scale (band_extends_range, or within
+// kBandZoom × the traces' extent); 5 % padding; whole decades on a log axis.
+Range plot_range(const PlotSpec& p) {
   double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
-  auto ty = [&](double v) { return p.logy ? (v > 0 ? std::log10(v) : std::nan("")) : v; };
+  auto ty = [&](double v) { return log_or_linear(p, v); };
   for (const auto& tr : p.traces)
     for (std::size_t i = 0; i < tr.x->size() && i < tr.y->size(); ++i) {
       const double xv = (*tr.x)[i], yv = ty((*tr.y)[i]);
@@ -101,8 +112,12 @@ std::string svg_plot(const PlotSpec& p) {
     }
   }
   if (p.band && std::isfinite(p.band_lo) && std::isfinite(p.band_hi)) {
-    y0 = std::min(y0, p.band_lo * 1.15);
-    y1 = std::max(y1, p.band_hi * 1.15);
+    const double extent = std::max(std::fabs(y0), std::fabs(y1));
+    const bool near = std::isfinite(extent) && std::max(std::fabs(p.band_lo), std::fabs(p.band_hi)) <= kBandZoom * extent;
+    if (p.band_extends_range || near || !std::isfinite(extent)) {
+      y0 = std::min(y0, p.band_lo * 1.15);
+      y1 = std::max(y1, p.band_hi * 1.15);
+    }
   }
   if (!std::isfinite(x0)) {
     x0 = 0;
@@ -125,6 +140,16 @@ std::string svg_plot(const PlotSpec& p) {
     y1 = std::ceil(y1);
     if (y1 <= y0) y1 = y0 + 1;
   }
+  return {x0, x1, y0, y1};
+}
+
+std::string svg_plot(const PlotSpec& p) {
+  const double W = 720, H = 270, L = 72, R = 16, T = 30, B = 44;
+  const double pw = W - L - R, ph = H - T - B;
+  const Range rg = plot_range(p);
+  const double x0 = rg.x0, x1 = rg.x1, y0 = rg.y0, y1 = rg.y1;
+  auto ty = [&](double v) { return log_or_linear(p, v); };
+  const bool band_ok = p.band && std::isfinite(p.band_lo) && std::isfinite(p.band_hi);
   auto X = [&](double v) { return L + (v - x0) / (x1 - x0) * pw; };
   auto Y = [&](double v) { return T + (y1 - v) / (y1 - y0) * ph; };
   std::ostringstream o;
@@ -134,7 +159,8 @@ std::string svg_plot(const PlotSpec& p) {
     << W << " " << H << "\" role=\"img\"><title>" << esc(p.title) << "</title>\n";
   o << "<defs><clipPath id=\"clip" << id << "\"><rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << pw << "\" height=\"" << ph
     << "\"/></clipPath></defs>\n";
-  o << "<text class=\"ptitle\" x=\"" << L << "\" y=\"18\">" << esc(p.title) << "</text>\n";
+  o << "<text class=\"ptitle\" x=\"" << L << "\" y=\"18\"" << (p.title.size() > 72 ? " style=\"font-size:11px\"" : "") << ">"
+    << esc(p.title) << "</text>\n";
   // Grid and ticks.
   const double xs = nice_step(x1 - x0, 8);
   for (double v = std::ceil(x0 / xs) * xs; v <= x1 + 1e-9 * xs; v += xs) {
@@ -158,9 +184,14 @@ std::string svg_plot(const PlotSpec& p) {
   o << "<text class=\"tick\" text-anchor=\"middle\" transform=\"translate(14 " << T + ph / 2 << ") rotate(-90)\">" << esc(p.ylabel)
     << "</text>\n";
   o << "<g clip-path=\"url(#clip" << id << ")\">\n";
-  if (p.band && std::isfinite(p.band_lo) && std::isfinite(p.band_hi)) {
-    o << "<rect class=\"band\" x=\"" << L << "\" y=\"" << num1(Y(p.band_hi)) << "\" width=\"" << pw << "\" height=\""
-      << num1(Y(p.band_lo) - Y(p.band_hi)) << "\" fill=\"#2da44e\" fill-opacity=\"0.15\" stroke=\"#2da44e\" stroke-dasharray=\"4 3\"/>\n";
+  if (band_ok) {
+    const double top = std::clamp(Y(p.band_hi), T - 2.0, T + ph + 2.0), bot = std::clamp(Y(p.band_lo), T - 2.0, T + ph + 2.0);
+    o << "<rect class=\"band\" x=\"" << L << "\" y=\"" << num1(top) << "\" width=\"" << pw << "\" height=\"" << num1(bot - top)
+      << "\" fill=\"#2da44e\" fill-opacity=\"0.12\" stroke=\"none\"/>\n";
+    for (double yb : {p.band_lo, p.band_hi})  // the bound itself, as lines (when on the scale)
+      if (yb >= y0 && yb <= y1)
+        o << "<line x1=\"" << L << "\" x2=\"" << L + pw << "\" y1=\"" << num1(Y(yb)) << "\" y2=\"" << num1(Y(yb))
+          << "\" stroke=\"#2da44e\" stroke-width=\"1.5\" stroke-dasharray=\"4 3\"/>\n";
   }
   for (const auto& h : p.hlines) {
     const double yv = ty(h.y);
@@ -210,6 +241,15 @@ std::string svg_plot(const PlotSpec& p) {
   for (const auto& tr : p.traces) legend(tr.label, tr.color, tr.dashed);
   for (const auto& h : p.hlines) legend(h.label, h.color, true);
   if (p.band) legend(p.band_label, "#2da44e", true);
+  if (band_ok) {  // off-scale edges of the band: say where they are
+    const double extent = std::max(std::fabs(y0), std::fabs(y1));
+    auto note = [&](double yb, double ytext, const char* arrow) {
+      o << "<text class=\"legend offscale\" text-anchor=\"end\" x=\"" << L + pw - 6 << "\" y=\"" << num1(ytext) << "\">" << arrow
+        << " bound " << esc(f4(yb)) << " off scale (" << esc(f4(std::fabs(yb) / extent, 3)) << "x the plotted range)</text>\n";
+    };
+    if (p.band_hi > y1) note(p.band_hi, T + 12, "\u2191");
+    if (p.band_lo < y0) note(p.band_lo, T + ph - 5, "\u2193");
+  }
   if (std::isfinite(p.vline) && !p.vline_label.empty()) legend(p.vline_label, "#8250df", true);
   o << "</svg></figure>\n";
   return o.str();
@@ -235,6 +275,59 @@ bool uses_log(const std::vector<double>& v, double bound) {
   return std::isfinite(mn) && mx / mn > 1e3;
 }
 
+bool any_finite(const std::vector<double>& v) {
+  return std::any_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+
+double abs_extent(const std::vector<double>& t, const std::vector<double>& y, double t_from) {
+  double m = 0;
+  for (std::size_t i = 0; i < t.size() && i < y.size(); ++i)
+    if (t[i] >= t_from && std::isfinite(y[i])) m = std::max(m, std::fabs(y[i]));
+  return m;
+}
+
+// The tracking-error plots: the whole run, and (when the transient dominates the scale) a zoom on t ≥ T_settle.
+// The certified ±bound is drawn on the error's own scale (annotated when off it); no band without a certificate.
+void error_plots(std::ostringstream& o, const ScoredRun& r, const std::string& ang, const std::string& src) {
+  const PlotData& d = r.plot;
+  const bool fin = std::isfinite(r.gear_ratio);
+  const bool cert = r.certificate.kind == CertificateKind::sampled_ellipsoid;
+  const double b = fin ? r.certificate.bound_fin_deg : r.certificate.bound_motor_deg;
+  const std::string declared = r.certificate.declared() ? " (declared, not derived)" : "";
+  auto spec = [&](const std::string& title) {
+    PlotSpec p;
+    p.title = title;
+    p.xlabel = "t [s]";
+    p.ylabel = ang + " error [deg]";
+    p.traces = {{"error", "#cf222e", &d.t_s, &d.err_fin_deg, false}};
+    if (cert && std::isfinite(b) && b > 0) {
+      p.band = true;
+      p.band_lo = -b;
+      p.band_hi = b;
+      p.band_label = "certified bound ±" + f4(b) + " deg" + declared;
+      p.band_extends_range = false;
+    }
+    p.vline = r.settle_time_s;
+    p.vline_label = "T_settle";
+    return p;
+  };
+  const std::string base = cert ? "Tracking error with certified band ±" + f4(b) + " deg" + declared : "Tracking error (no certificate)";
+  o << svg_plot(spec(base + src));
+  const double whole = abs_extent(d.t_s, d.err_fin_deg, -INFINITY), after = abs_extent(d.t_s, d.err_fin_deg, r.settle_time_s);
+  if (after > 0 && after < 0.25 * whole) {
+    std::vector<double> tz, ez;
+    for (std::size_t i = 0; i < d.t_s.size() && i < d.err_fin_deg.size(); ++i)
+      if (d.t_s[i] >= r.settle_time_s) {
+        tz.push_back(d.t_s[i]);
+        ez.push_back(d.err_fin_deg[i]);
+      }
+    PlotSpec z = spec("Tracking error, zoom after T_settle" + (cert ? ", certified band ±" + f4(b) + " deg" : std::string()) + src);
+    z.traces = {{"error", "#cf222e", &tz, &ez, false}};
+    z.vline = std::nan("");
+    o << svg_plot(z);
+  }
+}
+
 void run_plots(std::ostringstream& o, const ScoredRun& r) {
   const PlotData& d = r.plot;
   if (d.t_s.empty()) {
@@ -253,23 +346,7 @@ void run_plots(std::ostringstream& o, const ScoredRun& r) {
     p.traces = {{"reference", "#57606a", &d.t_s, &d.ref_fin_deg, true}, {"actual", "#0969da", &d.t_s, &d.fin_deg, false}};
     o << svg_plot(p);
   }
-  {
-    PlotSpec p;
-    p.title = "Tracking error with certified band" + src;
-    p.xlabel = "t [s]";
-    p.ylabel = ang + " error [deg]";
-    p.traces = {{"error", "#cf222e", &d.t_s, &d.err_fin_deg, false}};
-    const double b = fin ? r.certificate.theta_L_bound_deg : r.certificate.theta_m_bound_deg;
-    if (std::isfinite(b) && b > 0) {
-      p.band = true;
-      p.band_lo = -b;
-      p.band_hi = b;
-      p.band_label = "certified bound ±" + f4(b) + " deg";
-    }
-    p.vline = r.settle_time_s;
-    p.vline_label = "T_settle";
-    o << svg_plot(p);
-  }
+  error_plots(o, r, ang, src);
   {
     PlotSpec p;
     p.title = "Control input u_c";
@@ -278,17 +355,26 @@ void run_plots(std::ostringstream& o, const ScoredRun& r) {
     p.traces = {{"u_c", "#1a7f37", &d.t_s, &d.u_c_V, false}};
     o << svg_plot(p);
   }
-  const bool anyV = std::any_of(d.V.begin(), d.V.end(), [](double v) { return std::isfinite(v); });
-  if (anyV) {
+  if (any_finite(d.V_over_c)) {
     PlotSpec p;
-    p.title = "Lyapunov function V(t) vs bound" + src;
+    p.title = "Lyapunov function V(t) vs bound: V/c, limit 1" + src;
     p.xlabel = "t [s]";
-    p.ylabel = "V = x~' P x~";
-    p.traces = {{"V(t)", "#8250df", &d.t_s, &d.V, false}};
-    if (std::isfinite(r.certificate.V_bound)) p.hlines.push_back({r.certificate.V_bound, "V_bound", "#bf8700"});
-    p.logy = uses_log(d.V, r.certificate.V_bound);
+    p.ylabel = "V/c = x~' M x~ / c";
+    p.traces = {{"V/c", "#8250df", &d.t_s, &d.V_over_c, false}};
+    p.hlines.push_back({1.0, "V/c = 1 (boundary of E)", "#bf8700"});
+    p.logy = uses_log(d.V_over_c, 1.0);
     p.vline = r.settle_time_s;
     p.vline_label = "T_settle";
+    o << svg_plot(p);
+  }
+  if (any_finite(d.e_over_rho) || any_finite(d.e_over_rho_tel)) {
+    PlotSpec p;
+    p.title = "Uncertainty |e|/rho, limit 1";
+    p.xlabel = "t [s]";
+    p.ylabel = "|e| / rho";
+    if (any_finite(d.e_over_rho)) p.traces.push_back({"|e|/rho(true state)", "#953800", &d.t_s, &d.e_over_rho, false});
+    if (any_finite(d.e_over_rho_tel)) p.traces.push_back({"|e|/rho telemetry", "#1b7c83", &d.t_s, &d.e_over_rho_tel, true});
+    p.hlines.push_back({1.0, "limit 1", "#bf8700"});
     o << svg_plot(p);
   }
   o << "</div>\n";
@@ -296,6 +382,121 @@ void run_plots(std::ostringstream& o, const ScoredRun& r) {
 
 void kv(std::ostringstream& o, const std::string& k, const std::string& v) {
   o << "<tr><th>" << esc(k) << "</th><td>" << esc(v) << "</td></tr>\n";
+}
+
+std::string yes_no(const std::optional<bool>& b) { return b ? (*b ? "yes" : "no") : "n/a"; }
+
+std::string mat_text(const double M[2][2]) {
+  return "[[" + f4(M[0][0], 6) + ", " + f4(M[0][1], 6) + "], [" + f4(M[1][0], 6) + ", " + f4(M[1][1], 6) + "]]";
+}
+
+// "held", "violated: a, b", "unavailable: c" — the summary of a run's certificate assumptions.
+std::string assumptions_summary(const ScoredRun& r) {
+  std::string bad, na;
+  for (const auto& a : r.assumptions) {
+    if (a.held == false) bad += (bad.empty() ? "" : ", ") + a.name;
+    if (!a.held) na += (na.empty() ? "" : ", ") + a.name;
+  }
+  std::string s = to_string(r.assumptions_status);
+  if (!bad.empty()) s += ": " + bad;
+  else if (!na.empty()) s += " (" + na + ")";
+  return s;
+}
+
+void certificate_rows(std::ostringstream& o, const ScoredRun& r) {
+  const Certificate& c = r.certificate;
+  if (c.kind == CertificateKind::none) {
+    kv(o, "certificate", "none — no certified set (margin and entry time not applicable)" + (c.note.empty() ? "" : ": " + c.note));
+    return;
+  }
+  kv(o, "certificate", std::string(to_string(c.kind)) + (c.method.empty() ? "" : " (" + c.method + ")") + ", origin " +
+                           (c.origin.empty() ? "not stated" : c.origin) + (c.declared() ? " — declared, not derived" : ""));
+  kv(o, "certified set E", "x~' M x~ <= c, M = " + mat_text(c.M) + ", c = " + f4(c.c, 6) + " (x~ = [theta_m err rad, omega_m err rad/s])");
+  kv(o, "certified bound", "fin ±" + f4(c.bound_fin_deg) + " deg, motor ±" + f4(c.bound_motor_deg) + " deg (" + c.bound_source +
+                               "); intersample peak fin " + f4(c.intersample_peak_fin_deg) + " deg" +
+                               (c.declared() ? " — declared, not derived" : ""));
+  if (std::isfinite(c.entry_time_s))
+    kv(o, "certificate entry time", f4(c.entry_time_s) + " s (inside E after it: " + yes_no(r.stability.entry_claim_held) + ")");
+  if (c.inductance.given)
+    kv(o, "with armature inductance (informative)", "exists " + yes_no(c.inductance.exists) + ", fin ±" + f4(c.inductance.bound_fin_deg) +
+                                                        " deg, motor ±" + f4(c.inductance.bound_motor_deg) + " deg" +
+                                                        (c.inductance.note.empty() ? "" : " — " + c.inductance.note));
+  if (c.full.is_object())
+    kv(o, "augmented certificate (informative)", "state " + c.full.value("state", nlohmann::json::array()).dump() +
+                                                     ", c = " + (c.full.contains("c") ? c.full["c"].dump() : std::string("n/a")));
+  if (!c.note.empty()) kv(o, "certificate note", c.note);
+  const Stability& st = r.stability;
+  kv(o, "certificate result", r.certificate_result + " (max V/c after settle " + f4(st.V_over_c_max) + " at t = " +
+                                  f4(st.t_V_over_c_max) + " s" +
+                                  (std::isfinite(st.first_exit_t_s) ? "; first outside E at t = " + f4(st.first_exit_t_s) +
+                                                                          " s with V/c = " + f4(st.first_exit_V_over_c) : "") + ")");
+  kv(o, "margin 1 − sup √(V/c), t ≥ " + f4(r.settle_time_s) + " s", f4(st.margin, 6));
+  kv(o, "entry time (stays in for good)", f4(st.entry_time_s) + " s; first entry " + f4(st.first_entry_time_s) +
+                                              " s; stays after settle: " + (st.stays_after_settle ? "yes" : "no"));
+}
+
+void assumption_table(std::ostringstream& o, const ScoredRun& r) {
+  if (r.assumptions.empty()) {
+    o << "<p class=\"small\">Certificate assumptions: not applicable (no certificate).</p>\n";
+    return;
+  }
+  o << "<table class=\"assumptions\"><tr><th>certificate assumption</th><th>held</th><th>value</th><th>limit</th><th>detail</th></tr>\n";
+  for (const auto& a : r.assumptions)
+    o << "<tr><td>" << esc(a.name) << "</td><td>" << (a.held ? (*a.held ? "yes" : "<b>NO</b>") : "n/a") << "</td><td class=\"num\">"
+      << f4(a.value) << "</td><td class=\"num\">" << f4(a.limit) << "</td><td class=\"small\">" << esc(a.detail) << "</td></tr>\n";
+  o << "</table>\n";
+}
+
+void metric_rows(std::ostringstream& o, const ScoredRun& r) {
+  const Metrics& m = r.metrics;
+  kv(o, "tracking error after settle", "fin rms " + f4(m.rms_fin_error_deg) + " / peak " + f4(m.peak_fin_error_deg) +
+                                           " deg; motor rms " + f4(m.rms_motor_error_deg) + " / peak " + f4(m.peak_motor_error_deg) + " deg");
+  kv(o, "control effort", "u_rms " + f4(m.u_rms_V) + " V, peak " + f4(m.u_peak_V) + " V, saturation fraction " +
+                              f4(m.saturation_fraction) + (m.saturation_source.empty() ? "" : " (" + m.saturation_source + ")"));
+  kv(o, "timing", "deadline misses " + f4(m.deadline_misses) + ", lateness p99 " + f4(m.lateness_p99_us) + " µs, max " +
+                      f4(m.lateness_max_us) + " µs, compute max " + f4(m.compute_ns_max) + " ns");
+  kv(o, "CAN", "bus load " + f4(m.bus_load_percent) + " % (max " + f4(m.bus_load_percent_max) + " %), CAN errors " +
+                   f4(m.can_errors) + ", E2E errors " + f4(m.e2e_errors) + ", watchdog trips " + f4(m.watchdog_trips));
+  if (std::isfinite(m.observer_rms_error_deg))
+    kv(o, "observer estimation error", "rms " + f4(m.observer_rms_error_deg) + " / peak " + f4(m.observer_peak_error_deg) +
+                                           " deg (motor), speed rms " + f4(m.observer_rms_speed_error_radps) + " rad/s");
+  if (!r.stop_reasons.empty()) kv(o, "stop reasons", r.stop_reasons.dump());
+}
+
+void criteria_table(std::ostringstream& o, const ScoredRun& r) {
+  if (r.criteria.empty()) return;
+  o << "<table><tr><th>criterion</th><th>limit</th><th>value</th><th>margin</th><th>normalized</th><th>result</th><th>detail</th></tr>\n";
+  for (const auto& c : r.criteria)
+    o << "<tr><td>" << esc(c.name) << (c.implicit ? " (implicit)" : "") << "</td><td class=\"num\">" << f4(c.limit)
+      << "</td><td class=\"num\">" << f4(c.value) << "</td><td class=\"num\">" << f4(c.margin) << "</td><td class=\"num\">"
+      << f4(c.margin_normalized) << "</td><td>" << (!c.applicable ? "n/a" : (c.passed ? "pass" : "<b>FAIL</b>"))
+      << "</td><td class=\"small\">" << esc(c.detail) << "</td></tr>\n";
+  o << "</table>\n";
+}
+
+void run_section(std::ostringstream& o, const ScoredRun& r, std::size_t i) {
+  o << "<section class=\"run\" id=\"" << run_anchor(i) << "\"><h3>" << esc(r.suite + "/" + r.scenario + "/" + r.run_id) << " — "
+    << esc(r.controller) << " " << badge(r.verdict) << " <span class=\"" << (r.met_expect ? "met-yes\">met expect " : "met-no\">did NOT meet expect ")
+    << to_string(r.expect) << "</span></h3>\n";
+  if (r.state_source == StateSource::measured && r.rows > 0)
+    o << "<div class=\"banner measured\"><b>measured, not true state</b>: no ground truth (actuator " << esc(r.actuator)
+      << "); velocity: " << esc(r.velocity_source) << ". The checks that need the true state are unavailable.</div>\n";
+  if (r.certificate.declared())
+    o << "<div class=\"banner declared\"><b>certificate declared, not derived</b>: the set E and its bound are stated by the "
+         "controller's owner, not proved by the design code.</div>\n";
+  for (const auto& x : r.reasons) o << "<div class=\"banner reason\">" << esc(x) << "</div>\n";
+  for (const auto& x : r.notes) o << "<div class=\"banner note\">" << esc(x) << "</div>\n";
+  o << "<table>\n";
+  kv(o, "state", r.state_note + (r.velocity_source.empty() ? "" : " — velocity: " + r.velocity_source));
+  kv(o, "outcome", r.outcome + (r.outcome_reason.empty() ? "" : ": " + r.outcome_reason));
+  certificate_rows(o, r);
+  if (r.certificate.kind != CertificateKind::none) kv(o, "certificate assumptions", assumptions_summary(r));
+  metric_rows(o, r);
+  o << "</table>\n";
+  assumption_table(o, r);
+  criteria_table(o, r);
+  run_plots(o, r);
+  o << "</section>\n";
 }
 
 }  // namespace
@@ -311,7 +512,7 @@ std::string render_html(const SuiteReport& rep) {
     << " OUTSIDE_CERTIFICATE, " << s.error << " ERROR; " << s.met_expect << " met expect, " << s.not_met_expect << " not.</p>\n";
   o << "<h2 id=\"summary\">Suite summary</h2>\n<table class=\"summary\"><tr><th>run</th><th>controller</th><th>verdict</th><th>expect</th>"
        "<th>met</th><th>margin</th><th>entry time [s]</th><th>fin bound [deg]</th><th>rms fin err [deg]</th><th>peak fin err [deg]</th>"
-       "<th>u_rms [V]</th><th>sat.</th><th>assumption 2</th><th>state</th><th>reason</th></tr>\n";
+       "<th>u_rms [V]</th><th>sat.</th><th>assumptions</th><th>state</th><th>reason</th></tr>\n";
   for (std::size_t i = 0; i < rep.runs.size(); ++i) {
     const auto& r = rep.runs[i];
     std::string reason;
@@ -320,9 +521,10 @@ std::string render_html(const SuiteReport& rep) {
       << esc(r.controller) << "</td><td>" << badge(r.verdict) << "</td><td>" << to_string(r.expect) << "</td><td class=\""
       << (r.met_expect ? "met-yes\">yes" : "met-no\">NO") << "</td><td class=\"num\">" << f4(r.stability.margin)
       << "</td><td class=\"num\">" << f4(r.stability.entry_time_s) << "</td><td class=\"num\">"
-      << f4(r.certificate.theta_L_bound_deg) << "</td><td class=\"num\">" << f4(r.metrics.rms_fin_error_deg)
+      << f4(r.certificate.bound_fin_deg) << (r.certificate.declared() ? " (declared, not derived)" : "")
+      << "</td><td class=\"num\">" << f4(r.metrics.rms_fin_error_deg)
       << "</td><td class=\"num\">" << f4(r.metrics.peak_fin_error_deg) << "</td><td class=\"num\">" << f4(r.metrics.u_rms_V)
-      << "</td><td class=\"num\">" << f4(r.metrics.saturation_fraction, 3) << "</td><td>" << to_string(r.assumption.status)
+      << "</td><td class=\"num\">" << f4(r.metrics.saturation_fraction, 3) << "</td><td>" << esc(assumptions_summary(r))
       << "</td><td>" << esc(r.state_note) << "</td><td class=\"small\">" << esc(reason) << "</td></tr>\n";
   }
   o << "</table>\n";
@@ -368,56 +570,7 @@ std::string render_html(const SuiteReport& rep) {
   }
 
   o << "<h2 id=\"runs\">Runs</h2>\n";
-  for (std::size_t i = 0; i < rep.runs.size(); ++i) {
-    const auto& r = rep.runs[i];
-    o << "<section class=\"run\" id=\"" << run_anchor(i) << "\"><h3>" << esc(r.suite + "/" + r.scenario + "/" + r.run_id) << " — "
-      << esc(r.controller) << " " << badge(r.verdict) << " <span class=\"" << (r.met_expect ? "met-yes\">met expect " : "met-no\">did NOT meet expect ")
-      << to_string(r.expect) << "</span></h3>\n";
-    if (r.state_source == StateSource::measured && r.rows > 0)
-      o << "<div class=\"banner measured\"><b>measured, not true state</b>: no ground truth (actuator " << esc(r.actuator)
-        << "); velocity: " << esc(r.velocity_source) << ". The assumption check is unavailable.</div>\n";
-    for (const auto& x : r.reasons) o << "<div class=\"banner reason\">" << esc(x) << "</div>\n";
-    for (const auto& x : r.notes) o << "<div class=\"banner note\">" << esc(x) << "</div>\n";
-    o << "<table>\n";
-    kv(o, "state", r.state_note + (r.velocity_source.empty() ? "" : " — velocity: " + r.velocity_source));
-    kv(o, "outcome", r.outcome + (r.outcome_reason.empty() ? "" : ": " + r.outcome_reason));
-    kv(o, "certificate", std::string(to_string(r.certificate.kind)) +
-                             (r.certificate.kind == CertificateKind::none ? " (margin not applicable)" :
-                              ", V_bound = " + f4(r.certificate.V_bound, 6) + " (" + r.certificate.V_bound_source + ")" +
-                              (std::isfinite(r.certificate.R) ? ", R = " + f4(r.certificate.R, 6) : "")));
-    kv(o, "certified bound", "motor " + f4(r.certificate.theta_m_bound_deg) + " deg, fin " + f4(r.certificate.theta_L_bound_deg) +
-                                 " deg (" + r.certificate.theta_bound_source + ")");
-    kv(o, "margin 1 − sup √(V/V_bound), t ≥ " + f4(r.settle_time_s) + " s", f4(r.stability.margin, 6));
-    kv(o, "entry time (stays in for good)", f4(r.stability.entry_time_s) + " s; first entry " + f4(r.stability.first_entry_time_s) +
-                                                " s; stays after settle: " + (r.stability.stays_after_settle ? "yes" : "no"));
-    if (std::isfinite(r.stability.ball_ratio_max)) kv(o, "sup ‖x~‖/R after settle", f4(r.stability.ball_ratio_max));
-    kv(o, "assumption 2 (|e_true| ≤ ρ)", std::string(to_string(r.assumption.status)) + " — " + r.assumption.detail);
-    const Metrics& m = r.metrics;
-    kv(o, "tracking error after settle", "fin rms " + f4(m.rms_fin_error_deg) + " / peak " + f4(m.peak_fin_error_deg) +
-                                             " deg; motor rms " + f4(m.rms_motor_error_deg) + " / peak " + f4(m.peak_motor_error_deg) + " deg");
-    kv(o, "control effort", "u_rms " + f4(m.u_rms_V) + " V, peak " + f4(m.u_peak_V) + " V, saturation fraction " +
-                                f4(m.saturation_fraction) + (m.saturation_source.empty() ? "" : " (" + m.saturation_source + ")"));
-    kv(o, "timing", "deadline misses " + f4(m.deadline_misses) + ", lateness p99 " + f4(m.lateness_p99_us) + " µs, max " +
-                        f4(m.lateness_max_us) + " µs, compute max " + f4(m.compute_ns_max) + " ns");
-    kv(o, "CAN", "bus load " + f4(m.bus_load_percent) + " % (max " + f4(m.bus_load_percent_max) + " %), CAN errors " +
-                     f4(m.can_errors) + ", E2E errors " + f4(m.e2e_errors) + ", watchdog trips " + f4(m.watchdog_trips));
-    if (std::isfinite(m.observer_rms_error_deg))
-      kv(o, "observer estimation error", "rms " + f4(m.observer_rms_error_deg) + " / peak " + f4(m.observer_peak_error_deg) +
-                                             " deg (motor), speed rms " + f4(m.observer_rms_speed_error_radps) + " rad/s");
-    if (!r.stop_reasons.empty()) kv(o, "stop reasons", r.stop_reasons.dump());
-    o << "</table>\n";
-    if (!r.criteria.empty()) {
-      o << "<table><tr><th>criterion</th><th>limit</th><th>value</th><th>margin</th><th>normalized</th><th>result</th><th>detail</th></tr>\n";
-      for (const auto& c : r.criteria)
-        o << "<tr><td>" << esc(c.name) << (c.implicit ? " (implicit)" : "") << "</td><td class=\"num\">" << f4(c.limit)
-          << "</td><td class=\"num\">" << f4(c.value) << "</td><td class=\"num\">" << f4(c.margin) << "</td><td class=\"num\">"
-          << f4(c.margin_normalized) << "</td><td>" << (!c.applicable ? "n/a" : (c.passed ? "pass" : "<b>FAIL</b>"))
-          << "</td><td class=\"small\">" << esc(c.detail) << "</td></tr>\n";
-      o << "</table>\n";
-    }
-    run_plots(o, r);
-    o << "</section>\n";
-  }
+  for (std::size_t i = 0; i < rep.runs.size(); ++i) run_section(o, rep.runs[i], i);
   o << "<p class=\"small\">Generated by finhil report from run records alone (docs/reports.md).</p>\n<script>\n" << kReportJs
     << "\n</script>\n</body></html>\n";
   return o.str();

@@ -197,10 +197,14 @@ std::string run_summary_text(const ScoredRun& r) {
   std::ostringstream o;
   o << "verdict " << to_string(r.verdict) << ", expect " << to_string(r.expect) << (r.met_expect ? " (met)" : " (NOT met)")
     << "\ncontroller " << r.controller << ", state " << r.state_note << "\ncertificate " << to_string(r.certificate.kind)
-    << ", margin " << f4(r.stability.margin) << ", entry time " << f4(r.stability.entry_time_s) << " s, fin bound "
-    << f4(r.certificate.theta_L_bound_deg) << " deg\nrms/peak fin error " << f4(r.metrics.rms_fin_error_deg) << "/"
+    << (r.certificate.declared() ? " (declared, not derived)" : "") << " → " << r.certificate_result << ", margin "
+    << f4(r.stability.margin) << ", entry time " << f4(r.stability.entry_time_s) << " s, fin bound "
+    << f4(r.certificate.bound_fin_deg) << " deg\nrms/peak fin error " << f4(r.metrics.rms_fin_error_deg) << "/"
     << f4(r.metrics.peak_fin_error_deg) << " deg, u_rms " << f4(r.metrics.u_rms_V) << " V, saturation "
-    << f4(r.metrics.saturation_fraction) << "\nassumption 2: " << to_string(r.assumption.status) << " — " << r.assumption.detail << "\n";
+    << f4(r.metrics.saturation_fraction) << "\nassumption 2: " << to_string(r.assumption.status) << " — " << r.assumption.detail
+    << "\ncertificate assumptions: " << to_string(r.assumptions_status) << "\n";
+  for (const auto& a : r.assumptions)
+    o << "assumption " << a.name << ": " << (a.held ? (*a.held ? "held" : "VIOLATED") : "unavailable") << " — " << a.detail << "\n";
   for (const auto& c : r.criteria)
     o << "criterion " << c.name << ": " << (c.applicable ? (c.passed ? "pass" : "FAIL") : "n/a") << " — " << c.detail
       << (std::isfinite(c.margin) ? " (margin " + f4(c.margin) + ")" : "") << "\n";
@@ -217,9 +221,10 @@ std::string render_junit(const SuiteReport& rep) {
   o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
   std::size_t fails = 0, errs = 0;
   double total_t = 0;
-  for (const auto& r : rep.runs) {
-    if (r.verdict == Verdict::error) ++errs;
-    else if (!r.met_expect) ++fails;
+  for (const auto& r : rep.runs) {  // an ERROR that was expected (`expect: error`) is a passing testcase
+    if (r.met_expect) {
+    } else if (r.verdict == Verdict::error) ++errs;
+    else ++fails;
     if (std::isfinite(r.wall_s)) total_t += r.wall_s;
   }
   o << "<testsuites name=\"finhil\" tests=\"" << rep.runs.size() << "\" failures=\"" << fails << "\" errors=\"" << errs
@@ -228,8 +233,9 @@ std::string render_junit(const SuiteReport& rep) {
     std::size_t sf = 0, se = 0;
     double st = 0;
     for (const auto* r : runs) {
-      if (r->verdict == Verdict::error) ++se;
-      else if (!r->met_expect) ++sf;
+      if (r->met_expect) {
+      } else if (r->verdict == Verdict::error) ++se;
+      else ++sf;
       if (std::isfinite(r->wall_s)) st += r->wall_s;
     }
     o << "  <testsuite name=\"" << xml_escape(suite) << "\" tests=\"" << runs.size() << "\" failures=\"" << sf
@@ -248,9 +254,11 @@ std::string render_junit(const SuiteReport& rep) {
       prop("margin", f4(r->stability.margin));
       prop("entry_time_s", f4(r->stability.entry_time_s));
       prop("assumption", to_string(r->assumption.status));
+      prop("assumptions", to_string(r->assumptions_status));
+      prop("certificate", std::string(to_string(r->certificate.kind)) + (r->certificate.declared() ? " (declared, not derived)" : ""));
       o << "      </properties>\n";
       const std::string reason = r->reasons.empty() ? std::string("no reason recorded") : join(r->reasons, "; ");
-      if (r->verdict == Verdict::error) {
+      if (r->verdict == Verdict::error && !r->met_expect) {
         o << "      <error type=\"ERROR\" message=\"" << xml_escape(reason) << "\">" << xml_escape(run_summary_text(*r))
           << "</error>\n";
       } else if (!r->met_expect) {
@@ -269,6 +277,43 @@ std::string render_junit(const SuiteReport& rep) {
 }
 
 // ---------------------------------------------------------------- Markdown
+namespace {
+
+std::string md_cell(std::string v) {
+  for (auto& ch : v)
+    if (ch == '|' || ch == '\n') ch = ' ';
+  return v;
+}
+
+// One row per certified run, one column per assumption: ✅ held, ❌ violated (with the value), – unavailable.
+void markdown_assumptions(std::ostringstream& o, const SuiteReport& rep) {
+  std::vector<std::string> names;
+  for (const auto& r : rep.runs)
+    for (const auto& a : r.assumptions)
+      if (std::find(names.begin(), names.end(), a.name) == names.end()) names.push_back(a.name);
+  if (names.empty()) return;
+  o << "\n### Certificate assumptions (✅ held, ❌ violated, – unavailable)\n\n| run | certificate |";
+  for (const auto& n : names) o << " " << n << " |";
+  o << "\n|---|---|";
+  for (std::size_t i = 0; i < names.size(); ++i) o << ":-:|";
+  o << "\n";
+  for (const auto& r : rep.runs) {
+    if (r.assumptions.empty()) continue;
+    o << "| " << md_cell(r.suite + "/" + r.scenario + "/" + r.run_id) << " | " << md_cell(r.certificate_result)
+      << (r.certificate.declared() ? " (declared, not derived)" : "") << " |";
+    for (const auto& n : names) {
+      const auto it = std::find_if(r.assumptions.begin(), r.assumptions.end(), [&](const AssumptionCheck& a) { return a.name == n; });
+      if (it == r.assumptions.end()) o << "  |";
+      else if (!it->held) o << " – |";
+      else if (*it->held) o << " ✅ |";
+      else o << " ❌ " << f4(it->value) << " > " << f4(it->limit) << " |";
+    }
+    o << "\n";
+  }
+}
+
+}  // namespace
+
 std::string render_markdown(const SuiteReport& rep) {
   const Summary& s = rep.summary;
   std::ostringstream o;
@@ -291,6 +336,7 @@ std::string render_markdown(const SuiteReport& rep) {
       << " | " << f4(r.metrics.peak_fin_error_deg) << " | " << cell(r.state_note) << " | "
       << cell(r.reasons.empty() ? "" : join(r.reasons, "; ")) << " |\n";
   }
+  markdown_assumptions(o, rep);
   bool measured = std::any_of(rep.runs.begin(), rep.runs.end(), [](const ScoredRun& r) { return r.state_source == StateSource::measured && r.rows > 0; });
   if (measured)
     o << "\nRuns marked *measured, not true state* were scored from sensor data (no ground truth); their assumption check is unavailable.\n";

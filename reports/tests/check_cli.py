@@ -68,6 +68,26 @@ def main():
             fh.write("9,1,2,oops\n")
         p = run(f, "report", mal, "--out", os.path.join(tmp, "o4"))
         check(p.returncode == 2 and "timeseries.csv:3003:" in p.stderr, "malformed CSV → exit 2, file:line:col (%s)" % p.stderr.strip()[:200])
+        # A design.json with a retired certificate kind is a malformed record: exit 2, naming file, key, value.
+        old = os.path.join(tmp, "old")
+        synth_runs.make_run(os.path.join(old, "r5"), run_id="r5", cert_kind="lyapunov_ball")
+        p = run(f, "report", old, "--out", os.path.join(tmp, "o5"), "--format", "json")
+        check(p.returncode == 2 and "design.json: key 'certificate.kind': \"lyapunov_ball\"" in p.stderr,
+              "retired certificate kind → exit 2 naming file/key/value (%s)" % p.stderr.strip()[:200])
+        # expect: error — a design refused at design time is an ERROR, and that is what the suite expected.
+        rej = os.path.join(tmp, "rej")
+        synth_runs.make_run(os.path.join(rej, "r6"), run_id="r6", expect="error", outcome="rejected",
+                            reason="design refused: gamma below the bound of eq. (44)")
+        p = run(f, "report", rej, "--out", os.path.join(tmp, "o6"), "--format", "json,junit")
+        j = json.load(open(os.path.join(tmp, "o6", "report.json")))["runs"][0]
+        check(p.returncode == 0 and j["verdict"] == "ERROR" and j["met_expect"]
+              and j["reasons"][0] == "run rejected: design refused: gamma below the bound of eq. (44)",
+              "expect: error met by a rejected run → exit 0 (got %d, %s)" % (p.returncode, j["reasons"][:1]))
+        root = ET.parse(os.path.join(tmp, "o6", "junit.xml")).getroot()
+        check(root.get("errors") == "0" and not root.findall(".//testcase/error"), "an expected ERROR is a passing testcase")
+        synth_runs.make_run(os.path.join(rej, "r7"), run_id="r7", scenario="ok", expect="error")
+        p = run(f, "report", os.path.join(rej, "r7"), "--out", os.path.join(tmp, "o7"), "--format", "json")
+        check(p.returncode == 1, "expect: error not met by a completed PASS → exit 1 (got %d)" % p.returncode)
         # Merge two shards.
         s0, s1 = os.path.join(tmp, "shard0"), os.path.join(tmp, "shard1")
         synth_runs.make_run(os.path.join(s0, "s", "a", "r1"), run_id="r1", scenario="a")

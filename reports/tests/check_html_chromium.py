@@ -19,8 +19,9 @@ import synth_runs  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 TITLES = ["Suite summary", "Controller comparison on the same scenario", "Fin angle: reference vs actual",
-          "Tracking error with certified band", "Control input u_c", "Lyapunov function V(t) vs bound",
-          "measured, not true state"]
+          "Tracking error with certified band", "Tracking error (no certificate)", "Control input u_c",
+          "Lyapunov function V(t) vs bound: V/c, limit 1", "Uncertainty |e|/rho, limit 1", "declared, not derived",
+          "certificate assumption", "measured, not true state"]
 
 
 def png_pixels(path):
@@ -89,10 +90,11 @@ def main():
         return 77
     with tempfile.TemporaryDirectory(prefix="finhil-html-") as tmp:
         suite = os.path.join(tmp, "out", "paper")
-        for i, (ctrl, kind, k) in enumerate([("pid", "none", (15.0, 0.5)), ("robust_full_state", "lyapunov_ball", (40.0, 1.2)),
-                                              ("robust_output", "output_ball", (30.0, 0.8))]):
+        for i, (ctrl, kind, k, origin) in enumerate([("pid", "none", (15.0, 0.5), "derived"),
+                                                      ("robust_full_state", "sampled_ellipsoid", (40.0, 1.2), "derived"),
+                                                      ("robust_output", "sampled_ellipsoid", (30.0, 0.8), "declared")]):
             synth_runs.make_run(os.path.join(suite, "fig-sine", ctrl), run_id=ctrl, suite="paper", scenario="fig-sine-" + ctrl,
-                                controller=ctrl, cert_kind=kind, k=k, seed=10 + i)
+                                controller=ctrl, cert_kind=kind, k=k, seed=10 + i, origin=origin)
         synth_runs.make_run(os.path.join(suite, "external", "r1"), run_id="ext1", suite="paper", scenario="external",
                             truth=False, tach=False, seed=20)
         synth_runs.make_run(os.path.join(suite, "broken", "r1"), run_id="err1", suite="paper", scenario="broken",
@@ -151,6 +153,20 @@ def main():
         for t in TITLES:
             if t not in dom:
                 print("FAIL: title %r not in the rendered DOM" % t)
+                ok = False
+        # The PID has no certificate: no "certified band" anywhere in its section; the certified runs have one.
+        sections = {}
+        for sec in dom.split('<section class="run"')[1:]:
+            m = re.search(r"— (\w+) <span class=\"badge", sec)
+            if m:
+                sections[m.group(1)] = sec
+        pid = [v for k2, v in sections.items() if k2 == "pid"]
+        if not pid or "certified band" in pid[0] or "Tracking error (no certificate)" not in pid[0]:
+            print("FAIL: the PID section has a certified band (or no plain error plot)")
+            ok = False
+        for ctrl in ("robust_full_state", "robust_output"):
+            if ctrl not in sections or "Tracking error with certified band" not in sections[ctrl]:
+                print("FAIL: run %s has no certified band plot" % ctrl)
                 ok = False
         if args.keep:
             os.makedirs(args.keep, exist_ok=True)

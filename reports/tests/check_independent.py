@@ -1,11 +1,13 @@
 #!/usr/bin/python3
-"""Independent check of the reporter: margin, entry time and tracking-error numbers recomputed with NumPy
-from timeseries.csv + design.json + plan.json alone, compared with `finhil report --format json`.
+"""Independent check of the reporter: margin, entry time, V/c, the certified bound, the measurement-noise
+assumption and tracking-error numbers recomputed with NumPy from timeseries.csv + design.json + plan.json
+alone, compared with `finhil report --format json`.
 
 Definitions (docs/reports.md): x~ = [θ_m − θ_mᵈ, ω_m − ω_mᵈ] (truth) or from the measured columns (velocity
 from the tachometer, else a central difference over ±h samples, h = max(1, round(0.005 s / median dt)));
-V = x~ᵀ P x~; margin = 1 − max_{t ≥ T_settle} sqrt(V / V_bound); entry time = time of the first sample after
-the last sample with V > V_bound.
+V = x~ᵀ M x~ with the certificate's M; margin = 1 − max_{t ≥ T_settle} sqrt(V / c); entry time = time of the
+first sample after the last sample with V > c; bound_motor_deg = sqrt(c (M⁻¹)₁₁) in degrees; noise_theta_m =
+max |y_theta_m_rad − theta_m_rad| against quantisation + noise_bound.
 """
 import argparse
 import csv
@@ -55,17 +57,14 @@ def independent(run_dir):
         x1 = y - ts["theta_d_m_rad"]
         x2 = w - ts["omega_d_m_radps"]
     X = np.stack([x1, x2], axis=1)
-    P = np.array(design["P"])
-    P = 0.5 * (P + P.T)
-    V = np.einsum("ij,jk,ik->i", X, P, X)
     cert = design["certificate"]
-    if cert["kind"] == "lyapunov_ball":
-        Vb = cert["V_bound"]
-    else:
-        Vb = max(np.linalg.eigvalsh(P)) * cert["R"] ** 2
+    M = np.array(cert["M"])
+    c = cert["c"]
+    V = np.einsum("ij,jk,ik->i", X, M, X)
     after = t >= Ts
-    margin = 1.0 - np.sqrt(np.max(V[after]) / Vb)
-    outside = np.nonzero(V > Vb)[0]
+    q = V / c
+    margin = 1.0 - np.sqrt(np.max(q[after]))
+    outside = np.nonzero(V > c)[0]
     if len(outside) == 0:
         entry = t[0]
     elif outside[-1] == len(t) - 1:
@@ -78,8 +77,22 @@ def independent(run_dir):
     else:
         fin_err = gear * x1
     fe = np.degrees(fin_err[after])
-    return {"margin": margin, "entry_time_s": entry, "rms_fin_error_deg": math.sqrt(np.mean(fe ** 2)),
-            "peak_fin_error_deg": np.max(np.abs(fe)), "V_bound": Vb}
+    out = {"margin": margin, "entry_time_s": entry, "rms_fin_error_deg": math.sqrt(np.mean(fe ** 2)),
+           "peak_fin_error_deg": np.max(np.abs(fe)), "V_over_c_max": float(np.max(q[after])),
+           "bound_motor_deg": math.degrees(math.sqrt(c * np.linalg.inv(M)[0, 0]))}
+    if run["truth"]:
+        out["noise_theta_m"] = float(np.nanmax(np.abs(ts["y_theta_m_rad"] - ts["theta_m_rad"])))
+    return out
+
+
+def reported(r):
+    got = {"margin": r["stability"]["margin"], "entry_time_s": r["stability"]["entry_time_s"],
+           "rms_fin_error_deg": r["metrics"]["rms_fin_error_deg"], "peak_fin_error_deg": r["metrics"]["peak_fin_error_deg"],
+           "V_over_c_max": r["stability"]["V_over_c_max"], "bound_motor_deg": r["certificate"]["bound_motor_deg"]}
+    for a in r["assumptions"]:
+        if a["name"] == "noise_theta_m":
+            got["noise_theta_m"] = a["value"]
+    return got
 
 
 def close(a, b, rtol=1e-9, atol=1e-12):
@@ -99,7 +112,9 @@ def main():
             "truth_late": dict(truth=True, v_bound_scale=0.5, run_id="r2", seed=2),  # leaves after settle
             "measured_tach": dict(truth=False, tach=True, run_id="r3", seed=3),
             "measured_deriv": dict(truth=False, tach=False, run_id="r4", seed=4, v_bound_scale=3.0),
-            "output_ball": dict(truth=True, cert_kind="output_ball", run_id="r5", seed=5),
+            "c_scaled": dict(truth=True, c_value=2.5, run_id="r5", seed=5),  # M and c scaled: the same set
+            # pot noise (sigma 2e-4) beyond the declared bound 1e-4: outside the certificate, not a failure
+            "noise_out": dict(truth=True, run_id="r6", seed=6, noise_bound=(1e-4, 1.0)),
         }
         for name, kw in cases.items():
             synth_runs.make_run(os.path.join(suite, name), scenario=name, **kw)
@@ -115,9 +130,7 @@ def main():
         for name in cases:
             ref = independent(os.path.join(suite, name))
             r = by_scn[name]
-            got = {"margin": r["stability"]["margin"], "entry_time_s": r["stability"]["entry_time_s"],
-                   "rms_fin_error_deg": r["metrics"]["rms_fin_error_deg"],
-                   "peak_fin_error_deg": r["metrics"]["peak_fin_error_deg"], "V_bound": r["certificate"]["V_bound"]}
+            got = reported(r)
             for k in ref:
                 ok = close(ref[k], got[k])
                 print("%-16s %-20s numpy=%-24r finhil=%-24r %s" % (name, k, ref[k], got[k], "ok" if ok else "MISMATCH"))
@@ -125,6 +138,14 @@ def main():
         # The cases are not trivial: one margin is negative, one is positive, one run is measured.
         if not (by_scn["truth"]["stability"]["margin"] > 0 and by_scn["truth_late"]["stability"]["margin"] < 0):
             print("FAIL: synthetic cases do not cover both margin signs")
+            bad += 1
+        noise = {a["name"]: a for a in by_scn["noise_out"]["assumptions"]}["noise_theta_m"]
+        if not (noise["held"] is False and by_scn["noise_out"]["verdict"] == "OUTSIDE_CERTIFICATE"
+                and noise["value"] > noise["limit"]):
+            print("FAIL: noise beyond the declared bound not reported as OUTSIDE_CERTIFICATE:", noise)
+            bad += 1
+        if by_scn["truth"]["assumptions_status"] == "violated" or by_scn["truth"]["verdict"] != "PASS":
+            print("FAIL: the nominal synthetic run is not a PASS with its assumptions kept")
             bad += 1
         if by_scn["measured_deriv"]["state_note"] != "measured, not true state":
             print("FAIL: measured run not labelled 'measured, not true state'")

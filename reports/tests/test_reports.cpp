@@ -2,10 +2,13 @@
 // entry time and margin are known in closed form).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <unistd.h>
@@ -60,22 +63,45 @@ std::string g17(double v) {
 const char* kCols[] = {"t_s", "theta_d_m_rad", "omega_d_m_radps", "alpha_d_m_radps2", "u_c_V", "y_theta_m_rad",
                        "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu", "p", "rho", "compute_ns", "theta_m_rad",
                        "omega_m_radps", "i_a_A", "theta_L_rad", "omega_L_radps", "T_L_Nm", "u_V", "u_c_applied_V",
-                       "U_mps", "e_true", "saturated", "at_end_stop", "safe_state"};
+                       "U_mps", "e_true", "saturated", "at_end_stop", "safe_state", "flags"};
+constexpr std::size_t kNCols = sizeof(kCols) / sizeof(kCols[0]);
 
 struct Row {
-  double v[26];
+  double v[kNCols];
   Row() {
     for (double& x : v) x = std::nan("");
   }
   double& operator[](const std::string& n) {
-    for (std::size_t i = 0; i < 26; ++i)
+    for (std::size_t i = 0; i < kNCols; ++i)
       if (n == kCols[i]) return v[i];
     throw std::runtime_error("no column " + n);
   }
 };
 
-// P with a known direction d (dᵀPd = 1) so that x~ = s(t) d gives V = s².
+// P with a known direction d (dᵀPd = 1) so that x~ = s(t) d gives x~ᵀ P x~ = s². The certificate is
+// E = {x~ᵀ M x~ <= c} with M = P, c = 0.04, so V/c = s²/0.04 and E is reached when s <= 0.2.
 const double P[2][2] = {{4.0, 0.2}, {0.2, 0.02}};
+
+// The contract's certificate block (design.json), every assumption stated.
+json ellipsoid(double c = 0.04, double scale = 1.0) {
+  return {{"kind", "sampled_ellipsoid"},
+          {"method", "zoh_sampled_invariant_ellipsoid"},
+          {"origin", "derived"},
+          {"state", {"theta_m_err_rad", "omega_m_err_radps"}},
+          {"M", {{scale * P[0][0], scale * P[0][1]}, {scale * P[1][0], scale * P[1][1]}}},
+          {"c", c},
+          {"intersample_peak_fin_deg", 0.05},
+          {"entry_time_s", nullptr},
+          {"inductance", {{"exists", true}, {"bound_fin_deg", 0.3}, {"bound_motor_deg", 30.0}, {"note", "informative"}}},
+          {"assumptions",
+           {{"T_s", 1e-3}, {"rho_max", 3.0}, {"delta", 0.1}, {"delta_feedforward", 0.0}, {"delta_rho", 0.01},
+            {"quantisation", {{"theta_m_rad", 1e-4}, {"omega_m_radps", 1e-3}}},
+            {"noise_bound", {{"theta_m_rad", 0.0}, {"omega_m_radps", 0.0}}},
+            {"u_c_max_V", 10.0}, {"saturation_free", true},
+            {"box", {{"d1_min", 0.03}, {"d1_max", 0.12}, {"U_min", 5.0}, {"U_max", 20.0}}},
+            {"no_can_loss", true}, {"no_stale_samples", true}}},
+          {"note", "unit-test certificate"}};
+}
 
 struct Synth {
   json run = {{"run_id", "r1"}, {"suite", "unit"}, {"scenario", "decay"}, {"outcome", "completed"}, {"reason", ""},
@@ -85,13 +111,13 @@ struct Synth {
                {"reference", {{"kind", "REF_SINE"}, {"amplitude_rad", 1.0}}}, {"criteria", json::object()}};
   json design = {{"controller", "robust_full_state"},
                  {"plant", {{"I_eq", 0.5}, {"a1", -10.0}, {"b1", 100.0}, {"c1", -kGear / 0.5}}},
-                 {"P", {{P[0][0], P[0][1]}, {P[1][0], P[1][1]}}},
-                 {"certificate", {{"kind", "lyapunov_ball"}, {"V_bound", 0.04}}}};
+                 {"uses_tachometer", true},
+                 {"certificate", ellipsoid()}};
   json status = {{"nodes",
                   {{{"node_name", "plant"}, {"deadline_misses", 0}, {"lateness_p99_us", 12.0}, {"lateness_max_us", 40.0},
-                    {"can_errors", 0}, {"e2e_errors", 1}, {"watchdog_trips", 0}},
+                    {"can_errors", 0}, {"e2e_errors", 0}, {"watchdog_trips", 0}},
                    {{"node_name", "controller"}, {"deadline_misses", 2}, {"lateness_p99_us", 20.0},
-                    {"lateness_max_us", 30.0}, {"can_errors", 0}, {"e2e_errors", 2}, {"watchdog_trips", 0}}}},
+                    {"lateness_max_us", 30.0}, {"can_errors", 0}, {"e2e_errors", 0}, {"watchdog_trips", 0}}}},
                  {"bus", {{"load_percent", 31.5}, {"load_percent_max", 40.0}}},
                  {"stop_reasons", json::array()}};
   std::vector<Row> rows;
@@ -102,10 +128,10 @@ struct Synth {
     write(d / "design.json", design.dump(1));
     write(d / "status.json", status.dump(1));
     std::ostringstream o;
-    for (std::size_t i = 0; i < 26; ++i) o << (i ? "," : "") << kCols[i];
+    for (std::size_t i = 0; i < kNCols; ++i) o << (i ? "," : "") << kCols[i];
     o << "\n";
     for (const auto& r : rows) {
-      for (std::size_t i = 0; i < 26; ++i) o << (i ? "," : "") << g17(r.v[i]);
+      for (std::size_t i = 0; i < kNCols; ++i) o << (i ? "," : "") << g17(r.v[i]);
       o << "\n";
     }
     write(d / "timeseries.csv", o.str());
@@ -143,7 +169,8 @@ Synth decay_run(double s0, double tau, double c, double tb = -1, double h = 0, s
     r["y_omega_m_radps"] = r["omega_m_radps"];
     r["rho"] = 2.0;
     r["e_true"] = 1.0 * std::cos(t);
-    r["saturated"] = (k % 10 == 0) ? 1 : 0;
+    r["saturated"] = 0;
+    r["flags"] = 0;
     r["xhat1_rad"] = r["theta_m_rad"] + 0.001;
     r["xhat2_radps"] = r["omega_m_radps"];
     r["compute_ns"] = 1000 + static_cast<double>(k % 7);
@@ -228,20 +255,37 @@ TEST(Score, AnalyticEntryTimeAndMargin) {
       EXPECT_TRUE(cr.passed);
     }
   EXPECT_TRUE(has_margin);
-  // Certified bound translated to degrees: sqrt(V_bound (P^-1)_11), fin = gear × motor.
+  // Certified bound translated to degrees: sqrt(c (M^-1)_11), fin = gear × motor.
   const double det = P[0][0] * P[1][1] - P[0][1] * P[1][0];
-  EXPECT_NEAR(r.certificate.theta_m_bound_deg, std::sqrt(0.04 * P[1][1] / det) * 180 / kPi, 1e-9);
-  EXPECT_NEAR(r.certificate.theta_L_bound_deg, kGear * r.certificate.theta_m_bound_deg, 1e-12);
+  EXPECT_NEAR(r.certificate.bound_motor_deg, std::sqrt(0.04 * P[1][1] / det) * 180 / kPi, 1e-9);
+  EXPECT_NEAR(r.certificate.bound_fin_deg, kGear * r.certificate.bound_motor_deg, 1e-12);
+  EXPECT_EQ(r.certificate.bound_source, "computed sqrt(c (M^-1)_11)");
   EXPECT_NEAR(r.gear_ratio, kGear, 1e-15);
+  EXPECT_EQ(r.certificate_result, "contained");
+  EXPECT_NEAR(r.stability.V_over_c_max, s1 * s1 / 0.04, 1e-9);
   // Status metrics summed / maxed over nodes.
   EXPECT_EQ(r.metrics.deadline_misses, 2);
-  EXPECT_EQ(r.metrics.e2e_errors, 3);
+  EXPECT_EQ(r.metrics.e2e_errors, 0);
   EXPECT_EQ(r.metrics.lateness_max_us, 40);
   EXPECT_EQ(r.metrics.bus_load_percent, 31.5);
-  EXPECT_NEAR(r.metrics.saturation_fraction, 201.0 / 2001.0, 1e-12);
+  EXPECT_EQ(r.metrics.saturation_fraction, 0.0);
   EXPECT_NEAR(r.metrics.observer_rms_error_deg, 0.001 * 180 / kPi, 1e-9);
   EXPECT_EQ(r.assumption.status, AssumptionStatus::held);
   EXPECT_NEAR(r.assumption.max_ratio, 0.5, 1e-12);
+  // Every certificate assumption is checked and held (deadline misses are not stale samples), except the box
+  // check: these records carry no plant card, so the bounding function cannot be evaluated (unavailable).
+  EXPECT_EQ(r.assumptions_status, AssumptionStatus::unavailable);
+  std::vector<std::string> names;
+  for (const auto& a : r.assumptions) {
+    names.push_back(a.name);
+    if (a.name == "uncertainty_in_box") {
+      EXPECT_FALSE(a.held.has_value()) << a.detail;
+    } else {
+      EXPECT_EQ(a.held, std::optional<bool>(true)) << a.name << ": " << a.detail;
+    }
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"sample_period", "uncertainty_in_box", "e_within_rho", "noise_theta_m",
+                                             "noise_omega_m", "no_can_loss", "no_stale_samples", "saturation_free"}));
 }
 
 TEST(Score, ExcursionAfterSettleFailsWithNegativeMarginAndLateEntry) {
@@ -258,6 +302,13 @@ TEST(Score, ExcursionAfterSettleFailsWithNegativeMarginAndLateEntry) {
   EXPECT_NEAR(r.stability.margin, 1.0 - s_b / 0.2, 1e-9);
   ASSERT_FALSE(r.reasons.empty());
   EXPECT_NE(r.reasons.front().find("margin_min"), std::string::npos);
+  // No assumption violated, the error left E: a FAIL whose reason gives the time and V/c of the exit.
+  EXPECT_EQ(r.assumptions_status, AssumptionStatus::unavailable);
+  EXPECT_EQ(r.certificate_result, "left_set");
+  EXPECT_NEAR(r.stability.first_exit_t_s, 1.5, 1e-9);
+  EXPECT_NEAR(r.stability.first_exit_V_over_c, s_b * s_b / 0.04, 1e-9);
+  EXPECT_NE(r.reasons.front().find("left the certified set E after T_settle: first at t = 1.5 s with V/c = 3.06"), std::string::npos)
+      << r.reasons.front();
   // The same run with expect: fail meets its expect.
   S.plan["expect"] = "fail";
   S.write_to(d);
@@ -340,7 +391,7 @@ TEST(Score, ErrorRuns) {
   S.write_to(d);
   {
     std::ofstream o(d / "timeseries.csv", std::ios::app);
-    o << "2.001,0,0,0,1,0,0,0,0,0,0,2,1,0,zz,0,0,0,0,0,0,0,0,0,0,0\n";
+    o << "2.001,0,0,0,1,0,0,0,0,0,0,2,1,0,zz,0,0,0,0,0,0,0,0,0,0,0,0\n";
   }
   r = score_run(d);
   EXPECT_EQ(r.verdict, Verdict::error);
@@ -356,11 +407,19 @@ TEST(Score, ErrorRuns) {
 
 TEST(Score, CriteriaFailureGivesPerCriterionMargin) {
   Synth S = decay_run(0.5, 0.1, 0.05);
+  // Saturated rows and E2E errors, in a design whose certificate does not assume their absence: not checked.
+  for (std::size_t k = 0; k < S.rows.size(); ++k) S.rows[k]["saturated"] = (k % 10 == 0) ? 1 : 0;
+  S.status["nodes"][0]["e2e_errors"] = 1;
+  S.status["nodes"][1]["e2e_errors"] = 2;
+  S.design["certificate"]["assumptions"]["saturation_free"] = false;
+  S.design["certificate"]["assumptions"]["no_can_loss"] = false;
   S.plan["criteria"] = {{"rms_fin_error_deg_max", 1e-6}, {"saturation_fraction_max", 0.2}, {"e2e_errors_max", 0}};
   const fs::path d = tmpdir("criteria");
   S.write_to(d);
   const ScoredRun r = score_run(d);
   EXPECT_EQ(r.verdict, Verdict::fail);
+  EXPECT_EQ(r.assumptions_status, AssumptionStatus::unavailable);  // none violated (no plant card: box n/a)
+  for (const auto& a : r.assumptions) EXPECT_TRUE(a.name != "saturation_free" && a.name != "no_can_loss") << a.name;
   // rms fin error after settle: gear · s(t) · d1 in degrees.
   double d1, d2;
   unit_direction(d1, d2);
@@ -409,6 +468,20 @@ TEST(Score, OutsideCertificateIsNotAControllerFailure) {
   EXPECT_NEAR(r.assumption.max_ratio, 1.5, 1e-12);
   EXPECT_NEAR(r.assumption.first_violation_t_s, 0.501, 1e-9);
   EXPECT_NE(r.reasons.front().find("outside certificate"), std::string::npos);
+  // No plant card: the box check is unavailable, |e| <= telemetry rho is the violated assumption.
+  EXPECT_EQ(r.assumptions_status, AssumptionStatus::violated);
+  EXPECT_EQ(r.certificate_result, "outside_assumptions");
+  for (const auto& a : r.assumptions) {
+    if (a.name == "uncertainty_in_box") {
+      EXPECT_FALSE(a.held.has_value()) << a.detail;
+    }
+    if (a.name == "e_within_rho") {
+      EXPECT_EQ(a.held, std::optional<bool>(false));
+      EXPECT_NEAR(a.value, 1.5, 1e-12);
+      EXPECT_EQ(a.limit, 1.0);
+    }
+  }
+  EXPECT_NE(r.reasons.front().find("e_within_rho"), std::string::npos) << r.reasons.front();
 }
 
 TEST(Score, PidWithoutCertificateScoredByCriteriaOnly) {
@@ -429,16 +502,23 @@ TEST(Score, PidWithoutCertificateScoredByCriteriaOnly) {
     }
 }
 
-TEST(Score, OutputBallUsesLambdaMaxTimesRSquared) {
-  Synth S = decay_run(0.5, 0.1, 0.05);
-  S.design["certificate"] = {{"kind", "output_ball"}, {"R", 0.1}};
-  const fs::path d = tmpdir("outball");
-  S.write_to(d);
-  const ScoredRun r = score_run(d);
-  const double m = 0.5 * (P[0][0] + P[1][1]), q = std::sqrt(0.25 * std::pow(P[0][0] - P[1][1], 2) + P[0][1] * P[0][1]);
-  EXPECT_NEAR(r.certificate.V_bound, (m + q) * 0.01, 1e-12);
-  EXPECT_EQ(r.certificate.V_bound_source, "lambda_max(P)*R^2");
-  EXPECT_FALSE(std::isnan(r.stability.ball_ratio_max));
+TEST(Score, RetiredCertificateKindsAreRejected) {
+  for (const char* kind : {"lyapunov_ball", "output_ball"}) {
+    Synth S = decay_run(0.5, 0.1, 0.05);
+    S.design["certificate"] = {{"kind", kind}, {"V_bound", 0.04}, {"R", 0.1}};
+    const fs::path d = tmpdir(std::string("retired_") + kind);
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    EXPECT_EQ(r.verdict, Verdict::error);
+    EXPECT_TRUE(r.bad_records);
+    ASSERT_FALSE(r.reasons.empty());
+    const std::string& why = r.reasons.front();
+    EXPECT_NE(why.find((d / "design.json").string()), std::string::npos) << why;
+    EXPECT_NE(why.find("key 'certificate.kind'"), std::string::npos) << why;
+    EXPECT_NE(why.find(std::string("\"") + kind + "\""), std::string::npos) << why;
+    EXPECT_NE(why.find("expected sampled_ellipsoid|none"), std::string::npos) << why;
+    EXPECT_EQ(exit_code(build_report({r})), 2);
+  }
 }
 
 TEST(Report, JsonRoundTripAndMerge) {
@@ -582,8 +662,8 @@ std::string card_text() {
 }
 // A run on the reference card whose true load uses d1_true (box: 0.0378..0.1134); the telemetry rho column is
 // the controller's rho scaled by tel_scale (as if evaluated at a state far from the true one).
-Synth card_run(double d1_true, double tel_scale, const char* lumping = "feedforward") {
-  Synth S = decay_run(0.5, 0.1, 0.05);
+Synth card_run(double d1_true, double tel_scale, const char* lumping = "feedforward", double tb = -1, double h = 0) {
+  Synth S = decay_run(0.5, 0.1, 0.05, tb, h);
   const std::string card = card_text();
   finhil::plant::PlantParams pp = finhil::plant::parse_plant_card(card, FINHIL_TEST_PLANT_CARD);
   const auto lump = std::string(lumping) == "paper" ? finhil::controller::Lumping::kPaper : finhil::controller::Lumping::kFeedforward;
@@ -604,23 +684,48 @@ Synth card_run(double d1_true, double tel_scale, const char* lumping = "feedforw
 }
 }  // namespace
 
+namespace {
+const AssumptionCheck* find_check(const ScoredRun& r, const std::string& name) {
+  for (const auto& a : r.assumptions)
+    if (a.name == name) return &a;
+  return nullptr;
+}
+const CriterionResult* find_criterion(const ScoredRun& r, const std::string& name) {
+  for (const auto& c : r.criteria)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+}  // namespace
+
 TEST(Score, AssumptionUsesBoundingFunctionAtTrueStateNotTelemetryRho) {
-  // True load inside the box, telemetry rho 20x too small: the old comparison would flag, the new must not.
+  // True load inside the box, telemetry rho 20x too small: the box check (a) at the true state holds; the
+  // controller's own rho did not cover e, which is assumption (b), e_within_rho: OUTSIDE_CERTIFICATE.
   Synth S = card_run(0.0756, 0.05);
   const fs::path d = tmpdir("assume_true_state");
   S.write_to(d);
   const ScoredRun r = score_run(d);
-  EXPECT_GT(r.assumption.telemetry_exceed, 0u);  // the old method's verdict would have been "violated"
+  EXPECT_GT(r.assumption.telemetry_exceed, 0u);
   EXPECT_GT(r.assumption.telemetry_max_ratio, 1.0);
   EXPECT_EQ(r.assumption.status, AssumptionStatus::held) << r.assumption.detail;
   EXPECT_NE(r.assumption.method.find("true state"), std::string::npos);
   EXPECT_LE(r.assumption.max_ratio, 1.0);
   EXPECT_GT(r.assumption.max_ratio, 0.3);  // |e| is a sizeable part of rho (the check is not vacuous)
-  EXPECT_EQ(r.verdict, Verdict::pass);
+  ASSERT_NE(find_check(r, "uncertainty_in_box"), nullptr);
+  EXPECT_EQ(find_check(r, "uncertainty_in_box")->held, std::optional<bool>(true));
+  EXPECT_EQ(find_check(r, "e_within_rho")->held, std::optional<bool>(false));
+  EXPECT_NEAR(find_check(r, "e_within_rho")->value, r.assumption.telemetry_max_ratio, 1e-15);
+  EXPECT_EQ(r.verdict, Verdict::outside_certificate);
   // Round trip keeps the statistic.
   const ScoredRun back = scored_run_from_json(to_json(r));
   EXPECT_EQ(back.assumption.telemetry_exceed, r.assumption.telemetry_exceed);
   EXPECT_EQ(back.assumption.method, r.assumption.method);
+  // The same run with the controller's rho equal to the bounding function: every assumption holds, PASS.
+  Synth G = card_run(0.0756, 1.0);
+  G.write_to(d);
+  const ScoredRun g = score_run(d);
+  EXPECT_EQ(g.assumptions_status, AssumptionStatus::held);
+  for (const auto& a : g.assumptions) EXPECT_EQ(a.held, std::optional<bool>(true)) << a.name << ": " << a.detail;
+  EXPECT_EQ(g.verdict, Verdict::pass);
 }
 
 TEST(Score, AssumptionFlagsTrueLoadOutsideTheBox) {
@@ -664,4 +769,341 @@ TEST(Score, AssumptionPaperLumpingComparesFullE) {
     S.write_to(d);
     EXPECT_EQ(score_run(d).assumption.status, AssumptionStatus::violated);
   }
+}
+
+// ---- the sampled-ellipsoid certificate ----
+TEST(Score, EllipsoidScalingOfMAndCGivesTheSameScore) {
+  // E = {x~' M x~ <= c} is the same set for (M, c) and (k M, k c): same margin, entry time, V/c, bound.
+  const fs::path d = tmpdir("scale");
+  Synth A = decay_run(0.5, 0.1, 0.05);
+  A.write_to(d);
+  const ScoredRun a = score_run(d);
+  Synth B = decay_run(0.5, 0.1, 0.05);
+  B.design["certificate"] = ellipsoid(2.5, 2.5 / 0.04);  // c = 2.5: the division by c matters
+  B.write_to(d);
+  const ScoredRun b = score_run(d);
+  EXPECT_NEAR(a.stability.margin, b.stability.margin, 1e-12);
+  EXPECT_EQ(a.stability.entry_time_s, b.stability.entry_time_s);
+  EXPECT_NEAR(a.stability.V_over_c_max, b.stability.V_over_c_max, 1e-12);
+  EXPECT_NEAR(a.certificate.bound_motor_deg, b.certificate.bound_motor_deg, 1e-9);
+  ASSERT_EQ(a.plot.V_over_c.size(), b.plot.V_over_c.size());
+  for (std::size_t k = 0; k < a.plot.V_over_c.size(); k += 97) EXPECT_NEAR(a.plot.V_over_c[k], b.plot.V_over_c[k], 1e-9);
+  // c = 0.08 instead of 0.04 (a bigger set): the margin is 1 − s1/sqrt(0.08).
+  Synth C = decay_run(0.5, 0.1, 0.05);
+  C.design["certificate"] = ellipsoid(0.08);
+  C.write_to(d);
+  const double s1 = 0.5 * std::exp(-1.0 / 0.1) + 0.05;
+  EXPECT_NEAR(score_run(d).stability.margin, 1.0 - s1 / std::sqrt(0.08), 1e-9);
+}
+
+TEST(Score, MalformedEllipsoidNamesFileKeyAndValue) {
+  struct Case {
+    const char* what;
+    std::function<void(json&)> edit;
+    const char* needle;
+  };
+  const std::vector<Case> cases = {
+      {"no M", [](json& c) { c.erase("M"); }, "key 'certificate.M': missing"},
+      {"M not PD", [](json& c) { c["M"] = {{1.0, 2.0}, {2.0, 1.0}}; }, "key 'certificate.M': not positive definite"},
+      {"M asymmetric", [](json& c) { c["M"] = {{1.0, 0.1}, {0.2, 1.0}}; }, "key 'certificate.M': not symmetric"},
+      {"c zero", [](json& c) { c["c"] = 0.0; }, "key 'certificate.c': expected a positive number"},
+      {"c string", [](json& c) { c["c"] = "1"; }, "key 'certificate.c': expected a number, got \"1\""},
+      {"origin", [](json& c) { c["origin"] = "guessed"; }, "key 'certificate.origin': expected derived|declared, got \"guessed\""},
+      {"state", [](json& c) { c["state"] = {"theta_L_err_rad", "omega_L_err_radps"}; }, "key 'certificate.state'"},
+      {"kind", [](json& c) { c["kind"] = "ellipsoid"; }, "expected sampled_ellipsoid|none, got \"ellipsoid\""},
+      {"noise", [](json& c) { c["assumptions"]["noise_bound"]["theta_m_rad"] = -1.0; },
+       "key 'certificate.assumptions.noise_bound.theta_m_rad': expected a number >= 0"},
+  };
+  for (const auto& k : cases) {
+    Synth S = decay_run(0.5, 0.1, 0.05, -1, 0, 50);
+    k.edit(S.design["certificate"]);
+    const fs::path d = tmpdir("bad_cert");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    EXPECT_EQ(r.verdict, Verdict::error) << k.what;
+    EXPECT_TRUE(r.bad_records) << k.what;
+    ASSERT_FALSE(r.reasons.empty()) << k.what;
+    EXPECT_NE(r.reasons.front().find("design.json: " + std::string()), std::string::npos) << r.reasons.front();
+    EXPECT_NE(r.reasons.front().find(k.needle), std::string::npos) << k.what << ": " << r.reasons.front();
+  }
+}
+
+TEST(Score, CertificateFieldsAreReadAndRoundTrip) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.design["certificate"]["bound_motor_deg"] = 12.5;  // stated (differs from the projection: noted)
+  S.design["certificate"]["bound_fin_deg"] = 0.125;
+  S.design["certificate"]["full"] = {{"state", {"x1", "x2", "xhat1"}}, {"M", json::array()}, {"c", 3.0}};
+  const fs::path d = tmpdir("cert_fields");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  const Certificate& c = r.certificate;
+  EXPECT_EQ(c.kind, CertificateKind::sampled_ellipsoid);
+  EXPECT_EQ(c.method, "zoh_sampled_invariant_ellipsoid");
+  EXPECT_EQ(c.origin, "derived");
+  EXPECT_FALSE(c.declared());
+  EXPECT_EQ(c.bound_motor_deg, 12.5);
+  EXPECT_EQ(c.bound_fin_deg, 0.125);
+  EXPECT_EQ(c.bound_source, "design.json");
+  EXPECT_EQ(c.intersample_peak_fin_deg, 0.05);
+  EXPECT_TRUE(std::isnan(c.entry_time_s));
+  EXPECT_EQ(c.inductance.exists, std::optional<bool>(true));
+  EXPECT_EQ(c.inductance.bound_fin_deg, 0.3);
+  EXPECT_EQ(c.assumptions.quant_theta_m_rad, 1e-4);
+  EXPECT_EQ(c.assumptions.box.at("U_max"), 20.0);
+  EXPECT_EQ(c.full["c"], 3.0);
+  bool noted = false;
+  for (const auto& n : r.notes) noted = noted || n.find("bound_motor_deg = 12.5 differs") != std::string::npos;
+  EXPECT_TRUE(noted);
+  const json j = to_json(r);
+  EXPECT_EQ(to_json(scored_run_from_json(j)).dump(), j.dump());
+  // report.json: the assumption list with held true/false/null, value and limit.
+  ASSERT_TRUE(j["assumptions"].is_array());
+  for (const auto& a : j["assumptions"]) {
+    for (const char* k : {"name", "held", "value", "limit", "detail"}) EXPECT_TRUE(a.contains(k)) << a.dump();
+    if (a["name"] == "uncertainty_in_box") {
+      EXPECT_TRUE(a["held"].is_null());
+    }
+    if (a["name"] == "noise_theta_m") {
+      EXPECT_EQ(a["held"], true);
+      EXPECT_EQ(a["limit"], 1e-4);
+    }
+  }
+}
+
+TEST(Score, DeclaredEntryTimeIsChecked) {
+  // Entry into E at t* = −0.1 ln(0.15/0.5) ≈ 0.12 s. A certificate claiming "inside after 0.5 s" holds; one
+  // claiming "inside after 0.05 s" is wrong on this run: FAIL (every assumption kept).
+  for (const double te : {0.5, 0.05}) {
+    Synth S = decay_run(0.5, 0.1, 0.05);
+    S.design["certificate"]["entry_time_s"] = te;
+    const fs::path d = tmpdir("claim");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    EXPECT_EQ(r.stability.entry_claim_held, std::optional<bool>(te > 0.12)) << te;
+    EXPECT_EQ(r.verdict, te > 0.12 ? Verdict::pass : Verdict::fail) << te;
+    if (te < 0.12) {
+      EXPECT_NE(r.reasons.front().find("certificate entry time"), std::string::npos) << r.reasons.front();
+    }
+  }
+}
+
+TEST(Score, KeepsEveryAssumptionAndLeavesTheSetIsAFail) {
+  // Full records (plant card, telemetry rho = bounding function): every assumption held; a bump after settle
+  // takes the error out of E → FAIL with the time and V/c, never OUTSIDE_CERTIFICATE.
+  Synth S = card_run(0.0756, 1.0, "feedforward", 1.5, 0.3);
+  const fs::path d = tmpdir("held_left");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.assumptions_status, AssumptionStatus::held);
+  for (const auto& a : r.assumptions) EXPECT_EQ(a.held, std::optional<bool>(true)) << a.name << ": " << a.detail;
+  EXPECT_EQ(r.verdict, Verdict::fail);
+  EXPECT_EQ(r.certificate_result, "left_set");
+  ASSERT_FALSE(r.reasons.empty());
+  EXPECT_NE(r.reasons.front().find("first at t = 1.5 s with V/c = "), std::string::npos) << r.reasons.front();
+}
+
+// Each assumption, violated on its own, makes the run OUTSIDE_CERTIFICATE — also when the error left E (the
+// certificate says nothing about such a run: neither PASS nor FAIL).
+TEST(Score, EachViolatedAssumptionGivesOutsideCertificate) {
+  struct Case {
+    const char* name;
+    std::function<void(Synth&)> edit;
+  };
+  const std::vector<Case> cases = {
+      {"sample_period", [](Synth& S) { S.design["certificate"]["assumptions"]["T_s"] = 2e-3; }},
+      {"uncertainty_in_box", [](Synth& S) { S = card_run(0.25, 100.0, "feedforward", 1.5, 0.3); }},
+      {"e_within_rho", [](Synth& S) { S.rows[1200]["e_true"] = 2.5; }},
+      {"noise_theta_m", [](Synth& S) { S.rows[700]["y_theta_m_rad"] += 1.5e-4; }},  // quantisation 1e-4, noise 0
+      {"noise_omega_m", [](Synth& S) { S.rows[700]["y_omega_m_radps"] -= 2e-3; }},
+      {"no_can_loss", [](Synth& S) { S.status["nodes"][1]["can_errors"] = 1; }},
+      {"no_stale_samples", [](Synth& S) { S.rows[900]["flags"] = 1; }},
+      {"no_stale_samples", [](Synth& S) {  // a tick without a controller sample inside the run
+         for (const char* c : {"u_c_V", "y_theta_m_rad", "y_omega_m_radps", "flags", "rho"}) S.rows[900][c] = std::nan("");
+       }},
+      {"saturation_free", [](Synth& S) { S.rows[300]["saturated"] = 1; }},
+      {"saturation_free", [](Synth& S) { S.rows[300]["u_c_V"] = -10.0; }},  // |u_c| >= u_c_max
+  };
+  for (const auto& k : cases) {
+    for (const bool leaves : {false, true}) {
+      Synth S = decay_run(0.5, 0.1, 0.05, leaves ? 1.5 : -1, leaves ? 0.3 : 0);
+      k.edit(S);
+      const fs::path d = tmpdir("violate");
+      S.write_to(d);
+      const ScoredRun r = score_run(d);
+      const AssumptionCheck* a = find_check(r, k.name);
+      ASSERT_NE(a, nullptr) << k.name;
+      EXPECT_EQ(a->held, std::optional<bool>(false)) << k.name << ": " << a->detail;
+      std::size_t n_false = 0;
+      for (const auto& x : r.assumptions) n_false += x.held == false ? 1 : 0;
+      EXPECT_EQ(n_false, 1u) << k.name;  // only the one violated
+      EXPECT_EQ(r.verdict, Verdict::outside_certificate) << k.name << " leaves=" << leaves;
+      EXPECT_EQ(r.certificate_result, "outside_assumptions");
+      EXPECT_NE(r.reasons.front().find(k.name), std::string::npos) << r.reasons.front();
+    }
+  }
+}
+
+TEST(Score, NoiseCheckUsesQuantisationPlusNoiseBoundAndTheTachometerOnlyWhenUsed) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.rows[700]["y_theta_m_rad"] += 1.5e-4;
+  S.design["certificate"]["assumptions"]["noise_bound"]["theta_m_rad"] = 1e-4;  // limit 2e-4 now
+  const fs::path d = tmpdir("noise");
+  S.write_to(d);
+  ScoredRun r = score_run(d);
+  const AssumptionCheck* a = find_check(r, "noise_theta_m");
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(a->held, std::optional<bool>(true)) << a->detail;
+  EXPECT_NEAR(a->value, 1.5e-4, 1e-12);
+  EXPECT_NEAR(a->limit, 2e-4, 1e-15);
+  // A design without the tachometer: its noise is not an assumption.
+  S.design["uses_tachometer"] = false;
+  S.rows[700]["y_omega_m_radps"] += 1.0;
+  S.write_to(d);
+  r = score_run(d);
+  EXPECT_EQ(find_check(r, "noise_omega_m"), nullptr);
+  EXPECT_EQ(r.verdict, Verdict::pass);
+  // Measured runs (no truth): the noise cannot be checked (unavailable, never held).
+  S.run["truth"] = false;
+  S.run["actuator"] = "external";
+  S.write_to(d);
+  r = score_run(d);
+  ASSERT_NE(find_check(r, "noise_theta_m"), nullptr);
+  EXPECT_FALSE(find_check(r, "noise_theta_m")->held.has_value());
+  EXPECT_EQ(find_check(r, "no_can_loss")->held, std::optional<bool>(true));  // status.json still says
+}
+
+// ---- certified_bound_deg_max: a requirement on the design ----
+TEST(Score, CertifiedBoundCriterion) {
+  const double det = P[0][0] * P[1][1] - P[0][1] * P[1][0];
+  const double fin_bound = kGear * std::sqrt(0.04 * P[1][1] / det) * 180 / kPi;
+  for (const double limit : {2 * fin_bound, 0.5 * fin_bound}) {
+    Synth S = decay_run(0.5, 0.1, 0.05);
+    S.plan["criteria"] = {{"certified_bound_deg_max", limit}};
+    const fs::path d = tmpdir("cbound");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    const CriterionResult* c = find_criterion(r, "certified_bound_deg_max");
+    ASSERT_NE(c, nullptr);
+    EXPECT_NEAR(c->value, fin_bound, 1e-12);
+    EXPECT_EQ(c->passed, limit > fin_bound);
+    EXPECT_NEAR(c->margin, limit - fin_bound, 1e-12);
+    EXPECT_EQ(r.verdict, limit > fin_bound ? Verdict::pass : Verdict::fail);
+  }
+  // A controller without a certificate (PID) proves no bound: FAILS.
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.design = {{"controller", "pid"}, {"plant", {{"gear_ratio", kGear}}}, {"certificate", {{"kind", "none"}}}};
+  S.plan["criteria"] = {{"certified_bound_deg_max", 100.0}};
+  const fs::path d = tmpdir("cbound_pid");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  const CriterionResult* c = find_criterion(r, "certified_bound_deg_max");
+  ASSERT_NE(c, nullptr);
+  EXPECT_FALSE(c->passed);
+  EXPECT_TRUE(c->applicable);
+  EXPECT_NE(c->detail.find("no certificate proves a bound"), std::string::npos) << c->detail;
+  EXPECT_EQ(r.verdict, Verdict::fail);
+}
+
+// ---- expect: error ----
+TEST(Score, ExpectErrorIsMetOnlyByAnError) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.plan["expect"] = "error";
+  S.run["outcome"] = "rejected";
+  S.run["reason"] = "design refused: gamma = 1e-06 below the bound of eq. (44)";
+  const fs::path d = tmpdir("expect_error");
+  S.write_to(d);
+  fs::remove(d / "design.json");  // a refused design publishes none
+  fs::remove(d / "timeseries.csv");
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.expect, Expect::error);
+  EXPECT_EQ(r.verdict, Verdict::error);
+  EXPECT_TRUE(r.met_expect);
+  EXPECT_FALSE(r.bad_records);
+  ASSERT_FALSE(r.reasons.empty());
+  EXPECT_EQ(r.reasons.front(), "run rejected: design refused: gamma = 1e-06 below the bound of eq. (44)");
+  const SuiteReport rep = build_report({r});
+  EXPECT_EQ(exit_code(rep), 0);
+  const std::string x = render_junit(rep);
+  EXPECT_EQ(x.find("<error"), std::string::npos);  // an expected ERROR is a passing testcase
+  EXPECT_NE(x.find("errors=\"0\""), std::string::npos);
+  EXPECT_EQ(to_json(scored_run_from_json(to_json(r))).dump(), to_json(r).dump());
+  // A completed, passing run does not meet expect: error.
+  Synth G = decay_run(0.5, 0.1, 0.05);
+  G.plan["expect"] = "error";
+  G.write_to(d);
+  const ScoredRun g = score_run(d);
+  EXPECT_EQ(g.verdict, Verdict::pass);
+  EXPECT_FALSE(g.met_expect);
+  EXPECT_EQ(exit_code(build_report({g})), 1);
+  // An unknown expect is a malformed plan, naming the accepted values.
+  G.plan["expect"] = "crash";
+  G.write_to(d);
+  const ScoredRun b = score_run(d);
+  EXPECT_TRUE(b.bad_records);
+  EXPECT_NE(b.reasons.front().find("expected pass|fail|outside_certificate|error, got \"crash\""), std::string::npos);
+}
+
+// ---- the report: declared certificates, plots ----
+namespace {
+std::vector<std::string> figure_titles(const std::string& html) {
+  std::vector<std::string> out;
+  const std::string key = "<figure class=\"plot\" data-title=\"";
+  for (std::size_t p = html.find(key); p != std::string::npos; p = html.find(key, p + 1)) {
+    const std::size_t b = p + key.size();
+    out.push_back(html.substr(b, html.find('"', b) - b));
+  }
+  return out;
+}
+}  // namespace
+
+TEST(Report, HtmlPlotsBoundOnTheErrorScaleVOverCAndERho) {
+  Synth A = decay_run(0.5, 0.1, 0.05);  // certified, no plant card
+  Synth B = card_run(0.0756, 1.0);      // certified, box check available (|e|/rho true state)
+  B.run["run_id"] = "r2";
+  B.design["certificate"]["origin"] = "declared";
+  Synth C = decay_run(0.5, 0.1, 0.05);  // PID: no certificate
+  C.run["run_id"] = "r3";
+  C.design = {{"controller", "pid"}, {"plant", {{"gear_ratio", kGear}}}, {"certificate", {{"kind", "none"}}}};
+  const fs::path root = tmpdir("html_plots");
+  A.write_to(root / "a");
+  B.write_to(root / "b");
+  C.write_to(root / "c");
+  const SuiteReport rep = report_from_run_dirs({root});
+  ASSERT_EQ(rep.runs.size(), 3u);
+  // Each run alone, so the titles are that run's.
+  auto titles_of = [&](std::size_t i) { return figure_titles(render_html(build_report({rep.runs[i]}))); };
+  auto has = [](const std::vector<std::string>& v, const std::string& needle) {
+    return std::any_of(v.begin(), v.end(), [&](const std::string& t) { return t.find(needle) != std::string::npos; });
+  };
+  const auto ta = titles_of(0), tb = titles_of(1), tc = titles_of(2);
+  EXPECT_TRUE(has(ta, "Tracking error with certified band ±"));
+  EXPECT_TRUE(has(ta, "Lyapunov function V(t) vs bound: V/c, limit 1"));
+  EXPECT_TRUE(has(ta, "Uncertainty |e|/rho, limit 1"));  // telemetry ratio
+  EXPECT_TRUE(has(ta, "zoom after T_settle"));             // the transient dominates the whole-run scale
+  EXPECT_TRUE(has(tb, "(declared, not derived)"));
+  EXPECT_FALSE(has(tc, "certified band"));
+  EXPECT_TRUE(has(tc, "Tracking error (no certificate)"));
+  EXPECT_FALSE(has(tc, "V/c"));
+  // The bound (≈ 0.081 deg fin) vs an error up to ≈ 0.14 deg: the bound is drawn as lines on the error's scale.
+  const std::string ha = render_html(build_report({rep.runs[0]}));
+  EXPECT_NE(ha.find("stroke=\"#2da44e\" stroke-width=\"1.5\" stroke-dasharray=\"4 3\""), std::string::npos);
+  // Declared certificates are marked in every format.
+  const SuiteReport rb = build_report({rep.runs[1]});
+  EXPECT_NE(render_html(rb).find("certificate declared, not derived"), std::string::npos);
+  EXPECT_NE(render_markdown(rb).find("declared, not derived"), std::string::npos);
+  EXPECT_NE(render_junit(rb).find("declared, not derived"), std::string::npos);
+  // The assumption list is in HTML and Markdown.
+  EXPECT_NE(render_html(rb).find("<table class=\"assumptions\">"), std::string::npos);
+  EXPECT_NE(render_markdown(rb).find("### Certificate assumptions"), std::string::npos);
+  EXPECT_NE(render_markdown(rb).find("| noise_theta_m |"), std::string::npos);
+}
+
+TEST(Report, HtmlAnnotatesABoundFarOffTheErrorScale) {
+  Synth S = decay_run(0.05, 0.1, 0.001);  // a small error
+  S.design["certificate"] = ellipsoid(400.0);  // a huge set: bound ≈ 5.7 deg fin vs an error ≈ 1e-3 deg
+  S.plan["settle_time_s"] = 0.0;
+  const fs::path d = tmpdir("html_offscale");
+  S.write_to(d);
+  const std::string h = render_html(build_report({score_run(d)}));
+  EXPECT_NE(h.find("off scale ("), std::string::npos);
 }

@@ -130,8 +130,8 @@ struct Criteria {
   std::optional<bool> entered_certificate;  ///< x̃ entered the certified region and stayed for t ≥ settle
   /// `margin_min: null`: switch off the reporter's implicit margin_min = 0 for certified designs.
   bool margin_disabled = false;
-  /// The reporter's further criteria (docs/reports.md), by name: entry_time_s_max, rms_motor_error_deg_max,
-  /// peak_motor_error_deg_max, u_rms_V_max, u_peak_V_max, can_errors_max, watchdog_trips_max,
+  /// The reporter's further criteria (docs/reports.md), by name: certified_bound_deg_max, entry_time_s_max,
+  /// rms_motor_error_deg_max, peak_motor_error_deg_max, u_rms_V_max, u_peak_V_max, can_errors_max, watchdog_trips_max,
   /// lateness_p99_us_max, lateness_max_us_max, bus_load_percent_max, observer_rms_error_deg_max,
   /// observer_peak_error_deg_max.
   std::map<std::string, double> more;
@@ -140,8 +140,10 @@ struct Criteria {
 
 /// What the suite asserts about the run's verdict.
 ///  kPass: every criterion holds. kFail: at least one criterion fails (a bad controller is caught).
-///  kOutsideCertificate: the reporter's assumption check finds the true uncertainty left the certified set.
-enum class Expect : std::uint8_t { kPass, kFail, kOutsideCertificate };
+///  kOutsideCertificate: the reporter's assumption check finds a certificate assumption violated on the run.
+///  kError: the run is an ERROR (e.g. a design the controller refuses at design time: run.json outcome
+///  error/rejected with the design's message as the reason).
+enum class Expect : std::uint8_t { kPass, kFail, kOutsideCertificate, kError };
 
 /// One run: a resolved Plan plus criteria, expectation, capabilities and provenance.
 struct RunSpec {

@@ -1,9 +1,11 @@
 #pragma once
-// Scoring one run against the controller's own certificate (practical stability, paper §4–5) and the
-// scenario's pass criteria. A pure function of the run directory (docs/records.md, docs/reports.md).
-// Every double that is NaN means "not available / not applicable" (JSON null).
+// Scoring one run against the controller's own certificate (a sampled-data invariant ellipsoid, design.json
+// `certificate`) and the scenario's pass criteria. A pure function of the run directory (docs/records.md,
+// docs/reports.md). Every double that is NaN means "not available / not applicable" (JSON null).
 #include <cstdint>
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,47 +16,81 @@
 namespace finhil::reports {
 
 enum class Verdict { pass, fail, error, outside_certificate };
-enum class Expect { pass, fail, outside_certificate };
-enum class CertificateKind { lyapunov_ball, output_ball, none };
+enum class Expect { pass, fail, outside_certificate, error };
+enum class CertificateKind { sampled_ellipsoid, none };
 enum class StateSource { truth, measured };
 enum class AssumptionStatus { held, violated, unavailable, not_applicable };
 
 const char* to_string(Verdict v);            // "PASS" "FAIL" "ERROR" "OUTSIDE_CERTIFICATE"
-const char* to_string(Expect e);             // "pass" "fail" "outside_certificate"
-const char* to_string(CertificateKind k);    // "lyapunov_ball" "output_ball" "none"
+const char* to_string(Expect e);             // "pass" "fail" "outside_certificate" "error"
+const char* to_string(CertificateKind k);    // "sampled_ellipsoid" "none"
 const char* to_string(StateSource s);        // "truth" "measured"
 const char* to_string(AssumptionStatus s);   // "held" "violated" "unavailable" "not_applicable"
 
-// The certified region the run is scored against, as read from design.json `certificate`.
-struct Certificate {
-  CertificateKind kind = CertificateKind::none;
-  double V_bound = kNaN;            // region V = x~ᵀ P x~ ≤ V_bound (output_ball: see V_bound_source)
-  double R = kNaN;                  // output_ball radius ||x~|| ≤ R, eq. (42)
-  std::string V_bound_source;          // "certificate.V_bound" | "lambda_max(P)*R^2" | ""
-  double P[2][2] = {{kNaN, kNaN}, {kNaN, kNaN}};
-  double theta_m_bound_deg = kNaN;  // certified bound projected on the motor-angle error
-  double theta_L_bound_deg = kNaN;  // … on the fin-angle error (= gear ratio × motor)
-  std::string theta_bound_source;      // "design.json" | "computed sqrt(V_bound (P^-1)_11)" | "R"
+// design.json certificate.assumptions: what the proof of the certificate assumes about the run.
+struct CertificateAssumptions {
+  bool given = false;                  // the block is present
+  double T_s = kNaN;                   // sample period the proof is for [s]
+  double rho_max = kNaN, delta = kNaN, delta_feedforward = kNaN, delta_rho = kNaN;  // informative
+  double quant_theta_m_rad = kNaN;     // half-LSB of the potentiometer, motor side
+  double quant_omega_m_radps = kNaN;   // half-LSB of the tachometer
+  double noise_theta_m_rad = kNaN;     // declared noise bound beyond quantisation (0 = none)
+  double noise_omega_m_radps = kNaN;
+  double u_c_max_V = kNaN;
+  std::optional<bool> saturation_free, no_can_loss, no_stale_samples;  // absent: assumed (see docs)
+  std::map<std::string, double> box;   // d1_min … U_max, informative
 };
 
-// Practical stability score (docs/reports.md §Score).
+// design.json certificate.inductance (informative: the bound of the model with armature inductance).
+struct Inductance {
+  bool given = false;
+  std::optional<bool> exists;
+  double bound_fin_deg = kNaN, bound_motor_deg = kNaN;
+  std::string note;
+};
+
+// The certified set the run is scored against, as read from design.json `certificate`:
+// E = { x~ᵀ M x~ ≤ c }, x~ = [θ_m − θ_mᵈ, ω_m − ω_mᵈ] (true tracking error, motor side).
+struct Certificate {
+  CertificateKind kind = CertificateKind::none;
+  std::string method;                  // e.g. "zoh_sampled_invariant_ellipsoid"
+  std::string origin;                  // "derived" | "declared" | "" (not stated)
+  std::vector<std::string> state;      // coordinates of M
+  double M[2][2] = {{kNaN, kNaN}, {kNaN, kNaN}};
+  double c = kNaN;
+  double bound_motor_deg = kNaN;       // projection of E on the motor-angle error
+  double bound_fin_deg = kNaN;         // … on the fin-angle error
+  std::string bound_source;            // "design.json" | "computed sqrt(c (M^-1)_11)"
+  double intersample_peak_fin_deg = kNaN;
+  double entry_time_s = kNaN;          // optional: the certificate's own claim "inside E after this time"
+  nlohmann::json full;                 // optional augmented-state certificate (informative), null when absent
+  Inductance inductance;
+  CertificateAssumptions assumptions;
+  std::string note;
+  bool declared() const { return origin == "declared"; }
+};
+
+// Containment score against E (docs/reports.md §Score).
 struct Stability {
-  bool applicable = false;             // a certificate and P exist
-  double margin = kNaN;          // 1 − sup_{t ≥ T_settle} sqrt(V / V_bound)
-  double sup_ratio = kNaN;       // sup_{t ≥ T_settle} sqrt(V / V_bound)
-  double entry_time_s = kNaN;    // first sample of the final in-region stretch (NaN: ends outside)
-  double first_entry_time_s = kNaN;  // first sample with V ≤ V_bound
-  bool stays_after_settle = false;     // V ≤ V_bound for every sample with t ≥ T_settle
-  double ball_ratio_max = kNaN;  // output_ball: sup_{t ≥ T_settle} ||x~|| / R
-  double V_max_after_settle = kNaN;
+  bool applicable = false;             // a sampled_ellipsoid certificate
+  double margin = kNaN;                // 1 − sup_{t ≥ T_settle} sqrt(V / c)
+  double sup_ratio = kNaN;             // sup_{t ≥ T_settle} sqrt(V / c)
+  double V_over_c_max = kNaN;          // sup_{t ≥ T_settle} V / c
+  double t_V_over_c_max = kNaN;        // where it is reached
+  double first_exit_t_s = kNaN;        // first sample t ≥ T_settle with V > c (NaN: none)
+  double first_exit_V_over_c = kNaN;   // V / c there
+  double entry_time_s = kNaN;          // first sample of the final in-set stretch (NaN: ends outside)
+  double first_entry_time_s = kNaN;    // first sample with V ≤ c
+  bool stays_after_settle = false;     // V ≤ c for every sample with t ≥ T_settle
+  std::optional<bool> entry_claim_held;  // certificate.entry_time_s given: V ≤ c for every t ≥ that time
   std::size_t samples = 0;             // samples with an available x~ (whole run)
   std::size_t samples_after_settle = 0;
 };
 
-// Assumption 2: ρ(x,t) ≥ max over the box |e(x,σ)|, checked at the TRUE state (docs/reports.md §Assumption 2):
-// ρ_true(t) = the design's bounding function (plant card + overrides from plan.json, lumping/margin/extra from
-// design.json rho) evaluated at the true θ_m, ω_m and the reference; e(t) the true lumped uncertainty of the
-// same lumping. The controller's telemetry rho (evaluated at ITS state, e.g. x̂) is kept as a statistic only.
+// Assumption 2 (the uncertainty inside the box at the TRUE state): ρ(x,t) ≥ max over the box |e(x,σ)|,
+// checked with the design's own bounding function (plant card + overrides from plan.json, lumping/margin/extra
+// from design.json rho) at the true θ_m, ω_m and the reference; e(t) the true lumped uncertainty of the same
+// lumping. Kept as its own record (the `uncertainty_in_box` entry of ScoredRun::assumptions summarises it).
 struct Assumption {
   AssumptionStatus status = AssumptionStatus::unavailable;
   std::string method;                // "bounding function at the true state (...)" | "telemetry rho (...)" | ""
@@ -63,10 +99,20 @@ struct Assumption {
   double first_violation_t_s = kNaN;
   std::size_t samples = 0;
   std::string detail;
-  // Statistic (not a verdict): |e_true| against the controller's telemetry column rho.
+  // |e| against the controller's telemetry column rho (the `e_within_rho` assumption).
   double telemetry_max_ratio = kNaN;
   std::size_t telemetry_exceed = 0;
   std::size_t telemetry_samples = 0;
+};
+
+// One certificate assumption checked on the run's records (docs/reports.md §Assumption scope).
+struct AssumptionCheck {
+  std::string name;                  // sample_period, uncertainty_in_box, e_within_rho, noise_theta_m,
+                                     // noise_omega_m, no_can_loss, no_stale_samples, saturation_free
+  std::optional<bool> held;          // nullopt: unavailable (never counted as held)
+  double value = kNaN;               // the worst value seen (unit in detail)
+  double limit = kNaN;
+  std::string detail;
 };
 
 struct Metrics {
@@ -109,7 +155,10 @@ struct CriterionResult {
 
 // Decimated signals for the plots (min/max per bucket, so peaks survive).
 struct PlotData {
-  std::vector<double> t_s, ref_fin_deg, fin_deg, err_fin_deg, u_c_V, V;
+  std::vector<double> t_s, ref_fin_deg, fin_deg, err_fin_deg, u_c_V;
+  std::vector<double> V_over_c;         // x~ᵀ M x~ / c (empty/NaN without a certificate)
+  std::vector<double> e_over_rho;       // |e| / ρ(true state) (Assumption 2), NaN where unavailable
+  std::vector<double> e_over_rho_tel;   // |e| / telemetry rho
 };
 
 struct ScoredRun {
@@ -125,6 +174,7 @@ struct ScoredRun {
   double duration_s = kNaN;
   double wall_s = kNaN;
   double gear_ratio = kNaN;  // θ_L / θ_m = K1 K2
+  std::optional<bool> uses_tachometer;   // design.json uses_tachometer
   std::size_t rows = 0;
   Expect expect = Expect::pass;
   Verdict verdict = Verdict::error;
@@ -135,7 +185,11 @@ struct ScoredRun {
   std::vector<std::string> notes;        // informational
   Certificate certificate;
   Stability stability;
-  Assumption assumption;
+  // "contained" | "left_set" | "outside_assumptions" | "unavailable" | "not_applicable"
+  std::string certificate_result = "not_applicable";
+  Assumption assumption;                          // Assumption 2 details
+  std::vector<AssumptionCheck> assumptions;       // every certificate assumption (empty without a certificate)
+  AssumptionStatus assumptions_status = AssumptionStatus::not_applicable;  // violated if any held == false
   Metrics metrics;
   std::vector<CriterionResult> criteria;
   std::string compare_key;               // runs with equal keys ran the same conditions (comparison view)
@@ -149,7 +203,8 @@ struct ScoreOptions {
   double derivative_half_window_s = 0.005; // measured velocity: central difference over ±this (≥ 1 sample)
 };
 
-// Criteria names the reporter understands (docs/reports.md).
+// Criteria names the reporter understands (docs/reports.md); the bench's known_criteria() and
+// docs/scenario-schema.json list the same names (test: finhil_criteria_lists_test).
 const std::vector<std::string>& supported_criteria();
 
 // Score one run directory. Never throws for a bad or incomplete run: the result is then an ERROR with the
