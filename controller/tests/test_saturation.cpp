@@ -10,11 +10,13 @@
 // Measured on the reference card (fin degrees unless stated; the + and − steps agree to 0.005°):
 //   controller                saturated periods  overshoot  max |err| t ≥ 0.5 s   max |x̂2 − θ̇_m| while saturated
 //   pid                       45                 0.41       0.0047                 (no observer)
-//   robust_full_state         42                 0.017      0.017                  (tach out of range: fallback)
+//   robust_full_state         39                 0.086      0.086                  (tach out of range: fallback)
 //   robust_output             42                 0.040      0.040                  (filtered derivative)
 //   robust_observer full      42                 0.017      0.017                  29.8 rad/s, |x̂1 − θ_m| 0.018 rad
 //   robust_observer reduced   42                 0.018      0.018                  25.7 rad/s
-// (For the robust laws the "overshoot" is their steady offset of about one pot LSB, 0.017° fin: no real overshoot.)
+// (For the robust laws the "overshoot" is their steady offset — about one pot LSB, 0.017° fin, or for the full state
+// with its sampled-data certificate design the boundary-layer offset under the 20° hinge load, 0.086° — not a
+// transient overshoot.)
 // Mutants (controllers.cpp) these tests kill:
 //   PID anti-windup inverted  → saturated 947 of 1000 periods, overshoot 1260°, NaN; p moves in 52 outward-
 //                               saturated periods (0 with the real law).
@@ -25,9 +27,11 @@
 #include <cmath>
 #include <cstddef>
 #include <iostream>
+#include <map>
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "finhil/controller/closed_loop.hpp"
@@ -81,7 +85,7 @@ struct StepRun {
   double target = 0.0;  // fin angle after the step [rad]
 };
 
-StepRun run_step(const Case& c, double amplitude_deg) {
+StepRun compute_step(const Case& c, double amplitude_deg) {
   const auto pp = card();
   const Reference ref = fin_step(amplitude_deg);
   StepRun s;
@@ -93,6 +97,16 @@ StepRun run_step(const Case& c, double amplitude_deg) {
   s.result = run_closed_loop(pp, *ctl, ReferenceGenerator(ref, pp.gear()), cfg);
   s.target = amplitude_deg * kDeg;
   return s;
+}
+
+/// The runs are deterministic, so each (controller, step) is designed and simulated once for all tests here (the
+/// robust_full_state design searches its sampled-data certificate: seconds, not milliseconds).
+const StepRun& run_step(const Case& c, double amplitude_deg) {
+  static std::map<std::pair<std::string, double>, StepRun> cache;
+  const auto key = std::make_pair(c.label, amplitude_deg);
+  auto it = cache.find(key);
+  if (it == cache.end()) it = cache.emplace(key, compute_step(c, amplitude_deg)).first;
+  return it->second;
 }
 
 bool finite(const LoopSample& s) {
@@ -111,17 +125,18 @@ double pot_lsb_motor(const plant::PlantParams& pp) {
 // Bounded overshoot, no NaN, and the loop really saturated (for a large share of the step transient).
 //
 // Bounds (measured values in the header): the robust laws have no integrator, so once the edge is over they are the
-// unsaturated linear loop plus the robust term — their overshoot is at pot-resolution level (1 LSB = 0.017° fin);
-// 0.2° (≈ 12 LSB, 1 % of the step, ≥ 5× the measured 0.017–0.040°) is the bound. The PID keeps the integral it
+// unsaturated linear loop plus the robust term — their peak past the target is their steady offset (0.017–0.086°);
+// 0.2° (≈ 12 pot LSB, 1 % of the step, ≥ 2.3× the measured values) is the bound. The PID keeps the integral it
 // accumulates while approaching from the unsaturated side: 0.41° measured; 1° (5 % of the step, ≈ 2.5× measured)
-// is the bound. A wound-up integrator overshoots by hundreds of degrees. Saturation: measured 42–45 periods in the
+// is the bound. A wound-up integrator overshoots by hundreds of degrees (and turns NaN). Settled: every controller
+// within 0.2° of the target from t = 0.5 s on (measured ≤ 0.086°). Saturation: measured 39–45 periods in the
 // 100 ms window after the step start; asserted ≥ 30 periods (≥ 30 % of the window) and none after it.
 TEST(SaturatedStep, EveryControllerSaturatesWithBoundedOvershootAndNoNaN) {
   const auto pp = card();
   for (const Case& c : cases()) {
     for (const double amp : {kStepDeg, -kStepDeg}) {
       SCOPED_TRACE(c.label + " step " + std::to_string(amp) + " deg");
-      const StepRun s = run_step(c, amp);
+      const StepRun& s = run_step(c, amp);
       const auto& smp = s.result.samples;
       ASSERT_EQ(smp.size(), 1000u);
       const double sgn = amp > 0.0 ? 1.0 : -1.0;
@@ -156,7 +171,7 @@ TEST(SaturatedStep, EveryControllerSaturatesWithBoundedOvershootAndNoNaN) {
       // Bounded overshoot, settled afterwards, never near the mechanical limit (30°).
       const double bound_deg = c.name == "pid" ? 1.0 : 0.2;
       EXPECT_LT(overshoot / kDeg, bound_deg);
-      EXPECT_LT(settled_err / kDeg, 0.1);
+      EXPECT_LT(settled_err / kDeg, 0.2);
       EXPECT_LT(peak_fin, pp.theta_L_max);
     }
   }
@@ -169,7 +184,7 @@ TEST(SaturatedStep, SaturationIsVisibleInSamplesCommandsMetricsAndCsv) {
   const auto pp = card();
   for (const Case& c : cases()) {
     SCOPED_TRACE(c.label);
-    const StepRun s = run_step(c, kStepDeg);
+    const StepRun& s = run_step(c, kStepDeg);
     const auto& smp = s.result.samples;
     long n_sat = 0, n_clipped = 0;
     for (std::size_t k = 0; k < smp.size(); ++k) {
@@ -219,7 +234,7 @@ TEST(SaturatedStep, PidIntegratorIsHeldWhileSaturatedOutwards) {
   ASSERT_EQ(c.name, "pid");
   for (const double amp : {kStepDeg, -kStepDeg}) {
     SCOPED_TRACE("step " + std::to_string(amp) + " deg");
-    const StepRun s = run_step(c, amp);
+    const StepRun& s = run_step(c, amp);
     const auto& smp = s.result.samples;
     ASSERT_GT(s.design.ki, 0.0);
     long n_out = 0, n_out_moved = 0, n_moved_elsewhere = 0;
@@ -265,7 +280,7 @@ TEST(SaturatedStep, ObserverPredictsWithTheAppliedCommand) {
     const bool full = c.params.at("variant") == "full";
     for (const double amp : {kStepDeg, -kStepDeg}) {
       SCOPED_TRACE(c.label + " step " + std::to_string(amp) + " deg");
-      const StepRun s = run_step(c, amp);
+      const StepRun& s = run_step(c, amp);
       double e1_sat = 0.0, e2_sat = 0.0, e1_all = 0.0, e2_all = 0.0, w_peak = 0.0;
       long n_sat = 0;
       for (const auto& x : s.result.samples) {
