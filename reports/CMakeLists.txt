@@ -52,7 +52,8 @@ if("bench" IN_LIST FINHIL_COMPONENTS)
     TIMEOUT 30)
   if(TARGET finhil_criteria_lists_test)
     target_compile_definitions(finhil_criteria_lists_test PRIVATE
-      FINHIL_SCENARIO_SCHEMA="${PROJECT_SOURCE_DIR}/docs/scenario-schema.json")
+      FINHIL_SCENARIO_SCHEMA="${PROJECT_SOURCE_DIR}/docs/scenario-schema.json"
+      FINHIL_TEST_PLANT_CARD="${PROJECT_SOURCE_DIR}/config/plant/reference_fin.yaml")
   endif()
 endif()
 

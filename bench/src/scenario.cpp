@@ -1169,13 +1169,27 @@ void Loader::parse_can_faults(const Field& f, Template& t) {
 }
 
 // ------------------------------------------------------------------------------------------------ criteria
+namespace {
+void drop_criterion(Criteria& c, const std::string& k) {
+  if (k == "rms_fin_error_deg_max") c.rms_fin_error_deg_max.reset();
+  else if (k == "peak_fin_error_deg_max") c.peak_fin_error_deg_max.reset();
+  else if (k == "saturation_fraction_max") c.saturation_fraction_max.reset();
+  else if (k == "deadline_misses_max") c.deadline_misses_max.reset();
+  else if (k == "e2e_errors_max") c.e2e_errors_max.reset();
+  else if (k == "entered_certificate") c.entered_certificate.reset();
+  else c.more.erase(k);
+}
+}  // namespace
+
 void Loader::parse_criteria(const std::vector<Field>& layers, Template& t) {
   Criteria& c = t.base.criteria;
   for (const Field& layer : layers) {  // outermost first; later layers override key by key
     FieldMap m;
     if (!collect(layer, kCriteriaKeys, m)) continue;
     for (const auto& [k, f] : m) {
-      if (k == "rms_fin_error_deg_max") {
+      if (f.value.IsNull() && k != "margin_min") {  // `KEY: null` drops a criterion inherited from the defaults
+        drop_criterion(c, k);
+      } else if (k == "rms_fin_error_deg_max") {
         if (auto v = positive(f)) c.rms_fin_error_deg_max = *v;
       } else if (k == "peak_fin_error_deg_max") {
         if (auto v = positive(f)) c.peak_fin_error_deg_max = *v;

@@ -156,7 +156,10 @@ AssumptionCheck uncertainty_in_box(const ScoredRun& r) {
   return c;
 }
 
-// (b) |e| ≤ ρ with the controller's telemetry rho column (the ρ the control law used).
+// (b) |e| ≤ ρ_k + δ_ρ with the controller's telemetry rho column (the ρ_k the control law used) and the
+// certificate's δ_ρ (assumptions.delta_rho: its allowance for ρ changing within a step and ρ evaluated at the
+// measured state; 0 when not stated). The proof covers |w| ≤ ρ_k + δ, δ = δ_ff + δ_ρ, and w = e + the
+// feed-forward's change within the step (≤ δ_ff), so |e| ≤ ρ_k + δ_ρ is what it needs of e.
 AssumptionCheck e_within_rho(ScoredRun& r, Scoring& s, const std::vector<double>& e_full) {
   AssumptionCheck c{"e_within_rho", std::nullopt, kNaN, 1.0, ""};
   const Table& T = s.ts;
@@ -168,7 +171,9 @@ AssumptionCheck e_within_rho(ScoredRun& r, Scoring& s, const std::vector<double>
     c.detail = "unavailable: columns rho / e_true not recorded";
     return c;
   }
-  const auto rho = T.get_or_nan("rho");
+  const double d_rho = finite(r.certificate.assumptions.delta_rho) ? r.certificate.assumptions.delta_rho : 0.0;
+  auto rho = T.get_or_nan("rho");
+  for (double& v : rho) v += d_rho;
   const auto e_true = T.get_or_nan("e_true");
   const bool full = !e_full.empty();
   Assumption& a = r.assumption;
@@ -192,7 +197,8 @@ AssumptionCheck e_within_rho(ScoredRun& r, Scoring& s, const std::vector<double>
   c.value = mr;
   c.held = a.telemetry_exceed == 0;
   std::ostringstream o;
-  o << (full ? "true e (T_L_Nm, design lumping)" : "|e_true|") << " vs telemetry rho: max |e|/rho = " << fmt(mr);
+  o << (full ? "true e (T_L_Nm, design lumping)" : "|e_true|") << " vs telemetry rho + delta_rho ("
+    << (finite(r.certificate.assumptions.delta_rho) ? fmt(d_rho) : std::string("0, not stated")) << "): max |e|/(rho + delta_rho) = " << fmt(mr);
   if (a.telemetry_exceed > 0)
     o << ", exceeded in " << a.telemetry_exceed << " of " << a.telemetry_samples << " samples (first at t = " << fmt(first) << " s)";
   else
@@ -305,7 +311,9 @@ AssumptionCheck no_can_loss(const ScoredRun& r, const Scoring& s) {
 }
 
 // (d) no stale samples: telemetry rows flagged stale input, ticks without a controller sample inside the run,
-// and any stale/missed counters the nodes report. Deadline misses are reported, not counted (late, not stale).
+// controller samples without a tachometer reading when the design uses the tachometer (the law then is not the
+// proof's), and any stale/missed counters the nodes report. Deadline misses are reported, not counted (late,
+// not stale).
 AssumptionCheck no_stale_samples(const ScoredRun& r, const Scoring& s) {
   AssumptionCheck c{"no_stale_samples", std::nullopt, kNaN, 0.0, ""};
   const Table& T = s.ts;
@@ -319,15 +327,23 @@ AssumptionCheck no_stale_samples(const ScoredRun& r, const Scoring& s) {
     }
   for (std::size_t k = first; k < last; ++k)
     if (!finite(u[k])) ++gaps;
+  std::size_t no_tach = 0;
+  const bool tach = r.uses_tachometer.value_or(false);
+  if (tach) {
+    const auto w = T.get_or_nan("y_omega_m_radps");
+    for (std::size_t k = 0; k < T.rows; ++k)
+      if (finite(u[k]) && !finite(w[k])) ++no_tach;
+  }
   double counters = kNaN;
   for (const char* key : {"stale_ticks", "stale_samples", "missed_samples"})
     if (const double v = status_counter(s, key); finite(v)) counters = (finite(counters) ? counters : 0.0) + v;
-  const double total = (finite(flagged) ? flagged : 0.0) + static_cast<double>(gaps) + (finite(counters) ? counters : 0.0);
+  const double total = (finite(flagged) ? flagged : 0.0) + static_cast<double>(gaps + no_tach) + (finite(counters) ? counters : 0.0);
   c.value = total;
   c.detail = "telemetry rows flagged stale input " + fmt(flagged) + ", ticks without a controller sample " +
-             std::to_string(gaps) + ", node stale/missed counters " + fmt(counters) + "; deadline misses " +
+             std::to_string(gaps) + (tach ? ", controller samples without a tachometer reading " + std::to_string(no_tach) : "") +
+             ", node stale/missed counters " + fmt(counters) + "; deadline misses " +
              fmt(r.metrics.deadline_misses) + " (not counted: judged by deadline_misses_max)";
-  if (!finite(flagged) && !finite(counters) && gaps == 0) {
+  if (!finite(flagged) && !finite(counters) && gaps == 0 && no_tach == 0) {
     c.value = kNaN;
     c.detail = "unavailable: no flags column and no stale counters (" + c.detail + ")";
     return c;

@@ -258,6 +258,13 @@ void check_columns(const Table& T, const std::string& ft, std::vector<double>& t
 
 void read_time_series(ScoredRun& r, Scoring& s, const ScoreOptions& opt) {
   if (!s.has_ts) return;
+  // A run that did not complete (e.g. a design refused at configure time) leaves a partial or empty series:
+  // what is wrong with it is a note, not a malformed record (the run is an ERROR anyway).
+  const bool completed = r.outcome == "completed";
+  if (!completed && s.ts.rows == 0) {
+    r.notes.push_back("timeseries.csv has no samples (run " + (r.outcome.empty() ? std::string("incomplete") : r.outcome) + ")");
+    return;
+  }
   try {
     const Table& T = s.ts;
     check_columns(T, s.f_ts, s.t);
@@ -299,7 +306,8 @@ void read_time_series(ScoredRun& r, Scoring& s, const ScoreOptions& opt) {
     }
     s.series_ok = true;
   } catch (const RecordError& e) {
-    s.bad(r, e.what());
+    if (completed) s.bad(r, e.what());
+    else r.notes.push_back(std::string("time series of an incomplete run not scored: ") + e.what());
   }
 }
 

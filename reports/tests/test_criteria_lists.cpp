@@ -4,7 +4,10 @@
 // for the `expect` values: the reporter's Expect, the bench's Expect and the schema's enum.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <set>
@@ -69,4 +72,61 @@ TEST(CriteriaLists, ExpectValuesAgree) {
   EXPECT_EQ(rep, bench);
   EXPECT_EQ(rep, sch);
   EXPECT_TRUE(rep.count("error"));
+}
+
+// ---- the bench's side of the same names: parsing, null, plan.json (what the reporter then reads) ----
+namespace {
+
+struct TmpSuite {
+  std::filesystem::path dir = std::filesystem::temp_directory_path() / ("finhil_criteria_lists_" + std::to_string(::getpid()));
+  TmpSuite() { std::filesystem::create_directories(dir); }
+  ~TmpSuite() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+  std::string write(const std::string& text) const {
+    const auto p = dir / "suite.yaml";
+    std::ofstream(p) << "suite: lists\ndefaults:\n  plant: {card: " << FINHIL_TEST_PLANT_CARD
+                     << "}\n  duration_s: 1.0\n  time_mode: lockstep\n"
+                        "  reference: {kind: sine, axis: fin, amplitude_deg: 5, frequency_hz: 3}\n"
+                     << text;
+    return p.string();
+  }
+};
+
+}  // namespace
+
+TEST(CriteriaLists, BenchParsesCertifiedBoundExpectErrorAndNullDropsAnInheritedCriterion) {
+  TmpSuite tmp;
+  const auto suite = finhil::bench::load_suite(tmp.write(R"(  criteria: {certified_bound_deg_max: 0.25, entered_certificate: true, rms_fin_error_deg_max: 1.0}
+scenarios:
+  - name: default
+    controller: {name: robust_full_state}
+  - name: pid
+    controller: {name: pid}
+    criteria: {entered_certificate: null, certified_bound_deg_max: null, margin_min: null}
+    expect: fail
+  - name: refused
+    controller: {name: robust_full_state, params: {epsilon: 209.481}}
+    expect: error
+)"));
+  ASSERT_EQ(suite.runs.size(), 3u);
+  const auto j0 = finhil::bench::to_json(suite.runs[0]);
+  EXPECT_EQ(j0["criteria"]["certified_bound_deg_max"], 0.25);
+  EXPECT_EQ(j0["criteria"]["entered_certificate"], true);
+  const auto j1 = finhil::bench::to_json(suite.runs[1]);
+  EXPECT_FALSE(j1["criteria"].contains("certified_bound_deg_max")) << j1["criteria"].dump();
+  EXPECT_FALSE(j1["criteria"].contains("entered_certificate")) << j1["criteria"].dump();
+  EXPECT_TRUE(j1["criteria"]["margin_min"].is_null());
+  EXPECT_EQ(j1["criteria"]["rms_fin_error_deg_max"], 1.0);  // the rest is still inherited
+  EXPECT_EQ(suite.runs[2].expect, finhil::bench::Expect::kError);
+  EXPECT_EQ(finhil::bench::to_json(suite.runs[2])["expect"], "error");
+  EXPECT_EQ(finhil::bench::run_spec_from_json(finhil::bench::to_json(suite.runs[2])).expect, finhil::bench::Expect::kError);
+  // A bound must be positive.
+  try {
+    (void)finhil::bench::load_suite(tmp.write("scenarios:\n  - name: a\n    criteria: {certified_bound_deg_max: 0}\n"));
+    ADD_FAILURE() << "certified_bound_deg_max: 0 accepted";
+  } catch (const finhil::bench::ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("criteria.certified_bound_deg_max"), std::string::npos) << e.what();
+  }
 }

@@ -340,6 +340,7 @@ TEST(Score, NoTruthScoresFromMeasuredDataWithDerivative) {
     for (const char* c : {"theta_m_rad", "omega_m_radps", "theta_L_rad", "e_true", "saturated", "xhat1_rad"}) r[c] = std::nan("");
   }
   S.plan["criteria"] = {{"observer_rms_error_deg_max", 1.0}};
+  S.design["uses_tachometer"] = false;  // no tachometer readings: a design that needs none
   const fs::path d = tmpdir("measured");
   S.write_to(d);
   const ScoredRun r = score_run(d);
@@ -477,7 +478,7 @@ TEST(Score, OutsideCertificateIsNotAControllerFailure) {
     }
     if (a.name == "e_within_rho") {
       EXPECT_EQ(a.held, std::optional<bool>(false));
-      EXPECT_NEAR(a.value, 1.5, 1e-12);
+      EXPECT_NEAR(a.value, 3.0 / (2.0 + 0.01), 1e-12);  // |e| / (rho + delta_rho)
       EXPECT_EQ(a.limit, 1.0);
     }
   }
@@ -920,6 +921,7 @@ TEST(Score, EachViolatedAssumptionGivesOutsideCertificate) {
       {"no_stale_samples", [](Synth& S) {  // a tick without a controller sample inside the run
          for (const char* c : {"u_c_V", "y_theta_m_rad", "y_omega_m_radps", "flags", "rho"}) S.rows[900][c] = std::nan("");
        }},
+      {"no_stale_samples", [](Synth& S) { S.rows[900]["y_omega_m_radps"] = std::nan(""); }},  // tach lost
       {"saturation_free", [](Synth& S) { S.rows[300]["saturated"] = 1; }},
       {"saturation_free", [](Synth& S) { S.rows[300]["u_c_V"] = -10.0; }},  // |u_c| >= u_c_max
   };
@@ -1011,9 +1013,9 @@ TEST(Score, ExpectErrorIsMetOnlyByAnError) {
   S.run["outcome"] = "rejected";
   S.run["reason"] = "design refused: gamma = 1e-06 below the bound of eq. (44)";
   const fs::path d = tmpdir("expect_error");
+  S.rows.clear();  // the bench writes a header-only time series for a run that never started
   S.write_to(d);
   fs::remove(d / "design.json");  // a refused design publishes none
-  fs::remove(d / "timeseries.csv");
   const ScoredRun r = score_run(d);
   EXPECT_EQ(r.expect, Expect::error);
   EXPECT_EQ(r.verdict, Verdict::error);
@@ -1106,4 +1108,27 @@ TEST(Report, HtmlAnnotatesABoundFarOffTheErrorScale) {
   S.write_to(d);
   const std::string h = render_html(build_report({score_run(d)}));
   EXPECT_NE(h.find("off scale ("), std::string::npos);
+}
+
+TEST(Score, EWithinRhoAllowsTheCertificatesDeltaRho) {
+  // rho = 2, delta_rho = 0.01: |e| = 2.005 is covered by the proof (|e| <= rho_k + delta_rho), 2.02 is not; a
+  // certificate that states no delta_rho allows none.
+  struct Case {
+    double e;
+    bool with_delta;
+    bool held;
+  };
+  for (const Case k : {Case{2.005, true, true}, Case{2.02, true, false}, Case{2.005, false, false}}) {
+    Synth S = decay_run(0.5, 0.1, 0.05);
+    S.rows[1200]["e_true"] = k.e;
+    if (!k.with_delta) S.design["certificate"]["assumptions"].erase("delta_rho");
+    const fs::path d = tmpdir("delta_rho");
+    S.write_to(d);
+    const ScoredRun r = score_run(d);
+    const AssumptionCheck* a = find_check(r, "e_within_rho");
+    ASSERT_NE(a, nullptr);
+    EXPECT_EQ(a->held, std::optional<bool>(k.held)) << k.e << " " << k.with_delta << ": " << a->detail;
+    EXPECT_NEAR(a->value, k.e / (2.0 + (k.with_delta ? 0.01 : 0.0)), 1e-12);
+    EXPECT_EQ(r.verdict, k.held ? Verdict::pass : Verdict::outside_certificate);
+  }
 }

@@ -99,7 +99,7 @@ struct Assumption {
   double first_violation_t_s = kNaN;
   std::size_t samples = 0;
   std::string detail;
-  // |e| against the controller's telemetry column rho (the `e_within_rho` assumption).
+  // |e| against the controller's telemetry column rho + the certificate's delta_rho (the `e_within_rho` assumption).
   double telemetry_max_ratio = kNaN;
   std::size_t telemetry_exceed = 0;
   std::size_t telemetry_samples = 0;
