@@ -373,7 +373,7 @@ void run_plots(std::ostringstream& o, const ScoredRun& r) {
     p.xlabel = "t [s]";
     p.ylabel = "|e| / rho";
     if (any_finite(d.e_over_rho)) p.traces.push_back({"|e|/rho(true state)", "#953800", &d.t_s, &d.e_over_rho, false});
-    if (any_finite(d.e_over_rho_tel)) p.traces.push_back({"|e|/rho telemetry", "#1b7c83", &d.t_s, &d.e_over_rho_tel, true});
+    if (any_finite(d.e_over_rho_tel)) p.traces.push_back({"|e|/(rho + delta_rho) telemetry", "#1b7c83", &d.t_s, &d.e_over_rho_tel, true});
     p.hlines.push_back({1.0, "limit 1", "#bf8700"});
     o << svg_plot(p);
   }
