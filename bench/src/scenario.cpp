@@ -1198,7 +1198,7 @@ void Loader::parse_criteria(const std::vector<Field>& layers, Template& t) {
         c.margin_disabled = true;
       } else if (k == "margin_min") {
         c.margin_disabled = false;
-        if (auto v = number_in(f, -HUGE_VAL, false, 1.0, true, "a margin < 1 (margin = 1 - sup sqrt(V/V_bound))"))
+        if (auto v = number_in(f, -HUGE_VAL, false, 1.0, true, "a margin < 1 (margin = 1 - sup sqrt(V/c))"))
           c.margin_min = *v;
       } else if (k == "saturation_fraction_max") {
         if (auto v = number_in(f, 0.0, false, 1.0, false, "a fraction in [0, 1]")) c.saturation_fraction_max = *v;

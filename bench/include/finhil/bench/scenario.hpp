@@ -123,7 +123,7 @@ struct Plan {
 struct Criteria {
   std::optional<double> rms_fin_error_deg_max;    ///< RMS fin tracking error after settle_time [deg]
   std::optional<double> peak_fin_error_deg_max;   ///< peak |fin error| after settle_time [deg]
-  std::optional<double> margin_min;               ///< certificate margin 1 − sup √(V/V_bound) (≤ 1)
+  std::optional<double> margin_min;               ///< certificate margin 1 − sup √(V/c), V = x̃ᵀMx̃ (≤ 1)
   std::optional<double> saturation_fraction_max;  ///< fraction of ticks with saturated command [0, 1]
   std::optional<std::uint64_t> deadline_misses_max;
   std::optional<std::uint64_t> e2e_errors_max;
