@@ -143,6 +143,12 @@ Range plot_range(const PlotSpec& p) {
   return {x0, x1, y0, y1};
 }
 
+// Plot ids (SVG clip paths) count from 1 in every report, so rendering the same report twice gives the same bytes.
+int& plot_counter() {
+  static thread_local int n = 0;
+  return n;
+}
+
 std::string svg_plot(const PlotSpec& p) {
   const double W = 720, H = 270, L = 72, R = 16, T = 30, B = 44;
   const double pw = W - L - R, ph = H - T - B;
@@ -153,8 +159,7 @@ std::string svg_plot(const PlotSpec& p) {
   auto X = [&](double v) { return L + (v - x0) / (x1 - x0) * pw; };
   auto Y = [&](double v) { return T + (y1 - v) / (y1 - y0) * ph; };
   std::ostringstream o;
-  static int plot_id = 0;
-  const int id = ++plot_id;
+  const int id = ++plot_counter();
   o << "<figure class=\"plot\" data-title=\"" << esc(p.title) << "\"><svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 "
     << W << " " << H << "\" role=\"img\"><title>" << esc(p.title) << "</title>\n";
   o << "<defs><clipPath id=\"clip" << id << "\"><rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << pw << "\" height=\"" << ph
@@ -502,6 +507,7 @@ void run_section(std::ostringstream& o, const ScoredRun& r, std::size_t i) {
 }  // namespace
 
 std::string render_html(const SuiteReport& rep) {
+  plot_counter() = 0;
   std::ostringstream o;
   const Summary& s = rep.summary;
   o << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>finhil report</title>\n<style>\n"

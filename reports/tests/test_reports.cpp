@@ -1089,6 +1089,8 @@ TEST(Report, HtmlPlotsBoundOnTheErrorScaleVOverCAndERho) {
   // The bound (≈ 0.081 deg fin) vs an error up to ≈ 0.14 deg: the bound is drawn as lines on the error's scale.
   const std::string ha = render_html(build_report({rep.runs[0]}));
   EXPECT_NE(ha.find("stroke=\"#2da44e\" stroke-width=\"1.5\" stroke-dasharray=\"4 3\""), std::string::npos);
+  // Deterministic: the same report renders to the same bytes (plot ids restart in every report).
+  EXPECT_EQ(render_html(rep), render_html(rep));
   // Declared certificates are marked in every format.
   const SuiteReport rb = build_report({rep.runs[1]});
   EXPECT_NE(render_html(rb).find("certificate declared, not derived"), std::string::npos);
