@@ -54,11 +54,11 @@ scenarios:
 
   - name: tach_loss_full_state  # the full-state law needs the speed; on a lost tachometer the controller falls
     # back to a filtered angle derivative (its kNoVelocity flag), so the run is expected to still pass
-    description: Tachometer lost at 0.75 s under robust full-state feedback - falls back, expected to pass
+    description: Tachometer lost at 0.75 s under robust full-state feedback - falls back; the fallback law is not the proved one, so outside certificate
     sensor_faults:
       - {kind: tach_loss, t_start_s: 0.75}
     criteria: {entered_certificate: true}
-    expect: pass
+    expect: outside_certificate   # stale tachometer samples: an assumption of the certificate
 
   - name: tach_loss_observer    # the observer-based law never reads the tachometer: unaffected
     description: Tachometer lost at 0.75 s under observer-based robust control - expected to pass
@@ -83,6 +83,7 @@ scenarios:
     sensor_faults:
       - {kind: pot_noise_burst, t_start_s: 0.6, t_end_s: 0.8, sigma_deg: 0.2}
     criteria: {rms_fin_error_deg_max: 0.6, peak_fin_error_deg_max: 2.0}
+    expect: outside_certificate   # noise beyond the certificate's declared bound (0)
 
   - name: monte_carlo_box       # 4 seeded samples of the box, with random pot noise
     description: Monte Carlo sample of the uncertainty box (d1, d2, U) and potentiometer noise
@@ -96,6 +97,7 @@ scenarios:
           d2: box
           U: box
           pot_noise: {uniform: [0.0, 0.0003]}
+    expect: outside_certificate   # noise beyond the certificate's declared bound (0)
 
   - name: outside_box           # d1 three times nominal and U = 25 m/s: outside what rho was designed for
     description: Load beyond the certified uncertainty set - the verdict must be "outside certificate"
