@@ -26,17 +26,16 @@ json certificate_to_json(const Design& d) {
   if (d.certificate != CertificateKind::kSampledEllipsoid) return c;
   const Design::SampledCertificate& s = d.sampled;
   const EllipseCertificate& E = s.ellipse;
-  constexpr double r2d = 180.0 / 3.14159265358979323846;
   const auto& b = s.box;
   c["method"] = "zoh_sampled_invariant_ellipsoid";
   c["origin"] = "derived";
   c["state"] = {"theta_m_err_rad", "omega_m_err_radps"};
   c["M"] = mat(E.M);
   c["c"] = E.c;
-  c["bound_motor_deg"] = E.bound_motor_rad * r2d;
-  c["bound_fin_deg"] = E.bound_motor_rad * r2d * d.gear;
+  c["bound_motor_deg"] = E.bound_motor_rad * kR2D;
+  c["bound_fin_deg"] = E.bound_motor_rad * kR2D * d.gear;
   c["bound_velocity_radps"] = E.bound_velocity_radps;
-  c["intersample_peak_fin_deg"] = E.intersample_motor_rad * r2d * d.gear;
+  c["intersample_peak_fin_deg"] = E.intersample_motor_rad * kR2D * d.gear;
   c["entry_time_s"] = nullptr;
   c["inductance"] = {{"exists", s.inductance_exists}, {"note", s.inductance_note}};
   if (s.inductance_exists)
@@ -68,8 +67,8 @@ json certificate_to_json(const Design& d) {
                 {"compute_s", s.compute_s}};
   // Compatibility for readers of the earlier fields (the level of V = x~'Mx~ and its projections).
   c["V_bound"] = E.c;
-  c["theta_m_bound_deg"] = E.bound_motor_rad * r2d;
-  c["theta_L_bound_deg"] = E.bound_motor_rad * r2d * d.gear;
+  c["theta_m_bound_deg"] = E.bound_motor_rad * kR2D;
+  c["theta_L_bound_deg"] = E.bound_motor_rad * kR2D * d.gear;
   return c;
 }
 

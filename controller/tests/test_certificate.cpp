@@ -131,14 +131,12 @@ TEST(Certificate, ASmallerSetIsLeft) {
   const double c_small = 0.81 * E.c_grid;
   const InvarianceCheck w = check_invariance(L, E.M, c_small, CertificateGrid{256, 17, 17});
   ASSERT_GT(w.ratio, 1.0);
-  const Eigen::Vector2d n(w.sign_noise * L.noise(0), w.sign_noise * L.noise(1));
   double vbest = 0.0;
   for (int a = -1; a <= 1; a += 2)
     for (int b = -1; b <= 1; b += 2) {
       const Eigen::Vector2d nn(a * L.noise(0), b * L.noise(1));
       vbest = std::max(vbest, V(E, sampled_step(L, w.x, nn, w.rho, w.tau, w.sign_w)));
     }
-  (void)n;
   EXPECT_GT(vbest, c_small);
   // and the proof's closure costs less than a factor 2 in c (√2 in the angle bound)
   EXPECT_LT(E.c / E.c_grid, 2.0);
