@@ -385,6 +385,28 @@ EncodeStatus encode(const HeartbeatFrame& m, CanFrame& out) noexcept {
   return worst(r, put_int(out, sig(id, 0), state));
 }
 
+EncodeStatus encode(const FinCommandFrame& m, CanFrame& out) noexcept {
+  constexpr MessageId id = MessageId::kFinCommand;
+  init_frame(out, message_spec(id));
+  EncodeStatus r = put_bool(out, sig(id, 2), m.rate_valid);
+  r = worst(r, put_int(out, sig(id, 3), m.tick));
+  r = worst(r, encode_signal(out, sig(id, 4), m.angle_rad));
+  r = worst(r, encode_signal(out, sig(id, 5), m.rate_radps));
+  return worst(r, finish_e2e(out, message_spec(id), m.counter));
+}
+
+DecodeStatus decode(const CanFrame& in, FinCommandFrame& out) noexcept {
+  constexpr MessageId id = MessageId::kFinCommand;
+  const DecodeStatus st = check_e2e_frame(in, message_spec(id));
+  if (st != DecodeStatus::kOk) return st;
+  out.counter = counter_of(in);
+  out.rate_valid = get_int(in, sig(id, 2)) != 0;
+  out.tick = static_cast<std::uint16_t>(get_int(in, sig(id, 3)));
+  out.angle_rad = get_phys(in, sig(id, 4));
+  out.rate_radps = get_phys(in, sig(id, 5));
+  return DecodeStatus::kOk;
+}
+
 DecodeStatus decode(const CanFrame& in, SyncFrame& out) noexcept {
   constexpr MessageId id = MessageId::kSync;
   const DecodeStatus st = check_e2e_frame(in, message_spec(id));

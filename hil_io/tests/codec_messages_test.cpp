@@ -38,6 +38,49 @@ TEST(Messages, PotentiometerRoundTripAndKnownLayout) {
   EXPECT_DOUBLE_EQ(q.angle_rad, 0.5);
 }
 
+TEST(Messages, FinCmdRoundTripKnownLayoutAndReceiver) {
+  FinCommandFrame c;
+  c.counter = 7;
+  c.rate_valid = true;
+  c.tick = 0x1234;
+  c.angle_rad = 0.0872665;   // 5 deg: 3490.66 steps of 2.5e-5 rad -> 3491
+  c.rate_radps = -1.6449;    // -3289.8 steps of 5e-4 rad/s -> -3290
+  CanFrame f;
+  ASSERT_EQ(encode(c, f), EncodeStatus::kOk);
+  EXPECT_EQ(f.id, 0x102U);
+  EXPECT_EQ(f.dlc, 8);
+  EXPECT_EQ(f.data[1], 0x17);  // counter 7 | Fc_RateValid (bit 12)
+  EXPECT_EQ(f.data[2], 0x34);
+  EXPECT_EQ(f.data[3], 0x12);
+  EXPECT_EQ(static_cast<std::int16_t>(f.data[4] | (f.data[5] << 8)), 3491);
+  EXPECT_EQ(static_cast<std::int16_t>(f.data[6] | (f.data[7] << 8)), -3290);
+  EXPECT_EQ(f.data[0], e2e_p01_crc(data_id::kFinCommand, {f.data.data(), 8}));
+  FinCommandFrame d;
+  ASSERT_EQ(decode(f, d), DecodeStatus::kOk);
+  EXPECT_EQ(d.counter, 7);
+  EXPECT_TRUE(d.rate_valid);
+  EXPECT_EQ(d.tick, 0x1234);
+  EXPECT_DOUBLE_EQ(d.angle_rad, 3491 * 2.5e-5);
+  EXPECT_DOUBLE_EQ(d.rate_radps, -3290 * 5e-4);
+  // out of range clamps; a flipped bit is WRONG_CRC; the receiver stores only usable frames
+  FinCommandFrame big{0, false, 0, 2.0, -100.0};
+  CanFrame g;
+  EXPECT_EQ(encode(big, g), EncodeStatus::kClamped);
+  ASSERT_EQ(decode(g, d), DecodeStatus::kOk);
+  EXPECT_DOUBLE_EQ(d.angle_rad, 32767 * 2.5e-5);
+  EXPECT_DOUBLE_EQ(d.rate_radps, -16.384);
+  CanFrame bad = f;
+  bad.data[5] ^= 0x01;
+  EXPECT_EQ(decode(bad, d), DecodeStatus::kWrongCrc);
+  ContractReceiver rx(0);
+  EXPECT_EQ(rx.on_frame(f, 0).status, E2eStatus::kInitial);
+  EXPECT_EQ(rx.updates(MessageId::kFinCommand), 1U);
+  EXPECT_EQ(rx.fin_command().tick, 0x1234);
+  EXPECT_EQ(rx.on_frame(bad, 1).status, E2eStatus::kWrongCrc);
+  EXPECT_EQ(rx.updates(MessageId::kFinCommand), 1U);
+  EXPECT_EQ(find_message(0x102), &message_spec(MessageId::kFinCommand));
+}
+
 TEST(Messages, AllMessagesRandomRoundTrip) {
   std::mt19937_64 rng(99);
   std::uniform_real_distribution<double> u(-1.0, 1.0);

@@ -115,6 +115,10 @@ EncodeStatus encode_typed(const MessageSpec& m, const json& v, CanFrame& f) {
       s.current_A = num(v, "St_Current");
       return encode(s, f);
     }
+    case MessageId::kFinCommand:
+      return encode(FinCommandFrame{integer<std::uint8_t>(v, "Fc_Counter"), flag(v, "Fc_RateValid"),
+                                    integer<std::uint16_t>(v, "Fc_Tick"), num(v, "Fc_Angle"), num(v, "Fc_Rate")},
+                    f);
     default: {
       const auto node = static_cast<NodeId>(m.id - can_id::kHeartbeatBase);
       return encode(HeartbeatFrame{node, static_cast<NmtState>(integer<std::uint8_t>(v, m.signals[0].name.data()))},
@@ -171,6 +175,14 @@ DecodeStatus decode_typed(const MessageSpec& m, const CanFrame& f, json& o) {
              {"St_E2eErrorSeen", fl.e2e_error_seen ? 1 : 0}, {"St_SensorFault", fl.sensor_fault ? 1 : 0},
              {"St_E2eErrorCount", s.e2e_error_count}, {"St_Current", s.current_A}};
       }
+      return st;
+    }
+    case MessageId::kFinCommand: {
+      FinCommandFrame s;
+      st = decode(f, s);
+      if (st == DecodeStatus::kOk)
+        o = {{"Fc_Counter", s.counter}, {"Fc_RateValid", s.rate_valid ? 1 : 0}, {"Fc_Tick", s.tick},
+             {"Fc_Angle", s.angle_rad}, {"Fc_Rate", s.rate_radps}};
       return st;
     }
     default: {

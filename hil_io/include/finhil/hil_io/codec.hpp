@@ -86,6 +86,7 @@ void init_frame(CanFrame& f, const MessageSpec& m) noexcept;  // real-time
 [[nodiscard]] EncodeStatus encode(const TachometerFrame& m, CanFrame& out) noexcept;      // real-time
 [[nodiscard]] EncodeStatus encode(const ActuatorStatusFrame& m, CanFrame& out) noexcept;  // real-time
 [[nodiscard]] EncodeStatus encode(const HeartbeatFrame& m, CanFrame& out) noexcept;       // real-time
+[[nodiscard]] EncodeStatus encode(const FinCommandFrame& m, CanFrame& out) noexcept;      // real-time
 
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, SyncFrame& out) noexcept;            // real-time
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, AmplifierCommand& out) noexcept;     // real-time
@@ -94,6 +95,7 @@ void init_frame(CanFrame& f, const MessageSpec& m) noexcept;  // real-time
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, ActuatorStatusFrame& out) noexcept;  // real-time
 /// Accepts any of the four heartbeat ids; out.node is taken from the id.
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, HeartbeatFrame& out) noexcept;       // real-time
+[[nodiscard]] DecodeStatus decode(const CanFrame& in, FinCommandFrame& out) noexcept;      // real-time
 
 /// Raw signal value by DBC name (for tools and tests). kOutOfFrame if the message has no such signal.
 [[nodiscard]] DecodeStatus decode_signal_by_name(const CanFrame& f, const MessageSpec& m, std::string_view name,

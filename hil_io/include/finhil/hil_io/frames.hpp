@@ -33,13 +33,15 @@ enum class MessageId : std::uint8_t {
   kHeartbeatController = 6,  ///< 0x702 CANopen heartbeat, node 2
   kHeartbeatBench = 7,       ///< 0x703 CANopen heartbeat, node 3
   kHeartbeatLoadRig = 8,     ///< 0x704 CANopen heartbeat, node 4
+  kFinCommand = 9,           ///< 0x102 the autopilot's fin command (reference angle + rate) → controller
 };
-inline constexpr std::size_t kMessageCount = 9;
+inline constexpr std::size_t kMessageCount = 10;
 
 /// 11-bit identifiers. Lower id = higher priority (wins arbitration).
 namespace can_id {
 inline constexpr std::uint32_t kSync = 0x080;              ///< CANopen SYNC
 inline constexpr std::uint32_t kAmplifierCommand = 0x101;  ///< 0x100 + actuator node id (CANopen-Safety SRDO band)
+inline constexpr std::uint32_t kFinCommand = 0x102;        ///< 0x100 + controller node id (SRDO band): fin command
 inline constexpr std::uint32_t kPotentiometer = 0x181;     ///< TPDO1 of node 1
 inline constexpr std::uint32_t kTachometer = 0x281;        ///< TPDO2 of node 1
 inline constexpr std::uint32_t kActuatorStatus = 0x381;    ///< TPDO3 of node 1
@@ -54,6 +56,7 @@ inline constexpr std::uint32_t kHeartbeatBase = 0x700;     ///< heartbeat = 0x70
 namespace data_id {
 inline constexpr std::uint16_t kSync = 0xF080;
 inline constexpr std::uint16_t kAmplifierCommand = 0xF101;
+inline constexpr std::uint16_t kFinCommand = 0xF102;
 inline constexpr std::uint16_t kPotentiometer = 0xF181;
 inline constexpr std::uint16_t kTachometer = 0xF281;
 inline constexpr std::uint16_t kActuatorStatus = 0xF381;
@@ -166,6 +169,14 @@ inline constexpr std::array<SignalSpec, 14> kStatusSignals{{
     {"St_E2eErrorCount", 40, 8, LE, false, 1.0, 0.0, 0.0, 255.0, ""},
     {"St_Current", 48, 16, LE, true, 0.01, 0.0, -327.68, 327.67, "A"},
 }};
+inline constexpr std::array<SignalSpec, 6> kFinCmdSignals{{
+    {"Fc_Crc", 0, 8, LE, false, 1.0, 0.0, 0.0, 255.0, ""},
+    {"Fc_Counter", 8, 4, LE, false, 1.0, 0.0, 0.0, 14.0, ""},
+    {"Fc_RateValid", 12, 1, LE, false, 1.0, 0.0, 0.0, 1.0, ""},
+    {"Fc_Tick", 16, 16, LE, false, 1.0, 0.0, 0.0, 65535.0, ""},
+    {"Fc_Angle", 32, 16, LE, true, 2.5e-5, 0.0, -0.8192, 0.819175, "rad"},
+    {"Fc_Rate", 48, 16, LE, true, 5e-4, 0.0, -16.384, 16.3835, "rad/s"},
+}};
 inline constexpr std::array<SignalSpec, 1> kHbActSignals{{{"HbAct_State", 0, 7, LE, false, 1.0, 0.0, 0.0, 127.0, ""}}};
 inline constexpr std::array<SignalSpec, 1> kHbCtlSignals{{{"HbCtl_State", 0, 7, LE, false, 1.0, 0.0, 0.0, 127.0, ""}}};
 inline constexpr std::array<SignalSpec, 1> kHbBenchSignals{{{"HbBench_State", 0, 7, LE, false, 1.0, 0.0, 0.0, 127.0, ""}}};
@@ -193,6 +204,10 @@ inline constexpr std::array<MessageSpec, kMessageCount> kMessages{{
      detail::kHbBenchSignals},
     {MessageId::kHeartbeatLoadRig, "HB_LOADRIG", 0x704, 1, NodeId::kLoadRig, false, 0, 100, 300 * detail::kMs,
      detail::kHbRigSignals},
+    // Sent by the rig on behalf of the vehicle's autopilot (DBC sender Bench; in finhil the plant node, the
+    // lockstep time master, sends it every control tick from the plan's reference definition).
+    {MessageId::kFinCommand, "FIN_CMD", can_id::kFinCommand, 8, NodeId::kBench, true, data_id::kFinCommand, 1,
+     20 * detail::kMs, detail::kFinCmdSignals},
 }};
 
 [[nodiscard]] constexpr const MessageSpec& message_spec(MessageId m) noexcept {
@@ -226,6 +241,9 @@ static_assert(message_spec(MessageId::kAmplifierCommand).id < message_spec(Messa
                   message_spec(MessageId::kAmplifierCommand).id < message_spec(MessageId::kTachometer).id &&
                   message_spec(MessageId::kAmplifierCommand).id < message_spec(MessageId::kActuatorStatus).id,
               "the amplifier command must win arbitration over all telemetry");
+static_assert(message_spec(MessageId::kAmplifierCommand).id < message_spec(MessageId::kFinCommand).id &&
+                  message_spec(MessageId::kFinCommand).id < message_spec(MessageId::kPotentiometer).id,
+              "the fin command ranks after the amplifier command and before all telemetry");
 static_assert(message_spec(MessageId::kHeartbeatLoadRig).id == can_id::heartbeat(NodeId::kLoadRig));
 static_assert(message_spec(heartbeat_message(NodeId::kBench)).id == 0x703);
 
@@ -299,6 +317,16 @@ struct ActuatorStatusFrame {
   ActuatorFaults faults;
   std::uint8_t e2e_error_count = 0;  ///< amplifier commands rejected since boot, saturating at 255
   double current_A = 0.0;            ///< armature current [A], 0.01 A steps, ±327.68 A
+};
+
+/// The autopilot's fin command (FIN_CMD 0x102): the reference fin angle the controller must track, and its
+/// rate. In lockstep Fc_Tick = k of the SYNC that closes the tick; in real time the sender's tick.
+struct FinCommandFrame {
+  std::uint8_t counter = 0;   ///< E2E alive counter 0..14
+  bool rate_valid = false;    ///< Fc_Rate carries dθ_L/dt (else the receiver differentiates the angle)
+  std::uint16_t tick = 0;     ///< tick (mod 2^16) of the reference sample
+  double angle_rad = 0.0;     ///< commanded fin angle θ_L^d [rad], 2.5e-5 rad (0.0014°) steps, ±0.8192 rad
+  double rate_radps = 0.0;    ///< dθ_L^d/dt [rad/s], 5e-4 rad/s steps, ±16.384 rad/s
 };
 
 /// CANopen heartbeat (DLC 1). The node is implied by the id (0x700 + node).
