@@ -8,7 +8,8 @@ endif()
 finhil_library(NAME finhil_bench ALIAS finhil::bench
   SOURCES
     src/scenario.cpp
-    src/scenario_json.cpp)
+    src/scenario_json.cpp
+    src/controller_profile.cpp)
 target_link_libraries(finhil_bench
   PUBLIC
     finhil::plant

@@ -1,6 +1,7 @@
 // finhil::bench — scenario suite loader: parse, validate (collecting every error), inherit defaults, expand
 // sweeps. No DDS. Plant cards are read and validated through finhil::plant's declared API.
 #include "finhil/bench/scenario.hpp"
+#include "finhil/bench/controller_profile.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -571,10 +572,26 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
   // plant
   parse_plant(layers, t, entry_l);
   // controller
+  std::optional<ControllerProfile> ctl_profile;  // `controller: {profile: FILE}` (docs/controller-contract.md)
+  std::optional<Field> ctl_profile_field;
   if (auto f = get("controller")) {
     FieldMap cm;
-    if (collect(*f, {"name", "params"}, cm)) {
-      if (auto n = cm.find("name"); n != cm.end()) {
+    if (collect(*f, {"name", "params", "profile"}, cm)) {
+      if (auto pf = cm.find("profile"); pf != cm.end()) {
+        ctl_profile_field = pf->second;
+        if (cm.count("name") != 0U || cm.count("params") != 0U) {
+          error(pf->second, "either 'profile:' or 'name:'/'params:' in a controller, not both");
+        } else if (auto path = string(pf->second)) {
+          const std::filesystem::path pp(*path);
+          const std::string resolved =
+              pp.is_absolute() ? *path : (std::filesystem::path(*pf->second.file).parent_path() / pp).string();
+          try {
+            ctl_profile = load_controller_profile(resolved);
+          } catch (const std::exception& e) {
+            error(pf->second, std::string("a valid controller profile: ") + e.what());
+          }
+        }
+      } else if (auto n = cm.find("name"); n != cm.end()) {
         if (auto e = enumeration(n->second, kControllers)) r.plan.controller.name = kControllers[*e];
       } else {
         error(*f, "a 'name:' (" + one_of(kControllers) + ")", {}, true);
@@ -635,6 +652,10 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       caps.insert("tachometer");
   if (r.expect == Expect::kOutsideCertificate) caps.insert("ground_truth");
   r.requires_caps.assign(caps.begin(), caps.end());
+  if (ctl_profile) {
+    if (const std::string why = apply_controller_profile(*ctl_profile, r); !why.empty())
+      error(*ctl_profile_field, "a profile the scenario does not contradict (" + why + ")");
+  }
   if (auto f = own.find("sweep"); f != own.end()) parse_sweep(f->second, t);
 
   t.valid = diags.size() == errors_before;

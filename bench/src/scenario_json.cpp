@@ -59,6 +59,18 @@ nlohmann::json to_json(const RunSpec& r) {
   j["plant_card_yaml"] = p.plant_card_yaml;
   j["plant_overrides"] = kvs_to_json(p.plant_overrides);
   j["controller"] = {{"name", p.controller.name}, {"params", kvs_to_json(p.controller.params)}};
+  if (!r.controller_profile.kind.empty()) {
+    const RunControllerProfile& cp = r.controller_profile;
+    j["controller_profile"] = {{"name", cp.name},
+                               {"path", cp.path},
+                               {"kind", cp.kind},
+                               {"bus", cp.bus},
+                               {"answer_deadline_s", cp.answer_deadline_s},
+                               {"prerun_window_s", cp.prerun_window_s},
+                               {"uses_tachometer", cp.uses_tachometer},
+                               {"certificate", cp.certificate_json.empty() ? json(nullptr)
+                                                                           : json::parse(cp.certificate_json)}};
+  }
   const Reference& ref = p.reference;
   j["reference"] = {{"kind", to_string(ref.kind)},
                     {"axis", to_string(ref.axis)},
@@ -142,6 +154,18 @@ RunSpec run_spec_from_json(const nlohmann::json& j) {
     p.plant_overrides = kvs_from_json(j.at("plant_overrides"));
     p.controller.name = j.at("controller").at("name").get<std::string>();
     p.controller.params = kvs_from_json(j.at("controller").at("params"));
+    if (j.contains("controller_profile") && j["controller_profile"].is_object()) {
+      const auto& c = j["controller_profile"];
+      RunControllerProfile& cp = r.controller_profile;
+      cp.name = c.value("name", "");
+      cp.path = c.value("path", "");
+      cp.kind = c.value("kind", "");
+      cp.bus = c.value("bus", "");
+      cp.answer_deadline_s = c.value("answer_deadline_s", 0.0);
+      cp.prerun_window_s = c.value("prerun_window_s", 0.0);
+      cp.uses_tachometer = c.value("uses_tachometer", true);
+      if (c.contains("certificate") && c["certificate"].is_object()) cp.certificate_json = c["certificate"].dump();
+    }
     const auto& jr = j.at("reference");
     Reference& ref = p.reference;
     ref.kind = from_name<RefKind>(jr.at("kind").get<std::string>(), kRefKind, "reference kind");

@@ -19,6 +19,7 @@
 #include <finhil/hil_io/fault_injection.hpp>
 #include <finhil/hil_io/rt/runtime.hpp>
 #include <finhil/hil_io/udp_bus.hpp>
+#include <finhil/controller/reference.hpp>
 #include <finhil/plant/disturbance_schedule.hpp>
 #include <finhil/plant/fin_actuator.hpp>
 #include <finhil/plant/plant_card.hpp>
@@ -58,6 +59,37 @@ bool is_plant_tx_id(std::uint32_t id) {
          id == hil_io::can_id::kActuatorStatus || id == hil_io::can_id::heartbeat(hil_io::NodeId::kActuator);
 }
 
+/// The plan's reference definition → the generator's (FIN_CMD is sent from it every tick).
+controller::Reference to_reference(const msg::ReferenceDef& r) {
+  namespace ctl = finhil::controller;
+  ctl::Reference o;
+  switch (r.kind()) {
+    case msg::REF_CONSTANT: o.kind = ctl::RefKind::kConstant; break;
+    case msg::REF_SINE: o.kind = ctl::RefKind::kSine; break;
+    case msg::REF_STEP: o.kind = ctl::RefKind::kStep; break;
+    case msg::REF_CHIRP: o.kind = ctl::RefKind::kChirp; break;
+    case msg::REF_SQUARE: o.kind = ctl::RefKind::kSquare; break;
+    case msg::REF_TRAPEZOID: o.kind = ctl::RefKind::kTrapezoid; break;
+    case msg::REF_TABLE: o.kind = ctl::RefKind::kTable; break;
+    default: throw std::invalid_argument("plan.reference.kind: unknown value " + std::to_string(r.kind()));
+  }
+  if (r.axis() != msg::AXIS_FIN && r.axis() != msg::AXIS_MOTOR)
+    throw std::invalid_argument("plan.reference.axis: unknown value " + std::to_string(r.axis()));
+  o.axis = r.axis() == msg::AXIS_FIN ? ctl::RefAxis::kFin : ctl::RefAxis::kMotor;
+  o.amplitude_rad = r.amplitude_rad();
+  o.offset_rad = r.offset_rad();
+  o.frequency_hz = r.frequency_hz();
+  o.frequency_end_hz = r.frequency_end_hz();
+  o.phase_rad = r.phase_rad();
+  o.t_start_s = r.t_start_s();
+  o.ramp_s = r.ramp_s();
+  o.hold_s = r.hold_s();
+  o.sweep_s = r.sweep_s();
+  o.table_t_s = r.table_t_s();
+  o.table_value_rad = r.table_value_rad();
+  return o;
+}
+
 }  // namespace
 
 const std::set<std::string>& plant_config_keys() {
@@ -91,6 +123,12 @@ struct PlantNode::Run {
   std::string can_uri;
   bool own_barrier = false;  // lockstep on udp: see the own copies of a tick's frames before its SYNC
   double e_scale = 0.0;  // c1 / b1 of the card's nominal model (truth e_bound, feed-forward lumping)
+  // FIN_CMD (the autopilot's fin command, sent every tick from the plan's reference; docs/can-contract.md)
+  std::unique_ptr<controller::ReferenceGenerator> reference;
+  // An external controller under test (plan.controller.name "external", docs/controller-contract.md): lockstep
+  // answer deadline (wall clock after SYNC(k)), the plant's own end-stop interlock, a bad-E2E answer counts.
+  bool external_controller = false;
+  double answer_deadline_s = 0.0;
 
   // built at ARM only
   std::unique_ptr<boost::asio::io_context> io;
@@ -196,6 +234,25 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
     bad("can_uri", e.what());
   }
   r->e_scale = r->pp.c1() / r->pp.b1();
+  try {
+    r->reference = std::make_unique<controller::ReferenceGenerator>(to_reference(p.reference()), r->pp.gear());
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::exception& e) {
+    bad("reference", e.what());
+  }
+  if (p.controller().name() == "external") {
+    r->external_controller = true;
+    r->answer_deadline_s = 0.2;
+    for (const auto& kv : p.controller().params()) {
+      if (kv.key() != "answer_deadline_s") continue;
+      char* end = nullptr;
+      const double v = std::strtod(kv.value().c_str(), &end);
+      if (end == kv.value().c_str() || *end != '\0' || !(v > 0.0 && v <= 60.0))
+        bad("controller.params.answer_deadline_s", "'" + kv.value() + "': must be a number in (0, 60] s");
+      r->answer_deadline_s = v;
+    }
+  }
   return r;
 }
 
@@ -321,7 +378,7 @@ struct Cycle {
   plant::PlantState x;
   hil_io::ContractReceiver rx;
   rt::Watchdog watchdog;
-  hil_io::AliveCounter c_sync, c_pot, c_tach, c_status;
+  hil_io::AliveCounter c_sync, c_pot, c_tach, c_status, c_fin;
   double u_c = 0.0;            // command in force (ZOH)
   bool amp_enabled = false;
   bool safe = false;           // latched safe state (watchdog / over-current)
@@ -494,6 +551,35 @@ struct Cycle {
     }
   }
 
+  /// FIN_CMD(k): the plan's reference at t_k on the fin axis, as the vehicle's autopilot would command it.
+  /// Like SYNC, never faulted (it is the rig's vehicle side, not the actuator's frames).
+  void send_fin_cmd(std::uint32_t k) noexcept {
+    const controller::RefSample ref = r.reference->motor(static_cast<double>(k) * r.T);
+    const double g = r.pp.gear();
+    hil_io::FinCommandFrame fc;
+    fc.counter = c_fin.next();
+    fc.rate_valid = true;
+    fc.tick = static_cast<std::uint16_t>(k & 0xFFFFU);
+    fc.angle_rad = ref.x1 * g;
+    fc.rate_radps = ref.x2 * g;
+    CanFrame f;
+    (void)hil_io::encode(fc, f);  // clamps to the wire range (reported as kClamped); sent anyway
+    send_now(f);
+  }
+
+  /// The watchdog's fault text, naming rejected amplifier frames (an external controller sending bad CRCs).
+  const char* watchdog_reason() noexcept {
+    const std::uint64_t e = rx.monitor().counters(hil_io::MessageId::kAmplifierCommand).errors();
+    if (e == 0) return "watchdog: no valid amplifier frame";
+    std::snprintf(wd_reason, sizeof wd_reason,
+                  "watchdog: no valid amplifier frame (%llu AMP_CMD frames failed the E2E check: wrong CRC %llu)",
+                  static_cast<unsigned long long>(e),
+                  static_cast<unsigned long long>(
+                      rx.monitor().counters(hil_io::MessageId::kAmplifierCommand)[hil_io::E2eStatus::kWrongCrc]));
+    return wd_reason;
+  }
+  char wd_reason[160] = {};
+
   void send_sync(std::uint32_t k) noexcept {
     hil_io::SyncFrame sf;
     sf.counter = c_sync.next();
@@ -523,6 +609,8 @@ struct Cycle {
         over_current = true;
         enter_safe("over-current", static_cast<double>(s + 1) * r.dt);
       }
+      // An external controller is not trusted: the actuator's own end-stop interlock (docs/controller-contract.md)
+      if (!safe && r.external_controller && out.at_end_stop) enter_safe("end stop", static_cast<double>(s + 1) * r.dt);
     }
     return row;
   }
@@ -569,6 +657,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     const std::int64_t kLockstepSpinNs = rt::lockstep_spin_budget_ns();
     const std::int64_t wall_timeout_ns =
         std::llround(std::max(r.watchdog_s, 1e-3) * opt_.lockstep_timeout_factor * 1e9);
+    const std::int64_t answer_deadline_ns = std::llround(r.answer_deadline_s * 1e9);
     cy.watchdog.arm(0);
     bool timed_out = false;
     std::uint64_t timeout_tick = 0;
@@ -585,6 +674,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           cy.sample_and_send(s0, static_cast<std::uint32_t>(k), t_ns);
           if (static_cast<std::int64_t>(k) % status_every == 0) cy.send_status(static_cast<std::uint32_t>(k), t_ns);
           if (static_cast<std::int64_t>(k) % hb_every == 0) cy.send_heartbeat(t_ns);
+          cy.send_fin_cmd(static_cast<std::uint32_t>(k));  // the autopilot's command of tick k (before SYNC(k))
           // Delivery barrier (udp): loopback multicast does not promise order across sends (a sender that
           // migrates between CPUs queues its datagrams on different per-CPU backlogs; under load one backlog
           // can be processed after the other), so SYNC(k) could overtake POT(k)/TACH(k) and the controller
@@ -610,7 +700,7 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           // Wait (wall clock, bounded) for the controller's answer to tick k.
           const std::int64_t w0 = rt::monotonic_ns();
           send_ns += w0 - ci.wake_ns;
-          const std::int64_t deadline = w0 + wall_timeout_ns;
+          const std::int64_t deadline = w0 + (r.external_controller ? answer_deadline_ns : wall_timeout_ns);
           bool answered = false;
           while (!answered) {
             // One frame at a time, and nothing after the answer to tick k: a frame that follows it (the
@@ -621,9 +711,15 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
             for (std::size_t i = 0; i < n; ++i) {
               const CanFrame& f = cy.buf[i];
               hil_io::AmplifierCommand a;
-              const bool for_k = f.id == hil_io::can_id::kAmplifierCommand &&
-                                 hil_io::decode(f, a) == hil_io::DecodeStatus::kOk &&
-                                 a.tick == static_cast<std::uint16_t>(k & 0xFFFFU);
+              bool for_k = f.id == hil_io::can_id::kAmplifierCommand &&
+                           hil_io::decode(f, a) == hil_io::DecodeStatus::kOk &&
+                           a.tick == static_cast<std::uint16_t>(k & 0xFFFFU);
+              // An external controller's answer that fails the E2E check still answers tick k (its raw
+              // Amp_Tick): it is not applied, the watchdog is not fed — bad CRCs end in the watchdog's safe
+              // state with the E2E count as the reason, not in a timeout.
+              if (!for_k && r.external_controller && f.id == hil_io::can_id::kAmplifierCommand && f.dlc == 6 &&
+                  !f.extended && (f.data[2] | (f.data[3] << 8)) == static_cast<int>(k & 0xFFFFU))
+                for_k = true;
               cy.on_wire(f, t_ns);
               answered = answered || for_k;
             }
@@ -643,12 +739,13 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
             timed_out = true;
             timeout_tick = k;
             cy.u_c = 0.0;
-            cy.enter_safe("lockstep timeout", static_cast<double>(t_ns) * 1e-9);
+            cy.enter_safe(r.external_controller ? "controller timeout" : "lockstep timeout",
+                          static_cast<double>(t_ns) * 1e-9);
             cy.send_status(static_cast<std::uint32_t>(k), t_ns);
             return rt::CycleAction::kStop;
           }
           if (cy.watchdog.update(t_ns) == rt::WatchdogEvent::kTripped) {
-            cy.enter_safe("watchdog: no valid amplifier frame", static_cast<double>(t_ns) * 1e-9);
+            cy.enter_safe(cy.watchdog_reason(), static_cast<double>(t_ns) * 1e-9);
             cy.send_status(static_cast<std::uint32_t>(k), t_ns);
           }
           const std::int64_t i0 = rt::monotonic_ns();
@@ -671,7 +768,12 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
                  static_cast<double>(send_ns) * 1e-3 / kd, static_cast<double>(wait_ns) * 1e-3 / kd,
                  static_cast<double>(integrate_ns) * 1e-3 / kd, r.n_ctrl,
                  static_cast<unsigned long long>(barrier_timeouts));
-    if (timed_out) {
+    if (timed_out && r.external_controller) {
+      rep.outcome = msg::OUTCOME_ERROR;
+      rep.reason = "controller timeout at tick " + std::to_string(timeout_tick) + ": no AMP_CMD(" +
+                   std::to_string(timeout_tick) + ") within " + std::to_string(answer_deadline_ns / 1'000'000) +
+                   " ms of SYNC(" + std::to_string(timeout_tick) + ") (the controller profile's lockstep answer deadline)";
+    } else if (timed_out) {
       rep.outcome = msg::OUTCOME_ERROR;
       rep.reason = "lockstep timeout at tick " + std::to_string(timeout_tick) + " (no amplifier frame within " +
                    std::to_string(wall_timeout_ns / 1'000'000) + " ms wall clock)";
@@ -711,10 +813,11 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
           const std::size_t n = r.bus->poll(cy.buf.data(), cy.buf.size());
           for (std::size_t i = 0; i < n; ++i) cy.on_wire(cy.buf[i], now);
           if (cy.watchdog.update(now) == rt::WatchdogEvent::kTripped) {
-            cy.enter_safe("watchdog: no valid amplifier frame", static_cast<double>(t_ns) * 1e-9);
+            cy.enter_safe(cy.watchdog_reason(), static_cast<double>(t_ns) * 1e-9);
             cy.send_status(static_cast<std::uint32_t>(k), t_ns);  // the fault frame, at once
           }
           cy.sample_and_send(static_cast<long>(k) * r.n_ctrl, static_cast<std::uint32_t>(k), t_ns);
+          cy.send_fin_cmd(static_cast<std::uint32_t>(k));
           if (static_cast<std::int64_t>(k) % status_every == 0) cy.send_status(static_cast<std::uint32_t>(k), t_ns);
           if (static_cast<std::int64_t>(k) % hb_every == 0) cy.send_heartbeat(t_ns);
           push_row(cy.integrate_tick(k, t_ns, true), false);

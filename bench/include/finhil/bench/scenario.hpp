@@ -145,6 +145,18 @@ struct Criteria {
 ///  error/rejected with the design's message as the reason).
 enum class Expect : std::uint8_t { kPass, kFail, kOutsideCertificate, kError };
 
+/// The controller profile a run came from (config/controllers/*.yaml, docs/controller-contract.md); kind "" =
+/// none (a plain `controller: {name, params}`). Written to plan.json as "controller_profile".
+struct RunControllerProfile {
+  std::string name, path;
+  std::string kind;                ///< "" | builtin | plugin | external
+  std::string bus;                 ///< external: "" = the bench's per-slot bus
+  double answer_deadline_s = 0.0;  ///< external, lockstep: AMP_CMD(k) within this after SYNC(k)
+  double prerun_window_s = 0.0;    ///< external: pre-run observation (heartbeat, no AMP_CMD enable)
+  bool uses_tachometer = true;
+  std::string certificate_json;    ///< external: the declared certificate ("" = none)
+};
+
 /// One run: a resolved Plan plus criteria, expectation, capabilities and provenance.
 struct RunSpec {
   Plan plan;
@@ -162,6 +174,7 @@ struct RunSpec {
   std::vector<std::string> outside_box;
   std::string compare_group;  ///< runs with the same value are compared side by side ("" = reporter's default)
   double u_c_max_V = 0.0;     ///< the card's command limit (after overrides), for the saturation fraction
+  RunControllerProfile controller_profile;  ///< set when the controller comes from a profile
 
 };
 
