@@ -1,7 +1,10 @@
 // Sampled-data invariant ellipse of the robust full-state loop (docs/certificate.md has the derivation).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <numbers>
 #include <sstream>
 
@@ -65,11 +68,11 @@ double angle_bound(const Eigen::Matrix2d& M, double c) { return std::sqrt(c * M.
 
 /// Smallest c passing the grid check (no closure) by geometric bisection; +inf if c_hi fails.
 double smallest_level(const SampledLoop& L, const Eigen::Matrix2d& M, double c_hi, const CertificateGrid& g) {
-  if (!(check_invariance(L, M, c_hi, g).ratio <= 1.0)) return std::numeric_limits<double>::infinity();
+  if (!(detail::check_invariance_until(L, M, c_hi, g, detail::StopAt::kGridFails).ratio <= 1.0)) return std::numeric_limits<double>::infinity();
   double lo = c_hi * 1e-12, hi = c_hi;
   for (int it = 0; it < 34; ++it) {
     const double mid = std::sqrt(lo * hi);
-    if (check_invariance(L, M, mid, g).ratio <= 1.0) hi = mid; else lo = mid;
+    if (detail::check_invariance_until(L, M, mid, g, detail::StopAt::kGridFails).ratio <= 1.0) hi = mid; else lo = mid;
     if (hi / lo < 1.002) break;
   }
   return hi;
@@ -78,6 +81,13 @@ double smallest_level(const SampledLoop& L, const Eigen::Matrix2d& M, double c_h
 }  // namespace
 
 InvarianceCheck check_invariance(const SampledLoop& L, const Eigen::Matrix2d& M, double c, const CertificateGrid& grid) {
+  return detail::check_invariance_until(L, M, c, grid, detail::StopAt::kNever);
+}
+
+namespace detail {
+
+InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix2d& M, double c,
+                                       const CertificateGrid& grid, StopAt stop) {
   InvarianceCheck out;
   const Eigen::Matrix2d Lc = Eigen::LLT<Eigen::Matrix2d>(M.inverse()).matrixL();  // M⁻¹ = Lc Lcᵀ
   const Eigen::Matrix2d Li = Lc.inverse();
@@ -96,55 +106,7 @@ InvarianceCheck check_invariance(const SampledLoop& L, const Eigen::Matrix2d& M,
   const Eigen::Vector2d gn = Li * GT / sc;
   const double gmax = L.rho_max * L.rho_max / L.epsilon;
   const Eigen::Matrix2d Aout = piece(L, 0.0), Ain = piece(L, gmax);
-  double worst = -1.0;
-  // Points of E to check for one ρ: the boundary arcs and, where the boundary layer's edges S x = ±ε/ρ cut E,
-  // the chords along them. On each piece (inner slab, two outer half-planes) the map is affine, so the image
-  // of E ∩ piece is the convex hull of the image of that piece's boundary: checking these points covers E.
-  const int nc = std::max(nb / 2, 8);
-  const Eigen::RowVector2d Sn = L.S * Lc * sc;  // s = Sn ξ for x = √c Lc ξ
-  const double sn_norm = Sn.norm();
-  std::vector<Eigen::Vector2d> pts;
-  pts.reserve(static_cast<std::size_t>(nb + 2 * nc));
-  for (int i = 0; i < nr; ++i) {
-    const double rho = L.rho_max * i / (nr - 1);
-    const double r = rho + L.delta, nu = noise_effect(L, rho);
-    pts.clear();
-    for (int b = 0; b < nb; ++b) {
-      const double ph = 2.0 * std::numbers::pi * b / nb;
-      pts.push_back(Eigen::Vector2d(std::cos(ph), std::sin(ph)));
-    }
-    if (rho > 0.0 && sn_norm > 0.0) {
-      const double edge = L.epsilon / rho;  // |s| = ε/ρ
-      if (edge < sn_norm) {
-        const Eigen::Vector2d nrm = Sn.transpose() / sn_norm, tan(-nrm(1), nrm(0));
-        const double off = edge / sn_norm, half = std::sqrt(1.0 - off * off);
-        for (int sgn = -1; sgn <= 1; sgn += 2)
-          for (int k = 0; k < nc; ++k)
-            pts.push_back(sgn * off * nrm + (-half + 2.0 * half * k / (nc - 1)) * tan);
-      }
-    }
-    for (const Eigen::Vector2d& xi : pts) {
-      const Eigen::Vector2d x = sc * (Lc * xi);
-      const Eigen::Vector2d y = Li * (Phi * x + GT * sampled_law(L, x, rho)) / sc;
-      for (int s1 = -1; s1 <= 1; s1 += 2) {
-        const Eigen::Vector2d ya = y + (s1 * nu) * gn;
-        for (int j = 0; j < nt; ++j) {
-          const Eigen::Vector2d dj = r * dcur[static_cast<std::size_t>(j)];
-          const double qp = (ya + dj).squaredNorm(), qm = (ya - dj).squaredNorm();
-          const double q = std::max(qp, qm);
-          if (q > worst) {
-            worst = q;
-            out.x = x;
-            out.rho = rho;
-            out.tau = L.T * j / (nt - 1);
-            out.sign_noise = s1;
-            out.sign_w = qp >= qm ? 1 : -1;
-          }
-        }
-      }
-    }
-  }
-  out.ratio = std::sqrt(std::max(worst, 0.0));
+  const int nc = std::max(nb / 2, 8);  // points per boundary-layer chord
   // Closure of the gaps (docs/certificate.md §Rigour): each term = Lipschitz constant × half the grid step.
   // x along the arcs and chords: the map is piecewise affine and continuous, Lipschitz (in ξ) with the larger
   // piece norm; arc steps are ≤ 2π/nb, chord steps ≤ 2/(nc − 1).
@@ -169,11 +131,81 @@ InvarianceCheck check_invariance(const SampledLoop& L, const Eigen::Matrix2d& M,
   const double h_rho = L.rho_max / (nr - 1);
   out.closure = 0.5 * (lam_phi * h_phi + lam_tau * h_tau + lam_rho * h_rho);
   out.closure_terms = Eigen::Vector3d(0.5 * lam_phi * h_phi, 0.5 * lam_tau * h_tau, 0.5 * lam_rho * h_rho);
-  out.proved = out.ratio + out.closure <= 1.0;
+  // Stop at the first grid point that decides the check fails (the caller asked only pass/fail): ratio > 1
+  // for the grid check, ratio + closure > 1 for the proof.
+  const double stop_q = stop == StopAt::kNever ? std::numeric_limits<double>::infinity()
+                        : stop == StopAt::kGridFails ? 1.0
+                                                     : std::pow(std::max(1.0 - out.closure, 0.0), 2);
+  bool stopped = false;
+  double worst = -1.0;
+  // Points of E to check for one ρ: the boundary arcs and, where the boundary layer's edges S x = ±ε/ρ cut E,
+  // the chords along them. On each piece (inner slab, two outer half-planes) the map is affine, so the image
+  // of E ∩ piece is the convex hull of the image of that piece's boundary: checking these points covers E.
+  const Eigen::RowVector2d Sn = L.S * Lc * sc;  // s = Sn ξ for x = √c Lc ξ
+  const double sn_norm = Sn.norm();
+  std::vector<Eigen::Vector2d> pts;
+  pts.reserve(static_cast<std::size_t>(nb + 2 * nc));
+  for (int i = 0; i < nr; ++i) {
+    const double rho = L.rho_max * i / (nr - 1);
+    const double r = rho + L.delta, nu = noise_effect(L, rho);
+    pts.clear();
+    for (int b = 0; b < nb; ++b) {
+      const double ph = 2.0 * std::numbers::pi * b / nb;
+      pts.push_back(Eigen::Vector2d(std::cos(ph), std::sin(ph)));
+    }
+    if (rho > 0.0 && sn_norm > 0.0) {
+      const double edge = L.epsilon / rho;  // |s| = ε/ρ
+      if (edge < sn_norm) {
+        const Eigen::Vector2d nrm = Sn.transpose() / sn_norm, tan(-nrm(1), nrm(0));
+        const double off = edge / sn_norm, half = std::sqrt(1.0 - off * off);
+        for (int sgn = -1; sgn <= 1; sgn += 2)
+          for (int k = 0; k < nc; ++k)
+            pts.push_back(sgn * off * nrm + (-half + 2.0 * half * k / (nc - 1)) * tan);
+      }
+    }
+    const double rd = r * dmax;
+    for (const Eigen::Vector2d& xi : pts) {
+      const Eigen::Vector2d x = sc * (Lc * xi);
+      const Eigen::Vector2d y = Li * (Phi * x + GT * sampled_law(L, x, rho)) / sc;
+      for (int s1 = -1; s1 <= 1; s1 += 2) {
+        const Eigen::Vector2d ya = y + (s1 * nu) * gn;
+        // No switch time can beat the worst so far when |ya| + r max|d| does not (exact pruning: the grid
+        // maximum and its witness are unchanged).
+        const double ub = ya.norm() + rd;
+        if (ub * ub <= worst) continue;
+        for (int j = 0; j < nt; ++j) {
+          const Eigen::Vector2d dj = r * dcur[static_cast<std::size_t>(j)];
+          const double qp = (ya + dj).squaredNorm(), qm = (ya - dj).squaredNorm();
+          const double q = std::max(qp, qm);
+          if (q > worst) {
+            worst = q;
+            out.x = x;
+            out.rho = rho;
+            out.tau = L.T * j / (nt - 1);
+            out.sign_noise = s1;
+            out.sign_w = qp >= qm ? 1 : -1;
+          }
+        }
+        if (worst > stop_q) {
+          stopped = true;
+          break;
+        }
+      }
+      if (stopped) break;
+    }
+    if (stopped) break;
+  }
+  out.ratio = std::sqrt(std::max(worst, 0.0));
+  out.complete = !stopped;
+  out.proved = !stopped && out.ratio + out.closure <= 1.0;
   return out;
 }
 
-EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_motor_rad) {
+}  // namespace detail
+
+namespace {
+
+EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angle_limit_motor_rad) {
   EllipseCertificate out;
   auto num = [](double v) {
     std::ostringstream os;
@@ -251,7 +283,7 @@ EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_m
   // The coarse level fails on the fine grid with its closure; grow by 25 % until proved, then bisect.
   double c_fail = 0.0;
   for (int it = 0; it < 24; ++it) {
-    out.check = check_invariance(L, M, c, out.grid);
+    out.check = detail::check_invariance_until(L, M, c, out.grid, detail::StopAt::kProofFails);
     if (out.check.proved) break;
     c_fail = c;
     c *= 1.25;
@@ -259,7 +291,7 @@ EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_m
   if (out.check.proved && c_fail > 0.0) {
     for (int it = 0; it < 4; ++it) {
       const double mid = std::sqrt(c_fail * c);
-      const InvarianceCheck ck = check_invariance(L, M, mid, out.grid);
+      const InvarianceCheck ck = detail::check_invariance_until(L, M, mid, out.grid, detail::StopAt::kProofFails);
       if (ck.proved) {
         c = mid;
         out.check = ck;
@@ -322,6 +354,49 @@ EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_m
   out.reason = "proved on " + std::to_string(out.grid.boundary) + " boundary points x " + std::to_string(out.grid.rho) +
                " rho values x " + std::to_string(out.grid.tau) + " switch times x 4 sign corners: max sqrt(V+/c) = " +
                num(out.check.ratio) + " + closure " + num(out.check.closure) + " <= 1";
+  return out;
+}
+
+}  // namespace
+
+std::uint64_t certificate_key(const SampledLoop& L, double angle_limit_motor_rad) noexcept {
+  // FNV-1a over the exact bits of every input, and the construction's version (a new version never reuses an
+  // old result).
+  std::uint64_t h = 14695981039346656037ull;
+  auto mix = [&h](double v) {
+    std::uint64_t b = 0;
+    std::memcpy(&b, &v, sizeof b);
+    for (int i = 0; i < 8; ++i) {
+      h ^= (b >> (8 * i)) & 0xffu;
+      h *= 1099511628211ull;
+    }
+  };
+  mix(static_cast<double>(kCertificateVersion));
+  for (double v : {L.a1, L.b1, L.T, L.K(0), L.K(1), L.S(0), L.S(1), L.epsilon, L.rho_max, L.delta, L.noise(0),
+                   L.noise(1), angle_limit_motor_rad})
+    mix(v);
+  return h;
+}
+
+EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_motor_rad) {
+  // Design-time memo by design hash (setup path, not real time): the same loop is proved once per process
+  // (a suite designs the same controller for every run; the fixed-point iteration revisits loops).
+  static std::mutex mu;
+  static std::map<std::uint64_t, EllipseCertificate> memo;
+  const std::uint64_t key = certificate_key(L, angle_limit_motor_rad);
+  {
+    const std::lock_guard<std::mutex> lock(mu);
+    if (const auto it = memo.find(key); it != memo.end()) {
+      EllipseCertificate hit = it->second;
+      hit.cache_hit = true;
+      return hit;
+    }
+  }
+  EllipseCertificate out = certify_full_state_uncached(L, angle_limit_motor_rad);
+  out.key = key;
+  const std::lock_guard<std::mutex> lock(mu);
+  if (memo.size() >= 256) memo.erase(memo.begin());
+  memo.emplace(key, out);
   return out;
 }
 

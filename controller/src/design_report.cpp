@@ -17,6 +17,11 @@ json cplx_list(const std::vector<std::complex<double>>& v) {
   return a;
 }
 json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+std::string hex64(std::uint64_t v) {
+  std::ostringstream os;
+  os << std::hex << std::setw(16) << std::setfill('0') << v;
+  return os.str();
+}
 json mat(const Eigen::Matrix2d& M) { return json{{M(0, 0), M(0, 1)}, {M(1, 0), M(1, 1)}}; }
 constexpr double kR2D = 180.0 / 3.14159265358979323846;
 }  // namespace
@@ -64,7 +69,9 @@ json certificate_to_json(const Design& d) {
                 {"c_grid", E.c_grid},
                 {"spectral_radius_max", E.spectral_radius},
                 {"shapes_tried", E.shapes_tried},
-                {"compute_s", s.compute_s}};
+                {"compute_s", s.compute_s},
+                {"design_hash", hex64(E.key)},
+                {"cache", E.cache_hit ? "hit" : "miss"}};
   // Compatibility for readers of the earlier fields (the level of V = x~'Mx~ and its projections).
   c["V_bound"] = E.c;
   c["theta_m_bound_deg"] = E.bound_motor_rad * kR2D;

@@ -141,3 +141,47 @@ TEST(Certificate, ASmallerSetIsLeft) {
   // and the proof's closure costs less than a factor 2 in c (√2 in the angle bound)
   EXPECT_LT(E.c / E.c_grid, 2.0);
 }
+
+TEST(Certificate, EarlyStopGivesTheSameVerdictAsTheFullCheck) {
+  const Design& d = fin_design();
+  const SampledLoop& L = d.sampled.loop;
+  const EllipseCertificate& E = d.sampled.ellipse;
+  for (double f : {0.5, 0.9, 1.0, 1.3}) {
+    const InvarianceCheck full = check_invariance(L, E.M, f * E.c, E.grid);
+    const InvarianceCheck fast =
+        finhil::controller::detail::check_invariance_until(L, E.M, f * E.c, E.grid,
+                                                           finhil::controller::detail::StopAt::kProofFails);
+    EXPECT_EQ(full.proved, fast.proved) << "c x " << f;
+    EXPECT_TRUE(full.complete);
+    if (fast.complete) {  // a proof ran to the end: the grid maximum and its witness are exactly the full check's
+      EXPECT_EQ(full.ratio, fast.ratio);
+      EXPECT_EQ(full.x, fast.x);
+    } else {
+      EXPECT_LE(fast.ratio, full.ratio);  // stopped early: a lower bound that already decides the failure
+    }
+  }
+  // The design's c is proved and c/2 is not, so both branches ran.
+  EXPECT_TRUE(check_invariance(L, E.M, E.c, E.grid).proved);
+  EXPECT_FALSE(check_invariance(L, E.M, 0.5 * E.c, E.grid).proved);
+}
+
+TEST(Certificate, SameLoopIsProvedOncePerProcessByDesignHash) {
+  const Design& d = fin_design();
+  const SampledLoop& L = d.sampled.loop;
+  const double limit = card().theta_L_max / d.gear;
+  const std::uint64_t key = finhil::controller::certificate_key(L, limit);
+  EXPECT_EQ(key, finhil::controller::certificate_key(L, limit));
+  const EllipseCertificate again = finhil::controller::certify_full_state(L, limit);
+  EXPECT_TRUE(again.cache_hit);
+  EXPECT_EQ(again.key, key);
+  EXPECT_EQ(again.c, d.sampled.ellipse.c);
+  EXPECT_EQ(again.M, d.sampled.ellipse.M);
+  // Any input bit changes the key; a changed loop is proved anew.
+  SampledLoop L2 = L;
+  L2.delta = std::nextafter(L.delta, 1.0);
+  EXPECT_NE(finhil::controller::certificate_key(L2, limit), key);
+  L2.epsilon = 2.0 * L.epsilon;
+  const EllipseCertificate other = finhil::controller::certify_full_state(L2, limit);
+  EXPECT_FALSE(other.cache_hit);
+  EXPECT_NE(other.c, again.c);
+}

@@ -248,10 +248,12 @@ TEST(Design, JsonHasEveryRecordsKey) {
     for (const char* k : {"I_eq", "a1", "b1", "c1"}) EXPECT_TRUE(j["plant"].contains(k));
     for (const char* k : {"min", "max", "lumping"}) EXPECT_TRUE(j["rho"].contains(k));
     EXPECT_TRUE(j["certificate"].contains("kind"));
-    if (j["certificate"]["kind"] == "sampled_ellipsoid")
+    if (j["certificate"]["kind"] == "sampled_ellipsoid") {
       for (const char* k : {"method", "origin", "state", "M", "c", "bound_fin_deg", "bound_motor_deg",
-                            "intersample_peak_fin_deg", "assumptions", "inductance"})
+                            "intersample_peak_fin_deg", "assumptions", "inductance"}) {
         EXPECT_TRUE(j["certificate"].contains(k)) << k;
+      }
+    }
     EXPECT_TRUE(j["spr"].contains("holds"));
     EXPECT_EQ(j["controller"], name);
     EXPECT_EQ(j["uses_tachometer"], d.uses_tachometer);

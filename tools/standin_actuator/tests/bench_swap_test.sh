@@ -98,8 +98,11 @@ def walk(x):
         for v in x: yield from walk(v)
 scored = list(walk(rep))
 for s in scored:
+    # A run with a certificate cannot check its assumptions without ground truth (unavailable); a design with
+    # no certificate has none to check (not_applicable).
+    want = "not_applicable" if s["certificate"]["kind"] == "none" else "unavailable"
     if s["state_source"] != "measured" or "measured, not true state" not in s["state_note"] \
-            or s["assumption"]["status"] != "unavailable":
+            or s["assumption"]["status"] != want:
         print("FAIL: scored", s["run_id"], s["state_source"], s["state_note"], s["assumption"]["status"]); ok = False
 if len(scored) != 2: print("FAIL: report has %d scored runs" % len(scored)); ok = False
 md = open(out + "/summary.md").read()

@@ -8,6 +8,7 @@
 // E = {x̃ᵀ M x̃ ≤ c} that this uncertain map sends into itself, proved on grids whose gaps are closed by explicit
 // Lipschitz bounds. Pure math: no I/O.
 #include <Eigen/Dense>
+#include <cstdint>
 #include <string>
 
 namespace finhil::controller {
@@ -38,6 +39,7 @@ struct InvarianceCheck {
   double ratio = 0.0, closure = 0.0;
   Eigen::Vector3d closure_terms = Eigen::Vector3d::Zero();  ///< the closure's parts: x, switch time τ, ρ
   bool proved = false;
+  bool complete = true;  ///< false: stopped at the first point that decides a failure (ratio is then a lower bound)
   // The worst grid point (a witness that leaves a set that is too small).
   Eigen::Vector2d x = Eigen::Vector2d::Zero();
   double rho = 0.0, tau = 0.0;
@@ -57,7 +59,15 @@ struct EllipseCertificate {
   InvarianceCheck check;                        ///< the proving check
   CertificateGrid grid;
   int shapes_tried = 0;
+  std::uint64_t key = 0;   ///< certificate_key of the inputs it was proved for
+  bool cache_hit = false;  ///< this result came from the design-time memo (same key proved earlier)
 };
+
+/// Version of the construction; part of every key, so a changed construction never reuses an old result.
+inline constexpr int kCertificateVersion = 2;
+
+/// Hash of every input of certify_full_state (exact bits) and kCertificateVersion.
+[[nodiscard]] std::uint64_t certificate_key(const SampledLoop& L, double angle_limit_motor_rad) noexcept;
 
 /// Exact ZOH of A = [[0,1],[0,a1]], B = [0,b1]ᵀ over τ: Φ(τ) and G(τ) = ∫₀^τ e^{As} B ds.
 [[nodiscard]] Eigen::Matrix2d zoh_phi(double a1, double tau) noexcept;
@@ -76,8 +86,17 @@ struct EllipseCertificate {
 [[nodiscard]] InvarianceCheck check_invariance(const SampledLoop& L, const Eigen::Matrix2d& M, double c,
                                                const CertificateGrid& grid);
 
+namespace detail {
+/// check_invariance that may stop early once the answer is known to be "fails": kGridFails stops when the grid
+/// ratio exceeds 1, kProofFails when ratio + closure exceeds 1 (the result is then incomplete, never proved).
+enum class StopAt : std::uint8_t { kNever, kGridFails, kProofFails };
+[[nodiscard]] InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix2d& M, double c,
+                                                     const CertificateGrid& grid, StopAt stop);
+}  // namespace detail
+
 /// The smallest proved invariant ellipse, shape M optimised for the angle projection. exists = false (with the
 /// reason) when the sampled loop is unstable at some ρ or no ellipse up to `c_limit_motor_rad` is invariant.
+/// Memoised by certificate_key within the process (thread-safe; design time only).
 [[nodiscard]] EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_motor_rad);
 
 }  // namespace finhil::controller
