@@ -37,6 +37,66 @@ finhil_benchmark(NAME finhil_controller_bench
   SOURCES bench/bench_controller.cpp
   LIBS finhil::controller)
 
+# ---------------------------------------------------------------------------------------------------------
+# Controller plugins (issue 15, docs/controller-plugins.md). The C ABI header is its own header-only target
+# (installed as finhil::plugin_abi); the loader does I/O (dlopen), so it is a separate library, not part of
+# the pure finhil_controller.
+add_library(finhil_plugin_abi INTERFACE)
+add_library(finhil::plugin_abi ALIAS finhil_plugin_abi)
+target_include_directories(finhil_plugin_abi INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(finhil_plugin_abi PROPERTIES EXPORT_NAME plugin_abi)
+
+finhil_library(NAME finhil_controller_plugin ALIAS finhil::controller_plugin
+  SOURCES src/plugin_loader.cpp)
+target_link_libraries(finhil_controller_plugin
+  PUBLIC finhil::controller finhil::plugin_abi
+  PRIVATE nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+
+# finhil_plugin_module(NAME <target> SOURCES ... [LIBS ...] [DEFINES ...]): a plugin .so in build/lib.
+function(finhil_plugin_module)
+  cmake_parse_arguments(A "" "NAME" "SOURCES;LIBS;DEFINES" ${ARGN})
+  add_library(${A_NAME} MODULE ${A_SOURCES})
+  target_link_libraries(${A_NAME} PRIVATE finhil::plugin_abi ${A_LIBS})
+  target_compile_definitions(${A_NAME} PRIVATE ${A_DEFINES})
+  set_target_properties(${A_NAME} PROPERTIES C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden
+                                             VISIBILITY_INLINES_HIDDEN ON)
+  # keep the static finhil code private to the plugin (no clash with the host's copy)
+  target_link_options(${A_NAME} PRIVATE -Wl,--exclude-libs,ALL -Wl,-Bsymbolic -Wl,--no-undefined)
+  finhil_warnings(${A_NAME})
+endfunction()
+
+# The four built-in controllers behind the plugin ABI (controller=NAME + its design parameters).
+finhil_plugin_module(NAME finhil_builtin_plugin SOURCES plugins/builtin_plugin.cpp LIBS finhil::controller finhil::plant)
+install(TARGETS finhil_builtin_plugin LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/finhil)
+
+if(FINHIL_BUILD_TESTS)
+  # The example PD plugin built in tree too (the out-of-tree build against an install is tested in examples/).
+  finhil_plugin_module(NAME finhil_example_pd_plugin SOURCES ${PROJECT_SOURCE_DIR}/examples/controllers/pd_plugin/pd_plugin.cpp)
+  # Bad plugins in plain C (tests/plugins/bad_plugin.c).
+  set(_bad not_a_plugin abi_mismatch missing_update create_fails c_zero)
+  set(_i 1)
+  foreach(v IN LISTS _bad)
+    finhil_plugin_module(NAME finhil_test_plugin_${v} SOURCES tests/plugins/bad_plugin.c DEFINES BAD_VARIANT=${_i})
+    math(EXPR _i "${_i} + 1")
+  endforeach()
+  finhil_gtest(NAME finhil_controller_plugin_tests
+    SOURCES tests/test_plugin.cpp tests/alloc_guard.cpp
+    LIBS finhil::controller_plugin finhil::plant nlohmann_json::nlohmann_json
+    LABELS controller plugin unit
+    TIMEOUT 300)
+  add_dependencies(finhil_controller_plugin_tests finhil_builtin_plugin finhil_example_pd_plugin)
+  set(_defs FINHIL_BUILTIN_PLUGIN="$<TARGET_FILE:finhil_builtin_plugin>"
+            FINHIL_PD_PLUGIN="$<TARGET_FILE:finhil_example_pd_plugin>")
+  foreach(v IN LISTS _bad)
+    string(TOUPPER ${v} V)
+    list(APPEND _defs FINHIL_TEST_PLUGIN_${V}="$<TARGET_FILE:finhil_test_plugin_${v}>")
+    add_dependencies(finhil_controller_plugin_tests finhil_test_plugin_${v})
+  endforeach()
+  target_compile_definitions(finhil_controller_plugin_tests PRIVATE ${_defs})
+endif()
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/CMakeLists.txt)
   add_subdirectory(node)
 endif()

@@ -4,7 +4,7 @@ if(NOT "hil_io" IN_LIST FINHIL_COMPONENTS OR NOT "idl" IN_LIST FINHIL_COMPONENTS
 endif()
 finhil_executable(NAME finhil-controller
   SOURCES main.cpp controller_node.cpp
-  LIBS finhil::controller finhil::plant finhil::hil_io finhil::dds)
+  LIBS finhil::controller finhil::controller_plugin finhil::plant finhil::hil_io finhil::dds)
 target_compile_definitions(finhil-controller PRIVATE FINHIL_VERSION="${PROJECT_VERSION}")
 target_include_directories(finhil-controller PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # The node tests (both nodes + the test driver) live in tests/nodes/.

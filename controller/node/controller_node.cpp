@@ -15,6 +15,7 @@
 
 #include <finhil/controller/controller.hpp>
 #include <finhil/controller/design.hpp>
+#include <finhil/controller/plugin.hpp>  // issue 15: controller name "plugin" (docs/controller-plugins.md)
 #include <finhil/controller/reference.hpp>
 #include <finhil/hil_io/bus.hpp>
 #include <finhil/hil_io/bus_uri.hpp>
@@ -99,6 +100,7 @@ struct ControllerNode::Run {
   std::unique_ptr<ctl::Controller> controller;
   std::unique_ptr<ctl::ReferenceGenerator> reference;
   std::string design_json;
+  bool rho_recorded = false;  // telemetry rho: a built-in with a bounding function, or a plugin reporting one
   bool lockstep = true;
   double T = 1e-3;
   std::uint64_t N = 0;
@@ -135,13 +137,26 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
   } catch (const std::exception& e) {
     bad("reference", e.what());
   }
-  try {
-    r->design = ctl::make_design(p.controller().name(), r->card, dds::to_map(p.controller().params()), r->T, ref);
-  } catch (const std::exception& e) {
-    bad("controller", e.what());
+  if (p.controller().name() == ctl::kPluginControllerName) {  // issue 15: a shared library through the C ABI
+    try {
+      auto pc = ctl::load_plugin(dds::to_map(p.controller().params()), r->card, p.plant_card_yaml(), r->T, ref);
+      r->design = pc->design();
+      r->design_json = ctl::plugin_design_json(*pc);
+      r->rho_recorded = pc->reports_rho();
+      r->controller = std::move(pc);
+    } catch (const std::exception& e) {
+      bad("controller", e.what());
+    }
+  } else {
+    try {
+      r->design = ctl::make_design(p.controller().name(), r->card, dds::to_map(p.controller().params()), r->T, ref);
+    } catch (const std::exception& e) {
+      bad("controller", e.what());
+    }
+    r->controller = ctl::make_controller(r->design);
+    r->design_json = ctl::design_to_json(r->design);
+    r->rho_recorded = r->design.kind != ctl::ControllerKind::kPid;
   }
-  r->controller = ctl::make_controller(r->design);
-  r->design_json = ctl::design_to_json(r->design);
   r->can_uri = basics.can_uri;
   try {
     (void)hil_io::parse_bus_uri(r->can_uri);
@@ -385,7 +400,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   counters_.deadline_misses = 0;
   const std::int64_t T_ns = std::llround(r.T * 1e9);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const bool has_bound = r.design.kind != ctl::ControllerKind::kPid;
+  const bool has_bound = r.rho_recorded;
   const auto publish_counters = [&](const rt::PeriodicLoop& loop) {
     counters_.cycles.store(loop.stats().cycles, std::memory_order_relaxed);
     counters_.deadline_misses.store(loop.stats().deadline_misses, std::memory_order_relaxed);
