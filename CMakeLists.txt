@@ -55,6 +55,10 @@ foreach(c IN LISTS FINHIL_ALL_COMPONENTS)   # order matters: dependencies first
 endforeach()
 add_subdirectory(apps)             # the umbrella CLI `finhil` (subcommands of the components present)
 add_subdirectory(tools)            # test helpers, stand-in actuator
+include(cmake/FinhilPackage.cmake)  # find_package(finhil): the plugin SDK (docs/controller-plugins.md)
+if(FINHIL_BUILD_TESTS)
+  add_subdirectory(examples)       # tests of examples/ (out-of-tree build of the plugin example)
+endif()
 
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/finhil/config)
 install(DIRECTORY scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/finhil/scenarios)

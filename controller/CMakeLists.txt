@@ -69,7 +69,7 @@ endfunction()
 
 # The four built-in controllers behind the plugin ABI (controller=NAME + its design parameters).
 finhil_plugin_module(NAME finhil_builtin_plugin SOURCES plugins/builtin_plugin.cpp LIBS finhil::controller finhil::plant)
-install(TARGETS finhil_builtin_plugin LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/finhil)
+# (installed with the CMake package: cmake/FinhilPackage.cmake)
 
 if(FINHIL_BUILD_TESTS)
   # The example PD plugin built in tree too (the out-of-tree build against an install is tested in examples/).

@@ -115,7 +115,8 @@ const std::vector<std::string> kScenarioKeys{
     "sensor_faults", "can_faults", "duration_s", "time_mode",   "control_period_s", "settle_time_s",
     "start_delay_s", "watchdog_s", "can_uri",   "seed",        "criteria",    "expect",
     "requires", "sweep", "compare_group"};
-const std::vector<std::string> kControllers{"pid", "robust_full_state", "robust_output", "robust_observer"};
+// "plugin": a controller plugin (params library=PATH + its own; docs/controller-plugins.md)
+const std::vector<std::string> kControllers{"pid", "robust_full_state", "robust_output", "robust_observer", "plugin"};
 const std::vector<std::string> kCapabilities{"tachometer", "load_rig", "lockstep", "sensor_faults", "ground_truth"};
 const std::vector<std::string> kMoreCriteria{"certified_bound_deg_max",   "entry_time_s_max",
                                              "rms_motor_error_deg_max",
@@ -604,10 +605,26 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
               error(pf, "a scalar design parameter value (number, string or bool)");
               continue;
             }
-            r.plan.controller.params.push_back({k, pf.value.Scalar()});
+            std::string v = pf.value.Scalar();
+            if (r.plan.controller.name == "plugin" && k == "library") {  // relative to the file that says it
+              const std::filesystem::path lp(v);
+              if (!lp.is_absolute() && pf.file != nullptr)
+                v = (std::filesystem::path(*pf.file).parent_path() / lp).lexically_normal().string();
+              std::error_code ec;
+              if (!std::filesystem::is_regular_file(v, ec)) {
+                error(pf, "an existing controller plugin shared library (resolved to " + v + ")");
+                continue;
+              }
+            }
+            r.plan.controller.params.push_back({k, v});
           }
         }
       }
+      if (r.plan.controller.name == "plugin" &&
+          std::none_of(r.plan.controller.params.begin(), r.plan.controller.params.end(),
+                       [](const auto& kv) { return kv.key == "library"; }) &&
+          cm.count("name") != 0U)
+        error(cm.find("name")->second, "params.library: the plugin's shared library (controller name plugin)", {}, true);
     }
   } else {
     error(entry_l, "a 'controller:' (in the scenario or the suite's defaults)", "(missing controller)");
