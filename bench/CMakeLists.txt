@@ -59,6 +59,7 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
     src/can_recorder.cpp
     src/node_process.cpp
     src/run_slot.cpp
+    src/bus_telemetry.cpp
     src/orchestrator.cpp)
   target_sources(finhil_bench PRIVATE ${FINHIL_BENCH_ORCHESTRATOR_SOURCES})
   target_link_libraries(finhil_bench
@@ -66,6 +67,7 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
       finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types
     PRIVATE
       finhil::hil_io
+      finhil::controller   # bus telemetry of an external controller: the reference generator
       finhil::reports)
 
   finhil_gtest(NAME finhil_bench_orch_test

@@ -42,6 +42,9 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("--actuator", o->actuator,
                       "Actuator profile: a name (config/actuators/NAME.yaml: emulator, standin, external-socketcan) or "
                       "a file (docs/actuator-contract.md); default: the emulator. 'external' = attached nodes, no truth");
+      run->add_option("--controller-profile", o->b.controller_profile,
+                      "Controller profile for every run: a name (config/controllers/NAME.yaml) or a file; kind builtin, "
+                      "plugin or external (the bench starts no controller: docs/controller-contract.md)");
       run->add_flag("--dry-run", o->b.dry_run,
                     "Validate suites and the actuator profile, negotiate every run, probe an external actuator's bus "
                     "(pre-run checks); print what would run. Starts nothing, enables no amplifier");

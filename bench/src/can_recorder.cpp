@@ -13,6 +13,7 @@
 #include "finhil/hil_io/bus_emulation.hpp"
 #include "finhil/hil_io/candump_log.hpp"
 #include "finhil/hil_io/frames.hpp"
+#include "finhil/hil_io/frames.hpp"
 
 namespace fs = std::filesystem;
 
@@ -89,6 +90,15 @@ CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
     st.sync = !f.error && !f.extended && f.id == hil_io::can_id::kSync;
     std::lock_guard<std::mutex> lk(mu_);
     if (stopped_) return;
+    if (!f.extended && !f.error && !f.remote) {
+      if (f.id == hil_io::can_id::heartbeat(hil_io::NodeId::kController) && f.dlc == 1) {
+        ++presence_.heartbeats;
+        presence_.last_state = static_cast<std::uint8_t>(f.data[0] & 0x7FU);
+      } else if (f.id == hil_io::can_id::kAmplifierCommand && f.dlc == 6) {
+        ++presence_.amp_frames;
+        if ((f.data[1] & 0x10U) != 0U) ++presence_.amp_enable_frames;  // Amp_Enable = bit 12
+      }
+    }
     log_->write(f);
     stamps_.push_back(st);
     count_.fetch_add(1, std::memory_order_relaxed);
@@ -105,6 +115,11 @@ CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
 }
 
 CanRecorder::~CanRecorder() { discard(); }
+
+ControllerPresence CanRecorder::controller_presence() {
+  std::lock_guard<std::mutex> lk(mu_);
+  return presence_;
+}
 
 void CanRecorder::stop() noexcept {
   {

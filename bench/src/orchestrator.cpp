@@ -24,6 +24,7 @@
 
 #include "finhil/bench/actuator_probe.hpp"    // issue 6
 #include "finhil/bench/actuator_profile.hpp"  // issue 6
+#include "finhil/bench/controller_profile.hpp"  // issue 15
 #include "finhil/bench/run_slot.hpp"
 #include "finhil/dds/participant.hpp"
 #include "finhil/hil_io/rt/process.hpp"
@@ -394,6 +395,27 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     err << "finhil bench: " << e.diagnostics().size() << " error(s) in the suites; nothing run\n";
     return 2;
   }
+  // issue 15: a controller profile for every run (a contradiction, e.g. certificate criteria for an external
+  // controller without a declared certificate, is bad input: nothing runs)
+  if (!o.controller_profile.empty()) {
+    ControllerProfile cp;
+    try {
+      cp = resolve_controller_profile(o.controller_profile);
+    } catch (const std::exception& e) {
+      err << "finhil bench: --controller-profile: " << e.what() << "\n";
+      return 2;
+    }
+    std::string contradictions;
+    for (auto& s : suites)
+      for (auto& r : s.runs)
+        if (const std::string why = apply_controller_profile(cp, r); !why.empty())
+          contradictions += "\n  " + r.plan.run_id + ": " + why;
+    if (!contradictions.empty()) {
+      err << "finhil bench: controller profile '" << cp.name << "' contradicts the suite (nothing run):"
+          << contradictions << "\n";
+      return 2;
+    }
+  }
   reports::Formats formats;
   std::optional<Shard> shard = o.shard;
   try {
@@ -539,7 +561,10 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   std::vector<reports::ScoredRun> scored(todo.size());
   std::vector<bool> have(todo.size(), false);
   std::atomic<bool> infra{false};
-  const int issue6_jobs = issue6_external ? 1 : o.jobs;  // issue 6: one physical actuator, one slot
+  bool any_external_controller = false;  // issue 15: one external controller on one bus: one slot
+  for (const auto& r : todo)
+    if (suites[r.suite].runs[r.run].controller_profile.kind == "external") any_external_controller = true;
+  const int issue6_jobs = issue6_external || any_external_controller ? 1 : o.jobs;  // issue 6: one actuator, one slot
   const int slots = std::max(1, std::min<int>(issue6_jobs, static_cast<int>(std::max<std::size_t>(todo.size(), 1))));
   auto slot_main = [&](int slot) {
     SlotConfig c;

@@ -206,7 +206,8 @@ void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& 
   }
   json run{{"run_id", spec.plan.run_id},     {"suite", spec.plan.suite}, {"scenario", spec.plan.scenario},
            {"outcome", o.outcome},          {"reason", o.reason},       {"wall_s", o.wall_s},
-           {"actuator", o.actuator},        {"truth", o.truth}};
+           {"actuator", o.actuator},        {"truth", o.truth},         {"controller_kind", o.controller_kind}};
+  if (!o.controller_profile.empty()) run["controller_profile"] = o.controller_profile;
   write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
 }
 

@@ -14,11 +14,14 @@
 #include <finhil/dds/dds.hpp>
 #include <nlohmann/json.hpp>
 
+#include "finhil/bench/bus_telemetry.hpp"
 #include "finhil/bench/can_recorder.hpp"
+#include "finhil/bench/controller_profile.hpp"
 #include "finhil/bench/node_process.hpp"
 #include "finhil/bench/plan_msg.hpp"
 #include "finhil/bench/records_writer.hpp"
 #include "finhil/hil_io/bus.hpp"
+#include "finhil/plant/plant_card.hpp"
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -96,6 +99,8 @@ struct RunSlot::Impl {
   std::map<std::string, Clock::time_point> spawned_at;
   std::map<std::string, std::string> pending_log;  // output of a node not yet attributed to a run
   std::uint32_t control_seq = 0;
+  std::optional<bool> last_ext_ctl;  // the previous run's ext_ctl
+  bool ext_ctl = false;  // this run's controller is external (a profile of kind external): no controller node
   int truth_matches_at_spawn = 0, telemetry_matches_at_spawn = 0;
 
   explicit Impl(SlotConfig c) : cfg(std::move(c)) {
@@ -206,7 +211,7 @@ struct RunSlot::Impl {
   std::vector<std::string> roles() const {
     std::vector<std::string> r;
     if (!cfg.external_actuator) r.push_back("plant");
-    r.push_back("controller");
+    if (!ext_ctl) r.push_back("controller");
     return r;
   }
   static msg::NodeRole role_enum(const std::string& role) {
@@ -243,6 +248,7 @@ struct RunSlot::Impl {
 
   void stop_nodes() {
     for (const auto& r : roles()) stop_node(r);
+    stop_node("controller");  // also when the last run's controller was external
   }
 
   // Starts missing or dead node processes. Returns "" or the reason why not (infrastructure).
@@ -313,7 +319,8 @@ struct RunSlot::Impl {
       }
       if (!cfg.external_actuator && store.truth_matches <= truth_matches_at_spawn && !(cfg.attach && truth_r->matched() > 0))
         missing += std::string(missing.empty() ? "" : ", ") + "truth writer";
-      if (store.telemetry_matches <= telemetry_matches_at_spawn && !(cfg.attach && telemetry_r->matched() > 0))
+      if (!ext_ctl && store.telemetry_matches <= telemetry_matches_at_spawn &&
+          !(cfg.attach && telemetry_r->matched() > 0))
         missing += std::string(missing.empty() ? "" : ", ") + "telemetry writer";
       if (missing.empty()) return "";
       if (stop.load()) return "interrupted";
@@ -360,6 +367,9 @@ struct RunSlot::Impl {
   SlotRunResult execute(const RunSpec& spec_in, const fs::path& run_dir, const std::atomic<bool>& stop) {
     const auto t0 = Clock::now();
     RunSpec spec = spec_in;
+    const RunControllerProfile& cprof = spec_in.controller_profile;
+    ext_ctl = cprof.kind == "external";
+    if (ext_ctl && !cprof.bus.empty() && spec.plan.can_uri.empty()) spec.plan.can_uri = cprof.bus;
     if (spec.plan.can_uri.empty()) spec.plan.can_uri = cfg.can_uri;
     const Plan& plan = spec.plan;
     const std::string& id = plan.run_id;
@@ -382,7 +392,10 @@ struct RunSlot::Impl {
     reset_run_dir(run_dir);
     if (id.size() > dds::detail::kMaxKeyLength) fail("error", "run_id longer than 255 characters", true);
 
-    // 1. nodes up
+    // 1. nodes up (an external controller: no controller node). Switching between an external and a started
+    // controller restarts the slot's nodes, so every node is new and the readers match their writers again.
+    if (!cfg.attach && last_ext_ctl && *last_ext_ctl != ext_ctl) stop_nodes();
+    last_ext_ctl = ext_ctl;
     if (res.outcome.empty()) {
       if (const std::string why = ensure_nodes(); !why.empty()) fail("error", why, true);
     }
@@ -391,6 +404,7 @@ struct RunSlot::Impl {
     }
 
     std::unique_ptr<CanRecorder> rec;
+    const auto rec_opened = Clock::now();
     if (res.outcome.empty()) {
       try {
         rec = std::make_unique<CanRecorder>(plan.can_uri, run_dir);
@@ -456,7 +470,7 @@ struct RunSlot::Impl {
             fail(is_reject ? "rejected" : "error", "plan not accepted: " + rejected, false);
             break;
           }
-          if (all_armed && store.design_json) break;
+          if (all_armed && (ext_ctl || store.design_json)) break;
           if (const std::string why = supervise_locked(lk); !why.empty()) {
             lk.unlock();
             fail("error", why + " before START", false);
@@ -477,6 +491,44 @@ struct RunSlot::Impl {
             break;
           }
           store.cv.wait_for(lk, std::chrono::milliseconds(10));
+        }
+      }
+
+      // An external controller's pre-run checks (docs/controller-contract.md): before START the bench's listener
+      // must see its heartbeat HB_CONTROLLER (fresh, Operational) and no AMP_CMD with Amp_Enable = 1.
+      if (res.outcome.empty() && ext_ctl && rec) {
+        const double window = cprof.prerun_window_s > 0.0 ? cprof.prerun_window_s : 1.0;
+        const auto deadline = rec_opened + seconds(window);
+        for (;;) {
+          const ControllerPresence pr = rec->controller_presence();
+          std::ostringstream m;
+          if (pr.amp_enable_frames > 0) {
+            m << "prerun_controller_enabled_early: " << pr.amp_enable_frames
+              << " AMP_CMD frame(s) with Amp_Enable = 1 before the run started (the controller must wait for the "
+                 "actuator; controller profile '" << cprof.name << "')";
+            fail("aborted", m.str(), false);
+            break;
+          }
+          if (pr.heartbeats >= 2 && Clock::now() - rec_opened >= std::chrono::milliseconds(250)) {
+            if (pr.last_state != 0x05) {
+              m << "prerun_controller_heartbeat: HB_CONTROLLER (0x702) reports NMT state 0x" << std::hex
+                << static_cast<int>(pr.last_state) << std::dec << ", not Operational (0x05)";
+              fail("aborted", m.str(), false);
+            }
+            break;
+          }
+          if (stop.load()) {
+            fail("aborted", "interrupted (signal) before START", false);
+            break;
+          }
+          if (Clock::now() >= deadline) {
+            m << "prerun_controller_heartbeat: no controller on " << plan.can_uri << ": " << pr.heartbeats
+              << " HB_CONTROLLER (0x702) frame(s) within " << window << " s (controller profile '" << cprof.name
+              << "' is external: start it first)";
+            fail("aborted", m.str(), false);
+            break;
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
         }
       }
 
@@ -535,7 +587,7 @@ struct RunSlot::Impl {
           const auto drain_end = Clock::now() + seconds(cfg.drain_timeout_s);
           for (;;) {
             const bool truth_done = cfg.external_actuator || distinct_ticks(store.truth, plan.control_period_s, n_ticks) >= n_ticks;
-            const bool tel_done = distinct_ticks(store.telemetry, plan.control_period_s, n_ticks) >= n_ticks;
+            const bool tel_done = ext_ctl || distinct_ticks(store.telemetry, plan.control_period_s, n_ticks) >= n_ticks;
             if ((truth_done && tel_done) || Clock::now() >= drain_end) break;
             store.cv.wait_for(lk, std::chrono::milliseconds(10));
           }
@@ -553,7 +605,7 @@ struct RunSlot::Impl {
         if (res.outcome.empty()) {
           const std::size_t nt = distinct_ticks(store.truth, plan.control_period_s, n_ticks);
           const std::size_t ne = distinct_ticks(store.telemetry, plan.control_period_s, n_ticks);
-          if ((!cfg.external_actuator && nt < n_ticks) || ne < n_ticks) {
+          if ((!cfg.external_actuator && nt < n_ticks) || (!ext_ctl && ne < n_ticks)) {
             std::ostringstream m;
             m << "incomplete data after " << cfg.drain_timeout_s << " s: truth " << nt << "/" << n_ticks
               << ", telemetry " << ne << "/" << n_ticks << " ticks";
@@ -593,6 +645,29 @@ struct RunSlot::Impl {
         fail("error", std::string("can.log: ") + e.what(), true);
       }
     }
+    // An external controller: its telemetry is what the bus carried; its design.json is the profile's claim.
+    if (ext_ctl) {
+      std::error_code ec;
+      if (fs::exists(run_dir / "can.log", ec)) {
+        try {
+          BusTelemetryStats bs;
+          data.telemetry = telemetry_from_can_log(run_dir / "can.log", spec, &bs);
+          std::ostringstream m;
+          m << "bench: controller '" << cprof.name << "' (external): telemetry from the CAN log: " << bs.answered_ticks
+            << " ticks answered, " << bs.held_ticks << " held (no answer of their own), " << bs.bad_amp_frames
+            << " AMP_CMD frames failed the E2E check";
+          reasons.push_back(m.str());
+        } catch (const std::exception& e) {
+          fail("error", e.what(), false);
+        }
+      }
+      try {
+        const plant::PlantParams card = plant::parse_plant_card(plan.plant_card_yaml, spec.plant_card_path);
+        data.design_json = external_design_json(spec, card.gear(), card.u_c_max).dump(2);
+      } catch (const std::exception& e) {
+        fail("error", std::string("design.json of the external controller: ") + e.what(), false);
+      }
+    }
     if (res.outcome.empty()) res.outcome = "completed";
 
     // A node in an unknown state is restarted before the next run; with --once they exit by themselves.
@@ -627,6 +702,8 @@ struct RunSlot::Impl {
     o.wall_s = res.wall_s;
     o.actuator = cfg.external_actuator ? "external" : "emulator";
     o.truth = !cfg.external_actuator;
+    o.controller_kind = cprof.kind.empty() ? "builtin" : cprof.kind;
+    o.controller_profile = cprof.name;
     try {
       write_run_records(run_dir, spec, data, o, logs);
     } catch (const std::exception& e) {

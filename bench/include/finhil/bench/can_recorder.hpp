@@ -41,6 +41,14 @@ struct FrameStamp {
 [[nodiscard]] BusStats bus_stats(const std::vector<FrameStamp>& frames, bool lockstep, double duration_s,
                                  double period_s, double bitrate_bps = 1e6);
 
+/// What the listener saw of the Controller node (pre-run checks of an external controller).
+struct ControllerPresence {
+  std::uint64_t heartbeats = 0;        ///< HB_CONTROLLER 0x702 frames (DLC 1)
+  std::uint8_t last_state = 0xFF;      ///< NMT state of the last one (0xFF: none)
+  std::uint64_t amp_frames = 0;        ///< AMP_CMD 0x101 frames (any)
+  std::uint64_t amp_enable_frames = 0; ///< of which with Amp_Enable = 1
+};
+
 class CanRecorder {
  public:
   /// Opens the bus `uri` as a listener (throws std::runtime_error naming the URI) and a temporary log file
@@ -55,6 +63,7 @@ class CanRecorder {
   /// Stops listening and removes the temporary log (run abandoned).
   void discard() noexcept;
   [[nodiscard]] std::uint64_t frames() const noexcept { return count_.load(std::memory_order_relaxed); }
+  [[nodiscard]] ControllerPresence controller_presence();
 
  private:
   void stop() noexcept;
@@ -63,6 +72,7 @@ class CanRecorder {
   std::unique_ptr<hil_io::Bus> bus_;
   std::mutex mu_;
   std::vector<FrameStamp> stamps_;
+  ControllerPresence presence_;
   std::atomic<std::uint64_t> count_{0};
   bool stopped_ = false;
 };

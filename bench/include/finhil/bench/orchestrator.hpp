@@ -52,6 +52,9 @@ struct BenchOptions {
   /// emulator without negotiation. A profile's runs are negotiated (run / skip with reason / contradiction →
   /// exit 2); an external profile starts no plant, drives the profile's bus (one slot) and has no truth.
   std::string actuator_profile;
+  /// issue 15 (docs/controller-contract.md): --controller-profile NAME|FILE replaces every run's controller
+  /// (builtin / plugin / external). An external one: the bench starts no controller node; one slot.
+  std::string controller_profile;
   bool dry_run = false;  ///< issue 6: validate + negotiate + probe an external bus; start and enable nothing
   ProgressMode progress = ProgressMode::kAuto;
   int domain = -1;                ///< base DDS domain (slot i uses domain + i); < 0: env / 42

@@ -35,6 +35,8 @@ struct RunOutcome {
   double wall_s = 0.0;
   std::string actuator = "emulator";  ///< emulator | external
   bool truth = true;
+  std::string controller_kind = "builtin";  ///< builtin | plugin | external (docs/controller-contract.md)
+  std::string controller_profile;           ///< the controller profile's name ("" = none)
 };
 
 /// Column names of timeseries.csv (docs/records.md), in order.
