@@ -1,1 +1,22 @@
 # tools — filled in by its owner
+
+# ---------------------------------------------------------------------------------------------------------
+# Issue 15: the Python controller SDK (tools/controller_sdk/) and an external controller under test, end to end
+# through `finhil bench run` (docs/controller-contract.md). Inside a loopback-only network namespace (python-can
+# joins its multicast group on the default-route interface), like the stand-in actuator's tests.
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_controller_sdk_selftest
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/controller_sdk/examples/pd.py --self-test)
+  set_tests_properties(finhil_controller_sdk_selftest PROPERTIES LABELS "controller_sdk;python" SKIP_RETURN_CODE 77
+                       TIMEOUT 60)
+  if(TARGET finhil AND TARGET finhil-plant)
+    foreach(case lockstep realtime faults prerun)
+      add_test(NAME finhil_external_${case}
+        COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+                bash ${CMAKE_CURRENT_SOURCE_DIR}/controller_sdk/tests/external_test.sh $<TARGET_FILE:finhil> ${case}
+        WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      set_tests_properties(finhil_external_${case} PROPERTIES
+        LABELS "bench;controller_sdk;external;e2e" SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+    endforeach()
+  endif()
+endif()

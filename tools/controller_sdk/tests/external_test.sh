@@ -1,0 +1,159 @@
+#!/usr/bin/env bash
+# Issue 15 end to end: an EXTERNAL controller under test on the bus — the Python SDK's example PD
+# (tools/controller_sdk/examples/pd.py, profile config/controllers/python_pd.yaml) — driven by `finhil bench run`,
+# which starts finhil-plant only. Run inside tools/netns/confine.sh (python-can joins on the default route).
+#   external_test.sh FINHIL_EXE lockstep|realtime|faults|prerun
+#  lockstep: tools/controller_sdk/tests/paper_external.yaml (the paper suite's 4 scenarios, lockstep): every run
+#            completes and passes its criteria, records complete (2000 truth + 2000 bus-telemetry rows, can.log,
+#            design.json kind external, run.json controller_kind external), the report names the controller
+#            "external"; scenarios/paper.yaml itself with --controller-profile is refused at check time (exit 2,
+#            certificate criteria without a declared certificate), nothing run.
+#  realtime: paper_external_realtime.yaml (real time, the SDK on its own clock): completes, criteria met.
+#  faults:   stops answering (real time) → ERROR "plant safe state: watchdog"; bad CRCs (lockstep) → ERROR
+#            "plant safe state: watchdog … failed the E2E check"; answers late (lockstep) → ERROR "controller
+#            timeout at tick 500"; never a stall (each bench ends well inside its timeout).
+#  prerun:   no heartbeat → aborted "prerun_controller_heartbeat"; Amp_Enable = 1 before the run → aborted
+#            "prerun_controller_enabled_early"; the plant never started its ticks.
+set -u
+FINHIL=$1
+WHAT=$2
+PY=/usr/bin/python3
+ROOT=$(cd "$(dirname "$0")/../../.." && pwd)
+cd "$ROOT"
+T=tools/controller_sdk/tests
+tmp=$(mktemp -d /tmp/finhil-external.XXXXXX)
+sdk_pid=""
+cleanup() { [ -n "$sdk_pid" ] && kill "$sdk_pid" 2>/dev/null; wait 2>/dev/null; [ -n "${KEEP:-}" ] || rm -rf "$tmp"; }
+trap cleanup EXIT
+fail=0
+bad() { echo "FAIL: $*"; fail=1; }
+case "$WHAT" in
+  lockstep) dom=210; port=45300 ;; realtime) dom=212; port=45310 ;; faults) dom=214; port=45320 ;;
+  prerun) dom=216; port=45330 ;; *) echo "unknown case $WHAT"; exit 2 ;;
+esac
+export FINHIL_DDS_DOMAIN=$dom
+start_sdk() {  # start_sdk NAME [ARGS...]
+  local name=$1; shift
+  rm -f "$tmp/ready"
+  $PY tools/controller_sdk/examples/pd.py --port "$port" --summary "$tmp/$name.sdk.json" --ready-file "$tmp/ready" \
+      --verbose "$@" 2>"$tmp/$name.sdk.log" &
+  sdk_pid=$!
+  for _ in $(seq 300); do [ -f "$tmp/ready" ] && return 0; kill -0 "$sdk_pid" 2>/dev/null || break; sleep 0.1; done
+  bad "the SDK controller did not start"; cat "$tmp/$name.sdk.log"; exit 1
+}
+stop_sdk() { kill "$sdk_pid" 2>/dev/null; wait "$sdk_pid" 2>/dev/null; sdk_pid=""; }
+bench() {  # bench OUT SUITE [ARGS...]  → exit code on stdout
+  local out=$1 suite=$2; shift 2
+  timeout 170 "$FINHIL" bench run "$suite" -o "$out" --can-port "$port" --progress plain --format json,md \
+      --startup-timeout 60 "$@" >"$out.out" 2>&1
+  echo $?
+}
+check_records() {  # check_records OUT SUITE NRUNS
+  $PY - "$@" <<'PYEOF'
+import csv, glob, json, os, sys
+out, suite, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+ok = True
+rep = json.load(open(out + "/report.json"))
+runs = rep["runs"]
+if len(runs) != n: print("FAIL: %d runs in the report, expected %d" % (len(runs), n)); ok = False
+for r in runs:
+    m = r["metrics"]
+    print("  %-28s %-5s rms %.4f deg  peak %.4f deg  sat %.3f  bus %.1f %%  controller %s" % (
+        r["scenario"], r["verdict"], m["rms_fin_error_deg"] or -1, m["peak_fin_error_deg"] or -1,
+        m["saturation_fraction"] or 0, m["bus_load_percent"] or -1, r["controller"]))
+    if r["verdict"] != "PASS" or not r["met_expect"]: print("FAIL: %s: %s %s" % (r["run_id"], r["verdict"], r["reasons"])); ok = False
+    if r["controller"] != "external": print("FAIL: the report does not say the controller was external"); ok = False
+for d in glob.glob("%s/%s/*/*/" % (out, suite)):
+    for f in ("plan.json", "design.json", "timeseries.csv", "can.log", "status.json", "run.json"):
+        if not os.path.exists(d + f): print("FAIL: missing", d + f); ok = False
+    run = json.load(open(d + "run.json"))
+    if run.get("controller_kind") != "external" or run.get("controller_profile") != "python_pd":
+        print("FAIL: run.json", run); ok = False
+    if json.load(open(d + "design.json")).get("kind") != "external": print("FAIL: design.json kind"); ok = False
+    plan = json.load(open(d + "plan.json"))
+    n_ticks = round(plan["duration_s"] / plan["control_period_s"])
+    rows = list(csv.DictReader(l for l in open(d + "timeseries.csv") if not l.startswith("#")))
+    truth = sum(1 for r in rows if r["theta_L_rad"] != "")
+    tel = sum(1 for r in rows if r["u_c_V"] != "")
+    print("  %s: %d rows, truth %d, bus telemetry %d of %d ticks" % (run["scenario"], len(rows), truth, tel, n_ticks))
+    if truth != n_ticks: print("FAIL: truth incomplete"); ok = False
+    if plan["time_mode"] == "lockstep" and tel != n_ticks: print("FAIL: bus telemetry incomplete"); ok = False
+    if plan["time_mode"] == "realtime" and tel < 0.95 * n_ticks: print("FAIL: bus telemetry < 95 %"); ok = False
+    if not any("telemetry from the CAN log" in s for s in json.load(open(d + "status.json"))["stop_reasons"]):
+        print("FAIL: status.json does not say where the telemetry came from"); ok = False
+sys.exit(0 if ok else 1)
+PYEOF
+}
+run_reason() {  # run_reason OUT SUITE → "outcome|reason" of the single run
+  $PY -c 'import glob,json,sys; r=json.load(open(glob.glob(sys.argv[1]+"/"+sys.argv[2]+"/*/*/run.json")[0])); print(r["outcome"]+"|"+r["reason"])' "$1" "$2"
+}
+
+if [ "$WHAT" = lockstep ]; then
+  start_sdk ok
+  rc=$(bench "$tmp/ls" $T/paper_external.yaml)
+  echo "lockstep paper_external: finhil bench exit $rc"; tail -8 "$tmp/ls.out"
+  [ "$rc" = 0 ] || bad "bench exit $rc (expected 0: every run met its expect)"
+  check_records "$tmp/ls" paper_external 4 || fail=1
+  # the paper suite itself: the full-state scenario's certificate criteria need a certificate → exit 2
+  rc=$(bench "$tmp/paper" scenarios/paper.yaml --controller-profile config/controllers/python_pd.yaml)
+  echo "scenarios/paper.yaml with the python_pd profile: exit $rc"; cat "$tmp/paper.out"
+  [ "$rc" = 2 ] || bad "paper.yaml with an external controller without certificate: exit $rc, expected 2"
+  grep -q "paper_robust_full_state.*certificate criteria (entered_certificate, margin_min, certified_bound_deg_max).*declares no certificate" "$tmp/paper.out" \
+    || bad "no check-time message naming the certificate criteria"
+  [ ! -d "$tmp/paper" ] || bad "the refused suite created its output directory"
+  stop_sdk
+  $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("sdk:", {k: s[k] for k in ("runs","lockstep_ticks","amp_frames","ramp_downs","e2e_errors")}); sys.exit(0 if s["runs"] == 4 and s["lockstep_ticks"] == 8000 and s["e2e_errors"] == 0 else 1)' "$tmp/ok.sdk.json" || bad "SDK summary"
+fi
+
+if [ "$WHAT" = realtime ]; then
+  start_sdk rt --fifo 5
+  rc=$(bench "$tmp/rt" $T/paper_external_realtime.yaml)
+  echo "realtime: finhil bench exit $rc"; tail -5 "$tmp/rt.out"
+  [ "$rc" = 0 ] || bad "bench exit $rc"
+  check_records "$tmp/rt" paper_external_rt 1 || fail=1
+  stop_sdk
+  $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("sdk:", {k: s[k] for k in ("runs","realtime_cycles","amp_frames","ramp_downs")}); sys.exit(0 if s["runs"] >= 1 and s["realtime_cycles"] > 1500 else 1)' "$tmp/rt.sdk.json" || bad "SDK summary"
+fi
+
+if [ "$WHAT" = faults ]; then
+  # 1. stops answering (real time, 0.5 s into the run): the plant's watchdog → safe state → ERROR
+  start_sdk stop --misbehave stop-answering@0.5
+  t0=$(date +%s.%N); rc=$(bench "$tmp/stop" $T/faults_realtime.yaml); t1=$(date +%s.%N)
+  stop_sdk
+  r=$(run_reason "$tmp/stop" external_faults_realtime); echo "stops answering: exit $rc, $r ($(echo "$t1 - $t0" | bc) s)"
+  case "$r" in error\|*"plant safe state: watchdog: no valid amplifier frame"*) ;; *) bad "stops answering: $r" ;; esac
+  # 2. bad CRCs (lockstep, from t = 0.5 s): the answers are rejected, the plant's watchdog (virtual time) trips
+  start_sdk crc --misbehave bad-crc@0.5
+  rc=$(bench "$tmp/crc" $T/faults_lockstep.yaml)
+  stop_sdk
+  r=$(run_reason "$tmp/crc" external_faults_lockstep); echo "bad CRCs: exit $rc, $r"
+  case "$r" in error\|*"plant safe state: watchdog: no valid amplifier frame ("*"failed the E2E check: wrong CRC"*"at t=0.52"*) ;;
+    *) bad "bad CRCs: $r" ;; esac
+  # 3. answers late (lockstep, tick 500 answered 0.6 s late; deadline 0.2 s): controller timeout at tick 500
+  start_sdk late --misbehave late@0.5=0.6
+  t0=$(date +%s.%N); rc=$(bench "$tmp/late" $T/faults_lockstep.yaml); t1=$(date +%s.%N)
+  stop_sdk
+  r=$(run_reason "$tmp/late" external_faults_lockstep); echo "late: exit $rc, $r ($(echo "$t1 - $t0" | bc) s)"
+  case "$r" in error\|*"controller timeout at tick 500: no AMP_CMD(500) within 200 ms of SYNC(500)"*) ;; *) bad "late: $r" ;; esac
+  for o in stop crc late; do
+    $PY -c 'import json,sys; r=json.load(open(sys.argv[1]+"/report.json"))["runs"][0]; print("  report %s: verdict %s, met expect %s" % (sys.argv[2], r["verdict"], r["met_expect"])); sys.exit(0 if r["verdict"] == "ERROR" and r["met_expect"] else 1)' "$tmp/$o" "$o" || bad "$o: verdict"
+  done
+fi
+
+if [ "$WHAT" = prerun ]; then
+  start_sdk nohb --misbehave no-heartbeat
+  rc=$(bench "$tmp/nohb" $T/faults_lockstep.yaml)
+  stop_sdk
+  r=$(run_reason "$tmp/nohb" external_faults_lockstep); echo "no heartbeat: exit $rc, $r"
+  case "$r" in aborted\|*"prerun_controller_heartbeat: no controller on udp://"*) ;; *) bad "no heartbeat: $r" ;; esac
+  start_sdk early --misbehave enable-early
+  rc=$(bench "$tmp/early" $T/faults_lockstep.yaml)
+  stop_sdk
+  r=$(run_reason "$tmp/early" external_faults_lockstep); echo "enable early: exit $rc, $r"
+  case "$r" in aborted\|*"prerun_controller_enabled_early"*) ;; *) bad "enable early: $r" ;; esac
+  for o in nohb early; do
+    $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("  sdk %s: lockstep ticks %d" % (sys.argv[2], s["lockstep_ticks"])); sys.exit(0 if s["lockstep_ticks"] == 0 else 1)' "$tmp/$o.sdk.json" "$o" || bad "$o: the plant ran ticks although the pre-run check failed"
+  done
+fi
+[ $fail = 0 ] && echo "external_test $WHAT: OK" || echo "external_test $WHAT: FAILED"
+exit $fail
