@@ -107,37 +107,39 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
   const double gmax = L.rho_max * L.rho_max / L.epsilon;
   const Eigen::Matrix2d Aout = piece(L, 0.0), Ain = piece(L, gmax);
   const int nc = std::max(nb / 2, 8);  // points per boundary-layer chord
-  // Closure of the gaps (docs/certificate.md §Rigour): each term = Lipschitz constant × half the grid step.
-  // x along the arcs and chords: the map is piecewise affine and continuous, Lipschitz (in ξ) with the larger
-  // piece norm; arc steps are ≤ 2π/nb, chord steps ≤ 2/(nc − 1).
-  const double lam_phi = std::max(spectral_norm(Li * Aout * Lc), spectral_norm(Li * Ain * Lc));
-  const double h_phi = std::max(2.0 * std::numbers::pi / nb, 2.0 / (nc - 1));
-  // τ: d/dτ (G(T) − 2G(τ)) = −2 e^{Aτ}B, and e^{Aτ}B = b1 [(e^{a1τ} − 1)/a1, e^{a1τ}] lies in the box
-  // [0, G2(T)/b1·b1] × [b1 e^{a1T}, b1]: |Lc⁻¹ e^{Aτ}B| is at most its value at the box's corners (convexity).
   auto box_max = [&](double x_lo, double x_hi, double y_lo, double y_hi) {
     double m = 0.0;
     for (double a : {x_lo, x_hi})
       for (double b : {y_lo, y_hi}) m = std::max(m, (Li * Eigen::Vector2d(a, b)).norm());
     return m;
   };
-  const double r_max = L.rho_max + L.delta;
-  const double lam_tau = 2.0 * r_max * box_max(0.0, GT(1), L.b1 * std::exp(L.a1 * L.T), L.b1) / sc;
+  // Closure of the gaps (docs/certificate.md §Rigour).
+  // x along the arcs and chords: the map is piecewise affine and continuous, Lipschitz (in ξ) with the larger
+  // piece norm; arc steps are ≤ 2π/nb, chord steps ≤ 2/(nc − 1): Lipschitz constant × half the step.
+  const double lam_phi = std::max(spectral_norm(Li * Aout * Lc), spectral_norm(Li * Ain * Lc));
+  const double h_phi = std::max(2.0 * std::numbers::pi / nb, 2.0 / (nc - 1));
+  const double closure_x = 0.5 * lam_phi * h_phi;
+  // τ (second order): f(τ) = |y ± r d(τ)|² is smooth, so on a cell of width h its maximum exceeds the larger
+  // end value by at most max|f''| h²/8, with |f''| ≤ 2 r² max|d'|² + 2 |y ± r d| r max|d''|.
+  // d'(τ) = −2 Lc⁻¹ e^{Aτ}B / √c, e^{Aτ}B = b1 [(e^{a1τ} − 1)/a1, e^{a1τ}] in the box [0, G2(T)] × [b1 e^{a1T}, b1];
+  // d''(τ) = −2 Lc⁻¹ A e^{Aτ}B / √c, A e^{Aτ}B = b1 e^{a1τ} [1, a1] in [b1 e^{a1T}, b1] × [a1 b1, a1 b1 e^{a1T}]
+  // (|Lc⁻¹ v| is convex in v: its maximum over a box is at a corner).
+  const double eaT = std::exp(L.a1 * L.T);
+  const double D1 = 2.0 * box_max(0.0, GT(1), L.b1 * eaT, L.b1) / sc;
+  const double D2 = 2.0 * box_max(L.b1 * eaT, L.b1, std::min(L.a1 * L.b1, L.a1 * L.b1 * eaT),
+                                  std::max(L.a1 * L.b1, L.a1 * L.b1 * eaT)) / sc;
   const double h_tau = L.T / (nt - 1);
-  // ρ: |∂ψ/∂ρ| ≤ 2, |∂ν/∂ρ| ≤ max(2 ρ_max |S n|/ε, 2), ∂r/∂ρ = 1 times |G(T) − 2G(τ)| (in the box ±G(T)).
+  // ρ: f(ρ) = max over E of the image norm is Lipschitz in ρ with |∂ψ/∂ρ| ≤ 2, |∂ν/∂ρ| ≤ max(2 ρ_max |S n|/ε, 2),
+  // ∂r/∂ρ = 1 times |G(T) − 2G(τ)| (in the box ±G(T)); between two evaluated ρ it is at most the tent
+  // (F_a + F_b)/2 + λ_ρ (ρ_b − ρ_a)/2. Cells whose tent exceeds 1 are split (adaptive refinement).
   const double Snz = std::abs(L.S(0)) * L.noise(0) + std::abs(L.S(1)) * L.noise(1);
   const double lip_nu = std::max(2.0 * L.rho_max * Snz / L.epsilon, 2.0);
   const double dbound = std::max(dmax, box_max(-GT(0), GT(0), -GT(1), GT(1)) / sc);
   const double lam_rho = 2.0 * gn.norm() + lip_nu * gn.norm() + dbound;
-  const double h_rho = L.rho_max / (nr - 1);
-  out.closure = 0.5 * (lam_phi * h_phi + lam_tau * h_tau + lam_rho * h_rho);
-  out.closure_terms = Eigen::Vector3d(0.5 * lam_phi * h_phi, 0.5 * lam_tau * h_tau, 0.5 * lam_rho * h_rho);
-  // Stop at the first grid point that decides the check fails (the caller asked only pass/fail): ratio > 1
-  // for the grid check, ratio + closure > 1 for the proof.
-  const double stop_q = stop == StopAt::kNever ? std::numeric_limits<double>::infinity()
-                        : stop == StopAt::kGridFails ? 1.0
-                                                     : std::pow(std::max(1.0 - out.closure, 0.0), 2);
+  const bool proof = stop != StopAt::kGridFails;
+  double worst = -1.0;     // grid maximum of |image|² (the witness)
+  double tau_part = 0.0;   // largest second-order τ term, in ratio units
   bool stopped = false;
-  double worst = -1.0;
   // Points of E to check for one ρ: the boundary arcs and, where the boundary layer's edges S x = ±ε/ρ cut E,
   // the chords along them. On each piece (inner slab, two outer half-planes) the map is affine, so the image
   // of E ∩ piece is the convex hull of the image of that piece's boundary: checking these points covers E.
@@ -145,8 +147,9 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
   const double sn_norm = Sn.norm();
   std::vector<Eigen::Vector2d> pts;
   pts.reserve(static_cast<std::size_t>(nb + 2 * nc));
-  for (int i = 0; i < nr; ++i) {
-    const double rho = L.rho_max * i / (nr - 1);
+  // F(ρ): an upper bound of max over E of the image norm at this ρ (grid max, τ term, x closure); for the grid
+  // check (kGridFails) the plain grid maximum. Updates the witness.
+  auto eval = [&](double rho) {
     const double r = rho + L.delta, nu = noise_effect(L, rho);
     pts.clear();
     for (int b = 0; b < nb; ++b) {
@@ -164,19 +167,25 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
       }
     }
     const double rd = r * dmax;
+    const double t2 = proof ? 2.0 * r * r * D1 * D1 * h_tau * h_tau / 8.0 : 0.0;
+    const double t1 = proof ? 2.0 * r * D2 * h_tau * h_tau / 8.0 : 0.0;  // × |y ± r d|
+    double here = -1.0, here_grid = -1.0;  // this ρ: max of (cell bound)², max of grid q
     for (const Eigen::Vector2d& xi : pts) {
       const Eigen::Vector2d x = sc * (Lc * xi);
       const Eigen::Vector2d y = Li * (Phi * x + GT * sampled_law(L, x, rho)) / sc;
       for (int s1 = -1; s1 <= 1; s1 += 2) {
         const Eigen::Vector2d ya = y + (s1 * nu) * gn;
-        // No switch time can beat the worst so far when |ya| + r max|d| does not (exact pruning: the grid
-        // maximum and its witness are unchanged).
+        // Nothing at this point can beat what is known when |ya| + r max|d| (plus its τ term) does not
+        // (exact pruning: the maxima and the witness are unchanged).
         const double ub = ya.norm() + rd;
-        if (ub * ub <= worst) continue;
+        const double ub_q = ub * ub, ub_b = ub_q + t2 + t1 * ub;
+        if (ub_q <= worst && ub_b <= here) continue;
+        double qpt = -1.0;
         for (int j = 0; j < nt; ++j) {
           const Eigen::Vector2d dj = r * dcur[static_cast<std::size_t>(j)];
           const double qp = (ya + dj).squaredNorm(), qm = (ya - dj).squaredNorm();
           const double q = std::max(qp, qm);
+          qpt = std::max(qpt, q);
           if (q > worst) {
             worst = q;
             out.x = x;
@@ -186,18 +195,49 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
             out.sign_w = qp >= qm ? 1 : -1;
           }
         }
-        if (worst > stop_q) {
+        here_grid = std::max(here_grid, qpt);
+        here = std::max(here, qpt + t2 + t1 * ub);
+        const double now = proof ? std::sqrt(std::max(here, 0.0)) + closure_x : std::sqrt(std::max(worst, 0.0));
+        if (stop != StopAt::kNever && now > 1.0) {
           stopped = true;
           break;
         }
       }
       if (stopped) break;
     }
-    if (stopped) break;
+    if (!proof) return std::sqrt(std::max(here_grid, 0.0));
+    const double F = std::sqrt(std::max(here, 0.0));
+    tau_part = std::max(tau_part, F - std::sqrt(std::max(here_grid, 0.0)));
+    return F + closure_x;
+  };
+  std::vector<double> F(static_cast<std::size_t>(nr));
+  for (int i = 0; i < nr && !stopped; ++i) F[static_cast<std::size_t>(i)] = eval(L.rho_max * i / (nr - 1));
+  double bound = 0.0;  // the largest tent over the (refined) ρ cells: the proof's left-hand side
+  if (proof && !stopped) {
+    struct Cell { double a, fa, b, fb; int depth; };
+    std::vector<Cell> todo;
+    for (int i = 0; i + 1 < nr; ++i)
+      todo.push_back({L.rho_max * i / (nr - 1), F[static_cast<std::size_t>(i)], L.rho_max * (i + 1) / (nr - 1),
+                      F[static_cast<std::size_t>(i + 1)], 0});
+    while (!todo.empty() && !stopped) {
+      const Cell k = todo.back();
+      todo.pop_back();
+      const double tent = 0.5 * (k.fa + k.fb) + 0.5 * lam_rho * (k.b - k.a);
+      if (tent <= 1.0 || k.depth >= 6) {
+        bound = std::max(bound, tent);
+        if (tent > 1.0 && stop != StopAt::kNever) stopped = true;
+        continue;
+      }
+      const double m = 0.5 * (k.a + k.b), fm = eval(m);
+      todo.push_back({k.a, k.fa, m, fm, k.depth + 1});
+      todo.push_back({m, fm, k.b, k.fb, k.depth + 1});
+    }
   }
   out.ratio = std::sqrt(std::max(worst, 0.0));
+  out.closure_terms = Eigen::Vector3d(closure_x, tau_part, std::max(bound - out.ratio - closure_x - tau_part, 0.0));
+  out.closure = std::max(bound - out.ratio, 0.0);
   out.complete = !stopped;
-  out.proved = !stopped && out.ratio + out.closure <= 1.0;
+  out.proved = proof && !stopped && bound <= 1.0;
   return out;
 }
 
@@ -279,17 +319,17 @@ EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angl
   // 3. Proof on the fine grid with the closure terms; grow c until it holds.
   const Eigen::Matrix2d M = shape(bth, bell, omega);
   double c = best * best / M.inverse()(0, 0);
-  out.grid = CertificateGrid{1024, 129, 97};
-  // The coarse level fails on the fine grid with its closure; grow by 25 % until proved, then bisect.
+  out.grid = CertificateGrid{2048, 65, 33};
+  // The coarse level fails on the fine grid with its closure; grow by 10 % until proved, then bisect to 0.3 %.
   double c_fail = 0.0;
   for (int it = 0; it < 24; ++it) {
     out.check = detail::check_invariance_until(L, M, c, out.grid, detail::StopAt::kProofFails);
     if (out.check.proved) break;
     c_fail = c;
-    c *= 1.25;
+    c *= 1.1;
   }
   if (out.check.proved && c_fail > 0.0) {
-    for (int it = 0; it < 4; ++it) {
+    for (int it = 0; it < 5; ++it) {
       const double mid = std::sqrt(c_fail * c);
       const InvarianceCheck ck = detail::check_invariance_until(L, M, mid, out.grid, detail::StopAt::kProofFails);
       if (ck.proved) {
