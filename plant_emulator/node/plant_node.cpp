@@ -569,13 +569,13 @@ struct Cycle {
 
   /// The watchdog's fault text, naming rejected amplifier frames (an external controller sending bad CRCs).
   const char* watchdog_reason() noexcept {
-    const std::uint64_t e = rx.monitor().counters(hil_io::MessageId::kAmplifierCommand).errors();
+    const hil_io::E2eCounters& c = rx.monitor().counters(hil_io::MessageId::kAmplifierCommand);
+    const std::uint64_t e = c[hil_io::E2eStatus::kWrongCrc] + c[hil_io::E2eStatus::kRepeated] +
+                            c[hil_io::E2eStatus::kWrongSequence] + c[hil_io::E2eStatus::kMalformed];
     if (e == 0) return "watchdog: no valid amplifier frame";
     std::snprintf(wd_reason, sizeof wd_reason,
                   "watchdog: no valid amplifier frame (%llu AMP_CMD frames failed the E2E check: wrong CRC %llu)",
-                  static_cast<unsigned long long>(e),
-                  static_cast<unsigned long long>(
-                      rx.monitor().counters(hil_io::MessageId::kAmplifierCommand)[hil_io::E2eStatus::kWrongCrc]));
+                  static_cast<unsigned long long>(e), static_cast<unsigned long long>(c[hil_io::E2eStatus::kWrongCrc]));
     return wd_reason;
   }
   char wd_reason[160] = {};

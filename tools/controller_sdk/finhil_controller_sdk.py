@@ -16,8 +16,9 @@ What the SDK does for you (docs/controller-contract.md):
   * lockstep (the actuator/emulator sends SYNC): on SYNC(k) it computes u_k from the frames of tick k (they
     precede SYNC(k)) and answers AMP_CMD with Amp_Tick = k at once — the bench's deadline is the profile's
     lockstep.answer_deadline_s;
-  * real time (no SYNC): its own clock at --period-s; each period it uses the latest POT/TACH/FIN_CMD and
-    echoes the POT tick in Amp_Tick;
+  * real time (no SYNC): its own clock at --period-s, phase-locked to the sensor stream: a period's command
+    is computed when its POT arrives (or --rt-wait-s after the period without one, from the old frames); it
+    uses the latest POT/TACH/FIN_CMD and echoes the POT tick in Amp_Tick;
   * sensor loss (no valid POT for --sensor-timeout-s, virtual time in lockstep): |u_c| ramps linearly to 0 over
     --ramp-s with the amplifier enabled, then Amp_Enable = 0 until the next run;
   * end of a run (no frames for --idle-s): one AMP_CMD with Amp_Enable = 0, back to idle; serves the next run.
@@ -158,7 +159,8 @@ class E2eReceiver:
 # ------------------------------------------------------------------------------------------------ the user's view
 class Measurement:
     """What the actuator reported for this control tick (SI; fin side and motor side)."""
-    __slots__ = ("t", "tick", "theta_L", "theta_m", "omega_m", "omega_L", "pot_valid", "tach_valid", "period_s")
+    __slots__ = ("t", "tick", "theta_L", "theta_m", "omega_m", "omega_L", "pot_valid", "tach_valid", "period_s",
+                 "delay_s")
 
     def __init__(self):
         self.t = 0.0              # controller time [s]: k*T in lockstep, since the run's start in real time
@@ -170,6 +172,8 @@ class Measurement:
         self.pot_valid = False    # a fresh, valid POT of this tick (no fault/clip flags)
         self.tach_valid = False
         self.period_s = 1e-3
+        self.delay_s = 0.0        # until the command takes effect: 0 in lockstep (applied over [t_k, t_k+1)),
+        #                           about one period in real time (the actuator applies it at its next cycle)
 
 
 class Reference:
@@ -228,6 +232,7 @@ class ControllerNode:
         self.last_u = 0.0
         self.t0 = None
         self.k_last = -1
+        self.rt_last_tick = -1
         self.last_rx = time.monotonic()
         self.pot_seen_wall = []
         self.prev_fin = None
@@ -287,6 +292,7 @@ class ControllerNode:
         a = self.a
         ms, ref = Measurement(), Reference()
         ms.t, ms.period_s = t, a.period_s
+        ms.delay_s = 0.0 if lockstep else a.period_s
         p = self.pot
         if p is not None and (not lockstep or int(p["Pot_Tick"]) == (k & 0xFFFF)):
             ms.tick = int(p["Pot_Tick"])
@@ -450,7 +456,11 @@ class ControllerNode:
                 self.end_run("no frames for %.2f s" % a.idle_s)
                 next_cycle = None
                 continue
-            if now >= next_cycle:
+            # Phase-locked to the sensor stream (as finhil-controller's rt_phase/rt_wait): a period's command is
+            # computed as soon as its POT frame arrives; without one it is computed late, from the old frames.
+            new_pot = msg is not None and msg.arbitration_id == ID_POT and self.pot is not None and \
+                int(self.pot["Pot_Tick"]) != self.rt_last_tick
+            if new_pot or now >= next_cycle + a.rt_wait_s:
                 t = now - self.t0
                 for m in self.mis:
                     if m["kind"] == "late" and not m["done"] and t >= m["t"]:
@@ -458,11 +468,10 @@ class ControllerNode:
                         self.event("late_answer", t=t, delay_s=m["value"] or 1.0)
                         time.sleep(m["value"] or 1.0)
                 k = int(self.pot["Pot_Tick"]) if self.pot is not None else 0
+                self.rt_last_tick = k
                 self.control(t, k, k, lockstep=False)
                 self.summary["realtime_cycles"] += 1
-                next_cycle += a.period_s
-                if next_cycle < now - 5 * a.period_s:  # far behind (descheduled): skip, do not burst
-                    next_cycle = now + a.period_s
+                next_cycle = now + a.period_s
         self.end_run("shutdown")
         self.send(ID_HB_CTL, bytes([NMT_STOPPED]))
         self.bus.shutdown()
@@ -487,6 +496,8 @@ def argument_parser(description=None):
     ap.add_argument("--u-c-max", type=float, default=10.0, help="command limit [V]")
     ap.add_argument("--sensor-timeout-s", type=float, default=0.05, help="no valid POT this long -> ramp down")
     ap.add_argument("--ramp-s", type=float, default=0.05, help="ramp-down time")
+    ap.add_argument("--rt-wait-s", type=float, default=3e-4,
+                    help="real time: compute this long after the period's deadline even without a new POT")
     ap.add_argument("--idle-s", type=float, default=0.5, help="no frames this long -> the run is over")
     ap.add_argument("--rt-start-frames", type=int, default=3,
                     help="real time: this many POT frames without SYNC (within 50 ms) start a real-time run")

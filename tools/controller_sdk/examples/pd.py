@@ -6,7 +6,9 @@ reference's feed-forward, from the autopilot's FIN_CMD and the actuator's POT/TA
 
 with the actuator's nominal fin-side model theta_L'' = a1 theta_L' + b u_c (reference card: a1 = -181.5 1/s,
 b = b1 * gear = 144.3 rad/s^2/V) and closed-loop poles at omega_n = 300 rad/s, zeta = 0.8 (5 % of the 1 kHz
-sample rate). Without a tachometer frame the fin rate is the difference of two potentiometer angles.
+sample rate). |u_c| <= 6 V: at standstill i_a = K_a u_c / R = 2.4 * 6 / 0.3 = 48 A, below the actuator's 60 A
+over-current interlock (a real-time run that starts while the reference already moves asks for a velocity
+step). Without a tachometer frame the fin rate is the difference of two potentiometer angles.
 
 Run (inside a loopback-only namespace, see tools/controller_sdk/finhil_controller_sdk.py):
     /usr/bin/python3 tools/controller_sdk/examples/pd.py --port 43113
@@ -22,6 +24,7 @@ A1, B = -181.54, 144.27          # nominal fin-side model of the reference card
 WN, ZETA = 300.0, 0.8
 KP = WN * WN / B                 # 624 V/rad
 KD = (2.0 * ZETA * WN + A1) / B  # 2.07 V s/rad
+U_MAX = 6.0                      # [V] keeps the start-up current below the over-current interlock
 state = {"prev": None}
 
 
@@ -38,7 +41,8 @@ def update(m, r):
         rate = 0.0 if prev is None else (m.theta_L - prev) / m.period_s
     state["prev"] = m.theta_L
     u_ff = (r.alpha_L - A1 * r.omega_L) / B
-    return u_ff + KP * (r.theta_L - m.theta_L) + KD * (r.omega_L - rate)
+    u = u_ff + KP * (r.theta_L - m.theta_L) + KD * (r.omega_L - rate)
+    return max(-U_MAX, min(U_MAX, u))
 
 
 if __name__ == "__main__":
