@@ -15,6 +15,11 @@ target_link_libraries(finhil_bench
     finhil::plant
     yaml-cpp
     nlohmann_json::nlohmann_json)
+# Controller name `plugin` (issue 15): the scenario check opens the library (entry symbol, ABI version).
+if(TARGET finhil::controller_plugin)
+  target_link_libraries(finhil_bench PRIVATE finhil::controller_plugin)
+  target_compile_definitions(finhil_bench PRIVATE FINHIL_BENCH_CHECKS_PLUGINS=1)
+endif()
 
 finhil_gtest(NAME finhil_bench_scenario_test
   SOURCES

@@ -11,3 +11,16 @@ add_test(NAME finhil_plugin_example_out_of_tree
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(finhil_plugin_example_out_of_tree PROPERTIES
   LABELS "controller;plugin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# Plugins through the bench with the in-tree plugins (build/lib): declared certificates kept / broken, the
+# built-in through the ABI; bad plugins rejected (examples/tests/plugin_bench_test.sh).
+if(TARGET finhil_example_pd_plugin)
+  foreach(case certificate bad)
+    add_test(NAME finhil_plugin_bench_${case}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/plugin_bench_test.sh ${case} $<TARGET_FILE:finhil>
+              $<TARGET_FILE_DIR:finhil_builtin_plugin>
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_plugin_bench_${case} PROPERTIES
+      LABELS "controller;plugin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 180)
+  endforeach()
+endif()

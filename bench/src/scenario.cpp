@@ -20,6 +20,9 @@
 #include <nlohmann/json.hpp>
 
 #include "finhil/plant/plant_card.hpp"
+#ifdef FINHIL_BENCH_CHECKS_PLUGINS
+#include "finhil/controller/plugin.hpp"  // controller name plugin: the library is checked at validation
+#endif
 
 namespace finhil::bench {
 
@@ -597,6 +600,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       } else {
         error(*f, "a 'name:' (" + one_of(kControllers) + ")", {}, true);
       }
+      bool library_given = false;  // controller name plugin: params.library
       if (auto p = cm.find("params"); p != cm.end()) {
         FieldMap pm;
         if (collect(p->second, {}, pm)) {
@@ -610,20 +614,27 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
               const std::filesystem::path lp(v);
               if (!lp.is_absolute() && pf.file != nullptr)
                 v = (std::filesystem::path(*pf.file).parent_path() / lp).lexically_normal().string();
+              library_given = true;
               std::error_code ec;
               if (!std::filesystem::is_regular_file(v, ec)) {
                 error(pf, "an existing controller plugin shared library (resolved to " + v + ")");
                 continue;
               }
+#ifdef FINHIL_BENCH_CHECKS_PLUGINS
+              try {  // entry symbol, ABI version, function table (no create: its params are checked at arm)
+                (void)::finhil::controller::check_plugin_library(v);
+              } catch (const std::exception& e) {
+                error(pf, std::string("a finhil controller plugin: ") + e.what());
+                continue;
+              }
+#endif
             }
             r.plan.controller.params.push_back({k, v});
           }
         }
       }
       if (r.plan.controller.name == "plugin" &&
-          std::none_of(r.plan.controller.params.begin(), r.plan.controller.params.end(),
-                       [](const auto& kv) { return kv.key == "library"; }) &&
-          cm.count("name") != 0U)
+!library_given && cm.count("name") != 0U)
         error(cm.find("name")->second, "params.library: the plugin's shared library (controller name plugin)", {}, true);
     }
   } else {
