@@ -58,7 +58,7 @@ scenarios:
     expect: pass
 
   - name: paper_robust_full_state  # Section 4 (not plotted in the paper): the certificate must hold
-    # Sampled-data certificate: 0.234 deg of fin (docs/certificate.md), entered at t = 0.
+    # Sampled-data certificate: 0.195 deg of fin (docs/certificate.md), entered at t = 0.
     description: Robust full-state feedback (uses the tachometer); enters its certified region and stays
     controller: {name: robust_full_state}
     criteria:
@@ -66,6 +66,6 @@ scenarios:
       peak_fin_error_deg_max: 0.06    # measured 0.0413
       saturation_fraction_max: 0.25   # measured 0
       entered_certificate: true
-      certified_bound_deg_max: 0.25   # the design proves 0.234 deg
+      certified_bound_deg_max: 0.2   # the design proves 0.195 deg
       margin_min: 0.0
     expect: pass
