@@ -24,3 +24,19 @@ if(TARGET finhil_example_pd_plugin)
       LABELS "controller;plugin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 180)
   endforeach()
 endif()
+
+# The in-process closed loop with a plugin: `finhil loop run --controller plugin --param library=PATH`.
+if(TARGET finhil_example_pd_plugin)
+  add_test(NAME finhil_plugin_loop_cli
+    COMMAND $<TARGET_FILE:finhil> loop run --plant config/plant/reference_fin.yaml --controller plugin
+            --param library=$<TARGET_FILE:finhil_example_pd_plugin> --param wn_hz=40 --ref-axis fin --duration 1
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_plugin_loop_cli PROPERTIES LABELS "controller;plugin;cli"
+    PASS_REGULAR_EXPRESSION "fin +plugin +0\\.0[0-9]+ +0\\.[01][0-9]+" FAIL_REGULAR_EXPRESSION "error")  # rms 0.067, peak 0.099
+  add_test(NAME finhil_plugin_loop_cli_not_a_plugin
+    COMMAND $<TARGET_FILE:finhil> loop run --plant config/plant/reference_fin.yaml --controller plugin
+            --param library=$<TARGET_FILE:finhil_test_plugin_not_a_plugin>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_plugin_loop_cli_not_a_plugin PROPERTIES LABELS "controller;plugin;cli"
+    PASS_REGULAR_EXPRESSION "finhil loop: error: controller plugin '.*not_a_plugin.so': not a finhil plugin")
+endif()

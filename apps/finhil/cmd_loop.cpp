@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "finhil/controller/closed_loop.hpp"
+#include "finhil/controller/plugin.hpp"
+#include "finhil/plant/plant_card.hpp"
 #include "finhil/plant/plant_card.hpp"
 #include "subcommand.hpp"
 
@@ -169,8 +171,13 @@ const finhil::cli::Registrar reg{
           ref.frequency_hz = ro->freq;
           ref.ramp_s = ref.kind == c::RefKind::kTrapezoid ? 0.1 : 0.0;
           ref.hold_s = 0.5;
-          const c::Design d = c::make_design(ro->controller, pp, kv(ro->params, "--param"), ro->period, ref);
-          auto ctl = c::make_controller(d);
+          // issue 15: --controller plugin --param library=PATH (docs/controller-plugins.md)
+          std::unique_ptr<c::Controller> ctl;
+          if (ro->controller == c::kPluginControllerName)
+            ctl = c::load_plugin(kv(ro->params, "--param"), pp, finhil::plant::to_yaml(pp), ro->period, ref);
+          else
+            ctl = c::make_controller(c::make_design(ro->controller, pp, kv(ro->params, "--param"), ro->period, ref));
+          const c::Design& d = ctl->design();
           c::LoopConfig cfg;
           cfg.duration = ro->duration;
           cfg.seed = ro->seed;
