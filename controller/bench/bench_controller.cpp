@@ -3,7 +3,9 @@
 
 #include <cmath>
 
+#include "finhil/controller/certificate.hpp"
 #include "finhil/controller/closed_loop.hpp"
+#include "finhil/controller/design.hpp"
 #include "finhil/plant/plant_card.hpp"
 
 using namespace finhil::controller;
@@ -44,6 +46,24 @@ void BM_PaperLoop(benchmark::State& st, const std::string& name, plant::Integrat
   st.counters["sim_s_per_wall_s"] = benchmark::Counter(sim, benchmark::Counter::kIsRate);
 }
 }  // namespace
+
+// The sampled-data certificate of the default full-state design (fin axis, reference card): the proof alone,
+// without the design-time memo (issue 9: < 2 s per design).
+void BM_CertifyFullState(benchmark::State& st) {
+  const plant::PlantParams pp = plant::load_plant_card("config/plant/reference_fin.yaml");
+  const Design d = make_design("robust_full_state", pp, {}, 1e-3, paper_reference(RefAxis::kFin));
+  const double limit = pp.theta_L_max / d.gear;
+  double bound = 0.0;
+  for (auto _ : st) {
+    const EllipseCertificate E = detail::certify_full_state_uncached(d.sampled.loop, limit);
+    bound = E.bound_motor_rad;
+    st.SetLabel(E.exists ? "proved" : E.reason);
+    benchmark::DoNotOptimize(bound);
+  }
+  st.counters["bound_fin_deg"] = bound * d.gear * 180.0 / 3.14159265358979323846;
+  st.counters["design_bound_fin_deg"] = d.theta_L_bound_deg;
+}
+BENCHMARK(BM_CertifyFullState)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 BENCHMARK_CAPTURE(BM_Update, pid, std::string("pid"), ParamMap{});
 BENCHMARK_CAPTURE(BM_Update, robust_full_state, std::string("robust_full_state"), ParamMap{});

@@ -243,7 +243,7 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
 
 }  // namespace detail
 
-namespace {
+namespace detail {
 
 EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angle_limit_motor_rad) {
   EllipseCertificate out;
@@ -397,7 +397,7 @@ EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angl
   return out;
 }
 
-}  // namespace
+}  // namespace detail
 
 std::uint64_t certificate_key(const SampledLoop& L, double angle_limit_motor_rad) noexcept {
   // FNV-1a over the exact bits of every input, and the construction's version (a new version never reuses an
@@ -432,7 +432,7 @@ EllipseCertificate certify_full_state(const SampledLoop& L, double angle_limit_m
       return hit;
     }
   }
-  EllipseCertificate out = certify_full_state_uncached(L, angle_limit_motor_rad);
+  EllipseCertificate out = detail::certify_full_state_uncached(L, angle_limit_motor_rad);
   out.key = key;
   const std::lock_guard<std::mutex> lock(mu);
   if (memo.size() >= 256) memo.erase(memo.begin());

@@ -92,6 +92,8 @@ namespace detail {
 enum class StopAt : std::uint8_t { kNever, kGridFails, kProofFails };
 [[nodiscard]] InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix2d& M, double c,
                                                      const CertificateGrid& grid, StopAt stop);
+/// certify_full_state without the memo (benchmarks).
+[[nodiscard]] EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angle_limit_motor_rad);
 }  // namespace detail
 
 /// The smallest proved invariant ellipse, shape M optimised for the angle projection. exists = false (with the
