@@ -101,6 +101,7 @@ struct ControllerNode::Run {
   std::unique_ptr<ctl::ReferenceGenerator> reference;
   std::string design_json;
   bool rho_recorded = false;  // telemetry rho: a built-in with a bounding function, or a plugin reporting one
+  bool ref_from_fin_cmd = false;  // issue 15: param reference_source=fin_cmd: the reference is FIN_CMD, like an ECU
   bool lockstep = true;
   double T = 1e-3;
   std::uint64_t N = 0;
@@ -137,9 +138,17 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
   } catch (const std::exception& e) {
     bad("reference", e.what());
   }
+  // issue 15: `reference_source` (plan | fin_cmd) is the node's, not the design's: read it, pass the rest on.
+  auto params = dds::to_map(p.controller().params());
+  if (auto it = params.find("reference_source"); it != params.end()) {
+    if (it->second != "plan" && it->second != "fin_cmd")
+      bad("controller.params.reference_source", "'" + it->second + "': must be plan or fin_cmd");
+    r->ref_from_fin_cmd = it->second == "fin_cmd";
+    params.erase(it);
+  }
   if (p.controller().name() == ctl::kPluginControllerName) {  // issue 15: a shared library through the C ABI
     try {
-      auto pc = ctl::load_plugin(dds::to_map(p.controller().params()), r->card, p.plant_card_yaml(), r->T, ref);
+      auto pc = ctl::load_plugin(params, r->card, p.plant_card_yaml(), r->T, ref);
       r->design = pc->design();
       r->design_json = ctl::plugin_design_json(*pc);
       r->rho_recorded = pc->reports_rho();
@@ -149,7 +158,7 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
     }
   } else {
     try {
-      r->design = ctl::make_design(p.controller().name(), r->card, dds::to_map(p.controller().params()), r->T, ref);
+      r->design = ctl::make_design(p.controller().name(), r->card, params, r->T, ref);
     } catch (const std::exception& e) {
       bad("controller", e.what());
     }
@@ -179,6 +188,9 @@ struct Inputs {
   ctl::Measurement meas{};
   bool sync_seen = false;
   std::uint32_t sync_tick = 0;
+  ctl::RefSample fin_ref{};  // issue 15: the latest FIN_CMD on the motor side (x2_dot: difference of rates)
+  std::uint16_t fin_tick = 0;
+  bool fin_have = false;
   std::uint64_t rx_n = 0, tach_seen = 0;
   SafetyGate* gate = nullptr;  // issue 6: sees every classified frame
 
@@ -225,6 +237,19 @@ struct Inputs {
         sync_seen = true;
         sync_tick = rx.sync().tick;
         break;
+      case hil_io::MessageId::kFinCommand: {  // issue 15: the autopilot's command (reference_source=fin_cmd)
+        const hil_io::FinCommandFrame& fc = rx.fin_command();
+        const double g = r.card.gear();
+        const double x1 = fc.angle_rad / g;
+        const double x2 = fc.rate_valid ? fc.rate_radps / g : (fin_have ? (x1 - fin_ref.x1) / r.T : 0.0);
+        const auto dk = static_cast<std::uint16_t>(fc.tick - fin_tick);
+        if (fin_have && dk > 0) fin_ref.x2_dot = (x2 - fin_ref.x2) / (static_cast<double>(dk) * r.T);
+        fin_ref.x1 = x1;
+        fin_ref.x2 = x2;
+        fin_tick = fc.tick;
+        fin_have = true;
+        break;
+      }
       default: break;
     }
   }
@@ -315,6 +340,7 @@ void ControllerNode::arm(const msg::Plan& plan) {
                                         exact(hil_io::can_id::kActuatorStatus),
                                         exact(hil_io::can_id::heartbeat(hil_io::NodeId::kActuator))};
   if (r->controller->uses_tachometer()) filters.push_back(exact(hil_io::can_id::kTachometer));
+  if (r->ref_from_fin_cmd) filters.push_back(exact(hil_io::can_id::kFinCommand));  // issue 15
   r->bus->set_filters(filters);
   r->bus->open();
   std::size_t cap = 1024;
@@ -419,7 +445,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     if (!in.use_tach || !in.tach_fresh) m.omega_m_valid = false;
     if (k == 0) c.reset(m.theta_m, 0.0);
     if (gate.begin(k)) c.reset(m.theta_m, 0.0);  // issue 6: enabled late by the pre-run gate: start from rest
-    const ctl::RefSample ref = r.reference->motor(t);
+    const ctl::RefSample ref = r.ref_from_fin_cmd ? in.fin_ref : r.reference->motor(t);  // issue 15: FIN_CMD
     const ctl::Command cmd = c.update(m, ref);
     hil_io::AmplifierCommand a;
     a.counter = amp_counter.next();

@@ -12,6 +12,11 @@
 #  faults:   stops answering (real time) → ERROR "plant safe state: watchdog"; bad CRCs (lockstep) → ERROR
 #            "plant safe state: watchdog … failed the E2E check"; answers late (lockstep) → ERROR "controller
 #            timeout at tick 500"; never a stall (each bench ends well inside its timeout).
+#  fin_cmd:  fin_cmd_paths.yaml: built-in controllers (robust full state, PID) with the reference from the plan
+#            and from FIN_CMD on the bus (reference_source: fin_cmd): every run passes; the FIN_CMD runs carry
+#            true fin angles differ by < 0.01 deg at any tick (FIN_CMD quantisation: angle LSB 0.0014 deg, the
+#            rate and the differenced acceleration feed forward; measured 0.0025 full state, 0.0074 PID) and their
+#            RMS errors by < 2 % (measured 0.2-0.3 %), but not by 0 (FIN_CMD was used).
 #  prerun:   no heartbeat → aborted "prerun_controller_heartbeat"; Amp_Enable = 1 before the run → aborted
 #            "prerun_controller_enabled_early"; the plant never started its ticks.
 set -u
@@ -29,7 +34,7 @@ fail=0
 bad() { echo "FAIL: $*"; fail=1; }
 case "$WHAT" in
   lockstep) dom=210; port=45300 ;; realtime) dom=212; port=45310 ;; faults) dom=214; port=45320 ;;
-  prerun) dom=216; port=45330 ;; *) echo "unknown case $WHAT"; exit 2 ;;
+  prerun) dom=216; port=45330 ;; fin_cmd) dom=218; port=45340 ;; *) echo "unknown case $WHAT"; exit 2 ;;
 esac
 export FINHIL_DDS_DOMAIN=$dom
 start_sdk() {  # start_sdk NAME [ARGS...]
@@ -154,6 +159,35 @@ if [ "$WHAT" = prerun ]; then
   for o in nohb early; do
     $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("  sdk %s: lockstep ticks %d" % (sys.argv[2], s["lockstep_ticks"])); sys.exit(0 if s["lockstep_ticks"] == 0 else 1)' "$tmp/$o.sdk.json" "$o" || bad "$o: the plant ran ticks although the pre-run check failed"
   done
+fi
+if [ "$WHAT" = fin_cmd ]; then
+  rc=$(bench "$tmp/fc" $T/fin_cmd_paths.yaml)
+  echo "fin_cmd paths: finhil bench exit $rc"; tail -6 "$tmp/fc.out"
+  [ "$rc" = 0 ] || bad "bench exit $rc"
+  $PY - "$tmp/fc" <<'PYEOF' || fail=1
+import csv, glob, json, math, sys
+out = sys.argv[1]
+def series(scen):
+    d = glob.glob(out + "/fin_cmd_paths/%s/*/" % scen)[0]
+    rows = [r for r in csv.DictReader(l for l in open(d + "timeseries.csv") if not l.startswith("#"))]
+    return d, [float(r["theta_L_rad"]) for r in rows]
+rep = {r["scenario"]: r for r in json.load(open(out + "/report.json"))["runs"]}
+ok = True
+for c in ("full_state", "pid"):
+    (da, a), (db, b) = series(c + "_plan"), series(c + "_fin_cmd")
+    dmax = max(abs(x - y) for x, y in zip(a, b)) * 180 / math.pi
+    ra, rb = rep[c + "_plan"]["metrics"]["rms_fin_error_deg"], rep[c + "_fin_cmd"]["metrics"]["rms_fin_error_deg"]
+    log = open(db + "logs/controller.log").read()
+    print("  %s: plan rms %.5f deg, fin_cmd rms %.5f deg (%.2f %%), max |theta_L difference| %.2e deg, %d/%d ticks"
+          % (c, ra, rb, 100 * (rb - ra) / ra, dmax, len(a), len(b)))
+    if len(a) != 2000 or len(b) != 2000: ok = False; print("FAIL: incomplete")
+    if dmax > 1e-2: ok = False; print("FAIL: the two reference paths differ by more than FIN_CMD quantisation explains")
+    if abs(rb - ra) > 0.02 * ra: ok = False; print("FAIL: RMS differs by more than 2 %")
+    if dmax == 0.0: ok = False; print("FAIL: identical: FIN_CMD was not used")
+for r in rep.values():
+    if r["verdict"] != "PASS": ok = False; print("FAIL:", r["run_id"], r["verdict"], r["reasons"])
+sys.exit(0 if ok else 1)
+PYEOF
 fi
 [ $fail = 0 ] && echo "external_test $WHAT: OK" || echo "external_test $WHAT: FAILED"
 exit $fail
