@@ -7,7 +7,8 @@
 #            completes and passes its criteria, records complete (2000 truth + 2000 bus-telemetry rows, can.log,
 #            design.json kind external, run.json controller_kind external), the report names the controller
 #            "external"; scenarios/paper.yaml itself with --controller-profile is refused at check time (exit 2,
-#            certificate criteria without a declared certificate), nothing run.
+#            certificate criteria without a declared certificate), nothing run; declared.yaml: a declared
+#            certificate the PD keeps passes, one it does not keep fails, both marked "declared, not derived".
 #  realtime: paper_external_realtime.yaml (real time, the SDK on its own clock): completes, criteria met.
 #  faults:   stops answering (real time) → ERROR "plant safe state: watchdog"; bad CRCs (lockstep) → ERROR
 #            "plant safe state: watchdog … failed the E2E check"; answers late (lockstep) → ERROR "controller
@@ -106,8 +107,28 @@ if [ "$WHAT" = lockstep ]; then
   grep -q "paper_robust_full_state.*certificate criteria (entered_certificate, margin_min, certified_bound_deg_max).*declares no certificate" "$tmp/paper.out" \
     || bad "no check-time message naming the certificate criteria"
   [ ! -d "$tmp/paper" ] || bad "the refused suite created its output directory"
+  # a declared certificate (profile certificate block): kept → PASS, broken claim → FAIL; "declared, not derived"
+  rc=$(bench "$tmp/decl" $T/declared.yaml)
+  echo "declared certificates: finhil bench exit $rc"; tail -4 "$tmp/decl.out"
+  [ "$rc" = 0 ] || bad "declared.yaml: exit $rc (expected 0: both runs met their expect)"
+  $PY - "$tmp/decl" <<'PYEOF' || fail=1
+import json, sys
+rep = json.load(open(sys.argv[1] + "/report.json"))
+ok = True
+for r in rep["runs"]:
+    c = r["certificate"]
+    print("  %s: %s (expect %s), certificate %s origin %s declared %s, bound %.4f deg, margin %s" % (
+        r["scenario"], r["verdict"], r["expect"], c["kind"], c["origin"], c["declared"], c["bound_fin_deg"],
+        r["stability"].get("margin")))
+    want = "PASS" if r["scenario"] == "declared_kept" else "FAIL"
+    if r["verdict"] != want or not r["met_expect"] or c["origin"] != "declared" or not c["declared"]:
+        print("FAIL:", r["run_id"], r["reasons"]); ok = False
+md = open(sys.argv[1] + "/summary.md").read()
+if "declared, not derived" not in md: print("FAIL: summary.md does not mark the certificate declared, not derived"); ok = False
+sys.exit(0 if ok else 1)
+PYEOF
   stop_sdk
-  $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("sdk:", {k: s[k] for k in ("runs","lockstep_ticks","amp_frames","ramp_downs","e2e_errors")}); sys.exit(0 if s["runs"] == 4 and s["lockstep_ticks"] == 8000 and s["e2e_errors"] == 0 else 1)' "$tmp/ok.sdk.json" || bad "SDK summary"
+  $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("sdk:", {k: s[k] for k in ("runs","lockstep_ticks","amp_frames","ramp_downs","e2e_errors")}); sys.exit(0 if s["runs"] == 6 and s["lockstep_ticks"] == 12000 and s["e2e_errors"] == 0 else 1)' "$tmp/ok.sdk.json" || bad "SDK summary"
 fi
 
 if [ "$WHAT" = realtime ]; then
