@@ -101,7 +101,7 @@ typedef struct finhil_plugin_create_args {
   uint32_t abi_version;          /**< FINHIL_PLUGIN_ABI_VERSION of the loader */
   uint32_t reserved;
   double control_period_s;       /**< update() is called every control_period_s (lockstep: every tick) */
-  const finhil_param* params;    /**< n_params entries, in the plan's order */
+  const finhil_param* params;    /**< n_params entries, sorted by key (library= included) */
   size_t n_params;
   const finhil_plant_summary* plant;       /**< never NULL */
   const finhil_reference_def* reference;   /**< NULL when the caller has none */
