@@ -578,6 +578,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
   // controller
   std::optional<ControllerProfile> ctl_profile;  // `controller: {profile: FILE}` (docs/controller-contract.md)
   std::optional<Field> ctl_profile_field;
+  std::optional<Field> plugin_no_certificate;  // controller name plugin whose library cannot declare one
   if (auto f = get("controller")) {
     FieldMap cm;
     if (collect(*f, {"name", "params", "profile"}, cm)) {
@@ -622,7 +623,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
               }
 #ifdef FINHIL_BENCH_CHECKS_PLUGINS
               try {  // entry symbol, ABI version, function table (no create: its params are checked at arm)
-                (void)::finhil::controller::check_plugin_library(v);
+                if (!::finhil::controller::check_plugin_library(v).exports_certificate) plugin_no_certificate = pf;
               } catch (const std::exception& e) {
                 error(pf, std::string("a finhil controller plugin: ") + e.what());
                 continue;
@@ -680,6 +681,11 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       caps.insert("tachometer");
   if (r.expect == Expect::kOutsideCertificate) caps.insert("ground_truth");
   r.requires_caps.assign(caps.begin(), caps.end());
+  if (plugin_no_certificate) {  // issue 15: certificate criteria need a certificate the plugin can declare
+    if (const auto crit = certificate_criteria_of(r.criteria, r.expect); !crit.empty())
+      error(*plugin_no_certificate, "a plugin that can declare a certificate (the scenario uses certificate criteria: " +
+                                        join(crit) + "; this library's table has no certificate function)");
+  }
   if (ctl_profile) {
     if (const std::string why = apply_controller_profile(*ctl_profile, r); !why.empty())
       error(*ctl_profile_field, "a profile the scenario does not contradict (" + why + ")");

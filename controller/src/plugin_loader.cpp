@@ -179,7 +179,10 @@ void PluginController::reset(double theta_m0, double omega_m0) noexcept { table_
 
 // ---- loading --------------------------------------------------------------------------------------------------
 
-std::string check_plugin_library(const std::string& path) { return open_library(path)->table()->name; }
+PluginLibraryInfo check_plugin_library(const std::string& path) {
+  const auto lib = open_library(path);
+  return {lib->table()->name, lib->table()->certificate != nullptr};
+}
 
 std::unique_ptr<PluginController> load_plugin(const ParamMap& params, const plant::PlantParams& plant,
                                               const std::string& plant_card_yaml, double control_period,

@@ -111,8 +111,10 @@ TEST(PluginLoader, NoLibraryParameter) {
 }
 
 TEST(PluginLoader, CheckOnlyOpensAndNamesTheTable) {
-  EXPECT_EQ(check_plugin_library(FINHIL_BUILTIN_PLUGIN), "finhil_builtin");
-  EXPECT_EQ(check_plugin_library(FINHIL_PD_PLUGIN), "pd_plugin");
+  EXPECT_EQ(check_plugin_library(FINHIL_BUILTIN_PLUGIN).name, "finhil_builtin");
+  EXPECT_TRUE(check_plugin_library(FINHIL_BUILTIN_PLUGIN).exports_certificate);
+  EXPECT_EQ(check_plugin_library(FINHIL_PD_PLUGIN).name, "pd_plugin");
+  EXPECT_FALSE(check_plugin_library(FINHIL_TEST_PLUGIN_C_ZERO).exports_certificate);
   EXPECT_THROW((void)check_plugin_library(FINHIL_TEST_PLUGIN_NOT_A_PLUGIN), PluginError);
 }
 

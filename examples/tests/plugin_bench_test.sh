@@ -3,7 +3,8 @@
 #   plugin_bench_test.sh CASE FINHIL LIBDIR
 # CASE certificate: the PD example declaring a bound it keeps (PASS) and one it breaks (FAIL), the built-in
 #                   robust_full_state through the plugin ABI with its certificate exported (PASS, declared).
-# CASE bad:         bad plugins are rejected at validation (file:line:col, exit 2, nothing run); a plugin whose
+# CASE bad:         bad plugins are rejected at validation (file:line:col, exit 2, nothing run), and certificate
+#                   criteria for a plugin that cannot declare a certificate; a plugin whose
 #                   create() fails is rejected by finhil-controller at arm with its message (ERROR, nothing runs).
 # Exit 0 pass, 1 fail, 77 skip (nodes not built). Own DDS domains 226/227 and udp ports 45260/45270.
 set -uo pipefail
@@ -72,6 +73,8 @@ bad)
     done
     printf '  - name: text_file\n    controller: {name: plugin, params: {library: libtext.so}}\n'
     printf '  - name: missing_file\n    controller: {name: plugin, params: {library: no/such/libplugin.so}}\n'
+    printf '  - name: no_certificate\n    controller: {name: plugin, params: {library: %s}}\n    criteria: {margin_min: 0}\n' \
+      "$libdir/libfinhil_test_plugin_c_zero.so"
   } > "$work/bad.yaml"
   "$finhil" bench run --domain 227 --can-port 45270 --bin-dir "$bindir" "$work/bad.yaml" --out "$work/out" >"$work/stdout" 2>"$work/stderr"
   rc=$?
@@ -83,7 +86,8 @@ bad)
              "bad.yaml:[0-9]+:[0-9]+: .*ABI version mismatch: the plugin was built for finhil plugin ABI 2, this finhil speaks ABI 1" \
              "bad.yaml:[0-9]+:[0-9]+: .*no function pointer 'update'" \
              "bad.yaml:[0-9]+:[0-9]+: .*libtext.so': not a loadable shared library" \
-             "bad.yaml:[0-9]+:[0-9]+: .*no/such/libplugin.so"; do
+             "bad.yaml:[0-9]+:[0-9]+: .*no/such/libplugin.so" \
+             "bad.yaml:[0-9]+:[0-9]+: .*c_zero.so', expected a plugin that can declare a certificate \(the scenario uses certificate criteria: margin_min"; do
     grep -Eq "$pat" "$work/stderr" || fail "no message matching: $pat"
   done
   # create() failing (its parameters are the plugin's: only create() can judge them) -> rejected at arm

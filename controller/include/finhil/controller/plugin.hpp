@@ -72,8 +72,14 @@ class PluginController final : public Controller {
                                                             const std::string& plant_card_yaml, double control_period,
                                                             const std::optional<Reference>& reference = std::nullopt);
 
-/// Only open and check the library (no create): throws PluginError like load_plugin. Returns the table name.
-std::string check_plugin_library(const std::string& path);
+/// What opening a plugin library (without create) tells: its table's name and whether it can declare a
+/// certificate at all (a table without the certificate function never does).
+struct PluginLibraryInfo {
+  std::string name;
+  bool exports_certificate = false;
+};
+/// Only open and check the library (no create): throws PluginError like load_plugin.
+[[nodiscard]] PluginLibraryInfo check_plugin_library(const std::string& path);
 
 /// design.json for a plugin run: controller "plugin", "kind": "plugin", the plugin's name and library, the
 /// params, the plant coefficients, uses_tachometer, and the certificate: the declared one as a
