@@ -33,6 +33,12 @@ certificate)
     requires: [tachometer]
     criteria: {rms_fin_error_deg_max: 0.04}
     expect: pass
+
+  - name: direct_full_state
+    description: the same controller by name (the records must equal the plugin run's)
+    controller: {name: robust_full_state}
+    criteria: {rms_fin_error_deg_max: 0.04}
+    expect: pass
 YAML
   "$finhil" bench run --domain 226 --can-port 45260 --bin-dir "$bindir" "$work/suite.yaml" --out "$work/out" --progress plain
   rc=$?
@@ -59,6 +65,20 @@ for name, (verdict, cert) in want.items():
 b = run("pd_plugin_breaks_claim")
 if not any(x.startswith("margin_min") for x in b["reasons"]): sys.exit("FAIL: broken claim not failed by the certificate: %s" % b["reasons"])
 if not (run("pd_plugin_breaks_claim")["metrics"]["peak_fin_error_deg"] > 0.05): sys.exit("FAIL: the PD does not break 0.05 deg")
+# the built-in through the ABI and by name: the same records (every column but timing), the same certificate
+import csv, glob
+def rows(name):
+    f = glob.glob(os.path.join(sys.argv[1], "**", run(name)["run_id"], "timeseries.csv"), recursive=True)
+    if not f: sys.exit("FAIL: no timeseries.csv for " + name)
+    return list(csv.DictReader(l for l in open(f[0]) if not l.startswith("#")))
+A, B = rows("builtin_full_state_as_plugin"), rows("direct_full_state")
+cols = [c for c in A[0] if not any(s in c for s in ("compute", "wall", "late", "_ns"))]
+bad = {c: sum(1 for x, y in zip(A, B) if x[c] != y[c]) for c in cols}
+bad = {c: n for c, n in bad.items() if n}
+if len(A) != len(B) or len(A) < 1000 or bad: sys.exit("FAIL: plugin vs direct records differ: %d/%d rows, %s" % (len(A), len(B), bad))
+d, p = run("direct_full_state")["certificate"], run("builtin_full_state_as_plugin")["certificate"]
+if d["origin"] != "derived" or d["bound_fin_deg"] != p["bound_fin_deg"]: sys.exit("FAIL: certificates differ: %s vs %s" % (d, p))
+print("built-in via plugin = direct: %d rows x %d columns identical, bound %.4g deg (derived vs declared)" % (len(A), len(cols), p["bound_fin_deg"]))
 md = open(os.path.join(sys.argv[1], "summary.md")).read()
 if md.count("declared, not derived") < 3: sys.exit("FAIL: summary.md does not mark the three certificates 'declared, not derived'")
 print("declared certificates scored: kept -> PASS, broken -> FAIL")
