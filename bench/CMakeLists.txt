@@ -9,6 +9,7 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
   SOURCES
     src/scenario.cpp
     src/scenario_json.cpp
+    src/scenario_search.cpp
     src/controller_profile.cpp)
 target_link_libraries(finhil_bench
   PUBLIC
@@ -31,6 +32,17 @@ finhil_gtest(NAME finhil_bench_scenario_test
 if(TARGET finhil_bench_scenario_test)
   target_compile_definitions(finhil_bench_scenario_test PRIVATE
     FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
+# Controller profiles (issue 15, docs/controller-contract.md): load/validate (file:line:col), apply to runs.
+finhil_gtest(NAME finhil_bench_controller_profile_test
+  SOURCES
+    tests/controller_profile_test.cpp
+  LIBS
+    finhil::bench
+  LABELS bench)
+if(TARGET finhil_bench_controller_profile_test)
+  target_compile_definitions(finhil_bench_controller_profile_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # The shipped suites validate against docs/scenario-schema.json (Debian's python3-jsonschema + python3-yaml).
@@ -138,3 +150,7 @@ if(TARGET finhil::hil_io)
   endif()
 endif()
 # ---------------------------------------------------------------------------------------------------------
+
+# Worst-case search (`finhil bench falsify`, issue 10, docs/falsify.md): search algorithms + the in-process
+# evaluator (bench/falsify/).
+add_subdirectory(falsify)
