@@ -9,7 +9,6 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
   SOURCES
     src/scenario.cpp
     src/scenario_json.cpp
-    src/scenario_search.cpp
     src/controller_profile.cpp)
 target_link_libraries(finhil_bench
   PUBLIC
@@ -34,7 +33,11 @@ if(TARGET finhil_bench_scenario_test)
     FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-# Controller profiles (issue 15, docs/controller-contract.md): load/validate (file:line:col), apply to runs.
+# Controller profiles (issue 15, docs/controller-contract.md): load/validate (file:line:col), apply to runs;
+# the conformance probe of a live controller (`finhil controller probe`, needs the CAN bus of hil_io).
+if(TARGET finhil::hil_io)
+  target_sources(finhil_bench PRIVATE src/controller_probe.cpp)
+endif()
 finhil_gtest(NAME finhil_bench_controller_profile_test
   SOURCES
     tests/controller_profile_test.cpp
@@ -151,6 +154,3 @@ if(TARGET finhil::hil_io)
 endif()
 # ---------------------------------------------------------------------------------------------------------
 
-# Worst-case search (`finhil bench falsify`, issue 10, docs/falsify.md): search algorithms + the in-process
-# evaluator (bench/falsify/).
-add_subdirectory(falsify)

@@ -1,0 +1,229 @@
+// finhil::bench — conformance probe of a live controller (see controller_probe.hpp, docs/controller-contract.md).
+#include "finhil/bench/controller_probe.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include "finhil/hil_io/bus.hpp"
+#include "finhil/hil_io/codec.hpp"
+#include "finhil/hil_io/e2e.hpp"
+
+namespace finhil::bench {
+
+namespace {
+using hil_io::CanFrame;
+std::int64_t now_ns() { return hil_io::monotonic_now_ns(); }
+
+struct Seen {
+  std::uint64_t hb = 0, hb_not_operational = 0, amp = 0, amp_enable = 0, amp_bad = 0;
+  std::int64_t hb_first = 0, hb_last = 0;
+};
+
+void account(const CanFrame& f, Seen& s, std::int64_t t) {
+  if (f.extended || f.error || f.remote) return;
+  if (f.id == hil_io::can_id::heartbeat(hil_io::NodeId::kController)) {
+    hil_io::HeartbeatFrame h;
+    if (hil_io::decode(f, h) != hil_io::DecodeStatus::kOk) return;
+    if (s.hb == 0) s.hb_first = t;
+    ++s.hb;
+    s.hb_last = t;
+    if (h.state != hil_io::NmtState::kOperational) ++s.hb_not_operational;
+  } else if (f.id == hil_io::can_id::kAmplifierCommand) {
+    ++s.amp;
+    hil_io::AmplifierCommand a;
+    if (hil_io::decode(f, a) != hil_io::DecodeStatus::kOk) ++s.amp_bad;
+    else if (a.enable) ++s.amp_enable;
+  }
+}
+}  // namespace
+
+bool ControllerProbeReport::ok() const noexcept {
+  for (const auto& c : checks)
+    if (!c.passed) return false;
+  return !checks.empty();
+}
+
+ControllerProbeReport probe_controller(const ControllerProfile& p, const ControllerProbeOptions& o) {
+  const std::string uri = !o.bus.empty() ? o.bus : p.bus;
+  if (uri.empty())
+    throw std::invalid_argument("controller profile '" + p.name + "' has bus: slot: give the bus with --bus URI");
+  std::unique_ptr<hil_io::Bus> bus = hil_io::open_bus(uri);
+  ControllerProbeReport rep;
+  auto check = [&](const char* id, const char* what, bool ok, const std::string& detail) {
+    rep.checks.push_back({id, what, ok, detail});
+  };
+  std::vector<CanFrame> buf(256);
+  // ---- phase 1: listen
+  Seen idle;
+  const std::int64_t t0 = now_ns();
+  while (now_ns() - t0 < std::llround(o.listen_s * 1e9)) {
+    const std::size_t n = bus->poll(buf.data(), buf.size());
+    for (std::size_t i = 0; i < n; ++i) account(buf[i], idle, now_ns());
+    if (n == 0) std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  {
+    std::ostringstream d;
+    const double rate = idle.hb > 1 ? static_cast<double>(idle.hb - 1) / (static_cast<double>(idle.hb_last - idle.hb_first) * 1e-9) : 0.0;
+    d << idle.hb << " HB_CONTROLLER in " << o.listen_s << " s (" << rate << " Hz), " << idle.hb_not_operational
+      << " not Operational";
+    check("K1", "heartbeat HB_CONTROLLER 0x702, Operational, 10 Hz +-30 %",
+          idle.hb >= 2 && idle.hb_not_operational == 0 && rate > 7.0 && rate < 13.0, d.str());
+  }
+  check("K2", "no AMP_CMD with Amp_Enable = 1 while no actuator is on the bus", idle.amp_enable == 0,
+        std::to_string(idle.amp) + " AMP_CMD, " + std::to_string(idle.amp_enable) + " with Amp_Enable = 1");
+  if (o.lockstep_ticks <= 0) {
+    bus->close();
+    return rep;
+  }
+  // ---- phase 2: play the actuator in lockstep (reference: 2 deg sine at 2 Hz on FIN_CMD)
+  hil_io::AliveCounter c_pot, c_tach, c_st, c_fin, c_sync;
+  hil_io::ContractReceiver rx(now_ns());
+  std::uint64_t answered = 0, late = 0, wrong_tick = 0, e2e_bad = 0, enabled_ticks = 0, first_enable = 0;
+  bool enabled_seen = false, sign_ok_checked = false, sign_ok = false;
+  double max_wait_ms = 0.0;
+  const double pi = 3.141592653589793;
+  double theta = 0.0;  // the simulated fin: a first-order follower of the command (enough for the checks)
+  const auto send = [&](const CanFrame& f) { (void)bus->send(f); };
+  for (int k = 0; k < o.lockstep_ticks; ++k) {
+    const double t = k * o.period_s;
+    CanFrame f;
+    hil_io::PotentiometerFrame pf;
+    pf.counter = c_pot.next();
+    pf.tick = static_cast<std::uint16_t>(k);
+    pf.angle_rad = theta;
+    pf.counts = 2048;
+    (void)hil_io::encode(pf, f);
+    send(f);
+    hil_io::TachometerFrame tf;
+    tf.counter = c_tach.next();
+    tf.tick = static_cast<std::uint16_t>(k);
+    (void)hil_io::encode(tf, f);
+    send(f);
+    if (k % 10 == 0) {
+      hil_io::ActuatorStatusFrame sf;
+      sf.counter = c_st.next();
+      sf.state = enabled_seen ? hil_io::ActuatorState::kEnabled : hil_io::ActuatorState::kDisabled;
+      sf.tick = static_cast<std::uint16_t>(k);
+      (void)hil_io::encode(sf, f);
+      send(f);
+    }
+    if (k % 100 == 0) {
+      (void)hil_io::encode(hil_io::HeartbeatFrame{hil_io::NodeId::kActuator, hil_io::NmtState::kOperational}, f);
+      send(f);
+    }
+    hil_io::FinCommandFrame fc;
+    fc.counter = c_fin.next();
+    fc.rate_valid = true;
+    fc.tick = static_cast<std::uint16_t>(k);
+    fc.angle_rad = 2.0 * pi / 180.0 * std::sin(2 * pi * 2.0 * t);
+    fc.rate_radps = 2.0 * pi / 180.0 * 2 * pi * 2.0 * std::cos(2 * pi * 2.0 * t);
+    (void)hil_io::encode(fc, f);
+    send(f);
+    hil_io::SyncFrame sy;
+    sy.counter = c_sync.next();
+    sy.tick = static_cast<std::uint32_t>(k);
+    sy.period_s = o.period_s;
+    (void)hil_io::encode(sy, f);
+    send(f);
+    const std::int64_t w0 = now_ns();
+    const std::int64_t deadline = w0 + std::llround(p.answer_deadline_s * 1e9);
+    bool got = false;
+    while (!got && now_ns() < deadline) {
+      const std::size_t n = bus->poll(buf.data(), buf.size());
+      for (std::size_t i = 0; i < n; ++i) {
+        const CanFrame& g = buf[i];
+        if (g.extended || g.id != hil_io::can_id::kAmplifierCommand) continue;
+        const hil_io::FrameCheck c = rx.on_frame(g, now_ns());
+        if (!hil_io::is_usable(c.status)) {
+          ++e2e_bad;
+          continue;
+        }
+        const hil_io::AmplifierCommand& a = rx.amplifier_command();
+        if (a.tick != static_cast<std::uint16_t>(k)) {
+          ++wrong_tick;
+          continue;
+        }
+        got = true;
+        ++answered;
+        max_wait_ms = std::max(max_wait_ms, static_cast<double>(now_ns() - w0) * 1e-6);
+        if (a.enable) {
+          if (!enabled_seen) first_enable = static_cast<std::uint64_t>(k);
+          enabled_seen = true;
+          ++enabled_ticks;
+          theta += (a.u_c_V * 0.001);  // crude: the fin follows the command's sign
+          // sign convention: the command points from the measured angle towards the commanded one
+          if (!sign_ok_checked && k > 20 && std::abs(fc.angle_rad - pf.angle_rad) > 1e-3) {
+            sign_ok_checked = true;
+            sign_ok = (fc.angle_rad - pf.angle_rad) * a.u_c_V > 0.0;
+          }
+        }
+      }
+      if (!got && n == 0) std::this_thread::yield();
+    }
+    if (!got) {
+      ++late;
+      break;  // like the bench: a missed deadline ends the run
+    }
+  }
+  {
+    std::ostringstream d;
+    d << answered << "/" << o.lockstep_ticks << " SYNC(k) answered by AMP_CMD(k) within "
+      << p.answer_deadline_s * 1e3 << " ms (slowest " << max_wait_ms << " ms), " << wrong_tick
+      << " answers with another tick";
+    check("K3", "lockstep: AMP_CMD(k) after SYNC(k) within the profile's answer deadline",
+          late == 0 && answered == static_cast<std::uint64_t>(o.lockstep_ticks), d.str());
+  }
+  check("K4", "AMP_CMD passes the E2E check (CRC, alive counter)", e2e_bad == 0,
+        std::to_string(e2e_bad) + " AMP_CMD frames rejected");
+  check("K5", "enables the amplifier once the actuator is there (HB Operational, ACT_STATUS Disabled, POT)",
+        enabled_seen && first_enable <= 20,
+        enabled_seen ? "Amp_Enable = 1 from tick " + std::to_string(first_enable) + ", " +
+                           std::to_string(enabled_ticks) + " ticks enabled"
+                     : "never enabled");
+  check("K6", "sign convention: u_c drives the fin towards FIN_CMD", sign_ok_checked && sign_ok,
+        sign_ok_checked ? (sign_ok ? "u_c has the sign of (FIN_CMD - POT)" : "u_c has the opposite sign")
+                        : "no tick to judge (never enabled?)");
+  // ---- phase 3: the actuator goes silent: the controller must stop enabling (ramp-down, then Amp_Enable = 0)
+  Seen after;
+  std::int64_t last_enable_ns = 0;
+  const std::int64_t s0 = now_ns();
+  bool disabled_frame = false;
+  while (now_ns() - s0 < std::llround(o.idle_s * 1e9)) {
+    const std::size_t n = bus->poll(buf.data(), buf.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const CanFrame& g = buf[i];
+      account(g, after, now_ns());
+      hil_io::AmplifierCommand a;
+      if (!g.extended && g.id == hil_io::can_id::kAmplifierCommand && hil_io::decode(g, a) == hil_io::DecodeStatus::kOk) {
+        if (a.enable) last_enable_ns = now_ns();
+        else disabled_frame = true;
+      }
+    }
+    if (n == 0) std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  const double last_enable_ms = last_enable_ns == 0 ? 0.0 : static_cast<double>(last_enable_ns - s0) * 1e-6;
+  check("K7", "actuator silent: no Amp_Enable = 1 after the sensor timeout + ramp (<= 0.5 s), Amp_Enable = 0 sent",
+        last_enable_ms <= 500.0 && disabled_frame,
+        "last Amp_Enable = 1 " + std::to_string(last_enable_ms) + " ms after the actuator stopped; " +
+            (disabled_frame ? "Amp_Enable = 0 sent" : "no Amp_Enable = 0 frame"));
+  check("K8", "heartbeat continues after the run", after.hb >= 2 && after.hb_not_operational == 0,
+        std::to_string(after.hb) + " HB_CONTROLLER in " + std::to_string(o.idle_s) + " s");
+  bus->close();
+  return rep;
+}
+
+void print_controller_probe(const ControllerProbeReport& r, std::ostream& out) {
+  for (const auto& c : r.checks) {
+    char line[400];
+    std::snprintf(line, sizeof line, "  %-4s %-3s %s: %s\n", c.passed ? "ok" : "FAIL", c.id.c_str(), c.what.c_str(),
+                  c.detail.c_str());
+    out << line;
+  }
+  out << (r.ok() ? "  controller conformance checks passed\n" : "  controller conformance checks FAILED\n");
+}
+
+}  // namespace finhil::bench
