@@ -10,7 +10,7 @@ if(FINHIL_BUILD_TESTS)
   set_tests_properties(finhil_controller_sdk_selftest PROPERTIES LABELS "controller_sdk;python" SKIP_RETURN_CODE 77
                        TIMEOUT 60)
   if(TARGET finhil AND TARGET finhil-plant)
-    foreach(case lockstep realtime faults prerun fin_cmd)
+    foreach(case lockstep realtime faults prerun fin_cmd probe)
       add_test(NAME finhil_external_${case}
         COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
                 bash ${CMAKE_CURRENT_SOURCE_DIR}/controller_sdk/tests/external_test.sh $<TARGET_FILE:finhil> ${case}

@@ -79,22 +79,23 @@ ControllerProbeReport probe_controller(const ControllerProfile& p, const Control
     bus->close();
     return rep;
   }
-  // ---- phase 2: play the actuator in lockstep (reference: 2 deg sine at 2 Hz on FIN_CMD)
+  // ---- phase 2: play the actuator in lockstep. The simulated fin does not move (POT 0, TACH 0); FIN_CMD holds
+  // 0, then +1 deg (ticks 50..99), then -1 deg (ticks 100..149), then 0: the command's sign 10 ticks into each step
+  // must be the sign of the step.
   hil_io::AliveCounter c_pot, c_tach, c_st, c_fin, c_sync;
   hil_io::ContractReceiver rx(now_ns());
   std::uint64_t answered = 0, late = 0, wrong_tick = 0, e2e_bad = 0, enabled_ticks = 0, first_enable = 0;
-  bool enabled_seen = false, sign_ok_checked = false, sign_ok = false;
+  bool enabled_seen = false;
+  int sign_checked = 0, sign_ok = 0;
   double max_wait_ms = 0.0;
-  const double pi = 3.141592653589793;
-  double theta = 0.0;  // the simulated fin: a first-order follower of the command (enough for the checks)
+  const double step_rad = 1.0 * 3.141592653589793 / 180.0;
   const auto send = [&](const CanFrame& f) { (void)bus->send(f); };
   for (int k = 0; k < o.lockstep_ticks; ++k) {
-    const double t = k * o.period_s;
     CanFrame f;
     hil_io::PotentiometerFrame pf;
     pf.counter = c_pot.next();
     pf.tick = static_cast<std::uint16_t>(k);
-    pf.angle_rad = theta;
+    pf.angle_rad = 0.0;
     pf.counts = 2048;
     (void)hil_io::encode(pf, f);
     send(f);
@@ -119,8 +120,8 @@ ControllerProbeReport probe_controller(const ControllerProfile& p, const Control
     fc.counter = c_fin.next();
     fc.rate_valid = true;
     fc.tick = static_cast<std::uint16_t>(k);
-    fc.angle_rad = 2.0 * pi / 180.0 * std::sin(2 * pi * 2.0 * t);
-    fc.rate_radps = 2.0 * pi / 180.0 * 2 * pi * 2.0 * std::cos(2 * pi * 2.0 * t);
+    fc.angle_rad = k >= 50 && k < 100 ? step_rad : (k >= 100 && k < 150 ? -step_rad : 0.0);
+    fc.rate_radps = 0.0;
     (void)hil_io::encode(fc, f);
     send(f);
     hil_io::SyncFrame sy;
@@ -154,11 +155,10 @@ ControllerProbeReport probe_controller(const ControllerProfile& p, const Control
           if (!enabled_seen) first_enable = static_cast<std::uint64_t>(k);
           enabled_seen = true;
           ++enabled_ticks;
-          theta += (a.u_c_V * 0.001);  // crude: the fin follows the command's sign
           // sign convention: the command points from the measured angle towards the commanded one
-          if (!sign_ok_checked && k > 20 && std::abs(fc.angle_rad - pf.angle_rad) > 1e-3) {
-            sign_ok_checked = true;
-            sign_ok = (fc.angle_rad - pf.angle_rad) * a.u_c_V > 0.0;
+          if (k == 60 || k == 110) {
+            ++sign_checked;
+            if ((fc.angle_rad - pf.angle_rad) * a.u_c_V > 0.0) ++sign_ok;
           }
         }
       }
@@ -184,9 +184,10 @@ ControllerProbeReport probe_controller(const ControllerProfile& p, const Control
         enabled_seen ? "Amp_Enable = 1 from tick " + std::to_string(first_enable) + ", " +
                            std::to_string(enabled_ticks) + " ticks enabled"
                      : "never enabled");
-  check("K6", "sign convention: u_c drives the fin towards FIN_CMD", sign_ok_checked && sign_ok,
-        sign_ok_checked ? (sign_ok ? "u_c has the sign of (FIN_CMD - POT)" : "u_c has the opposite sign")
-                        : "no tick to judge (never enabled?)");
+  check("K6", "sign convention: u_c drives the fin towards FIN_CMD (+1 deg and -1 deg steps)",
+        sign_checked == 2 && sign_ok == 2,
+        std::to_string(sign_ok) + " of " + std::to_string(sign_checked) +
+            " steps answered with the sign of (FIN_CMD - POT)" + (sign_checked < 2 ? " (not enabled?)" : ""));
   // ---- phase 3: the actuator goes silent: the controller must stop enabling (ramp-down, then Amp_Enable = 0)
   Seen after;
   std::int64_t last_enable_ns = 0;

@@ -18,6 +18,9 @@
 #            true fin angles differ by < 0.01 deg at any tick (FIN_CMD quantisation: angle LSB 0.0014 deg, the
 #            rate and the differenced acceleration feed forward; measured 0.0025 full state, 0.0074 PID) and their
 #            RMS errors by < 2 % (measured 0.2-0.3 %), but not by 0 (FIN_CMD was used).
+#  probe:    `finhil controller probe` against the SDK PD: K1-K8 pass (exit 0); --passive sends nothing and
+#            passes K1-K2; with no controller on the bus the probe fails K1 (exit 1); a builtin profile is refused
+#            (exit 2).
 #  prerun:   no heartbeat → aborted "prerun_controller_heartbeat"; Amp_Enable = 1 before the run → aborted
 #            "prerun_controller_enabled_early"; the plant never started its ticks.
 set -u
@@ -35,7 +38,7 @@ fail=0
 bad() { echo "FAIL: $*"; fail=1; }
 case "$WHAT" in
   lockstep) dom=210; port=45300 ;; realtime) dom=212; port=45310 ;; faults) dom=214; port=45320 ;;
-  prerun) dom=216; port=45330 ;; fin_cmd) dom=218; port=45340 ;; *) echo "unknown case $WHAT"; exit 2 ;;
+  prerun) dom=216; port=45330 ;; fin_cmd) dom=218; port=45340 ;; probe) dom=219; port=45350 ;; *) echo "unknown case $WHAT"; exit 2 ;;
 esac
 export FINHIL_DDS_DOMAIN=$dom
 start_sdk() {  # start_sdk NAME [ARGS...]
@@ -209,6 +212,29 @@ for r in rep.values():
     if r["verdict"] != "PASS": ok = False; print("FAIL:", r["run_id"], r["verdict"], r["reasons"])
 sys.exit(0 if ok else 1)
 PYEOF
+fi
+if [ "$WHAT" = probe ]; then
+  uri="udp://239.74.163.2:$port?iface=127.0.0.1"
+  start_sdk probe
+  "$FINHIL" controller probe config/controllers/python_pd.yaml --bus "$uri" >"$tmp/probe.out" 2>&1; rc=$?
+  cat "$tmp/probe.out"
+  [ "$rc" = 0 ] || bad "probe against the SDK PD: exit $rc"
+  for k in K1 K2 K3 K4 K5 K6 K7 K8; do grep -q "^  ok   $k " "$tmp/probe.out" || bad "probe: $k did not pass"; done
+  "$FINHIL" controller probe config/controllers/python_pd.yaml --bus "$uri" --passive >"$tmp/passive.out" 2>&1; rc=$?
+  cat "$tmp/passive.out"
+  [ "$rc" = 0 ] || bad "passive probe: exit $rc"
+  grep -q "K3" "$tmp/passive.out" && bad "the passive probe played the actuator"
+  stop_sdk
+  "$FINHIL" controller probe config/controllers/python_pd.yaml --bus "$uri" --passive >"$tmp/none.out" 2>&1; rc=$?
+  cat "$tmp/none.out"
+  [ "$rc" = 1 ] || bad "probe with no controller on the bus: exit $rc, expected 1"
+  grep -q "^  FAIL K1 " "$tmp/none.out" || bad "no controller: K1 did not fail"
+  "$FINHIL" controller probe config/controllers/pid.yaml >"$tmp/builtin.out" 2>&1; rc=$?
+  [ "$rc" = 2 ] || bad "probe of a builtin profile: exit $rc, expected 2"
+  "$FINHIL" controller check config/controllers/python_pd.yaml scenarios/paper.yaml >"$tmp/check.out" 2>&1; rc=$?
+  cat "$tmp/check.out"
+  [ "$rc" = 2 ] || bad "controller check python_pd paper.yaml: exit $rc, expected 2 (certificate criteria)"
+  grep -q "^error  paper_robust_full_state" "$tmp/check.out" || bad "controller check: no error line for the full-state run"
 fi
 [ $fail = 0 ] && echo "external_test $WHAT: OK" || echo "external_test $WHAT: FAILED"
 exit $fail
