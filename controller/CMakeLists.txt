@@ -9,6 +9,9 @@ finhil_library(NAME finhil_controller ALIAS finhil::controller
     src/design_params.cpp
     src/design_pid.cpp
     src/certificate_sampled.cpp
+    src/certificate_augmented.cpp
+    src/certificate_loops.cpp
+    src/design_certificate.cpp
     src/design_full_state.cpp
     src/design_output.cpp
     src/design_observer.cpp
@@ -29,6 +32,13 @@ finhil_gtest(NAME finhil_controller_tests
     tests/test_closed_loop.cpp
     tests/test_saturation.cpp
     tests/alloc_guard.cpp
+  LIBS finhil::controller nlohmann_json::nlohmann_json
+  LABELS controller unit
+  TIMEOUT 300)
+
+finhil_gtest(NAME finhil_certificate_augmented_tests
+  SOURCES
+    tests/test_certificate_augmented.cpp
   LIBS finhil::controller nlohmann_json::nlohmann_json
   LABELS controller unit
   TIMEOUT 300)
@@ -75,7 +85,7 @@ if(FINHIL_BUILD_TESTS)
   # The example PD plugin built in tree too (the out-of-tree build against an install is tested in examples/).
   finhil_plugin_module(NAME finhil_example_pd_plugin SOURCES ${PROJECT_SOURCE_DIR}/examples/controllers/pd_plugin/pd_plugin.cpp)
   # Bad plugins in plain C (tests/plugins/bad_plugin.c).
-  set(_bad not_a_plugin abi_mismatch missing_update create_fails c_zero)
+  set(_bad not_a_plugin abi_mismatch missing_update create_fails c_zero c_error)
   set(_i 1)
   foreach(v IN LISTS _bad)
     finhil_plugin_module(NAME finhil_test_plugin_${v} SOURCES tests/plugins/bad_plugin.c DEFINES BAD_VARIANT=${_i})

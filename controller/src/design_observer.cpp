@@ -4,6 +4,7 @@
 #include <complex>
 #include <numbers>
 
+#include "design_certificate.hpp"
 #include "design_internal.hpp"
 #include "finhil/controller/linalg.hpp"
 
@@ -13,8 +14,6 @@ void design_observer(Params& P, Design& d, const plant::PlantParams& plant, cons
   state_feedback_part(P, d, plant, ref);
   d.uses_tachometer = false;
   d.certificate = CertificateKind::kNone;
-  d.certificate_note = "no sampled-data certificate for the observer loop (tracking error + estimation error) yet: "
-                       "the full-state certificate does not carry over (the separation argument is only local)";
   const std::string var = P.choice("variant", "full", {"full", "reduced"});
   d.observer = var == "full" ? ObserverVariant::kFullOrder : ObserverVariant::kReducedOrder;
   d.observer_placement = P.choice("observer_placement", "poles", {"poles", "butterworth"});
@@ -61,6 +60,10 @@ void design_observer(Params& P, Design& d, const plant::PlantParams& plant, cons
     d.G_discrete << 0.0, (Phil(1, 1) - std::exp(-wo * T)) / Phil(0, 1);
     d.observer_poles = {op[0]};
   }
+  // The sampled-data certificate of the loop that runs: tracking error + estimation error with the discrete
+  // estimator as implemented (design_certificate.cpp, certificate_loops.cpp).
+  const bool eps_given = P.has("epsilon");
+  augmented_certificate(P, d, plant, ref, eps_given ? "epsilon" : "kappa", eps_given ? P.raw("epsilon") : d.params.at("kappa"));
 }
 
 }  // namespace finhil::controller::detail

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <utility>
 
+#include "design_certificate.hpp"
 #include "design_internal.hpp"
 #include "finhil/controller/linalg.hpp"
 #include "finhil/plant/fin_actuator.hpp"
@@ -267,6 +268,20 @@ void design_output(Params& P, Design& d, const plant::PlantParams& plant, const 
   output_certificate(d, o);
   sampled_loop_radius(P, d, o);
   d.uses_tachometer = false;
+  // The sampled-data certificate of the loop that runs: tracking error + the derivative filter's state
+  // (design_certificate.cpp); the continuous-time ball above stays as information only.
+  const std::string note_ct = d.certificate_note;
+  const double V_ct = d.V_bound, th_ct = d.theta_L_bound_deg;
+  const std::string key = o.pointwise ? (P.has("C2") ? "C2" : "kappa") : "gamma";
+  const std::string val = o.pointwise ? (P.has("C2") ? P.raw("C2") : num(o.kappa)) : num(o.gamma);
+  augmented_certificate(P, d, plant, ref, key, val);
+  if (d.certificate == CertificateKind::kNone) {
+    d.V_bound = V_ct;
+    d.theta_L_bound_deg = th_ct;
+    d.theta_m_bound_deg = th_ct / d.gear;
+    d.theta_m_bound_rad = d.theta_m_bound_deg / kRad2Deg;
+    d.certificate_note += "; " + note_ct;
+  }
 }
 
 }  // namespace finhil::controller::detail

@@ -23,6 +23,15 @@ std::string hex64(std::uint64_t v) {
   return os.str();
 }
 json mat(const Eigen::Matrix2d& M) { return json{{M(0, 0), M(0, 1)}, {M(1, 0), M(1, 1)}}; }
+json matn(const Eigen::MatrixXd& M) {
+  json a = json::array();
+  for (Eigen::Index i = 0; i < M.rows(); ++i) {
+    json r = json::array();
+    for (Eigen::Index j = 0; j < M.cols(); ++j) r.push_back(M(i, j));
+    a.push_back(r);
+  }
+  return a;
+}
 constexpr double kR2D = 180.0 / 3.14159265358979323846;
 }  // namespace
 
@@ -72,6 +81,33 @@ json certificate_to_json(const Design& d) {
                 {"compute_s", s.compute_s},
                 {"design_hash", hex64(E.key)},
                 {"cache", E.cache_hit ? "hit" : "miss"}};
+  // Augmented loops (robust_observer, robust_output): M, c above are the projection of the proved set on the
+  // tracking error; the set itself, its state and its proof (docs/certificate.md, augmented loops).
+  if (s.augmented) {
+    const AugmentedCertificate& A = s.aug;
+    c["method"] = "zoh_sampled_invariant_ellipsoid_projection";
+    c["full"] = {{"method", A.method},
+                 {"state", A.state_names},
+                 {"M", matn(A.M)},
+                 {"c", A.c},
+                 {"extent", A.extent},
+                 {"projection", "M_xx = ((M^-1)_xx)^-1 on [theta_m_err_rad, omega_m_err_radps], same c"}};
+    c["proof"] = {{"grid", {{"rho_cells", A.rho_cells}, {"quadrature", A.quadrature}}},
+                  {"ratio", A.check.ratio},
+                  {"closure", A.check.residual},
+                  {"closure_terms", {A.check.residual}},
+                  {"c_grid", A.c_grid},
+                  {"spectral_radius_max", A.spectral_radius},
+                  {"shapes_tried", A.shapes_tried},
+                  {"compute_s", s.compute_s}};
+    c["assumptions"]["v_peak_V"] = A.v_peak;
+  }
+  if (s.inductance_cert.exists || !s.inductance_cert.reason.empty()) {
+    c["inductance"]["method"] = s.inductance_cert.method;
+    c["inductance"]["state"] = s.inductance_cert.state_names;
+    c["inductance"]["spectral_radius_max"] = s.inductance_cert.spectral_radius;
+    c["inductance"]["same_method_2state_bound_fin_deg"] = s.inductance_same_method_2state_fin_deg;
+  }
   // Compatibility for readers of the earlier fields (the level of V = x~'Mx~ and its projections).
   c["V_bound"] = E.c;
   c["theta_m_bound_deg"] = E.bound_motor_rad * kR2D;
@@ -212,6 +248,13 @@ std::string design_to_text(const Design& d) {
                                               ", rho change " + n(d.sampled.delta_rho) + ")");
     row("assumed: |measurement error| <=", n(d.sampled.loop.noise(0)) + " rad, " + n(d.sampled.loop.noise(1)) + " rad/s");
     row("peak command inside E [V]", n(d.sampled.u_peak_bound) + (d.sampled.saturation_free ? " (no saturation)" : " (SATURATES)"));
+    if (d.sampled.augmented) {
+      std::string st;
+      for (const auto& nm : d.sampled.aug.state_names) st += (st.empty() ? "" : ", ") + nm;
+      row("proved on z = ", "[" + st + "] (M, c above: projection on the tracking error)");
+      row("proof ratio / residual", n(d.sampled.aug.check.ratio) + " / " + n(d.sampled.aug.check.residual) +
+                                        "  (spectral radius max " + n(d.sampled.aug.spectral_radius) + ")");
+    }
     row("inductance (3-state)", d.sampled.inductance_exists ? n(d.sampled.inductance_bound_fin_deg) + " deg fin" : d.sampled.inductance_note);
     row("computed in [s]", n(d.sampled.compute_s));
   }

@@ -10,6 +10,7 @@
 
 #include "finhil/controller/bounding.hpp"
 #include "finhil/controller/certificate.hpp"
+#include "finhil/controller/certificate_augmented.hpp"
 #include "finhil/controller/reference.hpp"
 #include "finhil/controller/types.hpp"
 #include "finhil/plant/plant_params.hpp"
@@ -132,6 +133,13 @@ struct Design {
     bool inductance_exists = false;
     double inductance_bound_fin_deg = 0.0, inductance_bound_motor_deg = 0.0;
     std::string inductance_note;
+    AugmentedCertificate inductance_cert;          ///< the 3-state proof (norm/LDI construction, certificate_loops.hpp)
+    double inductance_same_method_2state_fin_deg = 0.0;  ///< the 2-state bound by that same construction
+    /// robust_observer / robust_output: the proof is on the augmented state (certificate_augmented.hpp); `ellipse`
+    /// then holds its projection on the tracking error (M, c, bounds) and `loop` only the assumption values.
+    bool augmented = false;
+    AugmentedCertificate aug;
+    AugmentedLoop aug_loop;
   };
   SampledCertificate sampled;
 

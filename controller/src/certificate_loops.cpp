@@ -1,0 +1,296 @@
+// The augmented loops of the robust controllers for the certificate engine (docs/certificate.md, "Augmented
+// loops"). Each builder mirrors the controller's update() in controllers.cpp; the tests compare them.
+#include "finhil/controller/certificate_loops.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "finhil/controller/linalg.hpp"
+
+namespace finhil::controller {
+
+namespace {
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+/// Exact ZOH of the plant's command input.
+void zoh(const PlantModel& pm, double T, MatrixXd& Phi, VectorXd& Gam) {
+  const Discrete dz = discretize_zoh(pm.A, MatrixXd(pm.B_u), T);
+  Phi = dz.Phi;
+  Gam = dz.Gamma.col(0);
+}
+
+/// The disturbance channels of a loop whose first p states are the plant's: the load (into the mechanics,
+/// |w| ≤ ρ_k + δ_load) and the input-side error (|w| ≤ δ_input); on 2 states they share B and are one channel.
+void plant_channels(AugmentedLoop& L, const PlantModel& pm, const LoopUncertainty& u, const MatrixXd& E_load,
+                    const MatrixXd& E_input) {
+  L.A_p = pm.A;
+  const bool same = (pm.B_u - pm.B_w).norm() == 0.0 && (E_load - E_input).norm() == 0.0;
+  // With the inductance the kernels turn within a step (τ_e < T): two pieces per step instead of one.
+  const int pieces = pm.A.rows() == 3 ? 2 : 1;
+  if (same) {
+    L.channels.push_back({"load+input", pm.B_w, E_load, u.delta_load + u.delta_input, 1.0, false, pieces});
+  } else {
+    L.channels.push_back({"load", pm.B_w, E_load, u.delta_load, 1.0, false, pieces});
+    if (u.delta_input > 0.0) L.channels.push_back({"input", pm.B_u, E_input, u.delta_input, 0.0, false, pieces});
+  }
+}
+
+std::vector<std::string> plant_names(int p) {
+  std::vector<std::string> n{"theta_m_err_rad", "omega_m_err_radps"};
+  if (p == 3) n.push_back("j_err_radps2");
+  return n;
+}
+}  // namespace
+
+PlantModel plant_model(const Design& d, const plant::PlantParams& plant, bool inductance) {
+  PlantModel pm;
+  if (!inductance) {
+    pm.A = d.A;
+    pm.B_u = d.B;
+    pm.B_w = d.B;
+    return pm;
+  }
+  pm.tau_e = plant.L / plant.R_c;
+  pm.A = MatrixXd::Zero(3, 3);
+  pm.A(0, 1) = 1.0;
+  pm.A(1, 2) = 1.0;
+  pm.A(2, 1) = d.a1 / pm.tau_e;
+  pm.A(2, 2) = -1.0 / pm.tau_e;
+  pm.B_u = VectorXd::Zero(3);
+  pm.B_u(2) = d.b1 / pm.tau_e;
+  pm.B_w = VectorXd::Zero(3);
+  pm.B_w(1) = d.b1;
+  return pm;
+}
+
+AugmentedLoop full_state_loop(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u, bool inductance) {
+  const PlantModel pm = plant_model(d, plant, inductance);
+  const auto p = pm.A.rows();
+  AugmentedLoop L;
+  L.T = d.control_period;
+  L.state_names = plant_names(static_cast<int>(p));
+  MatrixXd Phi;
+  VectorXd Gam;
+  zoh(pm, L.T, Phi, Gam);
+  L.A = Phi;
+  L.N = MatrixXd::Zero(p, 2);
+  L.G_v = Gam;
+  L.C_m = MatrixXd::Zero(2, p);
+  L.C_m(0, 0) = L.C_m(1, 1) = 1.0;
+  L.D_m = MatrixXd::Identity(2, 2);
+  L.K = d.K;
+  L.S = d.B.transpose() * d.P;
+  L.noise = u.noise;
+  L.gain = AugmentedLoop::Gain::kBoundaryLayer;
+  L.epsilon = *d.epsilon;
+  L.rho_max = u.rho_max;
+  const MatrixXd I = MatrixXd::Identity(p, p);
+  plant_channels(L, pm, u, I, I);
+  return L;
+}
+
+AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u) {
+  const PlantModel pm = plant_model(d, plant, false);
+  AugmentedLoop L;
+  L.T = d.control_period;
+  MatrixXd Phi;
+  VectorXd Gam;
+  zoh(pm, L.T, Phi, Gam);
+  L.K = d.K;
+  L.S = d.B.transpose() * d.P;
+  L.gain = AugmentedLoop::Gain::kBoundaryLayer;
+  L.epsilon = *d.epsilon;
+  L.rho_max = u.rho_max;
+  L.A_p = pm.A;
+  L.noise = Eigen::VectorXd::Constant(1, u.noise(0));
+  const MatrixXd I2 = MatrixXd::Identity(2, 2);
+  if (d.observer == ObserverVariant::kFullOrder) {
+    // x̂ = x̂⁻ + L(θ + n − x̂⁻₁): x − x̂ = (I − L C) ε − L n; x̂⁻⁺ = Φ x̂ + Γ u + Γ e_nom(x̂) (controllers.cpp).
+    const Eigen::Vector2d Lg = d.G_discrete;
+    Eigen::Matrix2d ILC = Eigen::Matrix2d::Identity();
+    ILC.col(0) -= Lg;
+    L.state_names = {"theta_m_err_rad", "omega_m_err_radps", "theta_m_pred_err_rad", "omega_m_pred_err_radps"};
+    L.A = MatrixXd::Zero(4, 4);
+    L.A.topLeftCorner(2, 2) = Phi;
+    L.A.bottomRightCorner(2, 2) = Phi * ILC;
+    L.N = MatrixXd::Zero(4, 1);
+    L.N.bottomRows(2) = -Phi * Lg;
+    L.G_v = VectorXd::Zero(4);
+    L.G_v.head(2) = Gam;
+    L.C_m = MatrixXd::Zero(2, 4);
+    L.C_m.leftCols(2) = I2;
+    L.C_m.rightCols(2) = -ILC;
+    L.D_m = MatrixXd(Lg);
+    MatrixXd El = MatrixXd::Zero(4, 2), Ef = MatrixXd::Zero(4, 2), En = MatrixXd::Zero(4, 2);
+    El.topRows(2) = I2;
+    El.bottomRows(2) = I2;
+    Ef.topRows(2) = I2;
+    En.bottomRows(2) = I2;
+    L.channels.push_back({"load", pm.B_w, El, u.delta_load, 1.0, false});
+    L.channels.push_back({"feedforward", pm.B_u, Ef, u.delta_input, 0.0, false});
+    L.channels.push_back({"nominal_load_at_estimate", pm.B_w, En, 0.0, 1.0, true});
+  } else {
+    // x̂1 = θ + n; x̂2_k = φ22 x̂2 + Γ2 w + l (y_k − y_{k−1} − φ12 x̂2 − Γ1 w) → ω − x̂2 = ē − l n with
+    // ē⁺ = (φ22 − l φ12) ē + l (1 − φ22 + l φ12) n + (d2 − l d1).
+    const double l = d.G_discrete(1), a = Phi(1, 1) - l * Phi(0, 1);
+    L.state_names = {"theta_m_err_rad", "omega_m_err_radps", "omega_m_est_err_rad"};
+    L.A = MatrixXd::Zero(3, 3);
+    L.A.topLeftCorner(2, 2) = Phi;
+    L.A(2, 2) = a;
+    L.N = MatrixXd::Zero(3, 1);
+    L.N(2, 0) = l * (1.0 - a);
+    L.G_v = VectorXd::Zero(3);
+    L.G_v.head(2) = Gam;
+    L.C_m = MatrixXd::Zero(2, 3);
+    L.C_m(0, 0) = 1.0;
+    L.C_m(1, 1) = 1.0;
+    L.C_m(1, 2) = -1.0;
+    L.D_m = MatrixXd(2, 1);
+    L.D_m << 1.0, l;
+    MatrixXd El = MatrixXd::Zero(3, 2), Ef = MatrixXd::Zero(3, 2), En = MatrixXd::Zero(3, 2);
+    El.topRows(2) = I2;
+    El(2, 0) = -l;
+    El(2, 1) = 1.0;
+    Ef.topRows(2) = I2;
+    En(2, 0) = -l;
+    En(2, 1) = 1.0;
+    L.channels.push_back({"load", pm.B_w, El, u.delta_load, 1.0, false});
+    L.channels.push_back({"feedforward", pm.B_u, Ef, u.delta_input, 0.0, false});
+    L.channels.push_back({"nominal_load_at_estimate", pm.B_w, En, 0.0, 1.0, true});
+  }
+  return L;
+}
+
+AugmentedLoop output_loop(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u, bool inductance) {
+  const PlantModel pm = plant_model(d, plant, inductance);
+  const auto p = pm.A.rows(), n = p + 2;
+  AugmentedLoop L;
+  L.T = d.control_period;
+  L.state_names = plant_names(static_cast<int>(p));
+  L.state_names.push_back("deriv_filter_prev_radps");
+  L.state_names.push_back("angle_err_meas_prev_rad");
+  MatrixXd Phi;
+  VectorXd Gam;
+  zoh(pm, L.T, Phi, Gam);
+  // v_k = α v_{k−1} + β (e1_k − e1_{k−1}), e1 = θ̃ + n (DirtyDerivative, derivative of the error).
+  const double al = std::exp(-L.T / d.deriv_tau), be = (1.0 - al) / L.T;
+  const auto iv = p, ip = p + 1;
+  L.C_m = MatrixXd::Zero(2, n);
+  L.C_m(0, 0) = 1.0;
+  L.C_m(1, 0) = be;
+  L.C_m(1, iv) = al;
+  L.C_m(1, ip) = -be;
+  L.D_m = MatrixXd(2, 1);
+  L.D_m << 1.0, be;
+  L.A = MatrixXd::Zero(n, n);
+  L.A.topLeftCorner(p, p) = Phi;
+  L.A.row(iv) = L.C_m.row(1);
+  L.A(ip, 0) = 1.0;
+  L.N = MatrixXd::Zero(n, 1);
+  L.N(iv, 0) = be;
+  L.N(ip, 0) = 1.0;
+  L.G_v = VectorXd::Zero(n);
+  L.G_v.head(p) = Gam;
+  // u − u_ff = −W0 e1 − γ (C0 e1 + C1 v), γ = γ_lin + g (pointwise) or the fixed γ.
+  L.S = d.C;
+  if (d.gamma_rule == GammaRule::kPointwise33) {
+    L.K = Eigen::RowVector2d(d.W(0) + d.gamma_lin * d.C(0), d.gamma_lin * d.C(1));
+    L.gain = AugmentedLoop::Gain::kPointwise;
+    L.C2 = d.C2.value_or(1.0);
+    L.c1q1 = d.C1.value_or(0.0) * d.Q(0, 0);
+    L.e_row = Eigen::RowVectorXd::Zero(n);
+    L.e_row(0) = 1.0;
+    L.e_noise = Eigen::RowVectorXd::Ones(1);
+  } else {
+    L.K = Eigen::RowVector2d(d.W(0), 0.0);
+    L.gain = AugmentedLoop::Gain::kConstant;
+    L.g_const = d.gamma.value_or(0.0);
+  }
+  L.noise = Eigen::VectorXd::Constant(1, u.noise(0));
+  L.rho_max = u.rho_max;
+  MatrixXd E = MatrixXd::Zero(n, p);
+  E.topRows(p) = MatrixXd::Identity(p, p);
+  plant_channels(L, pm, u, E, E);
+  return L;
+}
+
+EstimateExtents estimate_extents(const AugmentedLoop& L, const Eigen::MatrixXd& M, double c) {
+  EstimateExtents out;
+  const MatrixXd Minv = M.inverse();
+  const double sc = std::sqrt(c);
+  for (int i = 0; i < 2; ++i) {
+    Eigen::RowVectorXd est = L.C_m.row(i), err = L.C_m.row(i);
+    err(i == 0 ? L.angle : L.velocity) -= 1.0;
+    auto ext = [&](const Eigen::RowVectorXd& r) { return sc * std::sqrt(std::max((r * Minv * r.transpose())(0), 0.0)); };
+    double ne = 0.0;
+    for (Eigen::Index j = 0; j < L.D_m.cols(); ++j) ne += std::abs(L.D_m(i, j)) * L.noise(j);
+    out.estimate(i) = ext(est) + ne;
+    out.error(i) = ext(err) + ne;
+  }
+  return out;
+}
+
+double reference_jerk_max(const Design& d, const ReferenceGenerator& ref) {
+  const int sub = 16;
+  const double h = d.control_period / sub;
+  const auto n = static_cast<long>(std::ceil(d.reference_horizon / h));
+  double worst = 0.0, worst_change = 0.0, prev = 0.0;
+  double a_prev = ref.motor(0.0).x2_dot;
+  for (long k = 1; k <= n; ++k) {
+    const double a = ref.motor(static_cast<double>(k) * h).x2_dot;
+    const double j = (a - a_prev) / h;
+    worst = std::max(worst, std::abs(j));
+    if (k > 1) worst_change = std::max(worst_change, std::abs(j - prev));
+    prev = j;
+    a_prev = a;
+  }
+  return worst + worst_change;
+}
+
+void full_state_inductance(Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
+  Design::SampledCertificate& sc = d.sampled;
+  sc.inductance_exists = false;
+  if (!(plant.L > 0.0)) {
+    sc.inductance_note = "L = 0 on the card: the 2-state model is exact (no third state)";
+    return;
+  }
+  if (d.certificate != CertificateKind::kSampledEllipsoid) {
+    sc.inductance_note = "no 2-state certificate, so no 3-state one is computed";
+    return;
+  }
+  const double tau_e = plant.L / plant.R_c;
+  LoopUncertainty u;
+  u.rho_max = sc.loop.rho_max;
+  u.delta_load = sc.delta_rho;
+  u.delta_input = sc.delta_feedforward + tau_e * reference_jerk_max(d, ref) / d.b1;
+  u.noise = sc.loop.noise;
+  const AugmentedLoop L = full_state_loop(d, plant, u, true);
+  const double limit = plant.theta_L_max / d.gear;
+  const AugmentedCertificate C = certify_augmented(L, limit);
+  // The 2-state loop by the same (LDI) construction, so that the comparison is like for like.
+  const AugmentedCertificate C2 = certify_augmented(full_state_loop(d, plant, u, false), limit);
+  sc.inductance_cert = C;
+  sc.inductance_same_method_2state_fin_deg = C2.exists ? C2.bound_motor_rad * 180.0 / 3.14159265358979323846 * d.gear : 0.0;
+  if (!C.exists) {
+    sc.inductance_note = "no invariant set with the armature inductance as a third state: " + C.reason;
+    return;
+  }
+  sc.inductance_exists = true;
+  sc.inductance_bound_motor_deg = C.bound_motor_rad * 180.0 / 3.14159265358979323846;
+  sc.inductance_bound_fin_deg = sc.inductance_bound_motor_deg * d.gear;
+  sc.inductance_note = "3-state loop (theta, omega, j = K_t i/I_eq; tau_e = L/R_c = " + num(tau_e) +
+                       " s), norm/LDI construction: " + num(sc.inductance_bound_fin_deg) + " deg fin vs " +
+                       num(sc.inductance_same_method_2state_fin_deg) + " deg for the 2-state loop by the same construction (input-side " +
+                       "error incl. the feed-forward's missing L-term tau_e |jerk|/b1 = " + num(u.delta_input) + " V)";
+}
+
+}  // namespace finhil::controller

@@ -1,0 +1,227 @@
+// The sampled-data certificate of robust_observer and robust_output (docs/certificate.md, "Augmented loops"):
+// uncertainty terms (δ_ff, δ_ρ, ρ range of the set, quantisation and declared noise), the fixed point between
+// the set's extent and the ρ range it assumes, the saturation check, the refusals, and the 3-state bound.
+#include "design_certificate.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "finhil/controller/certificate_loops.hpp"
+#include "finhil/plant/fin_actuator.hpp"
+
+namespace finhil::controller::detail {
+
+double feedforward_zoh_error_aug(const Design& d, const ReferenceGenerator& ref) {
+  const int sub = 16;
+  const double T = d.control_period, h = T / sub;
+  const auto n = static_cast<long>(std::ceil(d.reference_horizon / T));
+  double worst = 0.0, worst_sub = 0.0;
+  for (long k = 0; k <= n; ++k) {
+    const double t0 = static_cast<double>(k) * T;
+    const double u0 = d.rho_fn.feedforward(ref.motor(t0));
+    double prev = u0;
+    for (int j = 1; j <= sub; ++j) {
+      const double u = d.rho_fn.feedforward(ref.motor(t0 + j * h));
+      worst = std::max(worst, std::abs(u - u0));
+      worst_sub = std::max(worst_sub, std::abs(u - prev));
+      prev = u;
+    }
+  }
+  return worst + worst_sub + 0.5e-3;
+}
+
+namespace {
+
+AugmentedLoop build(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u, bool inductance) {
+  return d.kind == ControllerKind::kRobustObserver ? observer_loop(d, plant, u) : output_loop(d, plant, u, inductance);
+}
+
+}  // namespace
+
+void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                           const std::string& tuning_key, const std::string& tuning_value) {
+  Design::SampledCertificate& sc = d.sampled;
+  const double T = d.control_period;
+  const bool required = P.number("require_certificate", 1.0) != 0.0;
+  const double per_motor = plant.pot.shaft == plant::PotentiometerParams::Shaft::kFin ? 1.0 / d.gear : 1.0;
+  // No tachometer in these loops: only the angle's error enters.
+  sc.quantisation << 0.5 * plant::Sensors::pot_lsb(plant.pot) * per_motor, 0.0;
+  const double nb_pot = P.number("noise_bound_pot_rad", 0.0);
+  if (!(nb_pot >= 0.0)) P.fail("noise_bound_pot_rad", num(nb_pot), "must be >= 0 (pot angle noise bound at its shaft)");
+  sc.noise_bound << nb_pot * per_motor, 0.0;
+  sc.box = plant.box;
+  const Eigen::Vector2d noise = sc.quantisation + sc.noise_bound;
+  // No proved set (none found, none exists, not converged, or a set that would need saturation): kind none with
+  // the reason, no certificate verdict, never a fallback. Only an unstable loop is refused (below).
+  auto decline_or_fail = [&](const std::string& why) {
+    d.certificate = CertificateKind::kNone;
+    d.certificate_note = std::string(required ? "" : "(require_certificate=0) ") + why;
+  };
+  if (d.kind == ControllerKind::kRobustOutput && !d.deriv_of_error) {
+    d.certificate = CertificateKind::kNone;
+    d.certificate_note = "no sampled-data certificate for derivative_of=angle (its velocity estimate lags the "
+                         "reference's own velocity: a reference-dependent bias the construction does not cover); "
+                         "derivative_of=error is certified";
+    return;
+  }
+  // The nominal load the observer subtracts is bounded by ρ at the estimate only if the nominal load lies in the box.
+  if (d.kind == ControllerKind::kRobustObserver) {
+    const auto& l = plant.load;
+    bool in = l.U >= plant.box.U_min && l.U <= plant.box.U_max;
+    for (int i = 0; i < 5; ++i) in = in && l.d[static_cast<std::size_t>(i)] >= plant.box.d_min[static_cast<std::size_t>(i)] &&
+                                      l.d[static_cast<std::size_t>(i)] <= plant.box.d_max[static_cast<std::size_t>(i)];
+    if (!in) {
+      decline_or_fail("the card's nominal load (the observer's model term) lies outside its uncertainty box, so rho does "
+                      "not bound it");
+      return;
+    }
+  }
+  sc.delta_feedforward = feedforward_zoh_error_aug(d, ref);
+  double th_max = 0.0, om_max = 0.0, al_max = 0.0;
+  const auto n = static_cast<long>(std::ceil(d.reference_horizon / T));
+  for (long k = 0; k <= 4 * n; ++k) {
+    const RefSample r = ref.motor(0.25 * static_cast<double>(k) * T);
+    th_max = std::max(th_max, std::abs(r.x1));
+    om_max = std::max(om_max, std::abs(r.x2));
+    al_max = std::max(al_max, std::abs(r.x2_dot));
+  }
+  const double angle_limit = plant.theta_L_max / d.gear;
+  // Guesses of the set's extents: the estimate x̂̃ (where ρ_k is evaluated), the estimate's error, the true ω̃.
+  Eigen::Vector2d g_est(4.0 * noise(0) + 1e-4 * angle_limit, 20.0), g_err(2.0 * noise(0), 20.0);
+  double g_om = 20.0;
+  const auto start = std::chrono::steady_clock::now();
+  LoopUncertainty u;
+  AugmentedLoop L;
+  AugmentedCertificate C;
+  bool converged = false;
+  for (int it = 0; it < 8; ++it) {
+    const auto lip = d.rho_fn.lipschitz_components(d.gear * (th_max + g_est(0)), d.gear * (om_max + g_est(1)));
+    const double om_step = om_max + g_om;
+    const double al_step = al_max + std::abs(d.a1) * g_om + d.b1 * (d.u_c_max + d.rho_max);
+    sc.delta_rho = lip.a * (T * om_step + g_err(0)) + lip.b * (T * al_step + g_err(1));
+    u.rho_max = d.rho_max + lip.a * g_est(0) + lip.b * g_est(1);
+    u.delta_load = sc.delta_rho;
+    u.delta_input = sc.delta_feedforward;
+    u.noise = noise;
+    L = build(d, plant, u, false);
+    C = certify_augmented(L, angle_limit);
+    // Unstable at a gain the design itself can take (the reference's ρ range plus the sensors' resolution): refused.
+    if (it == 0 && !(C.spectral_radius < 1.0) && required)
+      P.fail(tuning_key, tuning_value, "the sampled loop is unstable at some rho in [0, rho_max]: " + C.reason);
+    if (!C.exists) break;
+    const EstimateExtents ex = estimate_extents(L, C.M, C.c);
+    if ((ex.estimate.array() <= g_est.array()).all() && (ex.error.array() <= g_err.array()).all() &&
+        C.bound_velocity_radps <= g_om) {
+      converged = true;
+      break;
+    }
+    g_est = g_est.cwiseMax(1.1 * ex.estimate);
+    g_err = g_err.cwiseMax(1.1 * ex.error);
+    g_om = std::max(g_om, 1.1 * C.bound_velocity_radps);
+  }
+  if (C.exists && !converged) {
+    C.exists = false;
+    C.reason = "the set's own extent and the rho range it assumes did not converge";
+  }
+  sc.compute_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  // The loop's assumption record (the common fields of the full-state certificate).
+  sc.loop = SampledLoop{};
+  sc.loop.a1 = d.a1;
+  sc.loop.b1 = d.b1;
+  sc.loop.T = T;
+  sc.loop.K = d.K;
+  sc.loop.S = d.kind == ControllerKind::kRobustOutput ? d.C : Eigen::RowVector2d(d.B.transpose() * d.P);
+  sc.loop.epsilon = d.epsilon.value_or(0.0);
+  sc.loop.rho_max = u.rho_max;
+  sc.loop.delta = u.delta_load + u.delta_input;
+  sc.loop.noise = noise;
+  sc.augmented = true;
+  sc.aug = C;
+  sc.aug_loop = L;
+  if (!C.exists) {
+    std::string why = "no sampled-data certificate: " + C.reason;
+    if (d.kind == ControllerKind::kRobustOutput && plant.L > 0.0) {
+      const double sr3 = augmented_spectral_radius(build(d, plant, u, true));
+      sc.inductance_note = "no 2-state set, so no 3-state bound; with the armature inductance as a third state the "
+                           "sampled loop's spectral radius (max over the gain range) is " + num(sr3) + " (2 states: " +
+                           num(C.spectral_radius) + ")";
+      why += "; " + sc.inductance_note;
+    }
+    decline_or_fail(why);
+    return;
+  }
+  sc.u_peak_bound = C.v_peak + d.feedforward_max;
+  sc.saturation_free = sc.u_peak_bound <= d.u_c_max;
+  if (!sc.saturation_free) {
+    decline_or_fail("the certified set needs up to " + num(sc.u_peak_bound) + " V of command, beyond u_c_max = " +
+                    num(d.u_c_max) + " V: the proof assumes no saturation");
+    return;
+  }
+  // Exported: the projection on the tracking error (what the reporter scores) with the same level c.
+  EllipseCertificate& E = sc.ellipse;
+  E = EllipseCertificate{};
+  E.exists = true;
+  E.M = C.M2;
+  E.c = C.c;
+  E.c_grid = C.c_grid;
+  E.bound_motor_rad = C.bound_motor_rad;
+  E.bound_velocity_radps = C.bound_velocity_radps;
+  E.spectral_radius = C.spectral_radius;
+  E.shapes_tried = C.shapes_tried;
+  E.reason = C.reason;
+  // Intersample: θ̃(t_k + τ) = θ̃_k + t(τ) ω̃_k + G1(τ)(v + w) with t(τ) = (e^{a1τ} − 1)/a1 ∈ [0, T]: the
+  // linear part is largest at t = 0 or t = t(T) (convex in t), G1(τ) ≤ G1(T).
+  {
+    const Eigen::MatrixXd Minv = C.M.inverse();
+    const double tT = std::expm1(d.a1 * T) / d.a1;
+    Eigen::RowVectorXd r = Eigen::RowVectorXd::Zero(C.M.rows());
+    r(L.angle) = 1.0;
+    r(L.velocity) = tT;
+    const double lin = std::max(C.bound_motor_rad, std::sqrt(C.c * (r * Minv * r.transpose())(0)));
+    const double G1 = d.b1 * (std::expm1(d.a1 * T) - d.a1 * T) / (d.a1 * d.a1);
+    E.intersample_motor_rad = lin + G1 * (C.v_peak + u.rho_max + u.delta_load + u.delta_input);
+  }
+  d.certificate = CertificateKind::kSampledEllipsoid;
+  d.V_bound = C.c;
+  d.theta_m_bound_rad = C.bound_motor_rad;
+  d.theta_m_bound_deg = C.bound_motor_rad * kRad2Deg;
+  d.theta_L_bound_deg = d.theta_m_bound_deg * d.gear;
+  d.certificate_note = std::string("sampled-data invariant ellipsoid z'Mz <= c of the ZOH loop at T with the law as "
+                                   "implemented, z = [") +
+                       [&] {
+                         std::string s;
+                         for (const auto& nme : C.state_names) s += (s.empty() ? "" : ", ") + nme;
+                         return s;
+                       }() +
+                       "] (docs/certificate.md, augmented loops); exported M, c: its projection on the tracking error: " +
+                       C.reason;
+  // 3-state (armature inductance) bound, informative.
+  sc.inductance_exists = false;
+  if (!(plant.L > 0.0)) {
+    sc.inductance_note = "L = 0 on the card: the 2-state model is exact (no third state)";
+  } else if (d.kind == ControllerKind::kRobustObserver) {
+    sc.inductance_note = "not built for the observer: its predictor is the 2-state model, so with L the prediction "
+                         "error picks up a reference-dependent model mismatch that this construction does not bound yet";
+  } else {
+    const double tau_e = plant.L / plant.R_c;
+    LoopUncertainty u3 = u;
+    u3.delta_input = sc.delta_feedforward + tau_e * reference_jerk_max(d, ref) / d.b1;
+    const AugmentedCertificate C3 = certify_augmented(build(d, plant, u3, true), angle_limit);
+    sc.inductance_cert = C3;
+    sc.inductance_same_method_2state_fin_deg = d.theta_L_bound_deg;
+    if (C3.exists) {
+      sc.inductance_exists = true;
+      sc.inductance_bound_motor_deg = C3.bound_motor_rad * kRad2Deg;
+      sc.inductance_bound_fin_deg = sc.inductance_bound_motor_deg * d.gear;
+      sc.inductance_note = "3-state loop (theta, omega, j = K_t i/I_eq; tau_e = " + num(tau_e) + " s): " +
+                           num(sc.inductance_bound_fin_deg) + " deg fin vs " + num(d.theta_L_bound_deg) +
+                           " deg with 2 states (same construction); spectral radius " + num(C3.spectral_radius);
+    } else {
+      sc.inductance_note = "no invariant set with the armature inductance as a third state: " + C3.reason;
+    }
+  }
+  sc.compute_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace finhil::controller::detail
