@@ -26,6 +26,7 @@ finhil_library(NAME finhil_reports ALIAS finhil::reports
     ${CMAKE_CURRENT_SOURCE_DIR}/src/score_json.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/report.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/html.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/diff.cpp
     ${FINHIL_REPORT_ASSETS_HPP})
 target_include_directories(finhil_reports PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json PRIVATE finhil::controller finhil::plant)

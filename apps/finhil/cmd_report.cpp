@@ -1,10 +1,14 @@
 // `finhil report RUN_DIR… [--out DIR] [--format junit,json,html,md]` — regenerate reports from run records alone.
 // `finhil report merge SHARD_DIR… --out DIR [--format …]` — combine shard results into one report.
+// `finhil report diff BASE CANDIDATE [--tol NAME=ABS[,REL%]] [--tolerances FILE] [--out DIR]` — baseline comparison.
 // Exit: 0 every run met its expect, 1 some did not, 2 bad input (no runs, malformed records, bad options).
+// diff: 0 nothing worse, 1 a verdict worsened, a metric regressed beyond its tolerance or a base run is missing.
 #include <iomanip>
 #include <iostream>
 #include <memory>
 
+#include "finhil/reports/atomic_file.hpp"
+#include "finhil/reports/diff.hpp"
 #include "finhil/reports/records.hpp"
 #include "finhil/reports/report.hpp"
 #include "subcommand.hpp"
@@ -13,6 +17,41 @@ namespace {
 
 namespace fs = std::filesystem;
 namespace rp = finhil::reports;
+
+struct DiffOpts {
+  std::string base, candidate, out, tolerance_file;
+  std::vector<std::string> tolerances;
+  bool json = false;
+};
+
+int run_diff(const DiffOpts& d) {
+  rp::DiffOptions opt;
+  if (!d.tolerance_file.empty()) rp::load_tolerances(d.tolerance_file, opt);
+  for (const auto& t : d.tolerances) rp::parse_tolerance(t, opt);
+  const rp::SuiteReport base = rp::load_report_any(d.base), cand = rp::load_report_any(d.candidate);
+  if (base.runs.empty() || cand.runs.empty()) {
+    std::cerr << "finhil report diff: no runs in " << (base.runs.empty() ? d.base : d.candidate) << "\n";
+    return 2;
+  }
+  const rp::ReportDiff diff = rp::diff_reports(base, cand, opt);
+  if (d.json) std::cout << rp::render_diff_json(diff).dump(2) << "\n";
+  else std::cout << rp::render_diff_markdown(diff);
+  if (!d.out.empty()) {
+    const fs::path out(d.out);
+    fs::create_directories(out);
+    rp::write_file_atomic(out / "diff.md", rp::render_diff_markdown(diff));
+    rp::write_file_atomic(out / "diff.json", rp::render_diff_json(diff).dump(2) + "\n");
+    // The candidate's HTML report with the comparison as its first section.
+    std::string html = rp::render_html(cand);
+    const std::string section = rp::render_diff_html_section(diff);
+    const auto at = html.find("<h2");
+    html.insert(at == std::string::npos ? html.size() : at, section);
+    rp::write_file_atomic(out / "report.html", html);
+    std::cerr << "wrote " << (out / "diff.md").string() << ", " << (out / "diff.json").string() << ", "
+              << (out / "report.html").string() << "\n";
+  }
+  return diff.worse() ? 1 : 0;
+}
 
 struct ReportOpts {
   std::vector<std::string> inputs;
@@ -61,9 +100,20 @@ const finhil::cli::Registrar reg{
       merge->add_option("--out,-o", m->out, "output directory")->required();
       merge->add_option("--format,-f", m->formats, "comma-separated: junit,json,html,md (or all)")->capture_default_str();
       merge->add_flag("--quiet,-q", m->quiet, "print nothing but errors");
-      return [o, m, merge, &sub]() -> int {
+      auto df = std::make_shared<DiffOpts>();
+      CLI::App* diff = sub.add_subcommand(
+          "diff", "Compare a candidate with a baseline (report.json, a dir holding one, or a records tree): "
+                  "verdict changes first, metric deltas against tolerances; exit 1 when anything got worse");
+      diff->add_option("BASE", df->base, "baseline report.json / output dir / records tree")->required();
+      diff->add_option("CANDIDATE", df->candidate, "candidate report.json / output dir / records tree")->required();
+      diff->add_option("--tol", df->tolerances, "per-metric tolerance NAME=ABS, NAME=REL%, NAME=ABS,REL% or NAME=info (repeatable)");
+      diff->add_option("--tolerances", df->tolerance_file, "tolerance file: `metric: {abs: x, rel: y}` lines (YAML) or JSON");
+      diff->add_option("--out,-o", df->out, "also write diff.md, diff.json and report.html (candidate + comparison) here");
+      diff->add_flag("--json", df->json, "print JSON instead of Markdown");
+      return [o, m, merge, diff, df, &sub]() -> int {
         (void)sub;
         try {
+          if (diff->parsed()) return run_diff(*df);
           if (merge->parsed()) {
             std::vector<fs::path> dirs(m->inputs.begin(), m->inputs.end());
             (void)rp::Formats::parse(m->formats);

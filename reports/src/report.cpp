@@ -1,4 +1,5 @@
 #include "finhil/reports/report.hpp"
+#include "finhil/reports/diff.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -47,7 +48,8 @@ SuiteReport build_report(std::vector<ScoredRun> runs) {
   for (std::size_t i = 1; i < runs.size(); ++i)
     if (runs[i].suite == runs[i - 1].suite && runs[i].scenario == runs[i - 1].scenario && runs[i].run_id == runs[i - 1].run_id)
       throw std::invalid_argument("run " + runs[i].suite + "/" + runs[i].scenario + "/" + runs[i].run_id +
-                                  " appears twice (" + runs[i - 1].run_dir.string() + ", " + runs[i].run_dir.string() + ")");
+                                  " appears twice (" + runs[i - 1].run_dir.string() + ", " + runs[i].run_dir.string() +
+                                  "); to compare the same run from two trees use `finhil report diff BASE CANDIDATE`");
   rep.runs = std::move(runs);
   Summary& s = rep.summary;
   for (const auto& r : rep.runs) {
@@ -195,7 +197,8 @@ std::string join(const std::vector<std::string>& v, const char* sep) {
 
 std::string run_summary_text(const ScoredRun& r) {
   std::ostringstream o;
-  o << "verdict " << to_string(r.verdict) << ", expect " << to_string(r.expect) << (r.met_expect ? " (met)" : " (NOT met)")
+  o << "test " << test_id(r) << ", run " << r.run_id << "\n"
+    << "verdict " << to_string(r.verdict) << ", expect " << to_string(r.expect) << (r.met_expect ? " (met)" : " (NOT met)")
     << "\ncontroller " << r.controller << ", state " << r.state_note << "\ncertificate " << to_string(r.certificate.kind)
     << (r.certificate.declared() ? " (declared, not derived)" : "") << " → " << r.certificate_result << ", margin "
     << f4(r.stability.margin) << ", entry time " << f4(r.stability.entry_time_s) << " s, fin bound "
@@ -241,7 +244,9 @@ std::string render_junit(const SuiteReport& rep) {
     o << "  <testsuite name=\"" << xml_escape(suite) << "\" tests=\"" << runs.size() << "\" failures=\"" << sf
       << "\" errors=\"" << se << "\" skipped=\"0\" time=\"" << st << "\">\n";
     for (const auto* r : runs) {
-      o << "    <testcase classname=\"" << xml_escape(suite + "." + r->scenario) << "\" name=\"" << xml_escape(r->run_id)
+      // The testcase name is the stable test identity (scenario + sweep index), not the run_id, whose plan hash
+      // changes with every threshold: CI test history survives a criterion change.
+      o << "    <testcase classname=\"" << xml_escape(suite + "." + r->scenario) << "\" name=\"" << xml_escape(test_name(*r))
         << "\" time=\"" << (std::isfinite(r->wall_s) ? r->wall_s : 0.0) << "\">\n";
       o << "      <properties>\n";
       auto prop = [&](const char* n, const std::string& v) {

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""`finhil report` and `finhil report merge` end to end: exit codes (0 all met, 1 some not, 2 bad input),
+"""`finhil report`, `finhil report merge` and `finhil report diff` end to end: exit codes (0 all met, 1 some not, 2 bad input),
 the four output files, recursive discovery of run dirs, merge of two shards into one report."""
 import argparse
 import json
@@ -104,6 +104,23 @@ def main():
         check(p.returncode == 2, "merge with a missing shard → exit 2")
         p = run(f, "report", "merge", s0)
         check(p.returncode == 2, "merge without --out → exit 2")
+        # Baseline diff: the same tree → exit 0; a candidate where a passing run fails → exit 1, worse first.
+        p = run(f, "report", "diff", good, os.path.join(tmp, "o1", "report.json"))
+        check(p.returncode == 0 and "0 worse" in p.stdout, "diff of a report with itself → exit 0 (got %d: %s)" % (p.returncode, p.stderr.strip()))
+        worse = os.path.join(tmp, "worse")
+        synth_runs.make_run(os.path.join(worse, "s", "a", "r1"), run_id="r1", scenario="a", criteria={"peak_fin_error_deg_max": 1e-6})
+        synth_runs.make_run(os.path.join(worse, "s", "b", "r2"), run_id="r2", scenario="b", expect="fail",
+                            criteria={"rms_fin_error_deg_max": 1e-6})
+        p = run(f, "report", "diff", good, worse, "--out", os.path.join(tmp, "d1"), "--json")
+        check(p.returncode == 1, "diff with a worsened verdict → exit 1 (got %d: %s)" % (p.returncode, p.stderr.strip()))
+        d = json.loads(p.stdout) if p.stdout.strip().startswith("{") else {}
+        check(d.get("summary", {}).get("verdict_worse") == 1 and d["runs"][0]["change"] == "worse",
+              "diff JSON lists the worsened run first")
+        for name in ("diff.md", "diff.json", "report.html"):
+            check(os.path.isfile(os.path.join(tmp, "d1", name)), "diff wrote " + name)
+        check("Baseline comparison" in open(os.path.join(tmp, "d1", "report.html")).read(), "diff HTML has the comparison section")
+        p = run(f, "report", "diff", good, os.path.join(tmp, "nope"))
+        check(p.returncode == 2, "diff with a missing candidate → exit 2 (got %d)" % p.returncode)
     print("cli:", "OK" if not failures else "%d failures" % len(failures))
     return 0 if not failures else 1
 
