@@ -568,6 +568,9 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   }
   if (r.ring->dropped() != 0)
     rep.reason += (rep.reason.empty() ? "" : "; ") + std::to_string(r.ring->dropped()) + " telemetry samples dropped";
+  if (const auto* pc = dynamic_cast<const ctl::PluginController*>(r.controller.get()); pc && pc->error_cycles() != 0)
+    rep.reason += (rep.reason.empty() ? "" : "; ") + std::string("controller plugin '") + pc->plugin_name() + "': " +
+                  std::to_string(pc->error_cycles()) + " cycles without a valid command (0 V commanded)";
   return rep;
 }
 

@@ -229,6 +229,16 @@ TEST(PluginLoader, PlainCPluginRunsAndCommandsAreClipped) {
   EXPECT_EQ(nlohmann::json::parse(plugin_design_json(*c))["certificate"]["kind"], "none");
 }
 
+TEST(PluginLoader, FailedUpdateCommandsZeroAndIsCounted) {
+  auto c = load(FINHIL_TEST_PLUGIN_C_ERROR);
+  Measurement m;
+  m.theta_m_valid = false;  // this test plugin then returns FINHIL_PLUGIN_ERROR (with 1e9 V in the struct)
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(c->update(m, {}).u_c, 0.0);
+  m.theta_m_valid = true;
+  EXPECT_EQ(c->update(m, {}).u_c, 0.0);
+  EXPECT_EQ(c->error_cycles(), 3U);
+}
+
 // ---- the PD example: closed loop in process, declared fin bound in design.json ------------------------------
 
 TEST(PluginPd, TracksThePaperReferenceInProcess) {

@@ -3,7 +3,8 @@
  *   2 abi_mismatch    a table that says ABI version FINHIL_PLUGIN_ABI_VERSION + 1
  *   3 missing_update  a table without the update function
  *   4 create_fails    create() returns an error naming the parameter
- *   5 c_zero          a valid plugin in C: commands 0 V, counts its calls (plain-C ABI check)
+ *   5 c_zero          a valid plugin in C: commands 0 V (1e9 V on a stale angle: clipped by the loader)
+ *   6 c_error         a valid plugin in C whose update() fails on a stale angle (returns FINHIL_PLUGIN_ERROR)
  */
 #include <stdio.h>
 #include <string.h>
@@ -40,6 +41,9 @@ __attribute__((unused)) static int update(void* handle, const finhil_measurement
   (void)r;
   memset(c, 0, sizeof *c);
   c->u_c_V = m->theta_m_valid ? 0.0 : 1e9; /* clipped by the loader */
+#if BAD_VARIANT == 6
+  if (!m->theta_m_valid) return FINHIL_PLUGIN_ERROR;
+#endif
   return FINHIL_PLUGIN_OK;
 }
 static void reset(void* handle, double t0, double w0) {
