@@ -1,7 +1,11 @@
 #include "finhil/reports/report.hpp"
 #include "finhil/reports/diff.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
+#include <ctime>
 #include <cmath>
 #include <iomanip>
 #include <map>
@@ -218,6 +222,14 @@ std::string run_summary_text(const ScoredRun& r) {
 }  // namespace
 
 std::string render_junit(const SuiteReport& rep) {
+  // timestamp (ISO 8601, UTC, no zone: the XSD's xs:dateTime without offset) and hostname of the report.
+  char stamp[32] = "1970-01-01T00:00:00";
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  if (gmtime_r(&now, &utc) != nullptr) std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%S", &utc);
+  char hostbuf[256] = "localhost";
+  if (gethostname(hostbuf, sizeof hostbuf - 1) != 0) std::snprintf(hostbuf, sizeof hostbuf, "localhost");
+  const std::string host = hostbuf;
   std::map<std::string, std::vector<const ScoredRun*>> by_suite;
   for (const auto& r : rep.runs) by_suite[r.suite.empty() ? "finhil" : r.suite].push_back(&r);
   std::ostringstream o;
@@ -242,16 +254,17 @@ std::string render_junit(const SuiteReport& rep) {
       if (std::isfinite(r->wall_s)) st += r->wall_s;
     }
     o << "  <testsuite name=\"" << xml_escape(suite) << "\" tests=\"" << runs.size() << "\" failures=\"" << sf
-      << "\" errors=\"" << se << "\" skipped=\"0\" time=\"" << st << "\">\n";
+      << "\" errors=\"" << se << "\" skipped=\"0\" time=\"" << st << "\" timestamp=\"" << stamp << "\" hostname=\""
+      << xml_escape(host) << "\">\n";
     for (const auto* r : runs) {
       // The testcase name is the stable test identity (scenario + sweep index), not the run_id, whose plan hash
       // changes with every threshold: CI test history survives a criterion change.
       o << "    <testcase classname=\"" << xml_escape(suite + "." + r->scenario) << "\" name=\"" << xml_escape(test_name(*r))
         << "\" time=\"" << (std::isfinite(r->wall_s) ? r->wall_s : 0.0) << "\">\n";
-      o << "      <properties>\n";
-      auto prop = [&](const char* n, const std::string& v) {
-        o << "        <property name=\"" << n << "\" value=\"" << xml_escape(v) << "\"/>\n";
-      };
+      // The JUnit XSD (Jenkins/xunit) allows <properties> only on <testsuite>: the run's key facts open its
+      // <system-out> as "name: value" lines instead.
+      std::string props;
+      auto prop = [&](const char* n, const std::string& v) { props += std::string(n) + ": " + v + "\n"; };
       prop("controller", r->controller);
       prop("verdict", to_string(r->verdict));
       prop("expect", to_string(r->expect));
@@ -261,7 +274,6 @@ std::string render_junit(const SuiteReport& rep) {
       prop("assumption", to_string(r->assumption.status));
       prop("assumptions", to_string(r->assumptions_status));
       prop("certificate", std::string(to_string(r->certificate.kind)) + (r->certificate.declared() ? " (declared, not derived)" : ""));
-      o << "      </properties>\n";
       const std::string reason = r->reasons.empty() ? std::string("no reason recorded") : join(r->reasons, "; ");
       if (r->verdict == Verdict::error && !r->met_expect) {
         o << "      <error type=\"ERROR\" message=\"" << xml_escape(reason) << "\">" << xml_escape(run_summary_text(*r))
@@ -272,7 +284,7 @@ std::string render_junit(const SuiteReport& rep) {
         o << "      <failure type=\"" << to_string(r->verdict) << "\" message=\"" << xml_escape(msg) << "\">"
           << xml_escape(run_summary_text(*r)) << "</failure>\n";
       }
-      o << "      <system-out>" << xml_escape(run_summary_text(*r)) << "</system-out>\n";
+      o << "      <system-out>" << xml_escape(props + run_summary_text(*r)) << "</system-out>\n";
       o << "    </testcase>\n";
     }
     o << "  </testsuite>\n";

@@ -1234,3 +1234,19 @@ TEST(Diff, TolerancesFromFlagsAndFilesAndTheirErrors) {
     EXPECT_NE(std::string(e.what()).find("bad.yaml:2"), std::string::npos) << e.what();
   }
 }
+
+TEST(Report, JunitFollowsTheCommonXsd) {
+  // Jenkins/xunit JUnit XSD: <properties> only under <testsuite>, testsuite has timestamp and hostname,
+  // testcase children only error/failure/system-out.
+  const SuiteReport a = one_run_report("xsd", "decay-000-61627c85", decay_run(0.5, 0.1, 0.05, 1.5, 0.3));
+  const std::string x = render_junit(a);
+  EXPECT_EQ(x.find("<property "), std::string::npos);
+  const auto ts = x.find("timestamp=\"");
+  ASSERT_NE(ts, std::string::npos);
+  EXPECT_EQ(x[ts + 11 + 4], '-');    // YYYY-
+  EXPECT_EQ(x[ts + 11 + 10], 'T');   // …DDT
+  EXPECT_NE(x.find("hostname=\""), std::string::npos);
+  EXPECT_NE(x.find("<system-out>controller: robust_full_state"), std::string::npos);
+  EXPECT_NE(x.find("<failure type=\"FAIL\""), std::string::npos);
+  EXPECT_LT(x.find("<failure"), x.find("<system-out>"));
+}
