@@ -9,6 +9,7 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
   SOURCES
     src/scenario.cpp
     src/scenario_json.cpp
+    src/scenario_search.cpp
     src/controller_profile.cpp)
 target_link_libraries(finhil_bench
   PUBLIC
@@ -154,3 +155,8 @@ if(TARGET finhil::hil_io)
 endif()
 # ---------------------------------------------------------------------------------------------------------
 
+# Worst-case search (`finhil bench falsify`, issue 10, docs/falsify.md): search algorithms + the in-process
+# evaluator (bench/falsify/).
+if(TARGET finhil::controller)
+  add_subdirectory(falsify)
+endif()

@@ -1,6 +1,7 @@
 // finhil::bench — scenario suite loader: parse, validate (collecting every error), inherit defaults, expand
 // sweeps. No DDS. Plant cards are read and validated through finhil::plant's declared API.
 #include "finhil/bench/scenario.hpp"
+#include "finhil/bench/scenario_search.hpp"
 #include "finhil/bench/controller_profile.hpp"
 
 #include <yaml-cpp/yaml.h>
@@ -117,7 +118,7 @@ const std::vector<std::string> kScenarioKeys{
     "name",     "description", "plant",        "controller",    "reference",   "disturbance",
     "sensor_faults", "can_faults", "duration_s", "time_mode",   "control_period_s", "settle_time_s",
     "start_delay_s", "watchdog_s", "can_uri",   "seed",        "criteria",    "expect",
-    "requires", "sweep", "compare_group"};
+    "requires", "sweep", "compare_group", "search"};
 // "plugin": a controller plugin (params library=PATH + its own; docs/controller-plugins.md)
 const std::vector<std::string> kControllers{"pid", "robust_full_state", "robust_output", "robust_observer", "plugin"};
 const std::vector<std::string> kCapabilities{"tachometer", "load_rig", "lockstep", "sensor_faults", "ground_truth"};
@@ -412,7 +413,7 @@ void Loader::load_file(const std::string& path, const std::vector<FieldMap>& def
   if (auto it = top_fields.find("defaults"); it != top_fields.end()) {
     std::vector<std::string> allowed;
     for (const auto& k : kScenarioKeys)
-      if (k != "name" && k != "sweep") allowed.push_back(k);
+      if (k != "name" && k != "sweep" && k != "search") allowed.push_back(k);
     FieldMap dm;
     if (it->second.value.IsMap()) {
       collect(it->second, allowed, dm);
@@ -691,6 +692,10 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       error(*ctl_profile_field, "a profile the scenario does not contradict (" + why + ")");
   }
   if (auto f = own.find("sweep"); f != own.end()) parse_sweep(f->second, t);
+  if (auto f = own.find("search"); f != own.end()) {  // issue 10: scenario_search.cpp
+    if (t.sweep.kind != SweepKind::kNone) error(f->second, "either 'sweep:' or 'search:', not both", {}, true);
+    else if (t.plant.ok) r.search = parse_search_block(f->second.value, *f->second.file, f->second.path, t.plant.params, r.plan.duration_s, diags);
+  }
 
   t.valid = diags.size() == errors_before;
   templates_.push_back(std::move(t));

@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -119,6 +120,8 @@ struct Plan {
 };
 
 // ---------------------------------------------------------------- beyond the Plan
+struct SearchSpace;  // scenario_search.hpp: the `search:` block (finhil bench falsify, issue 10)
+
 /// Pass criteria; an unset criterion is not checked. Names are the YAML / JSON / reporter names.
 struct Criteria {
   std::optional<double> rms_fin_error_deg_max;    ///< RMS fin tracking error after settle_time [deg]
@@ -175,6 +178,7 @@ struct RunSpec {
   std::string compare_group;  ///< runs with the same value are compared side by side ("" = reporter's default)
   double u_c_max_V = 0.0;     ///< the card's command limit (after overrides), for the saturation fraction
   RunControllerProfile controller_profile;  ///< set when the controller comes from a profile
+  std::shared_ptr<const SearchSpace> search;  ///< the scenario's `search:` block (null: none; not in plan.json)
 
 };
 

@@ -1,0 +1,243 @@
+// `finhil bench falsify SUITE --scenario NAME …` — search the scenario's `search:` space for the run that breaks
+// the controller's certificate (default) or criteria, in process on -j threads; write DIR/falsify.json,
+// DIR/worst.yaml, DIR/falsify.html; --confirm re-runs worst.yaml on the bench (real processes, lockstep).
+// Exit 0: no violation within the budget, 1: falsified, 2: bad input (nothing run) or infrastructure error.
+#include "cmd_falsify.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "finhil/bench/orchestrator.hpp"
+#include "finhil/bench/scenario.hpp"
+#include "finhil/bench/scenario_search.hpp"
+#include "finhil/falsify/falsify.hpp"
+
+namespace finhil::cli {
+
+namespace {
+namespace fb = finhil::bench;
+namespace ff = finhil::falsify;
+namespace fs = std::filesystem;
+
+/// --confirm: agreement tolerance between the in-process and the bench robustness (absolute, robustness units).
+constexpr double kConfirmTol = 1e-3;
+
+struct Opt {
+  std::string suite, scenario, search = "cmaes", out, objective = "certificate";
+  std::size_t budget = 0;
+  std::uint64_t seed = 1;
+  unsigned jobs = 1;
+  bool confirm = false, quiet = false;
+  int domain = -1, can_port = 0;
+};
+
+void write_file(const fs::path& p, const std::string& s) {
+  std::ofstream o(p, std::ios::binary);
+  o << s;
+  if (!o) throw std::runtime_error("cannot write " + p.string());
+}
+
+std::string fmt(double v, int prec = 6) {
+  if (!std::isfinite(v)) return "n/a";
+  std::ostringstream os;
+  os << std::setprecision(prec) << v;
+  return os.str();
+}
+
+/// The robustness the reporter gives a bench run (report.json), for the objective.
+double bench_robustness(const nlohmann::json& run, ff::Objective obj) {
+  if (obj == ff::Objective::kCertificate) {
+    const auto& s = run.at("stability");
+    return s.value("margin", nlohmann::json()).is_number() ? s["margin"].get<double>() : NAN;
+  }
+  double m = INFINITY;
+  for (const auto& c : run.value("criteria", nlohmann::json::array()))
+    if (c.value("applicable", true) && c.value("margin_normalized", nlohmann::json()).is_number())
+      m = std::min(m, c["margin_normalized"].get<double>());
+  return m;
+}
+}  // namespace
+
+RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
+  auto o = std::make_shared<Opt>();
+  sub = bench.add_subcommand("falsify", "Worst-case search over a scenario's search: block (in process; docs/falsify.md)");
+  sub->add_option("suite", o->suite, "Suite file (YAML)")->required();
+  sub->add_option("--scenario", o->scenario, "Scenario with a search: block")->required();
+  sub->add_option("--search", o->search, "vertices | random | cmaes")->capture_default_str();
+  sub->add_option("--objective", o->objective, "certificate (margin 1 - sup sqrt(V/c)) | criteria (smallest normalised margin)")
+      ->check(CLI::IsMember({"certificate", "criteria"}))
+      ->capture_default_str();
+  sub->add_option("--budget", o->budget, "Evaluations (default: the search block's budget, else 100)");
+  sub->add_option("--seed", o->seed, "Search seed")->capture_default_str();
+  sub->add_option("-j,--jobs", o->jobs, "Threads evaluating in parallel (results do not depend on it)")->capture_default_str();
+  sub->add_option("--out,-o", o->out, "Output directory (default out/falsify/<scenario>)");
+  sub->add_flag("--confirm", o->confirm, "Re-run worst.yaml on the bench (real processes, lockstep) and compare");
+  sub->add_option("--domain", o->domain, "--confirm: base DDS domain of the bench run");
+  sub->add_option("--can-port", o->can_port, "--confirm: UDP port of the bench's CAN bus");
+  sub->add_flag("-q,--quiet", o->quiet, "No progress line");
+  CLI::App* me = sub;
+  return [o, me]() -> int {
+    if (me->count("--budget") > 0 && o->budget == 0) {
+      std::cerr << "finhil bench falsify: --budget: got '0', expected an integer >= 1 (a budget of 0 runs nothing); nothing run\n";
+      return 2;
+    }
+    fb::Suite suite;
+    try {
+      suite = fb::load_suite(o->suite);
+    } catch (const fb::ScenarioError& e) {
+      for (const auto& d : e.diagnostics()) std::cerr << d.message() << "\n";
+      std::cerr << "finhil bench falsify: " << e.diagnostics().size() << " error(s) in " << o->suite << "; nothing run\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "finhil bench falsify: " << e.what() << "\n";
+      return 2;
+    }
+    const fb::RunSpec* base = nullptr;
+    for (const auto& r : suite.runs)
+      if (r.plan.scenario == o->scenario) {
+        base = &r;
+        break;
+      }
+    if (!base) {
+      std::cerr << "finhil bench falsify: --scenario: got '" << o->scenario << "', expected a scenario of " << o->suite << ":";
+      for (const auto& n : suite.scenarios) std::cerr << " " << n;
+      std::cerr << "\n";
+      return 2;
+    }
+    if (!base->search) {
+      std::cerr << base->source_file << ":" << base->source_line << ": scenarios(" << o->scenario
+                << "): got no 'search:' block, expected one (docs/falsify.md)\n";
+      return 2;
+    }
+    const fb::SearchSpace& space = *base->search;
+    ff::Options opt;
+    opt.search = o->search;
+    opt.budget = o->budget ? o->budget : (space.budget ? space.budget : 100);
+    opt.seed = o->seed;
+    opt.jobs = o->jobs ? o->jobs : 1;
+    opt.objective = o->objective == "criteria" ? ff::Objective::kCriteria : ff::Objective::kCertificate;
+    const bool tty = !o->quiet && ::isatty(2);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (tty)
+      opt.progress = [t0](std::size_t done, std::size_t budget, double best) {
+        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double eta = done ? el * static_cast<double>(budget - done) / static_cast<double>(done) : 0.0;
+        std::cerr << "\r[falsify] " << done << "/" << budget << " evaluations, best " << fmt(best, 4) << ", ETA "
+                  << fmt(eta, 3) << " s   " << std::flush;
+      };
+    std::unique_ptr<ff::Evaluator> ev;
+    ff::Result res;
+    try {
+      ev = std::make_unique<ff::Evaluator>(*base);
+      res = ff::falsify(*base, space, *ev, opt);
+    } catch (const std::exception& e) {
+      if (tty) std::cerr << "\n";
+      std::cerr << "finhil bench falsify: " << e.what() << "; nothing run\n";
+      return 2;
+    }
+    if (tty) std::cerr << "\n";
+    const fs::path out = o->out.empty() ? fs::path("out") / "falsify" / o->scenario : fs::path(o->out);
+    fs::path worst_path = out / "worst.yaml";
+    double inproc = NAN;
+    try {
+      fs::create_directories(out);
+      write_file(out / "falsify.json", ff::result_json(res, suite.name, o->scenario));
+      write_file(out / "falsify.html", ff::report_html({res}, "finhil bench falsify: " + suite.name + " / " + o->scenario));
+      if (res.best >= 0) {
+        const ff::Record& b = res.records[static_cast<std::size_t>(res.best)];
+        inproc = b.robustness;
+        fb::RunSpec w = fb::apply_search_point(*base, space, b.x);
+        w.plant_card_path = fs::absolute(base->plant_card_path).lexically_normal().string();
+        std::string csv;
+        std::ostringstream note;
+        note << "search " << res.search << ", objective " << ff::to_string(res.objective) << ", seed " << res.seed
+             << ", evaluation " << b.index << " of " << res.records.size() << ": robustness " << fmt(b.robustness, 17);
+        const std::string text = ff::worst_yaml(w, o->scenario + "_worst", res.falsified, note.str(), "worst_reference.csv", &csv);
+        write_file(worst_path, text);
+        if (!csv.empty()) write_file(out / "worst_reference.csv", csv);
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "finhil bench falsify: " << e.what() << "\n";
+      return 2;
+    }
+    std::cout << "falsify " << suite.name << "/" << o->scenario << ": " << res.search << ", objective "
+              << ff::to_string(res.objective) << ", " << res.records.size() << " evaluations in " << fmt(res.wall_s, 3)
+              << " s (-j " << res.jobs << ", " << fmt(res.wall_s > 0 ? res.simulated_s / res.wall_s : 0.0, 4)
+              << " sim s per wall s)\n";
+    if (res.best >= 0) {
+      const ff::Record& b = res.records[static_cast<std::size_t>(res.best)];
+      std::cout << "  worst robustness " << fmt(b.robustness, 6) << " at evaluation " << b.index << ":";
+      for (std::size_t i = 0; i < res.dims.size(); ++i) std::cout << " " << res.dims[i].name << "=" << fmt(b.x[i], 6);
+      std::cout << "\n  peak fin error " << fmt(b.ev.peak_fin_error_deg, 4) << " deg, RMS " << fmt(b.ev.rms_fin_error_deg, 4)
+                << " deg";
+      if (res.objective == ff::Objective::kCriteria) std::cout << ", worst criterion " << b.ev.worst_criterion;
+      std::cout << "\n";
+      if (!b.ev.not_evaluated.empty()) {
+        std::cout << "  not evaluated in process (bus/timing):";
+        for (const auto& k : b.ev.not_evaluated) std::cout << " " << k;
+        std::cout << "\n";
+      }
+    } else {
+      std::cout << "  no evaluation counted (every run outside the certificate's assumptions or failed)\n";
+    }
+    if (std::isfinite(res.certified_bound_fin_deg) && res.worst_peak_fin_error_deg > 0)
+      std::cout << "  certified bound " << fmt(res.certified_bound_fin_deg, 4) << " deg / worst peak fin error "
+                << fmt(res.worst_peak_fin_error_deg, 4) << " deg = " << fmt(res.certified_bound_fin_deg / res.worst_peak_fin_error_deg, 4)
+                << "\n";
+    if (res.outside > 0)
+      std::cout << "  " << res.outside << " evaluation(s) outside the certificate's assumptions"
+                << (res.objective == ff::Objective::kCertificate ? " (recorded; they count only for --objective criteria)"
+                                                                  : " (counted for the criteria)")
+                << "\n";
+    std::cout << "  " << (res.falsified ? "FALSIFIED" : "not falsified within the budget") << "; wrote "
+              << (out / "falsify.json").string() << ", " << (out / "falsify.html").string()
+              << (res.best >= 0 ? ", " + worst_path.string() : std::string()) << "\n";
+    int rc = res.falsified ? 1 : 0;
+    if (o->confirm && res.best >= 0) {
+      // In-process replay of worst.yaml (through the loader) and the bench run of the same file.
+      double replay = NAN;
+      try {
+        const fb::Suite ws = fb::load_suite(worst_path.string());
+        const ff::Evaluation e = ff::Evaluator(ws.runs.at(0)).evaluate(ws.runs.at(0));
+        replay = opt.objective == ff::Objective::kCertificate ? e.cert_margin : e.criteria_margin;
+      } catch (const std::exception& e) {
+        std::cerr << "finhil bench falsify --confirm: replaying worst.yaml: " << e.what() << "\n";
+        return 2;
+      }
+      fb::BenchOptions bo;
+      bo.suites = {worst_path.string()};
+      bo.out = out / "confirm";
+      bo.progress = fb::ProgressMode::kQuiet;
+      if (o->domain >= 0) bo.domain = o->domain;
+      if (o->can_port > 0) bo.can_port = o->can_port;
+      std::ostringstream bout, berr;
+      const int brc = fb::run_bench(bo, bout, berr);
+      double bench = NAN;
+      try {
+        std::ifstream in(bo.out / "report.json");
+        const nlohmann::json rep = nlohmann::json::parse(in);
+        bench = bench_robustness(rep.at("runs").at(0), opt.objective);
+      } catch (const std::exception& e) {
+        std::cerr << berr.str() << "finhil bench falsify --confirm: no bench result (" << e.what() << "), bench exit " << brc << "\n";
+        return 2;
+      }
+      const bool agree = std::isfinite(bench) && std::abs(bench - inproc) <= kConfirmTol;
+      std::cout << "  confirm: in-process " << fmt(inproc, 17) << ", replay of worst.yaml " << fmt(replay, 17) << ", bench (lockstep) "
+                << fmt(bench, 17) << ": |bench - in-process| = " << fmt(std::abs(bench - inproc), 3) << (agree ? " <= " : " > ")
+                << kConfirmTol << (agree ? " (agree)" : " (DISAGREE)") << "; bench records under " << bo.out.string() << "\n";
+    }
+    return rc;
+  };
+}
+
+}  // namespace finhil::cli

@@ -1,0 +1,60 @@
+#pragma once
+// finhil::falsify — one run of a scenario in process: the plant (finhil::plant, the run's disturbance schedule),
+// the sensors (seeded with the run's seed) and the controller (the same design code the controller node runs),
+// scored like the reporter scores records: the certificate margin 1 − sup √(V/c) for t ≥ settle time with the
+// design's sampled certificate (M, c), and the normalised criterion margins. Pure: no I/O; evaluate() is
+// thread-safe (designs are computed once per distinct design input and shared).
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "finhil/bench/scenario.hpp"
+#include "finhil/controller/design.hpp"
+
+namespace finhil::falsify {
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct Evaluation {
+  bool ok = true;                ///< false: the run could not be made (design refused, bad plant) — see error
+  std::string error;
+  double cert_margin = kNaN;     ///< 1 − sup √(V/c) over t ≥ settle time (NaN: no certificate)
+  double criteria_margin = std::numeric_limits<double>::infinity();  ///< smallest normalised criterion margin
+  std::string worst_criterion;   ///< the criterion that gives criteria_margin
+  std::map<std::string, double> criteria;  ///< every evaluated criterion's normalised margin
+  std::vector<std::string> not_evaluated;  ///< criteria the in-process loop cannot evaluate (bus, timing)
+  bool outside_assumptions = false;  ///< a certificate assumption does not hold on this run
+  std::string outside_why;
+  double peak_fin_error_deg = 0.0, rms_fin_error_deg = 0.0;
+  double peak_motor_error_deg = 0.0, rms_motor_error_deg = 0.0;
+  double u_peak_V = 0.0, u_rms_V = 0.0, saturation_fraction = 0.0;
+  double sup_ratio = kNaN;       ///< sup √(V/c) after the settle time
+  double simulated_s = 0.0;
+};
+
+class Evaluator {
+ public:
+  /// `base`: the scenario's run (its plant card text, overrides, controller and criteria). Throws
+  /// std::runtime_error naming the problem (bad card, a design the controller refuses, plugin/external controllers).
+  explicit Evaluator(const bench::RunSpec& base);
+
+  /// Run `run` (a point of the search applied to base) and score it. Thread-safe.
+  [[nodiscard]] Evaluation evaluate(const bench::RunSpec& run) const;
+
+  [[nodiscard]] const controller::Design& nominal_design() const noexcept { return *nominal_; }
+  [[nodiscard]] bool has_certificate() const noexcept;
+  /// The certified fin-error bound of the nominal design [deg] (NaN without certificate).
+  [[nodiscard]] double certified_bound_fin_deg() const noexcept;
+
+ private:
+  [[nodiscard]] std::shared_ptr<const controller::Design> design_for(const bench::RunSpec& run) const;
+  std::shared_ptr<const controller::Design> nominal_;
+  mutable std::mutex mu_;
+  mutable std::map<std::string, std::shared_ptr<const controller::Design>> cache_;
+};
+
+}  // namespace finhil::falsify
