@@ -44,7 +44,7 @@ Suite suite_with(const std::string& controller_yaml, const std::string& criteria
   return load_suite(f.string());
 }
 
-TEST(ControllerProfile, ShippedProfilesLoad) {
+TEST(controller_profile, ShippedProfilesLoad) {
   const ControllerProfile pd = load_controller_profile(kSrc + "/config/controllers/python_pd.yaml");
   EXPECT_EQ(pd.name, "python_pd");
   EXPECT_EQ(pd.kind, ControllerKind::kExternal);
@@ -64,7 +64,7 @@ TEST(ControllerProfile, ShippedProfilesLoad) {
   EXPECT_THROW((void)resolve_controller_profile("no_such_profile", kSrc + "/config"), ControllerProfileError);
 }
 
-TEST(ControllerProfile, BadProfilesNameFileLineColumnKeyAndValue) {
+TEST(controller_profile, BadProfilesNameFileLineColumnKeyAndValue) {
   struct Case {
     const char* yaml;
     const char* needle;
@@ -102,7 +102,7 @@ TEST(ControllerProfile, BadProfilesNameFileLineColumnKeyAndValue) {
   EXPECT_NE(two.find("answer_deadline_s: got 'x'"), std::string::npos);
 }
 
-TEST(ControllerProfile, AppliesToARun) {
+TEST(controller_profile, AppliesToARun) {
   RunSpec run;
   run.plan.scenario = "s";
   run.plan.controller = {"pid", {}};
@@ -154,7 +154,7 @@ TEST(ControllerProfile, AppliesToARun) {
   EXPECT_EQ(apply_controller_profile(rt_only, run), "");
 }
 
-TEST(ControllerProfile, SuiteSelectsAProfileAndPlanJsonKeepsIt) {
+TEST(controller_profile, SuiteSelectsAProfileAndPlanJsonKeepsIt) {
   const std::string pd = kSrc + "/config/controllers/python_pd.yaml";
   const Suite s = suite_with("{profile: " + pd + "}");
   ASSERT_EQ(s.runs.size(), 1U);
@@ -182,7 +182,7 @@ std::string load_error(const std::string& controller_yaml, const std::string& cr
   return "";
 }
 
-TEST(ControllerProfile, SuiteErrorsNameTheSuiteAndTheProfile) {
+TEST(controller_profile, SuiteErrorsNameTheSuiteAndTheProfile) {
   const fs::path bad = tmpdir() / "bad_profile.yaml";
   std::ofstream(bad) << "kind: external\nanswer_deadline: 0.1\n";
   const std::string e1 = load_error("{profile: " + bad.string() + "}");

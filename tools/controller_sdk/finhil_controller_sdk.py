@@ -319,6 +319,11 @@ class ControllerNode:
                 else:
                     ref.alpha_L = self.prev_fin[2]
             self.prev_fin = (ref.tick, ref.omega_L, ref.alpha_L)
+            # a FIN_CMD older than the measurement (real time: FIN_CMD(k) may follow POT(k)): extrapolate it
+            lag = ((ms.tick - ref.tick) & 0xFFFF) * a.period_s if p is not None else 0.0
+            if 0.0 < lag <= 0.01:
+                ref.theta_L += ref.omega_L * lag + 0.5 * ref.alpha_L * lag * lag
+                ref.omega_L += ref.alpha_L * lag
             ref.theta_m, ref.omega_m, ref.alpha_m = ref.theta_L / a.gear, ref.omega_L / a.gear, ref.alpha_L / a.gear
         return ms, ref
 
@@ -458,8 +463,16 @@ class ControllerNode:
                 continue
             # Phase-locked to the sensor stream (as finhil-controller's rt_phase/rt_wait): a period's command is
             # computed as soon as its POT frame arrives; without one it is computed late, from the old frames.
-            new_pot = msg is not None and msg.arbitration_id == ID_POT and self.pot is not None and \
-                int(self.pot["Pot_Tick"]) != self.rt_last_tick
+            # after a stall, frames queue up: read what is already there (bounded) and answer the newest POT
+            # once, instead of a burst of answers computed from old frames
+            for _ in range(64):
+                m2 = self.bus.recv(timeout=0.0)
+                if m2 is None:
+                    break
+                self.on_frame(m2, now)
+                if m2.arbitration_id == ID_POT and self.pot is not None:
+                    self.pot_t = now - self.t0
+            new_pot = self.pot is not None and int(self.pot["Pot_Tick"]) != self.rt_last_tick
             if new_pot or now >= next_cycle + a.rt_wait_s:
                 t = now - self.t0
                 for m in self.mis:

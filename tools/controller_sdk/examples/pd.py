@@ -6,7 +6,8 @@ reference's feed-forward, from the autopilot's FIN_CMD and the actuator's POT/TA
 
 with the actuator's nominal fin-side model theta_L'' = a1 theta_L' + b u_c (reference card: a1 = -181.5 1/s,
 b = b1 * gear = 144.3 rad/s^2/V) and closed-loop poles at omega_n = 300 rad/s, zeta = 0.8 (5 % of the 1 kHz
-sample rate). |u_c| <= 6 V: at standstill i_a = K_a u_c / R = 2.4 * 6 / 0.3 = 48 A, below the actuator's 60 A
+sample rate). In real time the command takes effect about one period later (m.delay_s): the PD compares the
+fin and the reference predicted to that instant. |u_c| <= 6 V: at standstill i_a = K_a u_c / R = 2.4 * 6 / 0.3 = 48 A, below the actuator's 60 A
 over-current interlock (a real-time run that starts while the reference already moves asks for a velocity
 step). Without a tachometer frame the fin rate is the difference of two potentiometer angles.
 
@@ -40,8 +41,12 @@ def update(m, r):
         prev = state["prev"]
         rate = 0.0 if prev is None else (m.theta_L - prev) / m.period_s
     state["prev"] = m.theta_L
-    u_ff = (r.alpha_L - A1 * r.omega_L) / B
-    u = u_ff + KP * (r.theta_L - m.theta_L) + KD * (r.omega_L - rate)
+    # the command takes effect m.delay_s later (0 in lockstep, ~1 period in real time): compare where the fin
+    # and the reference will be by then
+    d = m.delay_s
+    theta, theta_d, omega_d = m.theta_L + rate * d, r.theta_L + r.omega_L * d, r.omega_L + r.alpha_L * d
+    u_ff = (r.alpha_L - A1 * omega_d) / B
+    u = u_ff + KP * (theta_d - theta) + KD * (omega_d - rate)
     return max(-U_MAX, min(U_MAX, u))
 
 
