@@ -18,5 +18,10 @@ if(FINHIL_BUILD_TESTS)
       set_tests_properties(finhil_external_${case} PROPERTIES
         LABELS "bench;controller_sdk;external;e2e" SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
     endforeach()
+    add_test(NAME finhil_controller_profile_plugin
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/controller_sdk/tests/external_test.sh $<TARGET_FILE:finhil> plugin
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_controller_profile_plugin PROPERTIES
+      LABELS "bench;controller_sdk;e2e" SKIP_RETURN_CODE 77 TIMEOUT 200 RUN_SERIAL TRUE)
   endif()
 endif()

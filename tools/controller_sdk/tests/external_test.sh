@@ -21,6 +21,9 @@
 #  probe:    `finhil controller probe` against the SDK PD: K1-K8 pass (exit 0); --passive sends nothing and
 #            passes K1-K2; with no controller on the bus the probe fails K1 (exit 1); a builtin profile is refused
 #            (exit 2).
+#  plugin:   a profile of kind plugin (the built-in controllers' plugin library, controller pid) maps onto controller
+#            name `plugin` + params library/controller: the paper PID scenario passes, run.json controller_kind
+#            plugin, plan.json carries the profile (test finhil_controller_profile_plugin; skips without the library).
 #  prerun:   no heartbeat → aborted "prerun_controller_heartbeat"; Amp_Enable = 1 before the run → aborted
 #            "prerun_controller_enabled_early"; the plant never started its ticks.
 set -u
@@ -38,7 +41,7 @@ fail=0
 bad() { echo "FAIL: $*"; fail=1; }
 case "$WHAT" in
   lockstep) dom=210; port=45300 ;; realtime) dom=212; port=45310 ;; faults) dom=214; port=45320 ;;
-  prerun) dom=216; port=45330 ;; fin_cmd) dom=218; port=45340 ;; probe) dom=219; port=45350 ;; *) echo "unknown case $WHAT"; exit 2 ;;
+  prerun) dom=216; port=45330 ;; fin_cmd) dom=218; port=45340 ;; probe) dom=219; port=45350 ;; plugin) dom=217; port=45360 ;; *) echo "unknown case $WHAT"; exit 2 ;;
 esac
 export FINHIL_DDS_DOMAIN=$dom
 start_sdk() {  # start_sdk NAME [ARGS...]
@@ -235,6 +238,28 @@ if [ "$WHAT" = probe ]; then
   cat "$tmp/check.out"
   [ "$rc" = 2 ] || bad "controller check python_pd paper.yaml: exit $rc, expected 2 (certificate criteria)"
   grep -q "^error  paper_robust_full_state" "$tmp/check.out" || bad "controller check: no error line for the full-state run"
+fi
+if [ "$WHAT" = plugin ]; then
+  lib=$(cd "$(dirname "$FINHIL")/.." && pwd)/lib/libfinhil_builtin_plugin.so
+  [ -f "$lib" ] || { echo "SKIP: $lib not built"; exit 77; }
+  printf 'schema: finhil.controller/1\nname: builtin_pid_plugin\nkind: plugin\nlibrary: %s\nparams: {controller: pid}\n' "$lib" >"$tmp/plugin_pid.yaml"
+  sed "s|controller: {profile: ../../../config/controllers/python_pd.yaml}|controller: {profile: $tmp/plugin_pid.yaml}|; s|suite: paper_external_rt|suite: plugin_profile|; s|time_mode: realtime|time_mode: lockstep|; s|../../../config|$ROOT/config|" \
+      $T/paper_external_realtime.yaml >"$tmp/plugin_suite.yaml"
+  rc=$(bench "$tmp/pl" "$tmp/plugin_suite.yaml")
+  echo "plugin profile: finhil bench exit $rc"; tail -4 "$tmp/pl.out"
+  [ "$rc" = 0 ] || bad "bench exit $rc"
+  $PY - "$tmp/pl" <<'PYEOF' || fail=1
+import glob, json, sys
+d = glob.glob(sys.argv[1] + "/plugin_profile/*/*/")[0]
+run, plan = json.load(open(d + "run.json")), json.load(open(d + "plan.json"))
+r = json.load(open(sys.argv[1] + "/report.json"))["runs"][0]
+print("  run.json controller_kind %s profile %s; plan controller %s %s; verdict %s rms %.4f" % (
+    run.get("controller_kind"), run.get("controller_profile"), plan["controller"]["name"],
+    {p["key"]: p["value"] for p in plan["controller"]["params"]}, r["verdict"], r["metrics"]["rms_fin_error_deg"]))
+ok = run.get("controller_kind") == "plugin" and plan["controller"]["name"] == "plugin" and r["verdict"] == "PASS"
+ok = ok and any(p["key"] == "library" for p in plan["controller"]["params"]) and plan["controller_profile"]["kind"] == "plugin"
+sys.exit(0 if ok else 1)
+PYEOF
 fi
 [ $fail = 0 ] && echo "external_test $WHAT: OK" || echo "external_test $WHAT: FAILED"
 exit $fail
