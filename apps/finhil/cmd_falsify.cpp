@@ -29,8 +29,10 @@ namespace fb = finhil::bench;
 namespace ff = finhil::falsify;
 namespace fs = std::filesystem;
 
-/// --confirm: agreement tolerance between the in-process and the bench robustness (absolute, robustness units).
-constexpr double kConfirmTol = 1e-3;
+/// --confirm: agreement tolerance between the in-process and the bench robustness (absolute, robustness units). The
+/// bench path quantises the command (1 mV on the wire) and carries the sensors as CAN frames; the in-process loop
+/// does not, so the two differ by a few 1e-3 (not bit for bit).
+constexpr double kConfirmTol = 1e-2;  // measured 0.003 on full_state_box_flow (docs/falsify.md)
 
 struct Opt {
   std::string suite, scenario, search = "cmaes", out, objective = "certificate";
@@ -222,18 +224,18 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
       if (o->can_port > 0) bo.can_port = o->can_port;
       std::ostringstream bout, berr;
       const int brc = fb::run_bench(bo, bout, berr);
-      double bench = NAN;
+      double bench_r = NAN;
       try {
         std::ifstream in(bo.out / "report.json");
         const nlohmann::json rep = nlohmann::json::parse(in);
-        bench = bench_robustness(rep.at("runs").at(0), opt.objective);
+        bench_r = bench_robustness(rep.at("runs").at(0), opt.objective);
       } catch (const std::exception& e) {
         std::cerr << berr.str() << "finhil bench falsify --confirm: no bench result (" << e.what() << "), bench exit " << brc << "\n";
         return 2;
       }
-      const bool agree = std::isfinite(bench) && std::abs(bench - inproc) <= kConfirmTol;
+      const bool agree = std::isfinite(bench_r) && std::abs(bench_r - inproc) <= kConfirmTol;
       std::cout << "  confirm: in-process " << fmt(inproc, 17) << ", replay of worst.yaml " << fmt(replay, 17) << ", bench (lockstep) "
-                << fmt(bench, 17) << ": |bench - in-process| = " << fmt(std::abs(bench - inproc), 3) << (agree ? " <= " : " > ")
+                << fmt(bench_r, 17) << ": |bench - in-process| = " << fmt(std::abs(bench_r - inproc), 3) << (agree ? " <= " : " > ")
                 << kConfirmTol << (agree ? " (agree)" : " (DISAGREE)") << "; bench records under " << bo.out.string() << "\n";
     }
     return rc;

@@ -22,3 +22,17 @@ finhil_gtest(NAME finhil_falsify_test
 if(TARGET finhil_falsify_test)
   target_compile_definitions(finhil_falsify_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# The CLI (defined in apps/, after this folder): exit codes, outputs, rejected inputs; and --confirm on the bench
+# (real processes, lockstep: DDS domain 161, udp port 45610).
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_falsify_cli
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_falsify_test.sh $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_falsify_cli PROPERTIES LABELS "falsify" TIMEOUT 60)
+  add_test(NAME finhil_falsify_confirm
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_falsify_test.sh $<TARGET_FILE:finhil> confirm
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_falsify_confirm PROPERTIES
+    LABELS "falsify;e2e" TIMEOUT 60 RESOURCE_LOCK finhil_bench_e2e)
+endif()
