@@ -564,6 +564,11 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
   bool any_external_controller = false;  // issue 15: one external controller on one bus: one slot
   for (const auto& r : todo)
     if (suites[r.suite].runs[r.run].controller_profile.kind == "external") any_external_controller = true;
+  if (any_external_controller && (o.external_actuator || issue6_external)) {
+    err << "finhil bench: an external controller needs the plant emulator (it is the time master and the actuator "
+           "the bench starts); with an external actuator too there is nothing for the bench to run — nothing run\n";
+    return 2;
+  }
   const int issue6_jobs = issue6_external || any_external_controller ? 1 : o.jobs;  // issue 6: one actuator, one slot
   const int slots = std::max(1, std::min<int>(issue6_jobs, static_cast<int>(std::max<std::size_t>(todo.size(), 1))));
   auto slot_main = [&](int slot) {
