@@ -402,7 +402,11 @@ AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limi
   // (noise columns, disturbance channels). Stage 1: make M contract both gain vertices (max_g ‖U A(g) U⁻¹‖ < 1, the
   // condition as c → ∞) by a deterministic random search over the Cholesky factor in normalised coordinates.
   // Stage 2: the same search minimising the angle projection of the smallest level passing the coarse check.
-  const auto prep_coarse = prepare(L, 64);
+  // The quadrature of the residual: its closure is O(h ‖A_p‖), so the fast electrical pole of the 3-state plant
+  // needs finer steps.
+  const double stiff = Eigen::JacobiSVD<MatrixXd>(L.A_p).singularValues()(0) * L.T;
+  const int q_coarse = static_cast<int>(std::clamp(std::ceil(stiff / 0.1), 64.0, 8192.0));
+  const auto prep_coarse = prepare(L, q_coarse);
   const auto nw = static_cast<Eigen::Index>(L.noise.size() + static_cast<Eigen::Index>(L.channels.size()));
   const int cells_coarse = 4;
   const auto n = L.A.rows();
@@ -533,7 +537,8 @@ AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limi
   out.c_grid = bc;
   // 3. The proof: fine ρ cells and quadrature; grow c until proved, then bisect down.
   out.rho_cells = 64;
-  out.quadrature = 512;
+  out.quadrature = std::min(16384, 8 * q_coarse);
+  if (q_coarse > 64) out.quadrature = std::min(16384, 2 * q_coarse);
   const auto prep = prepare(L, out.quadrature);
   const Shape s = make_shape(bM, prep);
   double c = bc, c_fail = 0.0;
