@@ -30,6 +30,7 @@ lockstep, so the same tick every time):
   late@T=S             in lockstep, answer tick T/T_period S seconds late (once); in real time stall S seconds
   enable-early         send AMP_CMD with Amp_Enable = 1 while idle (the bench's pre-run check must refuse)
   no-heartbeat         never send HB_CONTROLLER (the bench's pre-run check must refuse)
+  drive@T=V            command u_c = V from T on, whatever update() says (drives the fin into its end stop)
 
 Run it inside a network namespace whose only multicast route is loopback (python-can joins its group on the
 default-route interface): tools/netns/confine.sh -- /usr/bin/python3 tools/controller_sdk/examples/pd.py
@@ -207,7 +208,7 @@ class ControllerNode:
     def parse_mis(text):
         kind, _, rest = text.partition("@")
         t, _, val = rest.partition("=")
-        if kind not in ("stop-answering", "bad-crc", "late", "enable-early", "no-heartbeat"):
+        if kind not in ("stop-answering", "bad-crc", "late", "enable-early", "no-heartbeat", "drive"):
             raise SystemExit(f"controller_sdk: unknown misbehaviour '{kind}'")
         return dict(kind=kind, t=float(t) if t else 0.0, value=float(val) if val else None, done=False)
 
@@ -370,6 +371,9 @@ class ControllerNode:
             u = float(self.update_fn(ms, ref))
             if not math.isfinite(u):
                 u = 0.0
+            for m in self.mis:
+                if m["kind"] == "drive" and t >= m["t"]:
+                    u = m["value"] if m["value"] is not None else 4.0
         u = max(-a.u_c_max, min(a.u_c_max, u))
         self.last_u = u
         self.send_amp(t, True, u, tick_echo)

@@ -12,7 +12,8 @@
 #  realtime: paper_external_realtime.yaml (real time, the SDK on its own clock): completes, criteria met.
 #  faults:   stops answering (real time) → ERROR "plant safe state: watchdog"; bad CRCs (lockstep) → ERROR
 #            "plant safe state: watchdog … failed the E2E check"; answers late (lockstep) → ERROR "controller
-#            timeout at tick 500"; never a stall (each bench ends well inside its timeout).
+#            timeout at tick 500"; drives the fin into its end stop → ERROR "plant safe state: end stop"; never a
+#            stall (each bench ends well inside its timeout).
 #  fin_cmd:  fin_cmd_paths.yaml: built-in controllers (robust full state, PID) with the reference from the plan
 #            and from FIN_CMD on the bus (reference_source: fin_cmd): every run passes; the FIN_CMD runs carry
 #            true fin angles differ by < 0.01 deg at any tick (FIN_CMD quantisation: angle LSB 0.0014 deg, the
@@ -167,7 +168,13 @@ if [ "$WHAT" = faults ]; then
   stop_sdk
   r=$(run_reason "$tmp/late" external_faults_lockstep); echo "late: exit $rc, $r ($(echo "$t1 - $t0" | bc) s)"
   case "$r" in error\|*"controller timeout at tick 500: no AMP_CMD(500) within 200 ms of SYNC(500)"*) ;; *) bad "late: $r" ;; esac
-  for o in stop crc late; do
+  # 4. drives the fin into its end stop (2 V from t = 0.2 s, end stops on): the plant's own interlock
+  start_sdk drive --misbehave drive@0.2=2
+  rc=$(bench "$tmp/drive" $T/faults_end_stop.yaml)
+  stop_sdk
+  r=$(run_reason "$tmp/drive" external_faults_end_stop); echo "end stop: exit $rc, $r"
+  case "$r" in error\|*"plant safe state: end stop at t="*) ;; *) bad "end stop: $r" ;; esac
+  for o in stop crc late drive; do
     $PY -c 'import json,sys; r=json.load(open(sys.argv[1]+"/report.json"))["runs"][0]; print("  report %s: verdict %s, met expect %s" % (sys.argv[2], r["verdict"], r["met_expect"])); sys.exit(0 if r["verdict"] == "ERROR" and r["met_expect"] else 1)' "$tmp/$o" "$o" || bad "$o: verdict"
   done
 fi
