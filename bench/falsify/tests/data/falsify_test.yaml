@@ -54,3 +54,11 @@ scenarios:
       U: box
       load_steps: {count: 1, amplitude_nm: [-2, 2], time_s: [1.0, 1.5]}
       noise: {pot_sigma_max: 0.0005}
+
+  # The same search on the fast plant step (exponential integrator, 100 us: 6.6e-12 rad from RK4 at 10 us on the
+  # paper scenario, tools/falsify-table.sh) — the speed row of the table.
+  - name: full_state_box_flow_exp100
+    plant: {card: ../../../../config/plant/reference_fin.yaml, overrides: {integrator: exponential, dt: 1.0e-4}}
+    controller: {name: robust_full_state}
+    criteria: {rms_fin_error_deg_max: 0.04, peak_fin_error_deg_max: 0.06}
+    search: {d1: box, d2: box, flow: {points: 4, range: box}}
