@@ -30,9 +30,9 @@ namespace ff = finhil::falsify;
 namespace fs = std::filesystem;
 
 /// --confirm: agreement tolerance between the in-process and the bench robustness (absolute, robustness units). The
-/// bench path quantises the command (1 mV on the wire) and carries the sensors as CAN frames; the in-process loop
-/// does not, so the two differ by a few 1e-3 (not bit for bit).
-constexpr double kConfirmTol = 1e-2;  // measured 0.003 on full_state_box_flow (docs/falsify.md)
+/// in-process loop applies the command as the bench carries it (1 mV AMP_CMD signal), so in lockstep the two agree
+/// bit for bit (test finhil_falsify_confirm); the tolerance only absorbs last-digit differences of other paths.
+constexpr double kConfirmTol = 1e-9;
 
 struct Opt {
   std::string suite, scenario, search = "cmaes", out, objective = "certificate";
@@ -236,7 +236,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
       const bool agree = std::isfinite(bench_r) && std::abs(bench_r - inproc) <= kConfirmTol;
       std::cout << "  confirm: in-process " << fmt(inproc, 17) << ", replay of worst.yaml " << fmt(replay, 17) << ", bench (lockstep) "
                 << fmt(bench_r, 17) << ": |bench - in-process| = " << fmt(std::abs(bench_r - inproc), 3) << (agree ? " <= " : " > ")
-                << kConfirmTol << (agree ? " (agree)" : " (DISAGREE)") << "; bench records under " << bo.out.string() << "\n";
+                << kConfirmTol << (agree ? (bench_r == inproc ? " (agree, bit for bit)" : " (agree)") : " (DISAGREE)") << "; bench records under " << bo.out.string() << "\n";
     }
     return rc;
   };

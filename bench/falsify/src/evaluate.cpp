@@ -21,6 +21,7 @@ namespace fb = finhil::bench;
 namespace fc = finhil::controller;
 namespace fp = finhil::plant;
 constexpr double kR2D = 180.0 / std::numbers::pi;
+constexpr double kAmpUcLsb = 0.001;  // [V] AMP_CMD Amp_Uc scale
 
 fp::PlantParams plant_of(const fb::RunSpec& r) {
   fp::PlantParams pp = fp::parse_plant_card(r.plan.plant_card_yaml, r.plant_card_path.empty() ? "plan" : r.plant_card_path);
@@ -190,7 +191,9 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
       meas.t = t;
       const fc::RefSample r = ref.motor(t);
       const fc::Command cmd = ctl->update(meas, r);
-      u_c = cmd.u_c;
+      // The command as the plant node receives it: AMP_CMD's Amp_Uc is a 16-bit signal of 1 mV
+      // (hil_io/fin_actuator.dbc; hil_io::physical_to_raw rounds to nearest and clamps).
+      u_c = static_cast<double>(std::clamp<long long>(std::llround(cmd.u_c / kAmpUcLsb), -32768, 32767)) * kAmpUcLsb;
       ++cycles;
       const bool sat = cmd.result == fc::ControlResult::kSaturated;
       n_sat += sat ? 1 : 0;

@@ -18,7 +18,7 @@ if [ "$MODE" = confirm ]; then
   expect_rc 0 "confirm" "$FINHIL" bench falsify "$SUITE" --scenario full_state_box_flow --search cmaes --budget 12 \
     --out "$T/c" --confirm --domain 161 --can-port 45610 -q
   grep -q "confirm: in-process" "$T/out" || fail "confirm: no comparison line"
-  grep -q "(agree)" "$T/out" || { cat "$T/out"; fail "confirm: in-process and bench robustness disagree"; }
+  grep -q "(agree, bit for bit)" "$T/out" || { cat "$T/out"; fail "confirm: in-process and bench robustness not bit for bit"; }
   [ -f "$T/c/confirm/report.json" ] || fail "confirm: no bench report"
   echo "PASS (confirm)"
   exit 0
