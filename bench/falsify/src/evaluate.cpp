@@ -90,6 +90,13 @@ Evaluator::Evaluator(const fb::RunSpec& base) {
   if (n == "plugin" || base.controller_profile.kind == "external" || base.controller_profile.kind == "plugin")
     throw std::runtime_error("controller '" + n + "' (profile kind '" + base.controller_profile.kind +
                              "'): the in-process search runs the built-in controllers only");
+  // Not applied by the in-process loop: refuse rather than search a different system.
+  if (!base.plan.sensor_faults.empty())
+    throw std::runtime_error("scenario '" + base.plan.scenario + "' has sensor_faults: the in-process loop does not apply "
+                             "them yet; search without them (worst.yaml can be edited to add them for the bench)");
+  if (!base.plan.can_faults.empty())
+    throw std::runtime_error("scenario '" + base.plan.scenario + "' has can_faults: the in-process loop has no CAN bus; "
+                             "search without them, or use a monte_carlo sweep on the bench");
   nominal_ = design_for(base);
 }
 

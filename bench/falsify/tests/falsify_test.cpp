@@ -246,6 +246,13 @@ TEST(FalsifySearch, BadOptionsThrow) {
   o.objective = ff::Objective::kCriteria;
   o.search = "nlopt:DIRECT";
   EXPECT_THROW((void)ff::falsify(base, *base.search, ev, o), std::invalid_argument);
+  // Faults the in-process loop does not apply are refused, not searched as another system.
+  fb::RunSpec with_fault = base;
+  with_fault.plan.sensor_faults.push_back(fb::SensorFault{});
+  EXPECT_THROW(ff::Evaluator{with_fault}, std::runtime_error);
+  fb::RunSpec with_can = base;
+  with_can.plan.can_faults.push_back(fb::CanFault{});
+  EXPECT_THROW(ff::Evaluator{with_can}, std::runtime_error);
 }
 
 TEST(FalsifyCmaes, MinimisesAQuadraticInsideTheBox) {
