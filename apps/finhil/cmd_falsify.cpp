@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -21,6 +22,7 @@
 #include "finhil/bench/scenario.hpp"
 #include "finhil/bench/scenario_search.hpp"
 #include "finhil/falsify/falsify.hpp"
+#include "finhil/falsify/search.hpp"
 
 namespace finhil::cli {
 
@@ -75,7 +77,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
   sub = bench.add_subcommand("falsify", "Worst-case search over a scenario's search: block (in process; docs/falsify.md)");
   sub->add_option("suite", o->suite, "Suite file (YAML)")->required();
   sub->add_option("--scenario", o->scenario, "Scenario with a search: block")->required();
-  sub->add_option("--search", o->search, "vertices | random | cmaes")->capture_default_str();
+  sub->add_option("--search", o->search, "vertices | random | cmaes, or a comma list (one convergence curve each)")->capture_default_str();
   sub->add_option("--objective", o->objective, "certificate (margin 1 - sup sqrt(V/c)) | criteria (smallest normalised margin)")
       ->check(CLI::IsMember({"certificate", "criteria"}))
       ->capture_default_str();
@@ -137,24 +139,51 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
         std::cerr << "\r[falsify] " << done << "/" << budget << " evaluations, best " << fmt(best, 4) << ", ETA "
                   << fmt(eta, 3) << " s   " << std::flush;
       };
+    // --search a,b,c: one search per algorithm (same seed and budget), one convergence curve each; the worst case
+    // over all of them is the one written to worst.yaml / falsify.json.
+    std::vector<std::string> algos;
+    for (std::size_t p0 = 0; p0 <= o->search.size();) {
+      const std::size_t p1 = std::min(o->search.find(',', p0), o->search.size());
+      algos.push_back(o->search.substr(p0, p1 - p0));
+      p0 = p1 + 1;
+    }
+    for (const auto& a : algos) {
+      const auto& known = ff::search_names();
+      if (std::find(known.begin(), known.end(), a) == known.end()) {
+        std::cerr << "finhil bench falsify: --search: got '" << a << "', expected one of vertices, random, cmaes"
+                  << (a.rfind("nlopt", 0) == 0 ? " (nlopt:ALG is not built)" : "") << " (a comma list runs several); nothing run\n";
+        return 2;
+      }
+    }
     std::unique_ptr<ff::Evaluator> ev;
+    std::vector<ff::Result> all;
     ff::Result res;
     try {
       ev = std::make_unique<ff::Evaluator>(*base);
-      res = ff::falsify(*base, space, *ev, opt);
+      for (const auto& a : algos) {
+        opt.search = a;
+        all.push_back(ff::falsify(*base, space, *ev, opt));
+        if (tty) std::cerr << "\n";
+      }
+      std::size_t pick = 0;
+      auto rob = [&](std::size_t i) { return all[i].records[static_cast<std::size_t>(all[i].best)].robustness; };
+      for (std::size_t i = 1; i < all.size(); ++i)
+        if (all[i].best >= 0 && (all[pick].best < 0 || rob(i) < rob(pick))) pick = i;
+      res = all[pick];
     } catch (const std::exception& e) {
       if (tty) std::cerr << "\n";
       std::cerr << "finhil bench falsify: " << e.what() << "; nothing run\n";
       return 2;
     }
-    if (tty) std::cerr << "\n";
     const fs::path out = o->out.empty() ? fs::path("out") / "falsify" / o->scenario : fs::path(o->out);
     fs::path worst_path = out / "worst.yaml";
     double inproc = NAN;
     try {
       fs::create_directories(out);
       write_file(out / "falsify.json", ff::result_json(res, suite.name, o->scenario));
-      write_file(out / "falsify.html", ff::report_html({res}, "finhil bench falsify: " + suite.name + " / " + o->scenario));
+      write_file(out / "falsify.html", ff::report_html(all, "finhil bench falsify: " + suite.name + " / " + o->scenario));
+      if (all.size() > 1)
+        for (const auto& r : all) write_file(out / ("falsify-" + r.search + ".json"), ff::result_json(r, suite.name, o->scenario));
       if (res.best >= 0) {
         const ff::Record& b = res.records[static_cast<std::size_t>(res.best)];
         inproc = b.robustness;
@@ -176,6 +205,11 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
               << ff::to_string(res.objective) << ", " << res.records.size() << " evaluations in " << fmt(res.wall_s, 3)
               << " s (-j " << res.jobs << ", " << fmt(res.wall_s > 0 ? res.simulated_s / res.wall_s : 0.0, 4)
               << " sim s per wall s)\n";
+    if (all.size() > 1)
+      for (const auto& r : all)
+        std::cout << "  " << r.search << ": worst robustness "
+                  << (r.best >= 0 ? fmt(r.records[static_cast<std::size_t>(r.best)].robustness, 6) : std::string("n/a"))
+                  << (r.best >= 0 ? " at evaluation " + std::to_string(r.best) : std::string()) << "\n";
     if (res.best >= 0) {
       const ff::Record& b = res.records[static_cast<std::size_t>(res.best)];
       std::cout << "  worst robustness " << fmt(b.robustness, 6) << " at evaluation " << b.index << ":";

@@ -68,6 +68,15 @@ PY
 grep -q "<svg" "$T/f/falsify.html" || fail "falsify.html: no plot"
 expect_rc 0 "worst.yaml check" "$FINHIL" scenario check "$T/f/worst.yaml"
 
+# Several algorithms: one convergence curve and one falsify-<algo>.json each; a bad name in the list runs nothing.
+expect_rc 0 "three searches" "$FINHIL" bench falsify "$SUITE" --scenario full_state_box_flow --search vertices,random,cmaes \
+  --budget 10 --out "$T/m"
+for a in vertices random cmaes; do [ -f "$T/m/falsify-$a.json" ] || fail "three searches: no falsify-$a.json"; done
+[ "$(grep -c '<polyline' "$T/m/falsify.html")" = 3 ] || fail "three searches: not three curves"
+expect_rc 2 "bad name in a list" "$FINHIL" bench falsify "$SUITE" --scenario full_state_box_flow --search cmaes,nlopt:DIRECT \
+  --budget 4 --out "$T/m2"
+[ ! -e "$T/m2" ] || fail "bad name in a list: output written"
+
 # Not falsified within the budget: exit 0.
 expect_rc 0 "full state, certificate" "$FINHIL" bench falsify "$SUITE" --scenario full_state_box_flow --budget 8 --out "$T/p"
 grep -q "expect: pass" "$T/p/worst.yaml" || fail "worst.yaml: not expect: pass"
