@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include "finhil/controller/certificate_loops.hpp"
 #include "finhil/plant/fin_actuator.hpp"
@@ -91,6 +92,7 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
   Eigen::Vector2d g_est(4.0 * noise(0) + 1e-4 * angle_limit, 20.0), g_err(2.0 * noise(0), 20.0);
   double g_om = 20.0;
   const auto start = std::chrono::steady_clock::now();
+  const std::optional<double> eps_design = d.epsilon;  // the observer's ε before the certificate's own default
   LoopUncertainty u;
   AugmentedLoop L;
   AugmentedCertificate C;
@@ -104,6 +106,13 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
     u.delta_load = sc.delta_rho;
     u.delta_input = sc.delta_feedforward;
     u.noise = noise;
+    // Observer, default ε: the boundary layer's velocity gain at the largest ρ the law can evaluate inside the set
+    // equals κ/(b1 T) (the full state's rule with the loop's ρ range, not only the reference's).
+    if (d.kind == ControllerKind::kRobustObserver && !P.has("epsilon")) {
+      const double kappa = std::stod(d.params.at("kappa"));
+      d.epsilon = std::max(1e-12, u.rho_max * u.rho_max * d.b1 * d.b1 * d.P(1, 1) * T / kappa);
+      P.record("epsilon", *d.epsilon);
+    }
     L = build(d, plant, u, false);
     C = certify_augmented(L, angle_limit);
     // Unstable at a gain the design itself can take (the reference's ρ range plus the sensors' resolution): refused.
@@ -139,6 +148,12 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
   sc.augmented = true;
   sc.aug = C;
   sc.aug_loop = L;
+  if (!C.exists && d.kind == ControllerKind::kRobustObserver && !P.has("epsilon") && eps_design) {
+    // No set: keep the design's own ε (the certificate's default only applies to a proved set).
+    d.epsilon = eps_design;
+    P.record("epsilon", *d.epsilon);
+    sc.loop.epsilon = *d.epsilon;
+  }
   if (!C.exists) {
     std::string why = "no sampled-data certificate: " + C.reason;
     if (d.kind == ControllerKind::kRobustOutput && plant.L > 0.0) {
@@ -149,6 +164,14 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
       why += "; " + sc.inductance_note;
     }
     decline_or_fail(why);
+    return;
+  }
+  // A proved set that spans a large part of the fin's range says nothing about tracking: not exported (kind none).
+  const double fin_bound = C.bound_motor_rad * d.gear;
+  if (fin_bound > 0.1 * plant.theta_L_max) {
+    decline_or_fail("a set is proved, but it is vacuous: its fin-angle projection " + num(fin_bound * kRad2Deg) +
+                    " deg exceeds 10 % of the mechanical range " + num(plant.theta_L_max * kRad2Deg) +
+                    " deg (the norm/LDI construction is conservative; docs/certificate.md)");
     return;
   }
   sc.u_peak_bound = C.v_peak + d.feedforward_max;
@@ -218,7 +241,8 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
                            num(sc.inductance_bound_fin_deg) + " deg fin vs " + num(d.theta_L_bound_deg) +
                            " deg with 2 states (same construction); spectral radius " + num(C3.spectral_radius);
     } else {
-      sc.inductance_note = "no invariant set with the armature inductance as a third state: " + C3.reason;
+      sc.inductance_note = "no invariant set with the armature inductance as a third state (spectral radius max " +
+                           num(C3.spectral_radius) + ", 2 states: " + num(C.spectral_radius) + "): " + C3.reason;
     }
   }
   sc.compute_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
