@@ -13,25 +13,6 @@
 
 namespace finhil::controller::detail {
 
-double feedforward_zoh_error_aug(const Design& d, const ReferenceGenerator& ref) {
-  const int sub = 16;
-  const double T = d.control_period, h = T / sub;
-  const auto n = static_cast<long>(std::ceil(d.reference_horizon / T));
-  double worst = 0.0, worst_sub = 0.0;
-  for (long k = 0; k <= n; ++k) {
-    const double t0 = static_cast<double>(k) * T;
-    const double u0 = d.rho_fn.feedforward(ref.motor(t0));
-    double prev = u0;
-    for (int j = 1; j <= sub; ++j) {
-      const double u = d.rho_fn.feedforward(ref.motor(t0 + j * h));
-      worst = std::max(worst, std::abs(u - u0));
-      worst_sub = std::max(worst_sub, std::abs(u - prev));
-      prev = u;
-    }
-  }
-  return worst + worst_sub + 0.5e-3;
-}
-
 namespace {
 
 AugmentedLoop build(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u, bool inductance) {
@@ -78,7 +59,7 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
       return;
     }
   }
-  sc.delta_feedforward = feedforward_zoh_error_aug(d, ref);
+  sc.delta_feedforward = feedforward_zoh_error(d, ref);
   double th_max = 0.0, om_max = 0.0, al_max = 0.0;
   const auto n = static_cast<long>(std::ceil(d.reference_horizon / T));
   for (long k = 0; k <= 4 * n; ++k) {

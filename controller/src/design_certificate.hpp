@@ -6,9 +6,6 @@
 
 namespace finhil::controller::detail {
 
-/// Feed-forward ZOH error within a step (the full-state certificate's δ_ff; same construction).
-double feedforward_zoh_error_aug(const Design& d, const ReferenceGenerator& ref);
-
 /// Proves (or refuses, via P.fail naming the parameter and value) the augmented certificate of d (observer or
 /// output), and the 3-state (inductance) bound next to it. require_certificate=0 declines instead of refusing.
 void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,

@@ -5,12 +5,11 @@
 #include <cmath>
 
 #include "design_internal.hpp"
+#include "finhil/controller/certificate_loops.hpp"
 #include "finhil/controller/linalg.hpp"
 #include "finhil/plant/fin_actuator.hpp"
 
 namespace finhil::controller::detail {
-
-namespace {
 
 /// Feed-forward ZOH error within a step: max over the reference of |u_ff(t_k + τ) − u_ff(t_k)|, τ ∈ [0, T],
 /// sampled at T/16 and closed with the largest sampled change per sub-step (a smooth reference changes by at
@@ -33,6 +32,8 @@ double feedforward_zoh_error(const Design& d, const ReferenceGenerator& ref) {
   }
   return worst + worst_sub + 0.5e-3;
 }
+
+namespace {
 
 /// The sampled-data certificate (docs/certificate.md): the loop's uncertainty terms from the plant card, the
 /// reference and the sensors, then the smallest proved invariant ellipse; a design without one is refused.
@@ -172,6 +173,10 @@ void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, 
 void design_full_state(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
   state_feedback_part(P, d, plant, ref);
   sampled_certificate(P, d, plant, ref);
+  // The same loop with the armature inductance as a third state (norm/LDI construction, certificate_loops.cpp):
+  // reported beside the 2-state bound; inductance_bound=0 skips it (it costs about a second).
+  if (P.number("inductance_bound", 1.0) != 0.0) full_state_inductance(d, plant, ref);
+  else d.sampled.inductance_note = "not computed (inductance_bound=0)";
   d.uses_tachometer = true;
   d.spr_detail = "by construction (A-BK Hurwitz, C = B'P from the Lyapunov equation); numeric: " + d.spr_detail;
 }

@@ -40,13 +40,21 @@ TEST(PaperScenario, RobustControllersClearlyBeatPidOnTheFinAxis) {
     EXPECT_LT(row(RefAxis::kFin, n).metrics.rms_err_fin_deg, 0.6 * pid) << n;
 }
 
-TEST(PaperScenario, OnlyTheFullStateControllerCarriesASampledCertificate) {
-  // No sampled-data proof exists for the output and observer loops: no certificate, never a vacuous one.
-  for (RefAxis axis : {RefAxis::kMotor, RefAxis::kFin}) {
-    EXPECT_FALSE(row(axis, "robust_output").metrics.has_certificate);
-    EXPECT_FALSE(row(axis, "robust_observer").metrics.has_certificate);
-    EXPECT_FALSE(row(axis, "pid").metrics.has_certificate);
+TEST(PaperScenario, AugmentedCertificatesWhereTheyExistAndNoneElsewhere) {
+  // Motor axis (0.05 deg of fin): the observer (tracking + estimation error) and output (tracking error +
+  // derivative filter) loops have proved sets, and the paper run enters and keeps them.
+  for (const char* name : {"robust_output", "robust_observer"}) {
+    const auto& m = row(RefAxis::kMotor, name).metrics;
+    EXPECT_TRUE(m.has_certificate) << name;
+    EXPECT_TRUE(m.entered) << name;
+    EXPECT_TRUE(m.stayed) << name;
+    EXPECT_LE(m.V_final, m.bound) << name;
   }
+  // Fin axis (5 deg of fin): no invariant set exists for them (the output loop fails the circle criterion,
+  // the observer's set does not close inside the range): no certificate, never a vacuous one. The PID has none.
+  EXPECT_FALSE(row(RefAxis::kFin, "robust_output").metrics.has_certificate);
+  EXPECT_FALSE(row(RefAxis::kFin, "robust_observer").metrics.has_certificate);
+  for (RefAxis axis : {RefAxis::kMotor, RefAxis::kFin}) EXPECT_FALSE(row(axis, "pid").metrics.has_certificate);
 }
 
 TEST(PaperScenario, FullStateEntersAndStaysInItsCertifiedRegion) {
