@@ -214,13 +214,13 @@ std::string scenario_table(const std::vector<ScenarioRow>& rows) {
   std::ostringstream os;
   os << std::left << std::setw(6) << "axis" << std::setw(19) << "controller" << std::right << std::setw(12)
      << "rms_fin_deg" << std::setw(13) << "peak_fin_deg" << std::setw(10) << "peak_uc_V" << std::setw(8) << "sat_%"
-     << std::setw(15) << "certificate" << std::setw(9) << "entered" << std::setw(8) << "stayed" << std::setw(11)
+     << std::setw(19) << "certificate" << std::setw(9) << "entered" << std::setw(8) << "stayed" << std::setw(11)
      << "t_entry_s" << std::setw(13) << "bound" << std::setw(13) << "final_value" << "\n";
   for (const auto& r : rows) {
     const auto& m = r.metrics;
     os << std::left << std::setw(6) << to_string(r.axis) << std::setw(19) << r.controller << std::right
        << std::setprecision(4) << std::setw(12) << m.rms_err_fin_deg << std::setw(13) << m.peak_err_fin_deg
-       << std::setw(10) << m.peak_u_c << std::setw(8) << 100.0 * m.saturation_fraction << std::setw(15)
+       << std::setw(10) << m.peak_u_c << std::setw(8) << 100.0 * m.saturation_fraction << std::setw(19)
        << to_string(r.design.certificate);
     if (m.has_certificate) {
       os << std::setw(9) << (m.entered ? "yes" : "no") << std::setw(8) << (m.stayed ? "yes" : "no") << std::setw(11)
