@@ -1,6 +1,8 @@
 // finhil::bench — controller profiles: load, validate, apply to a run (see controller_profile.hpp).
 #include "finhil/bench/controller_profile.hpp"
 
+#include "yaml_checker.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -31,84 +33,7 @@ std::string join(const std::vector<std::string>& v) {
   return s;
 }
 
-/// Collects every problem with its file:line:col; throws at the end.
-class Checker {
- public:
-  explicit Checker(std::string origin) : origin_(std::move(origin)) {}
-  void error(const YAML::Node& at, const std::string& key, const std::string& got, const std::string& expected) {
-    int line = 0, col = 0;
-    if (at.IsDefined() && at.Mark().line >= 0) {
-      line = at.Mark().line + 1;
-      col = at.Mark().column + 1;
-    }
-    std::ostringstream m;
-    m << origin_ << ':' << line << ':' << col << ": " << key << ": got '" << got << "', expected " << expected;
-    errors_.push_back(m.str());
-  }
-  void finish() const {
-    if (errors_.empty()) return;
-    std::string all;
-    for (const auto& e : errors_) all += (all.empty() ? "" : "\n") + e;
-    throw ControllerProfileError(all);
-  }
-  void keys(const YAML::Node& n, const std::string& path, const std::vector<std::string>& allowed) {
-    if (!n.IsMap()) return;
-    for (const auto& kv : n) {
-      const auto k = kv.first.as<std::string>();
-      if (std::find(allowed.begin(), allowed.end(), k) == allowed.end())
-        error(kv.first, path.empty() ? k : path + "." + k, k, "one of: " + join(allowed));
-    }
-  }
-  bool number(const YAML::Node& n, const std::string& key, double& out, double lo, double hi) {
-    if (!n.IsDefined() || n.IsNull()) return false;
-    double v = 0.0;
-    bool parsed = n.IsScalar();
-    if (parsed) {
-      try {
-        v = n.as<double>();
-      } catch (const YAML::Exception&) {
-        parsed = false;
-      }
-    }
-    if (!parsed || !std::isfinite(v) || v < lo || v > hi || v == 0.0) {
-      error(n, key, n.IsScalar() ? n.Scalar() : "(not a scalar)", "a number in (" + fmt(lo) + ", " + fmt(hi) + "]");
-      return false;
-    }
-    out = v;
-    return true;
-  }
-  bool boolean(const YAML::Node& n, const std::string& key, bool& out) {
-    if (!n.IsDefined() || n.IsNull()) return false;
-    try {
-      out = n.as<bool>();
-      return true;
-    } catch (const YAML::Exception&) {
-      error(n, key, n.IsScalar() ? n.Scalar() : "(not a scalar)", "true or false");
-      return false;
-    }
-  }
-  bool text(const YAML::Node& n, const std::string& key, std::string& out) {
-    if (!n.IsDefined() || n.IsNull()) return false;
-    if (!n.IsScalar()) {
-      error(n, key, "(not a scalar)", "a string");
-      return false;
-    }
-    out = n.Scalar();
-    return true;
-  }
-  bool map(const YAML::Node& n, const std::string& key) {
-    if (!n.IsDefined() || n.IsNull()) return false;
-    if (!n.IsMap()) {
-      error(n, key, n.IsScalar() ? n.Scalar() : "(a list)", "a map");
-      return false;
-    }
-    return true;
-  }
-
- private:
-  std::string origin_;
-  std::vector<std::string> errors_;
-};
+using Checker = detail::YamlChecker<ControllerProfileError>;
 
 /// YAML → JSON (numbers stay numbers, true/false/null stay themselves).
 json to_json_value(const YAML::Node& n) {
@@ -172,7 +97,7 @@ void check_certificate(Checker& C, const YAML::Node& n, json& cert) {
   }
   double c = 0.0;
   if (!n["c"].IsDefined()) C.error(n, "certificate.c", "", "the level c > 0 of the set x~'Mx~ <= c");
-  else (void)C.number(n["c"], "certificate.c", c, 0.0, 1e300);
+  else (void)C.number(n["c"], "certificate.c", c, 0.0, 1e300, true);
   if (n["state"].IsDefined()) {
     const json st = cert["state"];
     if (st != json::array({"theta_m_err_rad", "omega_m_err_radps"}))
@@ -306,12 +231,12 @@ ControllerProfile parse_controller_profile(const std::string& yaml_text, const s
     const YAML::Node ls = root["lockstep"];
     if (C.map(ls, "lockstep")) {
       C.keys(ls, "lockstep", {"answer_deadline_s"});
-      (void)C.number(ls["answer_deadline_s"], "lockstep.answer_deadline_s", p.answer_deadline_s, 0.0, 60.0);
+      (void)C.number(ls["answer_deadline_s"], "lockstep.answer_deadline_s", p.answer_deadline_s, 0.0, 60.0, true);
     }
     const YAML::Node pr = root["prerun"];
     if (C.map(pr, "prerun")) {
       C.keys(pr, "prerun", {"window_s"});
-      if (C.number(pr["window_s"], "prerun.window_s", p.prerun_window_s, 0.0, 60.0) && p.prerun_window_s < 0.25)
+      if (C.number(pr["window_s"], "prerun.window_s", p.prerun_window_s, 0.0, 60.0, true) && p.prerun_window_s < 0.25)
         C.error(pr["window_s"], "prerun.window_s", pr["window_s"].Scalar(),
                 ">= 0.25 s (at least two periods of the 10 Hz HB_CONTROLLER heartbeat)");
     }
