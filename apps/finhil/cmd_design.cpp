@@ -59,7 +59,11 @@ const finhil::cli::Registrar reg{
           ref.amplitude_rad = o->ref_amp_deg * std::numbers::pi / 180.0;
           ref.offset_rad = o->ref_offset_deg * std::numbers::pi / 180.0;
           ref.frequency_hz = o->ref_freq;
-          const c::Design d = c::make_design(o->controller, pp, parse_kv(o->params, "--param"), o->period, ref);
+          c::ParamMap params = parse_kv(o->params, "--param");
+          // The 3-state (armature inductance) bound is informative and costs about a second: `finhil design`
+          // reports it unless told otherwise (the nodes skip it).
+          if (o->controller == "robust_full_state" && !params.count("inductance_bound")) params["inductance_bound"] = "1";
+          const c::Design d = c::make_design(o->controller, pp, params, o->period, ref);
           std::cout << (o->json ? c::design_to_json(d) + "\n" : c::design_to_text(d));
           return 0;
         } catch (const std::exception& e) {

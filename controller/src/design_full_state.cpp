@@ -173,10 +173,11 @@ void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, 
 void design_full_state(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
   state_feedback_part(P, d, plant, ref);
   sampled_certificate(P, d, plant, ref);
-  // The same loop with the armature inductance as a third state (norm/LDI construction, certificate_loops.cpp):
-  // reported beside the 2-state bound; inductance_bound=0 skips it (it costs about a second).
-  if (P.number("inductance_bound", 1.0) != 0.0) full_state_inductance(d, plant, ref);
-  else d.sampled.inductance_note = "not computed (inductance_bound=0)";
+  // The same loop with the armature inductance as a third state (norm/LDI construction, certificate_loops.cpp),
+  // reported beside the 2-state bound. It costs about a second and is informative (no verdict uses it), so it is
+  // computed on request: inductance_bound=1 (`finhil design` asks for it by default; the nodes do not).
+  if (P.number("inductance_bound", 0.0) != 0.0) full_state_inductance(d, plant, ref);
+  else d.sampled.inductance_note = "not computed (inductance_bound=0; `finhil design` computes it)";
   d.uses_tachometer = true;
   d.spr_detail = "by construction (A-BK Hurwitz, C = B'P from the Lyapunov equation); numeric: " + d.spr_detail;
 }
