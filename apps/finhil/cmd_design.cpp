@@ -28,7 +28,7 @@ struct Opts {
   std::vector<std::string> params, sets;
   bool json = false;
   double period = 1e-3;
-  std::string ref_kind = "sine", ref_axis = "motor";
+  std::string ref_kind = "sine", ref_axis = "fin";
   double ref_amp_deg = 5.0, ref_freq = 3.0, ref_offset_deg = 0.0;
 };
 
