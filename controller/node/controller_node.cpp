@@ -17,6 +17,7 @@
 #include <finhil/controller/design.hpp>
 #include <finhil/controller/plugin.hpp>  // issue 15: controller name "plugin" (docs/controller-plugins.md)
 #include <finhil/controller/reference.hpp>
+#include <finhil/dds/reference_def.hpp>
 #include <finhil/hil_io/bus.hpp>
 #include <finhil/hil_io/bus_uri.hpp>
 #include <finhil/hil_io/codec.hpp>
@@ -37,35 +38,6 @@ struct TelemetryRow {  // trivially copyable (SPSC ring)
   double t_s, u_c, y_theta_m, y_omega_m, xd1, xd2, xd2_dot, xhat1, xhat2, mu, p, rho;
   std::uint32_t compute_ns, flags;
 };
-
-ctl::Reference to_reference(const msg::ReferenceDef& r) {
-  ctl::Reference o;
-  switch (r.kind()) {
-    case msg::REF_CONSTANT: o.kind = ctl::RefKind::kConstant; break;
-    case msg::REF_SINE: o.kind = ctl::RefKind::kSine; break;
-    case msg::REF_STEP: o.kind = ctl::RefKind::kStep; break;
-    case msg::REF_CHIRP: o.kind = ctl::RefKind::kChirp; break;
-    case msg::REF_SQUARE: o.kind = ctl::RefKind::kSquare; break;
-    case msg::REF_TRAPEZOID: o.kind = ctl::RefKind::kTrapezoid; break;
-    case msg::REF_TABLE: o.kind = ctl::RefKind::kTable; break;
-    default: throw std::invalid_argument("plan.reference.kind: unknown value " + std::to_string(r.kind()));
-  }
-  if (r.axis() != msg::AXIS_FIN && r.axis() != msg::AXIS_MOTOR)
-    throw std::invalid_argument("plan.reference.axis: unknown value " + std::to_string(r.axis()));
-  o.axis = r.axis() == msg::AXIS_FIN ? ctl::RefAxis::kFin : ctl::RefAxis::kMotor;
-  o.amplitude_rad = r.amplitude_rad();
-  o.offset_rad = r.offset_rad();
-  o.frequency_hz = r.frequency_hz();
-  o.frequency_end_hz = r.frequency_end_hz();
-  o.phase_rad = r.phase_rad();
-  o.t_start_s = r.t_start_s();
-  o.ramp_s = r.ramp_s();
-  o.hold_s = r.hold_s();
-  o.sweep_s = r.sweep_s();
-  o.table_t_s = r.table_t_s();
-  o.table_value_rad = r.table_value_rad();
-  return o;
-}
 
 hil_io::IdFilter exact(std::uint32_t id) { return hil_io::IdFilter{id, 0x7FFU | CanFrame::kExtendedFlag, false}; }
 
@@ -132,7 +104,7 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
   } catch (const std::exception& e) {
     throw std::invalid_argument(e.what());
   }
-  const ctl::Reference ref = to_reference(p.reference());
+  const ctl::Reference ref = dds::reference_from_plan(p.reference());
   try {
     r->reference = std::make_unique<ctl::ReferenceGenerator>(ref, r->card.gear());
   } catch (const std::exception& e) {

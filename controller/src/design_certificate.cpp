@@ -60,14 +60,7 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
     }
   }
   sc.delta_feedforward = feedforward_zoh_error(d, ref);
-  double th_max = 0.0, om_max = 0.0, al_max = 0.0;
-  const auto n = static_cast<long>(std::ceil(d.reference_horizon / T));
-  for (long k = 0; k <= 4 * n; ++k) {
-    const RefSample r = ref.motor(0.25 * static_cast<double>(k) * T);
-    th_max = std::max(th_max, std::abs(r.x1));
-    om_max = std::max(om_max, std::abs(r.x2));
-    al_max = std::max(al_max, std::abs(r.x2_dot));
-  }
+  const auto [th_max, om_max, al_max] = reference_extremes(d, ref);
   const double angle_limit = plant.theta_L_max / d.gear;
   // Guesses of the set's extents: the estimate x̂̃ (where ρ_k is evaluated), the estimate's error, the true ω̃.
   Eigen::Vector2d g_est(4.0 * noise(0) + 1e-4 * angle_limit, 20.0), g_err(2.0 * noise(0), 20.0);

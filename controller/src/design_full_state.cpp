@@ -33,6 +33,19 @@ double feedforward_zoh_error(const Design& d, const ReferenceGenerator& ref) {
   return worst + worst_sub + 0.5e-3;
 }
 
+ReferenceExtremes reference_extremes(const Design& d, const ReferenceGenerator& ref) {
+  ReferenceExtremes e;
+  const double T = d.control_period;
+  const auto n = static_cast<long>(std::ceil(d.reference_horizon / T));
+  for (long k = 0; k <= 4 * n; ++k) {
+    const RefSample r = ref.motor(0.25 * static_cast<double>(k) * T);
+    e.theta = std::max(e.theta, std::abs(r.x1));
+    e.omega = std::max(e.omega, std::abs(r.x2));
+    e.alpha = std::max(e.alpha, std::abs(r.x2_dot));
+  }
+  return e;
+}
+
 namespace {
 
 /// The sampled-data certificate (docs/certificate.md): the loop's uncertainty terms from the plant card, the
@@ -50,15 +63,7 @@ void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, 
   sc.box = plant.box;
   const Eigen::Vector2d noise = sc.quantisation + sc.noise_bound;
   sc.delta_feedforward = feedforward_zoh_error(d, ref);
-  // Reference extremes along the horizon.
-  double th_max = 0.0, om_max = 0.0, al_max = 0.0;
-  const auto n = static_cast<long>(std::ceil(d.reference_horizon / T));
-  for (long k = 0; k <= 4 * n; ++k) {
-    const RefSample r = ref.motor(0.25 * static_cast<double>(k) * T);
-    th_max = std::max(th_max, std::abs(r.x1));
-    om_max = std::max(om_max, std::abs(r.x2));
-    al_max = std::max(al_max, std::abs(r.x2_dot));
-  }
+  const auto [th_max, om_max, al_max] = reference_extremes(d, ref);
   // ρ at the true state differs from ρ_k (measured state at t_k) by the Lipschitz terms of the bounding function
   // over the state change within a step plus the measurement error; ρ_k itself may exceed the reference's ρ
   // range by the set's own extent. Both depend on the set: iterate to a consistent guess (guess ≥ result).

@@ -66,6 +66,11 @@ void spr_check(Design& d, const Eigen::Matrix2d& Abar, const Eigen::RowVector2d&
 /// Feed-forward ZOH error within a step (δ_ff of the sampled-data certificates): max over the reference of
 /// |u_ff(t_k + τ) − u_ff(t_k)|, τ ∈ [0, T], with its sub-step closure, plus half the command's wire quantum.
 double feedforward_zoh_error(const Design& d, const ReferenceGenerator& ref);
+/// Largest |θ^d|, |ω^d|, |α^d| (motor side) along the design horizon, sampled at T/4.
+struct ReferenceExtremes {
+  double theta = 0.0, omega = 0.0, alpha = 0.0;
+};
+ReferenceExtremes reference_extremes(const Design& d, const ReferenceGenerator& ref);
 void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
 
 // One design per controller; each reads its parameters through P and fills d (plant coefficients already set).

@@ -12,6 +12,7 @@
 
 #include <boost/asio/io_context.hpp>
 
+#include <finhil/dds/reference_def.hpp>
 #include <finhil/hil_io/bus.hpp>
 #include <finhil/hil_io/bus_uri.hpp>
 #include <finhil/hil_io/codec.hpp>
@@ -57,37 +58,6 @@ long steps_per(double period, double dt, const std::string& what) {
 bool is_plant_tx_id(std::uint32_t id) {
   return id == hil_io::can_id::kSync || id == hil_io::can_id::kPotentiometer || id == hil_io::can_id::kTachometer ||
          id == hil_io::can_id::kActuatorStatus || id == hil_io::can_id::heartbeat(hil_io::NodeId::kActuator);
-}
-
-/// The plan's reference definition → the generator's (FIN_CMD is sent from it every tick).
-controller::Reference to_reference(const msg::ReferenceDef& r) {
-  namespace ctl = finhil::controller;
-  ctl::Reference o;
-  switch (r.kind()) {
-    case msg::REF_CONSTANT: o.kind = ctl::RefKind::kConstant; break;
-    case msg::REF_SINE: o.kind = ctl::RefKind::kSine; break;
-    case msg::REF_STEP: o.kind = ctl::RefKind::kStep; break;
-    case msg::REF_CHIRP: o.kind = ctl::RefKind::kChirp; break;
-    case msg::REF_SQUARE: o.kind = ctl::RefKind::kSquare; break;
-    case msg::REF_TRAPEZOID: o.kind = ctl::RefKind::kTrapezoid; break;
-    case msg::REF_TABLE: o.kind = ctl::RefKind::kTable; break;
-    default: throw std::invalid_argument("plan.reference.kind: unknown value " + std::to_string(r.kind()));
-  }
-  if (r.axis() != msg::AXIS_FIN && r.axis() != msg::AXIS_MOTOR)
-    throw std::invalid_argument("plan.reference.axis: unknown value " + std::to_string(r.axis()));
-  o.axis = r.axis() == msg::AXIS_FIN ? ctl::RefAxis::kFin : ctl::RefAxis::kMotor;
-  o.amplitude_rad = r.amplitude_rad();
-  o.offset_rad = r.offset_rad();
-  o.frequency_hz = r.frequency_hz();
-  o.frequency_end_hz = r.frequency_end_hz();
-  o.phase_rad = r.phase_rad();
-  o.t_start_s = r.t_start_s();
-  o.ramp_s = r.ramp_s();
-  o.hold_s = r.hold_s();
-  o.sweep_s = r.sweep_s();
-  o.table_t_s = r.table_t_s();
-  o.table_value_rad = r.table_value_rad();
-  return o;
 }
 
 }  // namespace
@@ -235,7 +205,7 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
   }
   r->e_scale = r->pp.c1() / r->pp.b1();
   try {
-    r->reference = std::make_unique<controller::ReferenceGenerator>(to_reference(p.reference()), r->pp.gear());
+    r->reference = std::make_unique<controller::ReferenceGenerator>(dds::reference_from_plan(p.reference()), r->pp.gear());
   } catch (const std::invalid_argument&) {
     throw;
   } catch (const std::exception& e) {
