@@ -96,7 +96,10 @@ CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
         presence_.last_state = static_cast<std::uint8_t>(f.data[0] & 0x7FU);
       } else if (f.id == hil_io::can_id::kAmplifierCommand && f.dlc == 6) {
         ++presence_.amp_frames;
-        if ((f.data[1] & 0x10U) != 0U) ++presence_.amp_enable_frames;  // Amp_Enable = bit 12
+        if ((f.data[1] & 0x10U) != 0U) {  // Amp_Enable = bit 12
+          ++presence_.amp_enable_frames;
+          presence_.last_enable = std::chrono::steady_clock::now();
+        }
       }
     }
     log_->write(f);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <iomanip>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -494,22 +495,30 @@ struct RunSlot::Impl {
         }
       }
 
-      // An external controller's pre-run checks (docs/controller-contract.md): before START the bench's listener
-      // must see its heartbeat HB_CONTROLLER (fresh, Operational) and no AMP_CMD with Amp_Enable = 1.
+      // An external controller's pre-run checks (docs/controller-contract.md §6): before START the bench's listener
+      // must see its heartbeat HB_CONTROLLER (fresh, Operational) and the controller disabled: no AMP_CMD with
+      // Amp_Enable = 1 for the last `quiet` (the previous run's ramp-down — sensor timeout + ramp, 0.1 s in the
+      // SDK — may still be finishing when the next run's check begins). Enabling frames still arriving when the
+      // window ends abort the run.
       if (res.outcome.empty() && ext_ctl && rec) {
         const double window = cprof.prerun_window_s > 0.0 ? cprof.prerun_window_s : 1.0;
         const auto deadline = rec_opened + seconds(window);
+        const auto quiet = std::chrono::duration_cast<Clock::duration>(seconds(std::min(0.3, 0.5 * window)));
         for (;;) {
           const ControllerPresence pr = rec->controller_presence();
+          const auto now = Clock::now();
+          const bool enabling = pr.amp_enable_frames > 0 && now - pr.last_enable < quiet;
           std::ostringstream m;
-          if (pr.amp_enable_frames > 0) {
+          if (enabling && now >= deadline) {
             m << "prerun_controller_enabled_early: " << pr.amp_enable_frames
-              << " AMP_CMD frame(s) with Amp_Enable = 1 before the run started (the controller must wait for the "
-                 "actuator; controller profile '" << cprof.name << "')";
+              << " AMP_CMD frame(s) with Amp_Enable = 1 before the run started, the last " << std::fixed
+              << std::setprecision(3) << std::chrono::duration<double>(now - pr.last_enable).count()
+              << " s ago (the controller must be disabled for " << std::chrono::duration<double>(quiet).count()
+              << " s before a run; controller profile '" << cprof.name << "')";
             fail("aborted", m.str(), false);
             break;
           }
-          if (pr.heartbeats >= 2 && Clock::now() - rec_opened >= std::chrono::milliseconds(250)) {
+          if (!enabling && pr.heartbeats >= 2 && now - rec_opened >= std::chrono::milliseconds(250)) {
             if (pr.last_state != 0x05) {
               m << "prerun_controller_heartbeat: HB_CONTROLLER (0x702) reports NMT state 0x" << std::hex
                 << static_cast<int>(pr.last_state) << std::dec << ", not Operational (0x05)";

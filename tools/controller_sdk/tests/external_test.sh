@@ -9,7 +9,8 @@
 #            "external"; scenarios/paper.yaml itself with --controller-profile is refused at check time (exit 2,
 #            certificate criteria without a declared certificate), nothing run; declared.yaml: a declared
 #            certificate the PD keeps passes, one it does not keep fails, both marked "declared, not derived".
-#  realtime: paper_external_realtime.yaml (real time, the SDK on its own clock): completes, criteria met.
+#  realtime: paper_external_realtime.yaml (the paper suite's 4 scenarios in real time, the SDK on its own clock):
+#            every run completes and meets the paper thresholds; records complete; the SDK served 4 runs.
 #  faults:   stops answering (real time) → ERROR "plant safe state: watchdog"; bad CRCs (lockstep) → ERROR
 #            "plant safe state: watchdog … failed the E2E check"; answers late (lockstep) → ERROR "controller
 #            timeout at tick 500"; drives the fin into its end stop → ERROR "plant safe state: end stop"; never a
@@ -143,9 +144,9 @@ if [ "$WHAT" = realtime ]; then
   rc=$(bench "$tmp/rt" $T/paper_external_realtime.yaml)
   echo "realtime: finhil bench exit $rc"; tail -5 "$tmp/rt.out"
   [ "$rc" = 0 ] || bad "bench exit $rc"
-  check_records "$tmp/rt" paper_external_rt 1 || fail=1
+  check_records "$tmp/rt" paper_external_rt 4 || fail=1
   stop_sdk
-  $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("sdk:", {k: s[k] for k in ("runs","realtime_cycles","amp_frames","ramp_downs")}); sys.exit(0 if s["runs"] >= 1 and s["realtime_cycles"] > 1500 else 1)' "$tmp/rt.sdk.json" || bad "SDK summary"
+  $PY -c 'import json,sys; s=json.load(open(sys.argv[1])); print("sdk:", {k: s[k] for k in ("runs","realtime_cycles","amp_frames","ramp_downs")}); sys.exit(0 if s["runs"] >= 4 and s["realtime_cycles"] > 4 * 1500 else 1)' "$tmp/rt.sdk.json" || bad "SDK summary"
 fi
 
 if [ "$WHAT" = faults ]; then

@@ -3,6 +3,7 @@
 // log (`(sec.usec) vcan0 ID#DATA`, replayable with canplayer) in a temporary file, which finish() renames
 // into place. It never transmits.
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -47,6 +48,8 @@ struct ControllerPresence {
   std::uint8_t last_state = 0xFF;      ///< NMT state of the last one (0xFF: none)
   std::uint64_t amp_frames = 0;        ///< AMP_CMD 0x101 frames (any)
   std::uint64_t amp_enable_frames = 0; ///< of which with Amp_Enable = 1
+  /// When the listener saw the last AMP_CMD with Amp_Enable = 1 (steady clock; empty: none yet).
+  std::chrono::steady_clock::time_point last_enable{};
 };
 
 class CanRecorder {
