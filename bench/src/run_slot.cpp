@@ -255,7 +255,7 @@ struct RunSlot::Impl {
   // Starts missing or dead node processes. Returns "" or the reason why not (infrastructure).
   std::string ensure_nodes() {
     if (cfg.attach) return "";
-    bool spawned = false;
+    bool plant_spawned = false, controller_spawned = false;
     for (const auto& role : roles()) {
       auto& p = procs[role];
       if (p && p->running()) continue;
@@ -274,13 +274,14 @@ struct RunSlot::Impl {
       pending_log[role] += "# finhil bench: started " + p->command_line() + " (pid " + std::to_string(p->pid()) + ")\n";
       if (cfg.on_spawn) cfg.on_spawn(p->pid(), p->spec().exe);
       spawned_at[role] = Clock::now();
-      spawned = true;
+      (role == "plant" ? plant_spawned : controller_spawned) = true;
     }
-    if (spawned) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      truth_matches_at_spawn = store.truth_matches;
-      telemetry_matches_at_spawn = store.telemetry_matches;
-    }
+    // wait_ready() waits for a writer match newer than these marks, so each mark moves only when the node that
+    // owns the writer was (re)started: a node that kept running keeps its match (a controller restarted after
+    // a crash next to a living plant must not wait for a truth writer that matched long ago).
+    std::lock_guard<std::mutex> lk(store.mu);
+    if (plant_spawned) truth_matches_at_spawn = store.truth_matches;
+    if (controller_spawned) telemetry_matches_at_spawn = store.telemetry_matches;
     return "";
   }
 
@@ -332,7 +333,9 @@ struct RunSlot::Impl {
       if (Clock::now() >= deadline) {
         std::ostringstream m;
         m << "nodes not ready after " << cfg.startup_timeout_s << " s (domain " << cfg.domain_id << ", partition '"
-          << cfg.partition << "'): no " << missing;
+          << cfg.partition << "'): no " << missing << " (writer matches: truth " << store.truth_matches << " since "
+          << truth_matches_at_spawn << ", telemetry " << store.telemetry_matches << " since " << telemetry_matches_at_spawn
+          << ")";
         return m.str();
       }
       store.cv.wait_for(lk, std::chrono::milliseconds(10));
