@@ -81,8 +81,15 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
     src/node_process.cpp
     src/run_slot.cpp
     src/bus_telemetry.cpp
-    src/orchestrator.cpp)
+    src/orchestrator.cpp
+    src/run_mcap.cpp)
   target_sources(finhil_bench PRIVATE ${FINHIL_BENCH_ORCHESTRATOR_SOURCES})
+  # run.mcap (issue 13): the omgidl schema text of the DDS channels is finhil.idl itself, embedded here.
+  file(READ ${PROJECT_SOURCE_DIR}/idl/finhil.idl FINHIL_IDL_TEXT)
+  configure_file(src/finhil_idl_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp @ONLY)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/idl/finhil.idl)
+  target_sources(finhil_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp)
+  target_link_libraries(finhil_bench PRIVATE finhil::mcap)
   target_link_libraries(finhil_bench
     PUBLIC
       finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types

@@ -61,6 +61,7 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("--startup-timeout", o->b.startup_timeout_s, "Nodes must be up within this [s]")->capture_default_str();
       run->add_option("--can-port", o->b.can_port, "UDP port of slot 0's CAN bus (slot i: +i)")->capture_default_str();
       run->add_flag("--fresh-nodes", o->b.fresh_nodes, "Start new node processes (--once) for every run");
+      run->add_flag("--no-mcap", o->b.no_mcap, "Do not write run.mcap (docs/records.md)");
       run->add_flag("--resume", o->b.resume, "Keep complete records of identical runs instead of re-running them");
       run->add_option("--bin-dir", o->b.bin_dir, "Directory of finhil-plant and finhil-controller (default: next to finhil)");
       run->add_option("--plant-exe", o->b.plant_exe, "The plant node executable");

@@ -581,6 +581,7 @@ int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
     c.attach = attach;
     c.external_actuator = o.external_actuator;
     c.fresh_nodes = o.fresh_nodes;
+    c.mcap = !o.no_mcap;
     c.plant_exe = plant_exe;
     c.controller_exe = controller_exe;
     c.plant_args = o.plant_args;

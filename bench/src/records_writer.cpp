@@ -1,12 +1,14 @@
 // One run's records (docs/records.md).
 #include "finhil/bench/records_writer.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <cstdio>
 #include <map>
 #include <sstream>
 
+#include "finhil/bench/run_mcap.hpp"
 #include "finhil/dds/node_host.hpp"
 #include "finhil/reports/atomic_file.hpp"
 
@@ -188,7 +190,7 @@ void reset_run_dir(const fs::path& dir) {
 }
 
 void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& d, const RunOutcome& o,
-                       const std::map<std::string, std::string>& logs) {
+                       const std::map<std::string, std::string>& logs, bool mcap) {
   using reports::write_file_atomic;
   write_file_atomic(dir / "plan.json", to_json(spec).dump(2) + "\n");
   if (d.design_json) {
@@ -208,6 +210,12 @@ void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& 
            {"outcome", o.outcome},          {"reason", o.reason},       {"wall_s", o.wall_s},
            {"actuator", o.actuator},        {"truth", o.truth},         {"controller_kind", o.controller_kind}};
   if (!o.controller_profile.empty()) run["controller_profile"] = o.controller_profile;
+  if (mcap) {  // after the other records: it is made from them (timeseries.csv, can.log)
+    const auto t0 = std::chrono::steady_clock::now();
+    const McapSummary m = write_run_mcap(dir, spec, d);
+    run["mcap"] = json{{"bytes", m.bytes}, {"messages", m.messages},
+                       {"write_ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()}};
+  }
   write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
 }
 

@@ -47,6 +47,7 @@ struct Store {
   std::vector<msg::TruthSample> truth;
   std::vector<msg::TelemetrySample> telemetry;
   std::optional<std::string> design_json;
+  std::optional<msg::Design> design;  // the sample itself (run.mcap)
   std::map<std::string, msg::RunResult> results;     // node name → result of the current run
   std::map<std::string, NodeSeen> nodes;             // node name → last status (any run)
   std::map<std::string, msg::NodeStatus> run_status;  // node name → last status naming the current run
@@ -62,6 +63,7 @@ struct Store {
     truth.clear();
     telemetry.clear();
     design_json.reset();
+    design.reset();
     results.clear();
     run_status.clear();
     samples_lost = 0;
@@ -200,6 +202,7 @@ struct RunSlot::Impl {
       std::lock_guard<std::mutex> lk(store.mu);
       if (d.run_id() != store.run_id || store.run_id.empty()) return;
       store.design_json = d.json();
+      store.design = d;
       store.cv.notify_all();
     };
     design_r = std::make_unique<dds::DesignReader>(*dp, std::move(dh));
@@ -636,6 +639,7 @@ struct RunSlot::Impl {
       data.truth = store.truth;
       data.telemetry = store.telemetry;
       data.design_json = store.design_json;
+      data.design = store.design;
       for (const auto& [name, r] : store.results) data.results.push_back(r);
       for (const auto& [name, seen] : store.nodes) {
         auto it = store.run_status.find(name);
@@ -717,7 +721,7 @@ struct RunSlot::Impl {
     o.controller_kind = cprof.kind.empty() ? "builtin" : cprof.kind;
     o.controller_profile = cprof.name;
     try {
-      write_run_records(run_dir, spec, data, o, logs);
+      write_run_records(run_dir, spec, data, o, logs, cfg.mcap);
     } catch (const std::exception& e) {
       res.outcome = "error";
       res.reason = std::string("cannot write records: ") + e.what();

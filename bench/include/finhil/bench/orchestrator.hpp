@@ -64,6 +64,7 @@ struct BenchOptions {
   int can_port = 43113;           ///< slot i's bus: udp://239.74.163.2:<can_port + i>?iface=127.0.0.1
   bool fresh_nodes = false;       ///< restart the nodes for every run (--once) instead of keeping them
   bool resume = false;            ///< keep complete records of identical runs instead of re-running them
+  bool no_mcap = false;           ///< --no-mcap: no run.mcap in the records
   std::string bin_dir;            ///< where finhil-plant / finhil-controller live (default: next to finhil)
   std::string plant_exe, controller_exe;  ///< explicit executables (override bin_dir)
   std::vector<std::string> plant_args, controller_args;

@@ -22,6 +22,7 @@ struct RunData {
   std::vector<msg::TruthSample> truth;          ///< every sample received (any order, duplicates allowed)
   std::vector<msg::TelemetrySample> telemetry;
   std::optional<std::string> design_json;       ///< Design.json as published by the controller
+  std::optional<msg::Design> design;            ///< the Design sample itself (run.mcap)
   std::map<std::string, msg::NodeStatus> status;  ///< last status of each node, by node name
   std::vector<msg::RunResult> results;          ///< RunResult of each node
   std::vector<std::string> stop_reasons;        ///< why the run ended (bench + nodes)
@@ -56,9 +57,10 @@ struct RunOutcome {
 [[nodiscard]] const char* to_string(msg::NodeRole r) noexcept;
 
 /// Writes plan.json (to_json(spec)), design.json (when received), timeseries.csv, status.json, logs/<node>.log
-/// (from `logs`, node → text), then run.json. `dir` must exist; can.log is put there by the CanRecorder.
+/// (from `logs`, node → text), run.mcap (unless !mcap; bench/run_mcap.hpp), then run.json. `dir` must exist;
+/// can.log is put there by the CanRecorder.
 void write_run_records(const std::filesystem::path& dir, const RunSpec& spec, const RunData& data,
-                       const RunOutcome& outcome, const std::map<std::string, std::string>& logs);
+                       const RunOutcome& outcome, const std::map<std::string, std::string>& logs, bool mcap = true);
 
 /// Makes `dir` an empty-of-records run directory: removes run.json first (so it is incomplete from now on),
 /// then every other file and the logs/ folder. Creates it when missing.

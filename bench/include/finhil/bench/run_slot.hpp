@@ -26,6 +26,7 @@ struct SlotConfig {
   bool attach = false;           ///< nodes run elsewhere: start nothing, wait for their status
   bool external_actuator = false;  ///< no plant emulator: no truth, no plant node expected
   bool fresh_nodes = false;      ///< start the nodes with --once for every run (else: long-lived per slot)
+  bool mcap = true;              ///< write run.mcap with the records (bench/run_mcap.hpp)
   std::string plant_exe, controller_exe;
   std::vector<std::string> plant_args, controller_args;  ///< extra arguments for the node processes
   double startup_timeout_s = 20.0;  ///< nodes must report status (and match) within this
