@@ -65,6 +65,29 @@ void BM_CertifyFullState(benchmark::State& st) {
 }
 BENCHMARK(BM_CertifyFullState)->Unit(benchmark::kMillisecond)->Iterations(3);
 
+// The augmented certificates (observer: tracking + prediction error; output: tracking error + derivative filter)
+// on the motor axis of the reference card, where both are proved: the whole design, i.e. the fixed point between
+// the set's extent and the rho range it assumes, every round a shape search and a proof (not memoised).
+void BM_CertifyAugmented(benchmark::State& st, const std::string& name, const ParamMap& params) {
+  const plant::PlantParams pp = plant::load_plant_card("config/plant/reference_fin.yaml");
+  double bound = 0.0, compute = 0.0;
+  for (auto _ : st) {
+    const Design d = make_design(name, pp, params, 1e-3, paper_reference(RefAxis::kMotor));
+    bound = d.certificate == CertificateKind::kSampledEllipsoid ? d.theta_L_bound_deg : -1.0;
+    compute = d.sampled.compute_s;
+    st.SetLabel(d.certificate == CertificateKind::kSampledEllipsoid ? "proved" : d.certificate_note.substr(0, 60));
+    benchmark::DoNotOptimize(bound);
+  }
+  st.counters["bound_fin_deg"] = bound;
+  st.counters["compute_s"] = compute;
+}
+void BM_CertifyObserver(benchmark::State& st) { BM_CertifyAugmented(st, "robust_observer", {}); }
+void BM_CertifyObserverReduced(benchmark::State& st) { BM_CertifyAugmented(st, "robust_observer", {{"variant", "reduced"}}); }
+void BM_CertifyOutput(benchmark::State& st) { BM_CertifyAugmented(st, "robust_output", {}); }
+BENCHMARK(BM_CertifyObserver)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_CertifyObserverReduced)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_CertifyOutput)->Unit(benchmark::kMillisecond)->Iterations(3);
+
 BENCHMARK_CAPTURE(BM_Update, pid, std::string("pid"), ParamMap{});
 BENCHMARK_CAPTURE(BM_Update, robust_full_state, std::string("robust_full_state"), ParamMap{});
 BENCHMARK_CAPTURE(BM_Update, robust_output, std::string("robust_output"), ParamMap{});

@@ -58,9 +58,9 @@ double spectral_radius(const MatrixXd& A) { return Eigen::EigenSolver<MatrixXd>(
 /// A_p) and the closure factor (e^{‖A'‖h} − 1)‖D B_c‖ (A' = D A_p D⁻¹).
 struct ChannelPrep {
   std::vector<VectorXd> gens;   ///< E_c ∫ over each of the channel's pieces of [0, T] (per unit amplitude)
-  std::vector<VectorXd> R;
-  std::vector<MatrixXd> F;
-  std::vector<VectorXd> K1;     ///< E_c e^{A_p u_j} A_p B_c (the kernel's derivative)
+  MatrixXd R;                   ///< n×N: column j = R_j
+  MatrixXd F;                   ///< n×(pN): block j = F_j
+  MatrixXd K1;                  ///< n×N: column j = E_c e^{A_p u_j} A_p B_c (the kernel's derivative)
   double h = 0.0, cf = 0.0;
 };
 
@@ -105,11 +105,16 @@ std::vector<ChannelPrep> prepare(const AugmentedLoop& L, int quad) {
       const VectorXd DB = d.cwiseProduct(ch.B), ADB = Ab * DB;
       cp.cf = std::expm1(normA * cp.h) * ADB.norm();
       MatrixXd P = MatrixXd::Identity(p, p);  // e^{A' u_j}
+      const auto nz = ch.E.rows(), N = static_cast<Eigen::Index>(K) * per;
+      cp.R.resize(nz, N);
+      cp.K1.resize(nz, N);
+      cp.F.resize(nz, p * N);
+      Eigen::Index col = 0;
       for (int i = 0; i < K; ++i)
-        for (int j = 0; j < per; ++j) {
-          cp.F.push_back(ch.E * Dinv * P);
-          cp.R.push_back(ch.E * (Dinv * (P * DB)) - cp.gens[static_cast<std::size_t>(i)] / hk);
-          cp.K1.push_back(ch.E * (Dinv * (P * ADB)));
+        for (int j = 0; j < per; ++j, ++col) {
+          cp.F.middleCols(col * p, p) = ch.E * Dinv * P;
+          cp.R.col(col) = ch.E * (Dinv * (P * DB)) - cp.gens[static_cast<std::size_t>(i)] / hk;
+          cp.K1.col(col) = ch.E * (Dinv * (P * ADB));
           P = P * ehh;
         }
     }
@@ -124,47 +129,66 @@ std::vector<double> residuals(const std::vector<ChannelPrep>& prep, const Matrix
   std::vector<double> out;
   for (const auto& cp : prep) {
     double s = 0.0;
-    for (std::size_t j = 0; j < cp.R.size(); ++j)
-      s += cp.h * ((U * cp.R[j]).norm() + cp.h * ((U * cp.K1[j]).norm() + cp.cf * (U * cp.F[j]).norm()));
+    const auto N = cp.R.cols();
+    if (N > 0) {
+      const MatrixXd UR = U * cp.R, UK = U * cp.K1, UF = U * cp.F;
+      const auto p = cp.F.cols() / N;
+      for (Eigen::Index j = 0; j < N; ++j)
+        s += cp.h * (UR.col(j).norm() + cp.h * (UK.col(j).norm() + cp.cf * UF.middleCols(j * p, p).norm()));
+    }
     out.push_back(s);
   }
   return out;
 }
 
-/// max over ‖ξ‖ ≤ 1 of ‖Ã ξ + b‖² + aᵀξ + κ (upper bound through the trust-region dual, which has no gap): with
-/// H = ÃᵀÃ = V diag(λ) Vᵀ and β = Vᵀ(Ãᵀb + a/2), φ(μ) = μ + bᵀb + κ + Σ β_i²/(μ − λ_i) ≥ the maximum for every
-/// μ > λ_max; the minimising μ is found by bisection on φ' and φ is evaluated at the bracket's upper end.
+/// max over ‖ξ‖ ≤ 1 of ‖Ã ξ + b‖² (upper bound through the trust-region dual, which has no gap): with
+/// H = ÃᵀÃ = V diag(λ) Vᵀ (λ ascending) and β = VᵀÃᵀb, φ(μ) = μ + bᵀb + Σ β_i²/(μ − λ_i) ≥ the maximum for every
+/// μ > λ_max. The minimiser solves s(μ) = Σ β_i²/(μ − λ_i)² = 1; f(μ) = s(μ)^(−1/2) − 1 is increasing and concave
+/// on (λ_max, ∞) (Moré–Sorensen), so Newton's method started left of the root (μ0 = λ_max + |β_max|, where the
+/// top term alone gives s ≥ 1) climbs monotonically to it without overshooting, in a few steps. When β has
+/// (almost) no component along the top eigenvector (the "hard case") the bracket [λ_max, λ_max + ‖β‖] is bisected
+/// instead. Either way φ is evaluated at a point > λ_max, so the result is a bound; the iteration's inexactness
+/// only loosens it (second order, φ'(μ*) = 0).
 struct Trs {
-  double value;  ///< bound of the maximum (squared norm plus the linear terms)
-  VectorXd xi;   ///< the maximiser (normalised), a witness
+  double value = 0.0;  ///< bound of the maximum
+  double mu = 0.0;     ///< the dual point it was evaluated at (+inf: β = 0, the maximum is λ_max + bᵀb)
 };
-Trs trs_max(const MatrixXd& At, const VectorXd& lam, const MatrixXd& V, const VectorXd& b, const VectorXd* a = nullptr,
-            double kappa = 0.0) {
-  VectorXd q = At.transpose() * b;
-  if (a) q += 0.5 * (*a);
-  const VectorXd beta = V.transpose() * q;
-  const double lmax = lam.maxCoeff(), bb = b.squaredNorm() + kappa, nb = beta.norm();
+Trs trs_bound(const VectorXd& lam, const VectorXd& beta, double bb) {
   const auto n = lam.size();
-  if (!(nb > 1e-300)) return {(lmax + bb) + 1e-12 * std::abs(lmax + bb), V.col(n - 1)};
-  // φ'(μ) = 1 − Σ β_i²/(μ − λ_i)²: < 0 near λ_max, ≥ 0 at λ_max + ‖β‖.
-  double lo = lmax, hi = lmax + nb;
-  for (int it = 0; it < 50; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    double sum = 0.0;
-    for (Eigen::Index i = 0; i < n; ++i) sum += beta(i) * beta(i) / ((mid - lam(i)) * (mid - lam(i)));
-    if (sum > 1.0) lo = mid; else hi = mid;
-    if (hi - lo <= 1e-12 * std::max(1e-300, hi - lmax)) break;
+  const double lmax = lam(n - 1), nb = beta.norm();
+  if (!(nb > 1e-300)) return {(lmax + bb) + 1e-12 * std::abs(lmax + bb), std::numeric_limits<double>::infinity()};
+  double mu = 0.0;
+  const double btop = std::abs(beta(n - 1));
+  if (btop > 1e-6 * nb) {
+    mu = lmax + btop;
+    for (int it = 0; it < 60; ++it) {
+      double s = 0.0, s3 = 0.0;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const double r = 1.0 / (mu - lam(i)), b2 = beta(i) * beta(i) * r * r;
+        s += b2;
+        s3 += b2 * r;
+      }
+      if (!(s > 1.0)) break;  // at (or numerically past) the root
+      // f = s^(−1/2) − 1, f' = s^(−3/2) Σ β²/(μ − λ)³ =: s^(−3/2) s3, so the Newton step −f/f' = s (√s − 1)/s3.
+      const double step = s * (std::sqrt(s) - 1.0) / s3;
+      if (!(step > 1e-13 * (mu - lmax))) break;
+      mu += step;
+    }
+  } else {
+    // φ'(μ) = 1 − s(μ): < 0 near λ_max, ≥ 0 at λ_max + ‖β‖.
+    double lo = lmax, hi = lmax + nb;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      double sum = 0.0;
+      for (Eigen::Index i = 0; i < n; ++i) sum += beta(i) * beta(i) / ((mid - lam(i)) * (mid - lam(i)));
+      if (sum > 1.0) lo = mid; else hi = mid;
+      if (hi - lo <= 1e-12 * std::max(1e-300, hi - lmax)) break;
+    }
+    mu = hi;
   }
-  const double mu = hi;
   double phi = mu + bb;
-  VectorXd y(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    phi += beta(i) * beta(i) / (mu - lam(i));
-    y(i) = beta(i) / (mu - lam(i));
-  }
-  VectorXd xi = V * y;
-  if (xi.norm() > 0.0) xi /= xi.norm();
-  return {phi + 1e-12 * std::abs(phi), xi};
+  for (Eigen::Index i = 0; i < n; ++i) phi += beta(i) * beta(i) / (mu - lam(i));
+  return {phi + 1e-12 * std::abs(phi), mu};
 }
 
 double rho_amp(const AugmentedLoop::Channel& ch, double rho) { return ch.r0 + ch.r1 * rho; }
@@ -190,19 +214,38 @@ struct Piece {
   std::vector<VectorXd> gens;  ///< in ξ coordinates
 };
 
+/// For a sign pattern σ, b = Σ σ_j g_j: β = VᵀÃᵀb = (VᵀÃᵀG) σ and bᵀb = σᵀ(GᵀG)σ are linear/quadratic in σ, so
+/// both are formed once per piece and each vertex costs O(n·ng) plus the dual's few Newton steps.
 double piece_value(const Piece& P, VectorXd& xi_out, unsigned& pat_out) {
   const std::size_t ng = P.gens.size();
+  const auto n = P.lam.size();
   const unsigned patterns = ng == 0 ? 1u : (1u << (ng - 1));
-  double worst = -std::numeric_limits<double>::infinity();
+  MatrixXd Gm(n, static_cast<Eigen::Index>(ng));
+  for (std::size_t j = 0; j < ng; ++j) Gm.col(static_cast<Eigen::Index>(j)) = P.gens[j];
+  const MatrixXd Cb = P.V.transpose() * (P.At->transpose() * Gm);
+  const MatrixXd Gram = Gm.transpose() * Gm;
+  VectorXd sg(static_cast<Eigen::Index>(ng)), beta(n), beta_best(n);
+  double worst = -std::numeric_limits<double>::infinity(), mu_best = 0.0;
   for (unsigned pat = 0; pat < patterns; ++pat) {
-    VectorXd b = VectorXd::Zero(P.lam.size());
-    for (std::size_t j = 0; j < ng; ++j) b += ((j == 0 || !((pat >> (j - 1)) & 1u)) ? 1.0 : -1.0) * P.gens[j];
-    const Trs t = trs_max(*P.At, P.lam, P.V, b);
+    for (std::size_t j = 0; j < ng; ++j) sg(static_cast<Eigen::Index>(j)) = (j == 0 || !((pat >> (j - 1)) & 1u)) ? 1.0 : -1.0;
+    beta.noalias() = Cb * sg;
+    const double bb = ng == 0 ? 0.0 : sg.dot(Gram * sg);
+    const Trs t = trs_bound(P.lam, beta, bb);
     if (t.value > worst) {
       worst = t.value;
-      xi_out = t.xi;
+      mu_best = t.mu;
+      beta_best = beta;
       pat_out = pat;
     }
+  }
+  // The witness: the maximiser ξ = V (β/(μ − λ)) normalised (the top eigenvector when β = 0).
+  if (std::isinf(mu_best)) {
+    xi_out = P.V.col(n - 1);
+  } else {
+    VectorXd y(n);
+    for (Eigen::Index i = 0; i < n; ++i) y(i) = beta_best(i) / (mu_best - P.lam(i));
+    xi_out = P.V * y;
+    if (xi_out.norm() > 0.0) xi_out /= xi_out.norm();
   }
   return worst;
 }
