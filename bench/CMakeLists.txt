@@ -14,6 +14,7 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
 target_link_libraries(finhil_bench
   PUBLIC
     finhil::plant
+    finhil::controller   # scenario.hpp: the Reference is controller::Reference
     yaml-cpp
     nlohmann_json::nlohmann_json)
 # Controller name `plugin` (issue 15): the scenario check opens the library (entry symbol, ABI version).
@@ -95,7 +96,6 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
       finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types
     PRIVATE
       finhil::hil_io
-      finhil::controller   # bus telemetry of an external controller: the reference generator
       finhil::reports)
 
   finhil_gtest(NAME finhil_bench_orch_test

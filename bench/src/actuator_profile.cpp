@@ -314,18 +314,6 @@ ActuatorProfile resolve_actuator_profile(const std::string& name_or_path, const 
   throw ProfileError(name_or_path + ": no such actuator profile (neither a file nor " + candidate.string() + ")");
 }
 
-double reference_peak_fin_rad(const Reference& ref, double gear) {
-  double peak = 0.0;
-  if (ref.kind == RefKind::kTable) {
-    for (double v : ref.table_value_rad) peak = std::max(peak, std::fabs(v));
-  } else if (ref.kind == RefKind::kConstant) {
-    peak = std::fabs(ref.offset_rad);
-  } else {
-    peak = std::fabs(ref.offset_rad) + std::fabs(ref.amplitude_rad);
-  }
-  return ref.axis == RefAxis::kMotor ? peak * gear : peak;
-}
-
 std::vector<std::string> provided_capabilities(const ActuatorProfile& p, const RunSpec& run) {
   std::set<std::string> caps;
   bool tach = p.tachometer;
@@ -388,7 +376,7 @@ Negotiation negotiate(const ActuatorProfile& p, const RunSpec& run) {
   hil_io::SafetyConfig s = hil_io::resolve_for_run(p.safety, in);
   const double control_rate = 1.0 / run.plan.control_period_s;
   // the soft limits must not cut through the commanded motion
-  const double peak = reference_peak_fin_rad(run.plan.reference, card.gear());
+  const double peak = controller::peak_abs_fin(run.plan.reference, card.gear());
   const double peak_lim = std::min({lim, s.angle_max_rad, -s.angle_min_rad});
   if (peak > peak_lim)
     return error("scenario '" + run.plan.scenario + "' commands a peak fin angle of " + fmt(peak / kDeg) +

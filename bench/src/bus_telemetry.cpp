@@ -13,26 +13,6 @@
 
 namespace finhil::bench {
 
-namespace {
-controller::Reference to_ctl(const Reference& r) {
-  controller::Reference o;
-  o.kind = static_cast<controller::RefKind>(static_cast<int>(r.kind));  // same order (idl, bench, controller)
-  o.axis = r.axis == RefAxis::kFin ? controller::RefAxis::kFin : controller::RefAxis::kMotor;
-  o.amplitude_rad = r.amplitude_rad;
-  o.offset_rad = r.offset_rad;
-  o.frequency_hz = r.frequency_hz;
-  o.frequency_end_hz = r.frequency_end_hz;
-  o.phase_rad = r.phase_rad;
-  o.t_start_s = r.t_start_s;
-  o.ramp_s = r.ramp_s;
-  o.hold_s = r.hold_s;
-  o.sweep_s = r.sweep_s;
-  o.table_t_s = r.table_t_s;
-  o.table_value_rad = r.table_value_rad;
-  return o;
-}
-}  // namespace
-
 std::vector<msg::TelemetrySample> telemetry_from_can_log(const std::filesystem::path& can_log, const RunSpec& run,
                                                          BusTelemetryStats* stats) {
   const Plan& plan = run.plan;
@@ -43,7 +23,7 @@ std::vector<msg::TelemetrySample> telemetry_from_can_log(const std::filesystem::
     throw std::runtime_error(std::string("bus telemetry: plant card: ") + e.what());
   }
   const double gear = card.gear();
-  const controller::ReferenceGenerator ref(to_ctl(plan.reference), gear);
+  const controller::ReferenceGenerator ref(plan.reference, gear);
   const auto n = static_cast<std::int64_t>(std::llround(plan.duration_s / plan.control_period_s));
 
   struct Amp {

@@ -1,6 +1,8 @@
 // bench::Plan ⇄ msg::Plan, field by field (enum orders are the same in scenario.hpp and finhil.idl).
 #include "finhil/bench/plan_msg.hpp"
 
+#include "finhil/dds/reference_def.hpp"
+
 #include <vector>
 
 namespace finhil::bench {
@@ -61,22 +63,7 @@ msg::Plan to_msg(const Plan& p) {
   c.params(kv_to_msg(p.controller.params));
   m.controller(std::move(c));
 
-  msg::ReferenceDef r;
-  const Reference& pr = p.reference;
-  r.kind(cast_enum<msg::RefKind>(pr.kind));
-  r.axis(cast_enum<msg::RefAxis>(pr.axis));
-  r.amplitude_rad(pr.amplitude_rad);
-  r.offset_rad(pr.offset_rad);
-  r.frequency_hz(pr.frequency_hz);
-  r.frequency_end_hz(pr.frequency_end_hz);
-  r.phase_rad(pr.phase_rad);
-  r.t_start_s(pr.t_start_s);
-  r.ramp_s(pr.ramp_s);
-  r.hold_s(pr.hold_s);
-  r.sweep_s(pr.sweep_s);
-  r.table_t_s(pr.table_t_s);
-  r.table_value_rad(pr.table_value_rad);
-  m.reference(std::move(r));
+  m.reference(dds::reference_to_def(p.reference));
 
   std::vector<msg::LoadSegment> load;
   for (const auto& s : p.load) {
@@ -141,20 +128,7 @@ Plan from_msg(const msg::Plan& m) {
   p.plant_overrides = kv_from_msg(m.plant_overrides());
   p.controller.name = m.controller().name();
   p.controller.params = kv_from_msg(m.controller().params());
-  const msg::ReferenceDef& r = m.reference();
-  p.reference.kind = cast_enum<RefKind>(r.kind());
-  p.reference.axis = cast_enum<RefAxis>(r.axis());
-  p.reference.amplitude_rad = r.amplitude_rad();
-  p.reference.offset_rad = r.offset_rad();
-  p.reference.frequency_hz = r.frequency_hz();
-  p.reference.frequency_end_hz = r.frequency_end_hz();
-  p.reference.phase_rad = r.phase_rad();
-  p.reference.t_start_s = r.t_start_s();
-  p.reference.ramp_s = r.ramp_s();
-  p.reference.hold_s = r.hold_s();
-  p.reference.sweep_s = r.sweep_s();
-  p.reference.table_t_s = r.table_t_s();
-  p.reference.table_value_rad = r.table_value_rad();
+  p.reference = dds::reference_from_plan(m.reference());
   for (const auto& s : m.load())
     p.load.push_back({s.t_start_s(), cast_enum<LoadModelKind>(s.model()), s.d(), s.extra_torque_nm()});
   for (const auto& s : m.flow()) p.flow.push_back({s.t_start_s(), s.u_mps(), s.ramp_s()});

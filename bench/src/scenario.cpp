@@ -950,23 +950,10 @@ void Loader::parse_reference(const Field& f, Template& t) {
   }
 }
 
-// Peak commanded fin angle [rad] of a reference (|offset| + the kind's peak deviation).
-double reference_peak_fin(const Reference& ref, double gear) {
-  double peak = std::abs(ref.offset_rad);
-  if (ref.kind == RefKind::kTable) {
-    double m = 0.0;
-    for (double v : ref.table_value_rad) m = std::max(m, std::abs(v + ref.offset_rad));
-    peak = m;
-  } else if (ref.kind != RefKind::kConstant) {
-    peak += std::abs(ref.amplitude_rad);
-  }
-  return ref.axis == RefAxis::kMotor ? peak * gear : peak;
-}
-
 bool Loader::check_reference_limit(const RunSpec& r, const PlantInfo& p, const Field& where) {
   if (!p.ok) return true;
   const double gear = p.params.gear();
-  const double peak = reference_peak_fin(r.plan.reference, gear);
+  const double peak = controller::peak_abs_fin(r.plan.reference, gear);
   if (peak > p.params.theta_L_max * (1.0 + 1e-12)) {
     error(where,
           "a reference whose peak fin angle (" + fmt_double(peak / kDeg) + " deg) stays within the plant's theta_L_max = " +

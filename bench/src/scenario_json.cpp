@@ -72,8 +72,8 @@ nlohmann::json to_json(const RunSpec& r) {
                                                                            : json::parse(cp.certificate_json)}};
   }
   const Reference& ref = p.reference;
-  j["reference"] = {{"kind", to_string(ref.kind)},
-                    {"axis", to_string(ref.axis)},
+  j["reference"] = {{"kind", bench::to_string(ref.kind)},  // the YAML spelling (kTable → "piecewise")
+                    {"axis", bench::to_string(ref.axis)},
                     {"amplitude_rad", ref.amplitude_rad},
                     {"offset_rad", ref.offset_rad},
                     {"frequency_hz", ref.frequency_hz},

@@ -271,24 +271,5 @@ TEST(ActuatorNegotiation, LockstepRunsGetLockstepSafetySettings) {
   EXPECT_EQ(hil_io::to_kv(back), hil_io::to_kv(n.safety));
 }
 
-TEST(ActuatorNegotiation, ReferencePeak) {
-  Reference r;
-  r.kind = RefKind::kSine;
-  r.amplitude_rad = 0.1;
-  r.offset_rad = -0.05;
-  EXPECT_DOUBLE_EQ(reference_peak_fin_rad(r, 0.01), 0.15);
-  r.axis = RefAxis::kMotor;
-  EXPECT_DOUBLE_EQ(reference_peak_fin_rad(r, 0.01), 0.0015);
-  r = {};
-  r.kind = RefKind::kTable;
-  r.table_value_rad = {0.0, -0.3, 0.2};
-  EXPECT_DOUBLE_EQ(reference_peak_fin_rad(r, 0.01), 0.3);
-  r = {};
-  r.kind = RefKind::kConstant;
-  r.offset_rad = 0.2;
-  r.amplitude_rad = 5.0;  // unused by constant
-  EXPECT_DOUBLE_EQ(reference_peak_fin_rad(r, 0.01), 0.2);
-}
-
 }  // namespace
 }  // namespace finhil::bench

@@ -60,6 +60,20 @@ RefAxis parse_ref_axis(const std::string& s) {
   throw DesignError("reference: axis '" + s + "' unknown (fin|motor)");
 }
 
+double peak_abs_on_axis(const Reference& ref) noexcept {
+  if (ref.kind == RefKind::kTable) {  // monotone Hermite: no overshoot between the points
+    double m = 0.0;
+    for (double v : ref.table_value_rad) m = std::max(m, std::abs(v + ref.offset_rad));
+    return m;
+  }
+  return std::abs(ref.offset_rad) + (ref.kind == RefKind::kConstant ? 0.0 : std::abs(ref.amplitude_rad));
+}
+
+double peak_abs_fin(const Reference& ref, double gear) noexcept {
+  const double p = peak_abs_on_axis(ref);
+  return ref.axis == RefAxis::kMotor ? p * gear : p;
+}
+
 Reference paper_reference(RefAxis axis) {
   Reference r;
   r.kind = RefKind::kSine;
@@ -192,11 +206,11 @@ RefSample ReferenceGenerator::on_axis(double t) const noexcept {
       const auto& ts = ref_.table_t_s;
       const auto& ys = ref_.table_value_rad;
       if (t <= ts.front()) {
-        r = {ys.front(), 0.0, 0.0};
+        r = {ys.front() + off, 0.0, 0.0};
         break;
       }
       if (t >= ts.back()) {
-        r = {ys.back(), 0.0, 0.0};
+        r = {ys.back() + off, 0.0, 0.0};
         break;
       }
       const auto it = std::upper_bound(ts.begin(), ts.end(), t);

@@ -63,6 +63,7 @@ TEST(Reference, StepAndTrapezoidLevels) {
 TEST(Reference, TableIsMonotoneHermite) {
   Reference r;
   r.kind = RefKind::kTable;
+  r.axis = RefAxis::kMotor;
   r.table_t_s = {0.0, 0.1, 0.2, 0.5, 0.6, 1.0};
   r.table_value_rad = {0.0, 0.0, 0.2, 0.21, 0.5, 0.5};
   const ReferenceGenerator g(r, 0.01);
@@ -106,4 +107,42 @@ TEST(Reference, EvaluationAllocatesNothing) {
     for (int i = 0; i < 1000; ++i) acc += g.motor(i * 1e-3).x2_dot;
   EXPECT_EQ(finhil::test::allocation_count(), before);
   EXPECT_TRUE(std::isfinite(acc));
+}
+
+// One peak for the scenario check and the actuator negotiation (bench), on the reference's own axis and on the fin.
+TEST(Reference, PeakOnAxisAndFin) {
+  Reference r;
+  r.kind = RefKind::kSine;
+  r.amplitude_rad = 0.1;
+  r.offset_rad = -0.05;
+  EXPECT_DOUBLE_EQ(peak_abs_fin(r, 0.01), 0.15);
+  r.axis = RefAxis::kMotor;
+  EXPECT_DOUBLE_EQ(peak_abs_on_axis(r), 0.15);
+  EXPECT_DOUBLE_EQ(peak_abs_fin(r, 0.01), 0.0015);
+  r = {};
+  r.kind = RefKind::kTable;
+  r.table_t_s = {0.0, 0.5, 1.0};
+  r.table_value_rad = {0.0, -0.3, 0.2};
+  EXPECT_DOUBLE_EQ(peak_abs_fin(r, 0.01), 0.3);
+  r.offset_rad = 0.25;  // the table is shifted by the offset: peak |0.2 + 0.25|
+  EXPECT_DOUBLE_EQ(peak_abs_fin(r, 0.01), 0.45);
+  r = {};
+  r.kind = RefKind::kConstant;
+  r.offset_rad = 0.2;
+  r.amplitude_rad = 5.0;  // unused by constant
+  EXPECT_DOUBLE_EQ(peak_abs_fin(r, 0.01), 0.2);
+}
+
+// The table's offset applies before the first point and after the last as between them (no jump at the ends).
+TEST(Reference, TableOffsetIsContinuousAtTheEnds) {
+  Reference r;
+  r.kind = RefKind::kTable;
+  r.table_t_s = {0.1, 0.2, 0.3};
+  r.table_value_rad = {0.0, 0.1, 0.1};
+  r.offset_rad = 0.05;
+  const ReferenceGenerator g(r, 0.01);
+  EXPECT_NEAR(g.on_axis(0.0).x1, 0.05, 1e-15);
+  EXPECT_NEAR(g.on_axis(0.1 + 1e-9).x1, 0.05, 1e-6);
+  EXPECT_NEAR(g.on_axis(0.3 - 1e-9).x1, 0.15, 1e-6);
+  EXPECT_NEAR(g.on_axis(0.5).x1, 0.15, 1e-15);
 }

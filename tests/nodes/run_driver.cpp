@@ -28,6 +28,7 @@
 #include <finhil/controller/reference.hpp>
 #include <finhil/dds/dds.hpp>
 #include <finhil/dds/node_host.hpp>
+#include <finhil/dds/reference_def.hpp>
 #include <finhil/hil_io/bus.hpp>
 #include <finhil/hil_io/candump_log.hpp>
 #include <finhil/hil_io/codec.hpp>
@@ -111,22 +112,6 @@ double quantised(double u_c) {
   (void)finhil::hil_io::encode(a, f);
   (void)finhil::hil_io::decode(f, back);
   return back.u_c_V;
-}
-
-msg::ReferenceDef to_msg(const ctl::Reference& r) {
-  msg::ReferenceDef d;
-  d.kind(static_cast<msg::RefKind>(static_cast<int>(r.kind)));
-  d.axis(r.axis == ctl::RefAxis::kFin ? msg::AXIS_FIN : msg::AXIS_MOTOR);
-  d.amplitude_rad(r.amplitude_rad);
-  d.offset_rad(r.offset_rad);
-  d.frequency_hz(r.frequency_hz);
-  d.frequency_end_hz(r.frequency_end_hz);
-  d.phase_rad(r.phase_rad);
-  d.t_start_s(r.t_start_s);
-  d.ramp_s(r.ramp_s);
-  d.hold_s(r.hold_s);
-  d.sweep_s(r.sweep_s);
-  return d;
 }
 
 }  // namespace
@@ -338,7 +323,7 @@ int main(int argc, char** argv) {
     cs.params(pk);
     plan.controller(cs);
     const ctl::Reference refdef = ctl::paper_reference(axis == "fin" ? ctl::RefAxis::kFin : ctl::RefAxis::kMotor);
-    plan.reference(to_msg(refdef));
+    plan.reference(finhil::dds::reference_to_def(refdef));
     plan.can_uri(can_uri);
     plan.watchdog_s(watchdog);
     if (!plan_writer.write(plan)) {

@@ -103,10 +103,6 @@ struct Negotiation {
 /// The capabilities the profile provides for this run (sorted names from known_capabilities()).
 [[nodiscard]] std::vector<std::string> provided_capabilities(const ActuatorProfile& profile, const RunSpec& run);
 
-/// Peak |commanded fin angle| of a run's reference [rad] (|offset| + amplitude or the table's max; motor-axis
-/// references through the card's gear ratio `gear`).
-[[nodiscard]] double reference_peak_fin_rad(const Reference& ref, double gear);
-
 /// Multi-line human summary (for `finhil actuator check` and `--dry-run`).
 [[nodiscard]] std::string describe(const ActuatorProfile& p);
 

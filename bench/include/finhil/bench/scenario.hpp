@@ -20,12 +20,12 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "finhil/controller/reference.hpp"
+
 namespace finhil::bench {
 
 // ---------------------------------------------------------------- Plan (mirrors finhil::msg::Plan)
 enum class TimeMode : std::uint8_t { kLockstep, kRealtime };
-enum class RefKind : std::uint8_t { kConstant, kSine, kStep, kChirp, kSquare, kTrapezoid, kTable };
-enum class RefAxis : std::uint8_t { kFin, kMotor };
 enum class LoadModelKind : std::uint8_t { kEq14, kEq15 };
 enum class SensorFaultKind : std::uint8_t { kTachLoss, kTachStuck, kTachNoiseBurst, kPotStuck, kPotNoiseBurst };
 enum class CanFaultKind : std::uint8_t { kDrop, kDelay, kCorrupt, kRepeat, kStuck, kBabble, kBusOff };
@@ -36,22 +36,12 @@ struct KeyValue {
   bool operator==(const KeyValue&) const = default;
 };
 
-/// msg::Reference. YAML `piecewise` is RefKind::kTable (table from a CSV file).
-struct Reference {
-  RefKind kind = RefKind::kConstant;
-  RefAxis axis = RefAxis::kFin;
-  double amplitude_rad = 0.0;
-  double offset_rad = 0.0;
-  double frequency_hz = 0.0;
-  double frequency_end_hz = 0.0;
-  double phase_rad = 0.0;
-  double t_start_s = 0.0;
-  double ramp_s = 0.0;
-  double hold_s = 0.0;
-  double sweep_s = 0.0;
-  std::vector<double> table_t_s;
-  std::vector<double> table_value_rad;
-};
+/// The reference is the controller's one type (controller/reference.hpp; the plan carries it as
+/// msg::ReferenceDef, converted only in finhil/dds/reference_def.hpp). YAML `piecewise` is RefKind::kTable (table
+/// from a CSV file).
+using RefKind = controller::RefKind;
+using RefAxis = controller::RefAxis;
+using Reference = controller::Reference;
 
 /// msg::LoadSegment: from t_start_s on, until the next segment.
 struct LoadSegment {

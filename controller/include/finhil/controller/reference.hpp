@@ -27,9 +27,11 @@ namespace finhil::controller {
 enum class RefKind : std::uint8_t { kConstant, kSine, kStep, kChirp, kSquare, kTrapezoid, kTable };
 enum class RefAxis : std::uint8_t { kFin, kMotor };
 
+/// The one reference definition of finhil: scenarios (bench), the plan (msg::ReferenceDef on the wire, converted
+/// in finhil/dds/reference_def.hpp), the plugin ABI and the controllers. Default: hold 0 on the fin axis.
 struct Reference {
-  RefKind kind = RefKind::kSine;
-  RefAxis axis = RefAxis::kMotor;
+  RefKind kind = RefKind::kConstant;
+  RefAxis axis = RefAxis::kFin;
   double amplitude_rad = 0.0;
   double offset_rad = 0.0;
   double frequency_hz = 0.0;
@@ -49,6 +51,12 @@ struct Reference {
 [[nodiscard]] RefKind parse_ref_kind(const std::string& s);
 /// "fin|motor" → axis; throws DesignError.
 [[nodiscard]] RefAxis parse_ref_axis(const std::string& s);
+
+/// The largest |x^d| of a reference on its own axis [rad]: |offset| + |amplitude| (constant: |offset|; table:
+/// the largest |value + offset|, the monotone interpolation does not overshoot).
+[[nodiscard]] double peak_abs_on_axis(const Reference& ref) noexcept;
+/// The same on the fin [rad] (θ_L = gear · θ_m for a motor-axis reference).
+[[nodiscard]] double peak_abs_fin(const Reference& ref, double gear) noexcept;
 
 /// The paper's command: 5 sin(2π·3t) degrees on the given axis (the paper: motor angle).
 [[nodiscard]] Reference paper_reference(RefAxis axis);
