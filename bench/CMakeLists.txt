@@ -91,6 +91,15 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/idl/finhil.idl)
   target_sources(finhil_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp)
   target_link_libraries(finhil_bench PRIVATE finhil::mcap)
+
+  # run.mcap read back by an independent reader (@mcap/core under Node, tools/mcap-check/; issue 13).
+  if(FINHIL_BUILD_TESTS)
+    add_test(NAME finhil_bench_mcap_e2e
+      COMMAND bash ${PROJECT_SOURCE_DIR}/tools/mcap-check/mcap_e2e.sh $<TARGET_FILE:finhil> ${CMAKE_BINARY_DIR}/mcap-e2e
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_bench_mcap_e2e PROPERTIES
+      LABELS "bench;mcap;e2e" SKIP_RETURN_CODE 77 TIMEOUT 60)
+  endif()
   target_link_libraries(finhil_bench
     PUBLIC
       finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types

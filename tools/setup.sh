@@ -16,7 +16,34 @@ PACKAGES=(
   can-utils python3 python3-can python3-canmatrix python3-msgpack python3-numpy python3-yaml python3-jsonschema
   # network namespaces, captures, report rendering
   iproute2 tcpdump chromium
+  # run.mcap's independent reader in the tests (tools/mcap-check/, npm packages installed below)
+  nodejs
 )
+
+# tools/mcap-check/: @mcap/core and Foxglove's OMG IDL/CDR decoder, pinned by its package-lock.json (npm ci).
+# Idempotent: nothing to do while node_modules matches the lock (a stamp). Offline-tolerant: when npm cannot
+# reach the registry setup only warns, and the run.mcap test skips (exit 77) with a message.
+mcap_check_npm() {
+  local dir stamp sudo=""
+  dir="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/mcap-check"
+  stamp="$dir/node_modules/.finhil-lock"
+  [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  if ! command -v npm >/dev/null 2>&1; then  # Debian's nodejs ships without npm (NodeSource's bundles it)
+    echo "setup: installing npm"
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends npm ||
+      { echo "setup: warning: npm not available: tools/mcap-check not installed (the run.mcap test skips)"; return 0; }
+  fi
+  if [ -f "$stamp" ] && cmp -s "$stamp" "$dir/package-lock.json"; then
+    echo "setup: tools/mcap-check npm packages present"
+    return 0
+  fi
+  echo "setup: npm ci in tools/mcap-check"
+  if (cd "$dir" && timeout 300 npm ci --no-audit --no-fund --prefer-offline --loglevel=error); then
+    cp "$dir/package-lock.json" "$stamp"
+  else
+    echo "setup: warning: npm ci failed (offline?): tools/mcap-check not installed (the run.mcap test skips)"
+  fi
+}
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -27,6 +54,7 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#PACKAGES[@]} packages present"
+  mcap_check_npm
   exit 0
 fi
 
@@ -36,3 +64,4 @@ echo "setup: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+mcap_check_npm
