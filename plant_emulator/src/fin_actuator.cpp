@@ -357,9 +357,10 @@ LoadPoly load_poly(const detail::PlantCoefficients& c, const Disturbance& dist) 
 // n steps of the exponential integrator on z (dimension M), load law LM, Taylor order K of the forcing.
 // Per step: Taylor coefficients of z and of n along the trajectory from z (the exact derivative recursion
 // z_{k+1} = (A z_k + δ_k0 b u* + e_ω n_k)/(k+1)), then z⁺ = Φ z + Γ u* + Σ n_k G_k.
-template <int M, LoadModel LM, int K>
+// kVar: step s uses qs[s] (a disturbance that changes every step), else qs[0] throughout.
+template <int M, LoadModel LM, int K, bool kVar>
 [[gnu::always_inline]] inline void exp_kernel(const FinActuator::ExpCoefficients& e, double (&z)[4], long n,
-                                              double u, const LoadPoly& q) noexcept {
+                                              double u, const LoadPoly* qs) noexcept {
   double A[M][M], Phi[M][M], G[K + 1][M], bu[M], gu[M];
   for (int r = 0; r < M; ++r) {
     for (int c = 0; c < M; ++c) {
@@ -373,6 +374,7 @@ template <int M, LoadModel LM, int K>
   double y[M];
   for (int r = 0; r < M; ++r) y[r] = z[r];
   for (long s = 0; s < n; ++s) {
+    const LoadPoly& q = qs[kVar ? s : 0];
     double zk[K + 1][M];
     double nk[K + 1];
     double th[K + 1], w[K + 1];
@@ -436,9 +438,9 @@ template <int M, LoadModel LM, int K>
 //   n3 = n' θ3 + 6 a3 θ0 θ1 θ2 + a3 θ1³          = n3' + (n' A_ωω/6 + 3 a3 θ0 ω0) n0,
 // all affine in n0, so z⁺ = Φz + Γu* + G1 n1 + G2 n2' + G3 n3' + (G0 + G2 n'/2 + G3 c3) n0 — algebraically the
 // order-3 recursion of exp_kernel, but the cubic n0 is needed only by the last FMA (the step is latency-bound).
-template <int M>
+template <int M, bool kVar>
 [[gnu::always_inline]] inline void exp_kernel_eq14(const FinActuator::ExpCoefficients& e, double (&z)[4], long n,
-                                                   double u, const LoadPoly& q) noexcept {
+                                                   double u, const LoadPoly* qs) noexcept {
   double Phi[M][M], G0[M], G1[M], G2[M], G3[M], gu[M], Aw[M], A2w[M];
   for (int r = 0; r < M; ++r) {
     for (int c = 0; c < M; ++c) Phi[r][c] = e.Phi[r][c];
@@ -455,11 +457,12 @@ template <int M>
   double abw = 0.0;
   for (int c = 0; c < M; ++c) abw += e.A[1][c] * e.b[c];
   const double buw = e.b[1] * u, abuw = abw * u, Aww = e.A[1][1];
-  const double a0 = q.a0, a1 = q.a1, a3 = q.a3, a3x3 = 3.0 * q.a3;
   constexpr double k6 = 1.0 / 6.0;
   double y[M];
   for (int r = 0; r < M; ++r) y[r] = z[r];
   for (long s = 0; s < n; ++s) {
+    const LoadPoly& q = qs[kVar ? s : 0];  // constant: the compiler hoists these out of the loop
+    const double a0 = q.a0, a1 = q.a1, a3 = q.a3, a3x3 = 3.0 * q.a3;
     const double th = y[0], w = y[1];
     const double th2 = th * th;
     const double n0 = a0 + th * (a1 + a3 * th2);  // n(θ0)
@@ -488,14 +491,24 @@ template <int M>
   for (int r = 0; r < M; ++r) z[r] = y[r];
 }
 
-template <int M>
-void exp_dispatch(const FinActuator::ExpCoefficients& e, double (&z)[4], long n, double u, const LoadPoly& q,
+template <int M, bool kVar>
+void exp_dispatch(const FinActuator::ExpCoefficients& e, double (&z)[4], long n, double u, const LoadPoly* qs,
                   LoadModel lm) noexcept {
   constexpr int K = FinActuator::kExpOrder;
   if (lm == LoadModel::kEq14) {
-    exp_kernel_eq14<M>(e, z, n, u, q);
+    exp_kernel_eq14<M, kVar>(e, z, n, u, qs);
   } else {
-    exp_kernel<M, LoadModel::kEq15, K>(e, z, n, u, q);
+    exp_kernel<M, LoadModel::kEq15, K, kVar>(e, z, n, u, qs);
+  }
+}
+
+template <bool kVar>
+void exp_run(const FinActuator::ExpCoefficients& e, double (&z)[4], long n, double u, const LoadPoly* qs,
+             LoadModel lm) noexcept {
+  switch (e.m) {
+    case 2: exp_dispatch<2, kVar>(e, z, n, u, qs, lm); break;
+    case 3: exp_dispatch<3, kVar>(e, z, n, u, qs, lm); break;
+    default: exp_dispatch<4, kVar>(e, z, n, u, qs, lm); break;
   }
 }
 
@@ -503,15 +516,23 @@ void exp_dispatch(const FinActuator::ExpCoefficients& e, double (&z)[4], long n,
 
 void FinActuator::exp_steps(PlantState& x, long n, double u_target, const Disturbance& dist) const noexcept {
   const LoadPoly q = load_poly(c_, dist);
-  double z[4] = {x.theta_m, x.omega_m, 0.0, 0.0};
+  double z[4];
+  exp_load(x, z);
+  exp_run<false>(e_, z, n, u_target, &q, dist.model);
+  exp_store(x, z, u_target);
+}
+
+void FinActuator::exp_load(const PlantState& x, double (&z)[4]) const noexcept {
+  z[0] = x.theta_m;
+  z[1] = x.omega_m;
+  z[2] = z[3] = 0.0;
   const int iI = has_L_ ? 2 : -1, iU = has_lag_ ? (has_L_ ? 3 : 2) : -1;
   if (iI >= 0) z[iI] = x.i_a;
   if (iU >= 0) z[iU] = x.u_amp;
-  switch (e_.m) {
-    case 2: exp_dispatch<2>(e_, z, n, u_target, q, dist.model); break;
-    case 3: exp_dispatch<3>(e_, z, n, u_target, q, dist.model); break;
-    default: exp_dispatch<4>(e_, z, n, u_target, q, dist.model); break;
-  }
+}
+
+void FinActuator::exp_store(PlantState& x, const double (&z)[4], double u_target) const noexcept {
+  const int iI = has_L_ ? 2 : -1, iU = has_lag_ ? (has_L_ ? 3 : 2) : -1;
   x.theta_m = z[0];
   x.omega_m = z[1];
   x.u_amp = iU >= 0 ? z[iU] : u_target;
@@ -585,6 +606,10 @@ void FinActuator::advance_steps(PlantState& x, long n, double u_c, const Disturb
       x.omega_L = gear_ * x.omega_m;
     }
   }
+  advance_time(x, t0, n);
+}
+
+void FinActuator::advance_time(PlantState& x, double t0, long n) const noexcept {
   // Time: as n calls of step() would leave it (on the grid when t0 was on it).
   const double k0 = std::floor(t0 / p_.dt + 0.5);
   if (std::fabs(t0 - k0 * p_.dt) <= 1e-6 * p_.dt) {
@@ -594,6 +619,31 @@ void FinActuator::advance_steps(PlantState& x, long n, double u_c, const Disturb
     const double k1 = std::floor(x.t / p_.dt + 0.5);
     if (std::fabs(x.t - k1 * p_.dt) <= 1e-6 * p_.dt) x.t = k1 * p_.dt;
   }
+}
+
+void FinActuator::advance_steps_varying(PlantState& x, long n, double u_c, const Disturbance* dist) const noexcept {
+  if (n <= 0) return;
+  if (!use_exp_) {
+    for (long k = 0; k < n; ++k) step(x, u_c, dist[k], nullptr);  // RK4: the model's constants change every step
+    return;
+  }
+  const double t0 = x.t;
+  const double u_target = amplifier_target(u_c);
+  // Runs of one load model, in blocks of per-step load polynomials on the stack (no allocation); the state stays
+  // in the kernel's registers between the steps of a block.
+  constexpr long kBlock = 64;
+  LoadPoly qs[kBlock];
+  double z[4];
+  exp_load(x, z);
+  for (long k = 0; k < n;) {
+    const LoadModel lm = dist[k].model;
+    long m = 0;
+    for (; m < kBlock && k + m < n && dist[k + m].model == lm; ++m) qs[m] = load_poly(c_, dist[k + m]);
+    exp_run<true>(e_, z, m, u_target, qs, lm);
+    k += m;
+  }
+  exp_store(x, z, u_target);
+  advance_time(x, t0, n);
 }
 
 void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, double h,

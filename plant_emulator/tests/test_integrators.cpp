@@ -58,6 +58,19 @@ Err rel_err(const Traj& a, const Traj& ref) {
   return {eth / sth, ew / sw, ei / si};
 }
 
+namespace {
+// Bitwise equal states (EXPECT_EQ on doubles: exact).
+void expect_same_state(const fp::PlantState& a, const fp::PlantState& b, int variant) {
+  EXPECT_EQ(a.theta_m, b.theta_m) << variant;
+  EXPECT_EQ(a.omega_m, b.omega_m) << variant;
+  EXPECT_EQ(a.i_a, b.i_a) << variant;
+  EXPECT_EQ(a.u_amp, b.u_amp) << variant;
+  EXPECT_EQ(a.theta_L, b.theta_L) << variant;
+  EXPECT_EQ(a.omega_L, b.omega_L) << variant;
+  EXPECT_EQ(a.t, b.t) << variant;
+}
+}  // namespace
+
 void check_accuracy(const char* name, const fp::PlantParams& p) {
   const Traj ref = run(p, 1e-6, fp::Integrator::kRk4);
   std::printf("   %-22s dt[µs]  integrator   max|Δθ_m|/max   max|Δω_m|/max   max|Δi_a|/max  (vs RK4 at 1 µs)\n",
@@ -166,17 +179,43 @@ TEST(PlantIntegrators, AdvanceStepsEqualsRepeatedStepBitForBit) {
         plant.advance_steps(a, 50, u, d);
         for (int k = 0; k < 50; ++k) plant.step(b, u, d);
       }
-      EXPECT_EQ(a.theta_m, b.theta_m) << variant;
-      EXPECT_EQ(a.omega_m, b.omega_m) << variant;
-      EXPECT_EQ(a.i_a, b.i_a) << variant;
-      EXPECT_EQ(a.u_amp, b.u_amp) << variant;
-      EXPECT_EQ(a.theta_L, b.theta_L) << variant;
-      EXPECT_EQ(a.t, b.t) << variant;
+      expect_same_state(a, b, variant);
       EXPECT_DOUBLE_EQ(a.t, 20 * 50 * p.dt);
       // advance() over whole steps is the same path.
       fp::PlantState c = plant.initial_state(0.1);
       for (int tick = 0; tick < 20; ++tick) plant.advance(c, 50 * p.dt, tick % 3 == 0 ? 4.0 : -1.5, d);
       EXPECT_EQ(c.omega_m, a.omega_m) << variant;
+    }
+  }
+}
+
+// A disturbance that changes every step (a U(t) ramp, then an eq. 14 -> eq. 15 load change inside one call):
+// advance_steps_varying() is n calls of step() bit for bit, for both integrators and the model variants.
+TEST(PlantIntegrators, AdvanceStepsVaryingEqualsRepeatedStepBitForBit) {
+  for (const auto integ : {fp::Integrator::kRk4, fp::Integrator::kExponential}) {
+    for (int variant = 0; variant < 3; ++variant) {
+      fp::PlantParams p;
+      p.integrator = integ;
+      if (variant == 1) p.L = 0.0;
+      if (variant == 2) p.extras.amplifier_lag_tau = 1e-4;
+      const fp::FinActuator plant(p);
+      fp::PlantState a = plant.initial_state(0.1), b = plant.initial_state(0.1);
+      std::vector<fp::Disturbance> d(150, plant.nominal_disturbance());  // > one 64-step block
+      for (int tick = 0; tick < 12; ++tick) {
+        for (std::size_t k = 0; k < d.size(); ++k) {
+          d[k].U = 10.0 + 0.01 * static_cast<double>(tick * 150 + static_cast<int>(k));
+          d[k].extra_torque = 0.2 * static_cast<double>(tick);
+          if (tick >= 6 && k >= 70) {
+            d[k].model = fp::LoadModel::kEq15;
+            d[k].d = {0.07, -0.5, 0.01, 0.002, 0.003};
+          }
+        }
+        const double u = tick % 3 == 0 ? 4.0 : -1.5;
+        plant.advance_steps_varying(a, static_cast<long>(d.size()), u, d.data());
+        for (const auto& dk : d) plant.step(b, u, dk);
+      }
+      expect_same_state(a, b, variant);
+      EXPECT_NE(a.theta_m, plant.initial_state(0.1).theta_m);
     }
   }
 }

@@ -99,6 +99,12 @@ class FinActuator {
   void advance_steps(PlantState& x, long n, double u_c, const Disturbance& dist,
                      PlantOutputs* out = nullptr) const noexcept;  // real-time
 
+  /// Advance by n whole steps of params().dt with u_c held and step k under dist[k] (a schedule sampled at
+  /// each step's start, as the plant node steps it: a U(t) ramp changes the load every step). Bitwise the same
+  /// as n calls of step(x, u_c, dist[k]) (x.t too); with the exponential integrator the state stays in the
+  /// kernel between steps (the fast path for ramps). Real-time safe.
+  void advance_steps_varying(PlantState& x, long n, double u_c, const Disturbance* dist) const noexcept;  // real-time
+
   /// True when steps without PlantOutputs use the exponential integrator (integrator = exponential and no
   /// Coulomb friction, backlash or end stops); false: RK4.
   [[nodiscard]] bool uses_exponential() const noexcept { return use_exp_; }
@@ -130,6 +136,9 @@ class FinActuator {
   bool use_exp_ = false;
   ExpCoefficients e_{};
   void exp_steps(PlantState& x, long n, double u_target, const Disturbance& dist) const noexcept;
+  void exp_load(const PlantState& x, double (&z)[4]) const noexcept;
+  void exp_store(PlantState& x, const double (&z)[4], double u_target) const noexcept;
+  void advance_time(PlantState& x, double t0, long n) const noexcept;
 };
 
 /// One potentiometer reading.
