@@ -9,6 +9,7 @@ PACKAGES=(
   # libraries
   libeigen3-dev libboost-dev libboost-system-dev libyaml-cpp-dev nlohmann-json3-dev
   libcli11-dev libspdlog-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libnlopt-cxx-dev  # finhil bench falsify --search nlopt:ALG
   # DDS
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
   cyclonedds-dev cyclonedds-tools

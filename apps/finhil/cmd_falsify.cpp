@@ -150,8 +150,8 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     for (const auto& a : algos) {
       const auto& known = ff::search_names();
       if (std::find(known.begin(), known.end(), a) == known.end()) {
-        std::cerr << "finhil bench falsify: --search: got '" << a << "', expected one of vertices, random, cmaes"
-                  << (a.rfind("nlopt", 0) == 0 ? " (nlopt:ALG is not built)" : "") << " (a comma list runs several); nothing run\n";
+        std::cerr << "finhil bench falsify: --search: got '" << a << "', expected " << ff::search_names_text()
+                  << " (a comma list runs several); nothing run\n";
         return 2;
       }
     }

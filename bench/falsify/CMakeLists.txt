@@ -1,18 +1,22 @@
 # finhil::falsify — worst-case search (issue 10, docs/falsify.md): one ask/tell interface, one file per
 # algorithm, the in-process evaluator (plant + sensors + controller, scored like the reporter) and the output
-# builders. No I/O (the CLI writes the files).
+# builders. No I/O (the CLI writes the files). NLopt (Debian libnlopt-cxx-dev, tools/setup.sh) is required:
+# `--search nlopt:ALG`.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt>=2.7)
 finhil_library(NAME finhil_falsify ALIAS finhil::falsify
   SOURCES
     src/search.cpp
     src/search_vertices.cpp
     src/search_random.cpp
     src/search_cmaes.cpp
+    src/search_nlopt.cpp
     src/evaluate.cpp
     src/falsify.cpp
     src/report.cpp)
 target_link_libraries(finhil_falsify
   PUBLIC finhil::bench finhil::controller
-  PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PkgConfig::NLOPT)
 
 finhil_gtest(NAME finhil_falsify_test
   SOURCES tests/falsify_test.cpp

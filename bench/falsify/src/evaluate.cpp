@@ -107,34 +107,49 @@ double Evaluator::certified_bound_fin_deg() const noexcept {
   return has_certificate() ? nominal_->sampled.ellipse.bound_motor_rad * kR2D * nominal_->gear : kNaN;
 }
 
-std::shared_ptr<const fc::Design> Evaluator::design_for(const fb::RunSpec& run) const {
+// One distinct design input (card text, overrides, controller, period, reference): the parsed plant, the model
+// (its exponential-integrator coefficients are computed by the constructor) and the design — made once, shared
+// read-only by every evaluation and thread.
+struct Evaluator::Prepared {
+  fp::PlantParams params;
+  fp::FinActuator plant;
+  fc::Design design;
+  Prepared(fp::PlantParams pp, fc::Design d) : params(pp), plant(std::move(pp)), design(std::move(d)) {}
+};
+
+std::shared_ptr<const Evaluator::Prepared> Evaluator::prepare(const fb::RunSpec& run) const {
   const std::string key = design_key(run);
   {
     std::lock_guard<std::mutex> lk(mu_);
     if (auto it = cache_.find(key); it != cache_.end()) return it->second;
   }
-  const fp::PlantParams pp = plant_of(run);
-  auto d = std::make_shared<const fc::Design>(fc::make_design(run.plan.controller.name, pp, params_of(run),
-                                                              run.plan.control_period_s, reference_of(run.plan.reference)));
+  fp::PlantParams pp = plant_of(run);
+  fc::Design d = fc::make_design(run.plan.controller.name, pp, params_of(run), run.plan.control_period_s,
+                                 reference_of(run.plan.reference));
+  auto prep = std::make_shared<const Prepared>(std::move(pp), std::move(d));
   std::lock_guard<std::mutex> lk(mu_);
-  return cache_.emplace(key, std::move(d)).first->second;
+  return cache_.emplace(key, std::move(prep)).first->second;
+}
+
+std::shared_ptr<const fc::Design> Evaluator::design_for(const fb::RunSpec& run) const {
+  std::shared_ptr<const Prepared> p = prepare(run);
+  return {p, &p->design};
 }
 
 Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
   Evaluation E;
-  std::shared_ptr<const fc::Design> dp;
-  fp::PlantParams pp;
+  std::shared_ptr<const Prepared> prep;
   try {
-    pp = plant_of(run);
-    dp = design_for(run);
+    prep = prepare(run);
   } catch (const std::exception& ex) {
     E.ok = false;
     E.error = ex.what();
     return E;
   }
-  const fc::Design& d = *dp;
+  const fc::Design& d = prep->design;
+  const fp::PlantParams& pp = prep->params;
+  const fp::FinActuator& plant = prep->plant;
   std::unique_ptr<fc::Controller> ctl = fc::make_controller(d);
-  const fp::FinActuator plant(pp);
   fp::Sensors sensors(pp.pot, pp.tach, pp.gear(), run.plan.seed);
   std::vector<fp::LoadSegment> load;
   for (const auto& s : run.plan.load)
@@ -161,6 +176,9 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
   const bool check_tach = d.uses_tachometer;
   const double gear = pp.gear();
 
+  // The disturbance of each step of a chunk when it changes within the chunk (a U(t) ramp): sized once here, so
+  // the loop below allocates nothing.
+  std::vector<fp::Disturbance> dist(static_cast<std::size_t>(std::min(std::min(n_pot, n_tach), n_ctrl)));
   fp::PlantState x = plant.initial_state(0.0);
   fc::Measurement meas;
   double u_c = 0.0, se2 = 0.0, se2m = 0.0, su2 = 0.0, qmax = -1.0;
@@ -220,8 +238,8 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
     }
     const long n_adv = std::min(std::min(c_pot, c_tach), c_ctrl) + 1;
     const long n_run = std::min(n_adv, n_total - s);
-    // Disturbance constant over the chunk: one advance_steps (the plant's fast path); otherwise step by step
-    // with the schedule at each step's start (as the plant node does).
+    // Disturbance constant over the chunk: one advance_steps (the plant's fast path); otherwise the schedule at
+    // each step's start (as the plant node steps it), advanced in one call (bitwise the same as step by step).
     const fp::Disturbance da = sched.at(t), db = sched.at(static_cast<double>(s + n_run - 1) * dt);
     const double t_end = static_cast<double>(s + n_run - 1) * dt;
     bool constant = same(da, db);
@@ -229,7 +247,8 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
     if (constant) {
       plant.advance_steps(x, n_run, u_c, da, nullptr);
     } else {
-      for (long j = 0; j < n_run; ++j) plant.step(x, u_c, sched.at(static_cast<double>(s + j) * dt));
+      for (long j = 0; j < n_run; ++j) dist[static_cast<std::size_t>(j)] = sched.at(static_cast<double>(s + j) * dt);
+      plant.advance_steps_varying(x, n_run, u_c, dist.data());
     }
     c_pot -= n_run - 1;
     c_tach -= n_run - 1;

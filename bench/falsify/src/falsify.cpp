@@ -5,12 +5,90 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 
 #include "finhil/falsify/search.hpp"
 
 namespace finhil::falsify {
+
+namespace {
+
+// The -j threads of one search, started once (not per batch): run(n, f) calls f(0..n-1) on the caller's thread
+// and the workers (each index once, taken from a shared counter) and returns when all are done. The values are
+// written by index, so the thread that computes one does not matter.
+class Pool {
+ public:
+  explicit Pool(unsigned threads) {
+    for (unsigned i = 1; i < threads; ++i) th_.emplace_back([this] { work(); });
+  }
+  Pool(const Pool&) = delete;
+  Pool& operator=(const Pool&) = delete;
+  ~Pool() {
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : th_) t.join();
+  }
+  template <class F>
+  void run(std::size_t n, F&& f) {
+    if (th_.empty() || n <= 1) {
+      for (std::size_t k = 0; k < n; ++k) f(k);
+      return;
+    }
+    std::function<void(std::size_t)> job = std::forward<F>(f);
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      job_ = &job;
+      n_ = n;
+      next_.store(0);
+      busy_ = th_.size();
+      ++generation_;
+    }
+    cv_.notify_all();
+    drain(job, n);
+    std::unique_lock<std::mutex> lk(mu_);
+    done_.wait(lk, [this] { return busy_ == 0; });
+    job_ = nullptr;
+  }
+
+ private:
+  void drain(const std::function<void(std::size_t)>& f, std::size_t n) {
+    for (std::size_t k = next_++; k < n; k = next_++) f(k);
+  }
+  void work() {
+    std::uint64_t seen = 0;
+    for (;;) {
+      const std::function<void(std::size_t)>* f = nullptr;
+      std::size_t n = 0;
+      {
+        std::unique_lock<std::mutex> lk(mu_);
+        cv_.wait(lk, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+        f = job_;
+        n = n_;
+      }
+      drain(*f, n);
+      std::lock_guard<std::mutex> lk(mu_);
+      if (--busy_ == 0) done_.notify_one();
+    }
+  }
+  std::vector<std::thread> th_;
+  std::mutex mu_;
+  std::condition_variable cv_, done_;
+  const std::function<void(std::size_t)>* job_ = nullptr;
+  std::size_t n_ = 0, busy_ = 0;
+  std::atomic<std::size_t> next_{0};
+  std::uint64_t generation_ = 0;
+  bool stop_ = false;
+};
+
+}  // namespace
 
 const char* to_string(Objective o) noexcept { return o == Objective::kCertificate ? "certificate" : "criteria"; }
 
@@ -41,6 +119,7 @@ Result falsify(const bench::RunSpec& base, const bench::SearchSpace& space, cons
   R.dims = space.dims();
   R.certified_bound_fin_deg = ev.certified_bound_fin_deg();
   auto algo = make_search(opt.search, R.dims.size(), opt.seed);
+  Pool pool(R.jobs);
   const auto t0 = std::chrono::steady_clock::now();
   double best = kNaN;
   while (R.records.size() < opt.budget) {
@@ -48,26 +127,15 @@ Result falsify(const bench::RunSpec& base, const bench::SearchSpace& space, cons
     std::vector<Point> batch = algo->ask(left);
     if (batch.size() > left) batch.resize(left);
     std::vector<Record> recs(batch.size());
-    std::atomic<std::size_t> next{0};
-    auto worker = [&]() {
-      for (std::size_t k = next++; k < batch.size(); k = next++) {
-        Record& rc = recs[k];
-        rc.unit = batch[k];
-        rc.x = to_physical(R.dims, batch[k]);
-        const auto w0 = std::chrono::steady_clock::now();
-        const bench::RunSpec run = bench::apply_search_point(base, space, rc.x);
-        rc.ev = ev.evaluate(run);
-        rc.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-      }
-    };
-    const unsigned nt = std::min<unsigned>(R.jobs, static_cast<unsigned>(batch.size()));
-    if (nt <= 1) {
-      worker();
-    } else {
-      std::vector<std::thread> th;
-      for (unsigned i = 0; i < nt; ++i) th.emplace_back(worker);
-      for (auto& t : th) t.join();
-    }
+    pool.run(batch.size(), [&](std::size_t k) {
+      Record& rc = recs[k];
+      rc.unit = batch[k];
+      rc.x = to_physical(R.dims, batch[k]);
+      const auto w0 = std::chrono::steady_clock::now();
+      const bench::RunSpec run = bench::apply_search_point(base, space, rc.x);
+      rc.ev = ev.evaluate(run);
+      rc.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    });
     std::vector<double> told(batch.size());
     for (std::size_t k = 0; k < recs.size(); ++k) {
       Record& rc = recs[k];

@@ -14,8 +14,18 @@ double Rng::normal() noexcept {
 }
 
 const std::vector<std::string>& search_names() {
-  static const std::vector<std::string> n{"vertices", "random", "cmaes"};
+  static const std::vector<std::string> n = [] {
+    std::vector<std::string> v{"vertices", "random", "cmaes"};
+    for (const auto& a : nlopt_algorithm_names()) v.push_back("nlopt:" + a);
+    return v;
+  }();
   return n;
+}
+
+std::string search_names_text() {
+  std::string t = "one of";
+  for (const auto& n : search_names()) t += (t.size() > 6 ? ", " : " ") + n;
+  return t;
 }
 
 std::unique_ptr<Search> make_search(const std::string& name, std::size_t dim, std::uint64_t seed) {
@@ -23,8 +33,8 @@ std::unique_ptr<Search> make_search(const std::string& name, std::size_t dim, st
   if (name == "vertices") return make_vertices_search(dim, seed);
   if (name == "random") return make_random_search(dim, seed);
   if (name == "cmaes") return make_cmaes_search(dim, seed);
-  throw std::invalid_argument("--search: got '" + name + "', expected one of vertices, random, cmaes" +
-                              (name.rfind("nlopt", 0) == 0 ? " (nlopt:ALG is not built: libnlopt is not a dependency yet)" : ""));
+  if (name.rfind("nlopt:", 0) == 0) return make_nlopt_search(name.substr(6), dim, seed);
+  throw std::invalid_argument("--search: got '" + name + "', expected " + search_names_text());
 }
 
 }  // namespace finhil::falsify

@@ -128,16 +128,24 @@ TEST(FalsifySearchBlock, NotInDefaultsAndNotWithASweep) {
 
 // The PID is a linear law; the worst peak error over the box is at a corner. The vertices search (8 corners)
 // finds it, an interior grid is never worse, and CMA-ES and random reach it within a small tolerance.
+namespace {
+/// pid_box (criteria objective): the 8 corners by the vertices search; the worst one is records[best].
+ff::Result pid_box_vertices(const ff::Evaluator& ev, ff::Options& o) {
+  const fb::RunSpec& base = run("pid_box");
+  o.objective = ff::Objective::kCriteria;
+  o.search = "vertices";
+  o.budget = 8;
+  return ff::falsify(base, *base.search, ev, o);
+}
+}  // namespace
+
 TEST(FalsifySearch, FindsTheKnownWorstVertex) {
   const fb::RunSpec& base = run("pid_box");
   const fb::SearchSpace& sp = *base.search;
   const ff::Evaluator ev(base);
   ff::Options o;
-  o.objective = ff::Objective::kCriteria;
-  o.search = "vertices";
-  o.budget = 8;
   o.jobs = 2;
-  const ff::Result v = ff::falsify(base, sp, ev, o);
+  const ff::Result v = pid_box_vertices(ev, o);
   ASSERT_GE(v.best, 0);
   const double worst_vertex = v.records[static_cast<std::size_t>(v.best)].robustness;
   // Interior grid (3 x 3 x 3 without the corners' values being lower): no interior point is worse.
@@ -158,25 +166,33 @@ TEST(FalsifySearch, FindsTheKnownWorstVertex) {
   EXPECT_LT(c.records[static_cast<std::size_t>(c.best)].robustness, interior);
 }
 
+namespace {
+/// The search `algo` at -j 1 and -j 2 (same seed): the same evaluations, bit for bit. Returns the -j 1 result.
+ff::Result same_at_jobs_1_and_2(const fb::RunSpec& base, const ff::Evaluator& ev, const std::string& algo,
+                                std::size_t budget, std::uint64_t seed) {
+  ff::Options o;
+  o.search = algo;
+  o.budget = budget;
+  o.seed = seed;
+  o.jobs = 1;
+  ff::Result a = ff::falsify(base, *base.search, ev, o);
+  o.jobs = 2;
+  const ff::Result b = ff::falsify(base, *base.search, ev, o);
+  EXPECT_EQ(a.records.size(), budget) << algo;
+  EXPECT_EQ(a.records.size(), b.records.size()) << algo;
+  for (std::size_t i = 0; i < std::min(a.records.size(), b.records.size()); ++i) {
+    EXPECT_EQ(a.records[i].x, b.records[i].x) << algo << " evaluation " << i;
+    EXPECT_EQ(std::memcmp(&a.records[i].robustness, &b.records[i].robustness, sizeof(double)), 0) << algo << " " << i;
+  }
+  EXPECT_EQ(a.best, b.best) << algo;
+  return a;
+}
+}  // namespace
+
 TEST(FalsifySearch, DeterministicAtAnyJobs) {
   const fb::RunSpec& base = run("full_state_box_flow");
   const ff::Evaluator ev(base);
-  for (const char* algo : {"cmaes", "random", "vertices"}) {
-    ff::Options o;
-    o.search = algo;
-    o.budget = 20;
-    o.seed = 7;
-    o.jobs = 1;
-    const ff::Result a = ff::falsify(base, *base.search, ev, o);
-    o.jobs = 2;
-    const ff::Result b = ff::falsify(base, *base.search, ev, o);
-    ASSERT_EQ(a.records.size(), b.records.size());
-    for (std::size_t i = 0; i < a.records.size(); ++i) {
-      EXPECT_EQ(a.records[i].x, b.records[i].x) << algo << " evaluation " << i;
-      EXPECT_EQ(std::memcmp(&a.records[i].robustness, &b.records[i].robustness, sizeof(double)), 0) << algo << " " << i;
-    }
-    EXPECT_EQ(a.best, b.best);
-  }
+  for (const char* algo : {"cmaes", "random", "vertices"}) (void)same_at_jobs_1_and_2(base, ev, algo, 20, 7);
 }
 
 // worst.yaml goes through the suite loader and gives the same robustness bit for bit (in process).
@@ -270,4 +286,82 @@ TEST(FalsifyCmaes, MinimisesAQuadraticInsideTheBox) {
     s->tell(xs, f);
   }
   EXPECT_LT(best, 1e-8);
+}
+
+// nlopt:ALG (NLopt in its own thread behind ask/tell). DIRECT and CRS2 find the PID's worst vertex of pid_box
+// (FindsTheKnownWorstVertex: a corner of d1 x d2 x U, worse than every interior grid point).
+TEST(FalsifyNlopt, DirectAndCrs2FindTheKnownWorstVertex) {
+  const fb::RunSpec& base = run("pid_box");
+  const fb::SearchSpace& sp = *base.search;
+  const ff::Evaluator ev(base);
+  ff::Options o;
+  const ff::Result v = pid_box_vertices(ev, o);
+  ASSERT_GE(v.best, 0);
+  const double worst_vertex = v.records[static_cast<std::size_t>(v.best)].robustness;
+  for (const char* algo : {"nlopt:GN_DIRECT", "nlopt:GN_DIRECT_L", "nlopt:GN_CRS2_LM"}) {
+    o.search = algo;
+    o.budget = 80;
+    o.seed = 3;
+    const ff::Result r = ff::falsify(base, sp, ev, o);
+    ASSERT_EQ(r.records.size(), 80u) << algo;
+    ASSERT_GE(r.best, 0) << algo;
+    const ff::Record& b = r.records[static_cast<std::size_t>(r.best)];
+    EXPECT_LE(b.robustness, worst_vertex + 0.02 * std::abs(worst_vertex) + 1e-3) << algo;
+    // ... at the same corner in d1 and U (within 10 % of the box); d2, the cubic coefficient, barely moves the
+    // peak error at 5 deg, so the methods leave it anywhere.
+    const ff::Record& wv = v.records[static_cast<std::size_t>(v.best)];
+    for (std::size_t i : {std::size_t{0}, std::size_t{2}}) EXPECT_NEAR(b.unit[i], wv.unit[i], 0.1) << algo << " dim " << i;
+  }
+}
+
+TEST(FalsifyNlopt, DeterministicAtAnyJobsAndSeeded) {
+  const fb::RunSpec& base = run("full_state_box_flow_exp250");
+  const ff::Evaluator ev(base);
+  for (const char* algo : {"nlopt:GN_ISRES", "nlopt:GN_DIRECT_L", "nlopt:LN_BOBYQA"})
+    (void)same_at_jobs_1_and_2(base, ev, algo, 24, 11);
+  // A random method: the same seed, the same points; another seed, other points (after the start x0).
+  const ff::Result a = same_at_jobs_1_and_2(base, ev, "nlopt:GN_CRS2_LM", 24, 11);
+  const ff::Result c = same_at_jobs_1_and_2(base, ev, "nlopt:GN_CRS2_LM", 24, 12);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.records.size(); ++i) differ += a.records[i].unit != c.records[i].unit ? 1 : 0;
+  EXPECT_GT(differ, a.records.size() / 2);
+}
+
+// A local method that converges before the budget is restarted (seeded random start): every ask gets a point.
+TEST(FalsifyNlopt, LocalMethodRestartsUntilTheBudgetIsSpent) {
+  auto s = ff::make_search("nlopt:LN_NELDERMEAD", 3, 5);
+  double best = INFINITY;
+  std::size_t told = 0;
+  std::vector<ff::Point> starts;
+  for (int it = 0; it < 3000; ++it) {
+    const auto xs = s->ask(3000 - static_cast<std::size_t>(it));
+    ASSERT_EQ(xs.size(), 1u);
+    double v = 0;
+    for (std::size_t i = 0; i < 3; ++i) {
+      ASSERT_GE(xs[0][i], 0.0);
+      ASSERT_LE(xs[0][i], 1.0);
+      v += (xs[0][i] - 0.3) * (xs[0][i] - 0.3);
+    }
+    best = std::min(best, v);
+    s->tell(xs, {v});
+    ++told;
+  }
+  EXPECT_EQ(told, 3000u);
+  EXPECT_LT(best, 1e-10);
+  EXPECT_EQ(s->name(), "nlopt:LN_NELDERMEAD");
+}
+
+TEST(FalsifyNlopt, BadNamesAreRejectedWithTheValidNames) {
+  for (const char* bad : {"nlopt:DIRECT", "nlopt:", "nlopt:GD_STOGO", "nlopt:gn_direct"}) {
+    try {
+      (void)ff::make_search(bad, 3, 1);
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const std::invalid_argument& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(std::string("'") + bad + "'"), std::string::npos) << m;
+      for (const char* valid : {"cmaes", "nlopt:GN_DIRECT_L", "nlopt:GN_CRS2_LM", "nlopt:LN_BOBYQA"})
+        EXPECT_NE(m.find(valid), std::string::npos) << m;
+    }
+  }
+  for (const auto& a : ff::nlopt_algorithm_names()) EXPECT_NO_THROW((void)ff::make_search("nlopt:" + a, 3, 1)) << a;
 }

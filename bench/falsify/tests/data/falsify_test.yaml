@@ -62,3 +62,11 @@ scenarios:
     controller: {name: robust_full_state}
     criteria: {rms_fin_error_deg_max: 0.04, peak_fin_error_deg_max: 0.06}
     search: {d1: box, d2: box, flow: {points: 4, range: box}}
+
+  # The step of the speed benchmark: exponential integrator at 250 us (just below the card's dt <= L/R_c = 274 us;
+  # 3.0e-10 rad from RK4 at 10 us on the paper scenario, tools/falsify-table.sh section 5).
+  - name: full_state_box_flow_exp250
+    plant: {card: ../../../../config/plant/reference_fin.yaml, overrides: {integrator: exponential, dt: 2.5e-4}}
+    controller: {name: robust_full_state}
+    criteria: {rms_fin_error_deg_max: 0.04, peak_fin_error_deg_max: 0.06}
+    search: {d1: box, d2: box, flow: {points: 4, range: box}}

@@ -51,10 +51,12 @@ class Evaluator {
   [[nodiscard]] double certified_bound_fin_deg() const noexcept;
 
  private:
+  struct Prepared;  ///< one distinct design input: the parsed plant card, the plant model and the design
+  [[nodiscard]] std::shared_ptr<const Prepared> prepare(const bench::RunSpec& run) const;
   [[nodiscard]] std::shared_ptr<const controller::Design> design_for(const bench::RunSpec& run) const;
   std::shared_ptr<const controller::Design> nominal_;
   mutable std::mutex mu_;
-  mutable std::map<std::string, std::shared_ptr<const controller::Design>> cache_;
+  mutable std::map<std::string, std::shared_ptr<const Prepared>> cache_;
 };
 
 }  // namespace finhil::falsify
