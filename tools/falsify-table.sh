@@ -59,6 +59,20 @@ if "1" in SEC:
     print(f"cmaes:  median worst margin at 200 evaluations {med(cma200):.6f} (min {min(cma200):.6f}, max {max(cma200):.6f})")
     print(f"cmaes:  evaluations to reach random's 200-evaluation worst margin (same seed): median {med(cma_reach)}, "
           f"per seed {cma_reach}")
+    # NLopt: DIRECT-L is deterministic (the seed does not change it: one run); CRS2 is randomised (10 seeds).
+    d = falsify("full_state_box_flow", "nlopt:GN_DIRECT_L", 200, 1)
+    dl = d["worst"]["robustness"]
+    reach = [first_at_or_below(d, level) for level in rnd]
+    print(f"nlopt:GN_DIRECT_L: worst margin at 200 evaluations {dl:.6f} (deterministic); evaluations to reach each "
+          f"seed's random 200-evaluation margin: {reach}")
+    crs, crs_reach = [], []
+    for s, level in zip(SEEDS, rnd):
+        c = falsify("full_state_box_flow", "nlopt:GN_CRS2_LM", 200, s)
+        crs.append(c["worst"]["robustness"])
+        n = first_at_or_below(c, level)
+        crs_reach.append(n if n is not None else float("inf"))
+    print(f"nlopt:GN_CRS2_LM: median worst margin at 200 evaluations {med(crs):.6f} (min {min(crs):.6f}, max {max(crs):.6f}); "
+          f"evaluations to reach random's margin: median {med(crs_reach)}, per seed {crs_reach}")
 
 # 2. Seeded faulty controllers, criteria objective, budget 100.
 if "2" in SEC:
@@ -90,24 +104,26 @@ if "3" in SEC:
         else:
             print(f"{sc}: no sampled-data certificate in this build (design: certificate kind none), worst peak {peak:.4f} deg")
 
-# 4. In-process speed (sim s per wall s), random budget 100, -j 1 and -j 2 (the machine is shared: under load).
+# 4. In-process speed (sim s per wall s of the whole search), random, budget 600, -j 1 and -j 2 (the machine is
+#    shared: the load average is printed; a -j 2 speed-up needs two free cores).
 if "4" in SEC:
-    print(f"\n## In-process speed (random, budget 100; measured under load, load average {os.getloadavg()})")
-    for sc, what in (("full_state_box_flow", "RK4 20 us (card)"), ("full_state_box_flow_exp100", "exponential 100 us")):
+    print(f"\n## In-process speed (random, budget 600, seeds 1-3; load average {os.getloadavg()})")
+    for sc, what in (("full_state_box_flow", "RK4 20 us (card)"), ("full_state_box_flow_exp100", "exponential 100 us"),
+                     ("full_state_box_flow_exp250", "exponential 250 us")):
         sp = {}
         for jobs in (1, 2):
-            vals = [falsify(sc, "random", 100, s, jobs=jobs)["sim_s_per_wall_s"] for s in (1, 2, 3)]
+            vals = [falsify(sc, "random", 600, s, jobs=jobs)["sim_s_per_wall_s"] for s in (1, 2, 3)]
             sp[jobs] = med(vals)
             print(f"{what}, -j {jobs}: {sp[jobs]:.1f} sim s per wall s (median of 3), {2.0 / sp[jobs] * 1e3:.2f} ms per 2 s run")
-        print(f"{what}: speed-up -j 2 / -j 1: {sp[2] / sp[1]:.2f}")
+        print(f"{what}: speed-up -j 2 / -j 1: {sp[2] / sp[1]:.2f} (load average {os.getloadavg()})")
     # Two -j 1 searches as separate processes at the same time: does the machine give a second core at all?
-    procs = [subprocess.Popen([finhil, "bench", "falsify", suite, "--scenario", "full_state_box_flow", "--search", "random",
-                               "--budget", "100", "--seed", str(s), "--out", os.path.join(work, f"par{s}"), "-q"],
+    procs = [subprocess.Popen([finhil, "bench", "falsify", suite, "--scenario", "full_state_box_flow_exp250", "--search",
+                               "random", "--budget", "600", "--seed", str(s), "--out", os.path.join(work, f"par{s}"), "-q"],
                               stdout=subprocess.DEVNULL) for s in (1, 2)]
     for p in procs:
         p.wait()
     vals = [json.load(open(os.path.join(work, f"par{s}", "falsify.json")))["sim_s_per_wall_s"] for s in (1, 2)]
-    print(f"two -j 1 processes side by side: {vals[0]:.1f} + {vals[1]:.1f} sim s per wall s")
+    print(f"two -j 1 processes side by side (exponential 250 us): {vals[0]:.1f} + {vals[1]:.1f} sim s per wall s")
 
 # 5. Accuracy of the plant step against RK4 at 10 us (paper scenario, robust_full_state, fin angle at every control
 if "5" in SEC:
@@ -124,7 +140,8 @@ if "5" in SEC:
     ref, _ = loop(["dt=1e-5", "integrator=rk4", "pot.noise_sigma=0", "tach.noise_sigma=0"], "rk4-10us")
     for name, sets in (("rk4 20 us (card)", ["dt=2e-5", "integrator=rk4"]),
                        ("exponential 20 us", ["dt=2e-5", "integrator=exponential"]),
-                       ("exponential 100 us", ["dt=1e-4", "integrator=exponential"])):
+                       ("exponential 100 us", ["dt=1e-4", "integrator=exponential"]),
+                       ("exponential 250 us", ["dt=2.5e-4", "integrator=exponential"])):
         th, wall = loop(sets + ["pot.noise_sigma=0", "tach.noise_sigma=0"], name.replace(" ", "_"))
         d = max(abs(a - b) for a, b in zip(th, ref))
         print(f"{name}: max fin-angle difference {d:.3e} rad; finhil loop run wall {wall:.3f} s (incl. design)")
