@@ -21,6 +21,7 @@
 #include "finhil/bench/orchestrator.hpp"
 #include "finhil/bench/scenario.hpp"
 #include "finhil/bench/scenario_search.hpp"
+#include "finhil/falsify/evaluate_bench.hpp"
 #include "finhil/falsify/falsify.hpp"
 #include "finhil/falsify/search.hpp"
 
@@ -56,6 +57,37 @@ std::string fmt(double v, int prec = 6) {
   std::ostringstream os;
   os << std::setprecision(prec) << v;
   return os.str();
+}
+
+/// How the controller was run and whose certificate it is (console, falsify.html title).
+std::string controller_title(const fb::RunSpec& base, const ff::Evaluator& ev) {
+  std::string s;
+  if (ev.on_bench())
+    s = " — external controller (profile " + base.controller_profile.name + "): every evaluation a bench run";
+  else if (base.plan.controller.name == "plugin")
+    s = " — controller plugin (in process)";
+  if (ev.certificate_declared()) s += ", certificate declared, not derived";
+  return s;
+}
+
+/// falsify.json, with what ran the controller and where the certificate came from (issue 15 §4): a declared
+/// certificate is marked "declared, not derived"; a bench evaluation names its bench run.
+std::string result_json_of(const ff::Result& r, const std::string& suite, const std::string& scenario,
+                           const fb::RunSpec& base, const ff::Evaluator& ev) {
+  const std::string text = ff::result_json(r, suite, scenario);
+  if (!ev.on_bench() && !ev.certificate_declared() && base.plan.controller.name != "plugin") return text;
+  nlohmann::json j = nlohmann::json::parse(text);
+  const std::string kind = ev.on_bench() ? "external" : "plugin";
+  j["controller"] = {{"kind", kind},
+                     {"profile", base.controller_profile.name},
+                     {"evaluated", ev.on_bench() ? "bench (lockstep, real processes; one run per evaluation, sequential)"
+                                                 : "in process (pooled plugin instances)"},
+                     {"certificate", ev.has_certificate() ? (ev.certificate_declared() ? "declared, not derived" : "derived")
+                                                          : "none"}};
+  if (ev.on_bench() && j.contains("evaluations_list"))
+    for (std::size_t i = 0; i < r.records.size() && i < j["evaluations_list"].size(); ++i)
+      j["evaluations_list"][i]["bench_run_dir"] = r.records[i].ev.bench_run_dir;
+  return j.dump(1) + "\n";
 }
 
 /// The robustness the reporter gives a bench run (report.json), for the objective.
@@ -129,6 +161,14 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     opt.budget = o->budget ? o->budget : (space.budget ? space.budget : 100);
     opt.seed = o->seed;
     opt.jobs = o->jobs ? o->jobs : 1;
+    // An external controller (profile kind external): every evaluation is a bench run on one bus, one at a time.
+    const bool external = base->controller_profile.kind == "external";
+    if (external && opt.jobs > 1) {
+      std::cerr << "finhil bench falsify: -j " << opt.jobs << " ignored: controller profile '" << base->controller_profile.name
+                << "' is external, each evaluation is a bench run on one bus (sequential)\n";
+      opt.jobs = 1;
+    }
+    const fs::path out = o->out.empty() ? fs::path("out") / "falsify" / o->scenario : fs::path(o->out);
     opt.objective = o->objective == "criteria" ? ff::Objective::kCriteria : ff::Objective::kCertificate;
     const bool tty = !o->quiet && ::isatty(2);
     const auto t0 = std::chrono::steady_clock::now();
@@ -159,7 +199,22 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     std::vector<ff::Result> all;
     ff::Result res;
     try {
-      ev = std::make_unique<ff::Evaluator>(*base);
+      if (external) {
+        ff::BenchEvalOptions be;
+        be.dir = (out / "bench_evals").string();
+        be.domain = o->domain;
+        be.can_port = o->can_port;
+        ev = std::make_unique<ff::Evaluator>(*base, be);
+      } else {
+        ev = std::make_unique<ff::Evaluator>(*base);
+      }
+      if (opt.objective == ff::Objective::kCertificate && !ev->has_certificate() &&
+          (external || base->plan.controller.name == "plugin"))
+        throw std::invalid_argument(
+            "--objective certificate: " +
+            (external ? "external controller profile '" + base->controller_profile.name + "' declares no certificate (no 'certificate:' block)"
+                      : "the controller plugin of scenario '" + base->plan.scenario + "' declares no certificate (its certificate export gives none)") +
+            "; the bench did not design it, so only a declared certificate can be attacked: use --objective criteria");
       for (const auto& a : algos) {
         opt.search = a;
         all.push_back(ff::falsify(*base, space, *ev, opt));
@@ -175,15 +230,16 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
       std::cerr << "finhil bench falsify: " << e.what() << "; nothing run\n";
       return 2;
     }
-    const fs::path out = o->out.empty() ? fs::path("out") / "falsify" / o->scenario : fs::path(o->out);
     fs::path worst_path = out / "worst.yaml";
     double inproc = NAN;
     try {
       fs::create_directories(out);
-      write_file(out / "falsify.json", ff::result_json(res, suite.name, o->scenario));
-      write_file(out / "falsify.html", ff::report_html(all, "finhil bench falsify: " + suite.name + " / " + o->scenario));
+      write_file(out / "falsify.json", result_json_of(res, suite.name, o->scenario, *base, *ev));
+      write_file(out / "falsify.html", ff::report_html(all, "finhil bench falsify: " + suite.name + " / " + o->scenario +
+                                                                controller_title(*base, *ev)));
       if (all.size() > 1)
-        for (const auto& r : all) write_file(out / ("falsify-" + r.search + ".json"), ff::result_json(r, suite.name, o->scenario));
+        for (const auto& r : all)
+          write_file(out / ("falsify-" + r.search + ".json"), result_json_of(r, suite.name, o->scenario, *base, *ev));
       if (res.best >= 0) {
         const ff::Record& b = res.records[static_cast<std::size_t>(res.best)];
         inproc = b.robustness;
@@ -193,7 +249,8 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
         std::ostringstream note;
         note << "search " << res.search << ", objective " << ff::to_string(res.objective) << ", seed " << res.seed
              << ", evaluation " << b.index << " of " << res.records.size() << ": robustness " << fmt(b.robustness, 17);
-        const std::string text = ff::worst_yaml(w, o->scenario + "_worst", res.falsified, note.str(), "worst_reference.csv", &csv);
+        const std::string text =
+            ff::concrete_suite_yaml(w, o->scenario + "_worst", res.falsified, note.str(), "worst_reference.csv", &csv);
         write_file(worst_path, text);
         if (!csv.empty()) write_file(out / "worst_reference.csv", csv);
       }
@@ -205,6 +262,8 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
               << ff::to_string(res.objective) << ", " << res.records.size() << " evaluations in " << fmt(res.wall_s, 3)
               << " s (-j " << res.jobs << ", " << fmt(res.wall_s > 0 ? res.simulated_s / res.wall_s : 0.0, 4)
               << " sim s per wall s)\n";
+    if (ev->on_bench() || ev->certificate_declared() || base->plan.controller.name == "plugin")
+      std::cout << "  controller" << controller_title(*base, *ev) << "\n";
     if (all.size() > 1)
       for (const auto& r : all)
         std::cout << "  " << r.search << ": worst robustness "
@@ -227,7 +286,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
       std::cout << "  no evaluation counted (every run outside the certificate's assumptions or failed)\n";
     }
     if (std::isfinite(res.certified_bound_fin_deg) && res.worst_peak_fin_error_deg > 0)
-      std::cout << "  certified bound " << fmt(res.certified_bound_fin_deg, 4) << " deg / worst peak fin error "
+      std::cout << "  " << (ev->certificate_declared() ? "declared (not derived)" : "certified") << " bound " << fmt(res.certified_bound_fin_deg, 4) << " deg / worst peak fin error "
                 << fmt(res.worst_peak_fin_error_deg, 4) << " deg = " << fmt(res.certified_bound_fin_deg / res.worst_peak_fin_error_deg, 4)
                 << "\n";
     if (res.outside > 0)
@@ -241,11 +300,14 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     int rc = res.falsified ? 1 : 0;
     if (o->confirm && res.best >= 0) {
       // In-process replay of worst.yaml (through the loader) and the bench run of the same file.
+      // (An external controller has no in-process replay: its evaluations already were bench runs.)
       double replay = NAN;
       try {
         const fb::Suite ws = fb::load_suite(worst_path.string());
-        const ff::Evaluation e = ff::Evaluator(ws.runs.at(0)).evaluate(ws.runs.at(0));
-        replay = opt.objective == ff::Objective::kCertificate ? e.cert_margin : e.criteria_margin;
+        if (!external) {
+          const ff::Evaluation e = ff::Evaluator(ws.runs.at(0)).evaluate(ws.runs.at(0));
+          replay = opt.objective == ff::Objective::kCertificate ? e.cert_margin : e.criteria_margin;
+        }
       } catch (const std::exception& e) {
         std::cerr << "finhil bench falsify --confirm: replaying worst.yaml: " << e.what() << "\n";
         return 2;

@@ -12,10 +12,11 @@ finhil_library(NAME finhil_falsify ALIAS finhil::falsify
     src/search_cmaes.cpp
     src/search_nlopt.cpp
     src/evaluate.cpp
+    src/evaluate_plugin.cpp src/evaluate_bench.cpp
     src/falsify.cpp
     src/report.cpp)
 target_link_libraries(finhil_falsify
-  PUBLIC finhil::bench finhil::controller
+  PUBLIC finhil::bench finhil::controller finhil::controller_plugin
   PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PkgConfig::NLOPT)
 
 finhil_gtest(NAME finhil_falsify_test
@@ -25,14 +26,6 @@ finhil_gtest(NAME finhil_falsify_test
   TIMEOUT 60)
 if(TARGET finhil_falsify_test)
   target_compile_definitions(finhil_falsify_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
-
-# In-process speed: one 2 s evaluation per plant step choice, searches at -j 1 / -j 2 (docs/falsify.md).
-finhil_benchmark(NAME finhil_falsify_bench
-  SOURCES bench/falsify_bench.cpp
-  LIBS finhil::falsify)
-if(TARGET finhil_falsify_bench)
-  target_compile_definitions(finhil_falsify_bench PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # The CLI (defined in apps/, after this folder): exit codes, outputs, rejected inputs; and --confirm on the bench
@@ -47,4 +40,19 @@ if(FINHIL_BUILD_TESTS)
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_falsify_confirm PROPERTIES
     LABELS "falsify;e2e" TIMEOUT 60 RESOURCE_LOCK finhil_bench_e2e)
+endif()
+
+# Controllers the bench did not design (issue 15 §4): plugins in process (the example PD plugin, the built-in
+# controllers' plugin), declared certificates; and the external (bench) path's pieces that need no bus.
+if(TARGET finhil_example_pd_plugin AND TARGET finhil_builtin_plugin)
+  finhil_gtest(NAME finhil_falsify_plugin_test
+    SOURCES tests/falsify_plugin_test.cpp
+    LIBS finhil::falsify nlohmann_json::nlohmann_json
+    LABELS falsify
+    TIMEOUT 60)
+  if(TARGET finhil_falsify_plugin_test)
+    add_dependencies(finhil_falsify_plugin_test finhil_example_pd_plugin finhil_builtin_plugin)
+    target_compile_definitions(finhil_falsify_plugin_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      FINHIL_PD_PLUGIN="$<TARGET_FILE:finhil_example_pd_plugin>" FINHIL_BUILTIN_PLUGIN="$<TARGET_FILE:finhil_builtin_plugin>")
+  endif()
 endif()

@@ -13,6 +13,8 @@
 #include "finhil/plant/disturbance_schedule.hpp"
 #include "finhil/plant/fin_actuator.hpp"
 #include "finhil/plant/plant_card.hpp"
+#include "evaluate_plugin.hpp"
+#include "finhil/falsify/evaluate_bench.hpp"
 
 namespace finhil::falsify {
 
@@ -86,10 +88,10 @@ double norm_max(double limit, double value) { return limit != 0.0 ? (limit - val
 }  // namespace
 
 Evaluator::Evaluator(const fb::RunSpec& base) {
-  const std::string& n = base.plan.controller.name;
-  if (n == "plugin" || base.controller_profile.kind == "external" || base.controller_profile.kind == "plugin")
-    throw std::runtime_error("controller '" + n + "' (profile kind '" + base.controller_profile.kind +
-                             "'): the in-process search runs the built-in controllers only");
+  if (base.controller_profile.kind == "external" || base.plan.controller.name == "external")
+    throw std::runtime_error("controller profile '" + base.controller_profile.name + "' is external: the in-process "
+                             "loop cannot run it; each evaluation must be a bench run (BenchEvalOptions)");
+  if (base.plan.controller.name == fc::kPluginControllerName) plugins_ = std::make_shared<PluginPool>();
   // Not applied by the in-process loop: refuse rather than search a different system.
   if (!base.plan.sensor_faults.empty())
     throw std::runtime_error("scenario '" + base.plan.scenario + "' has sensor_faults: the in-process loop does not apply "
@@ -98,6 +100,7 @@ Evaluator::Evaluator(const fb::RunSpec& base) {
     throw std::runtime_error("scenario '" + base.plan.scenario + "' has can_faults: the in-process loop has no CAN bus; "
                              "search without them, or use a monte_carlo sweep on the bench");
   nominal_ = design_for(base);
+  declared_ = plugins_ && has_certificate();
 }
 
 bool Evaluator::has_certificate() const noexcept {
@@ -124,7 +127,7 @@ std::shared_ptr<const Evaluator::Prepared> Evaluator::prepare(const fb::RunSpec&
     if (auto it = cache_.find(key); it != cache_.end()) return it->second;
   }
   fp::PlantParams pp = plant_of(run);
-  fc::Design d = fc::make_design(run.plan.controller.name, pp, params_of(run), run.plan.control_period_s,
+  fc::Design d = plugins_ ? plugins_->design(run, key, params_of(run), reference_of(run.plan.reference)) : fc::make_design(run.plan.controller.name, pp, params_of(run), run.plan.control_period_s,
                                  reference_of(run.plan.reference));
   auto prep = std::make_shared<const Prepared>(std::move(pp), std::move(d));
   std::lock_guard<std::mutex> lk(mu_);
@@ -137,6 +140,7 @@ std::shared_ptr<const fc::Design> Evaluator::design_for(const fb::RunSpec& run) 
 }
 
 Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
+  if (bench_) return bench_->evaluate(run);  // an external controller: a bench run
   Evaluation E;
   std::shared_ptr<const Prepared> prep;
   try {
@@ -149,7 +153,7 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
   const fc::Design& d = prep->design;
   const fp::PlantParams& pp = prep->params;
   const fp::FinActuator& plant = prep->plant;
-  std::unique_ptr<fc::Controller> ctl = fc::make_controller(d);
+  const ControllerLease ctl = plugins_ ? plugins_->acquire(design_key(run)) : ControllerLease(fc::make_controller(d));
   fp::Sensors sensors(pp.pot, pp.tach, pp.gear(), run.plan.seed);
   std::vector<fp::LoadSegment> load;
   for (const auto& s : run.plan.load)

@@ -34,13 +34,30 @@ struct Evaluation {
   double u_peak_V = 0.0, u_rms_V = 0.0, saturation_fraction = 0.0;
   double sup_ratio = kNaN;       ///< sup √(V/c) after the settle time
   double simulated_s = 0.0;
+  std::string bench_run_dir;     ///< an external controller's evaluation: the bench run's records ("" in process)
+};
+
+class PluginPool;
+class BenchEvaluator;
+
+/// External controllers (docs/falsify.md "Controllers the bench did not design"): every evaluation is a real
+/// bench run (lockstep, real processes, the reporter's scoring), one after the other on one bus.
+struct BenchEvalOptions {
+  std::string dir;                  ///< evaluation k goes to DIR/eval_<k>/ (suite.yaml + the bench's records)
+  int domain = -1;                  ///< base DDS domain (< 0: the bench's default)
+  int can_port = 0;                 ///< UDP port of the bench's CAN bus (0: the bench's default)
+  double startup_timeout_s = 20.0;
 };
 
 class Evaluator {
  public:
-  /// `base`: the scenario's run (its plant card text, overrides, controller and criteria). Throws
-  /// std::runtime_error naming the problem (bad card, a design the controller refuses, plugin/external controllers).
+  /// `base`: the scenario's run (its plant card text, overrides, controller and criteria). Built-in controllers and
+  /// plugins (`plugin`, profile kind plugin: pooled instances, one per running evaluation, created serialised at
+  /// setup) run in process. Throws std::runtime_error naming the problem (bad card, a design the controller
+  /// refuses, a plugin that does not load, an external controller: use the BenchEvalOptions constructor).
   explicit Evaluator(const bench::RunSpec& base);
+  /// An external controller (profile kind external): evaluate() runs each point on the bench (evaluate_bench.cpp).
+  Evaluator(const bench::RunSpec& base, const BenchEvalOptions& bench);
 
   /// Run `run` (a point of the search applied to base) and score it. Thread-safe.
   [[nodiscard]] Evaluation evaluate(const bench::RunSpec& run) const;
@@ -49,12 +66,19 @@ class Evaluator {
   [[nodiscard]] bool has_certificate() const noexcept;
   /// The certified fin-error bound of the nominal design [deg] (NaN without certificate).
   [[nodiscard]] double certified_bound_fin_deg() const noexcept;
+  /// The certificate is the controller owner's claim (a plugin's export, a profile's block): declared, not derived.
+  [[nodiscard]] bool certificate_declared() const noexcept { return declared_; }
+  /// Every evaluation is a bench run (an external controller).
+  [[nodiscard]] bool on_bench() const noexcept { return static_cast<bool>(bench_); }
 
  private:
   struct Prepared;  ///< one distinct design input: the parsed plant card, the plant model and the design
   [[nodiscard]] std::shared_ptr<const Prepared> prepare(const bench::RunSpec& run) const;
   [[nodiscard]] std::shared_ptr<const controller::Design> design_for(const bench::RunSpec& run) const;
   std::shared_ptr<const controller::Design> nominal_;
+  std::shared_ptr<PluginPool> plugins_;          ///< plugin controllers' instances (null: a built-in controller)
+  std::shared_ptr<const BenchEvaluator> bench_;  ///< external controllers (null: in process)
+  bool declared_ = false;
   mutable std::mutex mu_;
   mutable std::map<std::string, std::shared_ptr<const Prepared>> cache_;
 };
