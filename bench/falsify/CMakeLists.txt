@@ -28,6 +28,14 @@ if(TARGET finhil_falsify_test)
   target_compile_definitions(finhil_falsify_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+# In-process speed: one 2 s evaluation per plant step choice, searches at -j 1 / -j 2 (docs/falsify.md).
+finhil_benchmark(NAME finhil_falsify_bench
+  SOURCES bench/falsify_bench.cpp
+  LIBS finhil::falsify)
+if(TARGET finhil_falsify_bench)
+  target_compile_definitions(finhil_falsify_bench PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
 # The CLI (defined in apps/, after this folder): exit codes, outputs, rejected inputs; and --confirm on the bench
 # (real processes, lockstep: DDS domain 161, udp port 45610).
 if(FINHIL_BUILD_TESTS)
