@@ -6,6 +6,8 @@
 // Run: build/bin/finhil_falsify_bench [--benchmark_filter=...]   (the designs are made before the timed loops)
 #include <benchmark/benchmark.h>
 
+#include <ctime>
+
 #include <map>
 #include <memory>
 #include <stdexcept>
@@ -20,6 +22,12 @@ namespace fb = finhil::bench;
 namespace ff = finhil::falsify;
 
 namespace {
+
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 const fb::RunSpec& scenario(const std::string& name) {
   static const fb::Suite s = fb::load_suite(std::string(FINHIL_SOURCE_DIR) + "/bench/falsify/tests/data/falsify_test.yaml");
@@ -68,12 +76,19 @@ void BM_Search_Exp_250us(benchmark::State& st) {
   o.budget = 64;
   o.seed = 3;
   o.jobs = static_cast<unsigned>(st.range(0));
-  double sim = 0.0;
+  double sim = 0.0, cpu = 0.0, wall = 0.0;
   for (auto _ : st) {
+    const double c0 = process_cpu_s();
     const ff::Result r = ff::falsify(base, *base.search, ev, o);
+    cpu += process_cpu_s() - c0;
+    wall += r.wall_s;
     sim += r.simulated_s;
   }
   st.counters["sim_s_per_wall_s"] = benchmark::Counter(sim, benchmark::Counter::kIsRate);
+  // CPU seconds of all threads per simulated second (the code's cost: equal at -j 1 and -j 2 when nothing is
+  // serialised) and CPU / wall (the cores the search really got: < 2 at -j 2 on a loaded machine).
+  st.counters["cpu_s_per_sim_s"] = cpu / sim;
+  st.counters["cores_used"] = cpu / wall;
 }
 
 }  // namespace
