@@ -20,10 +20,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "finhil/controller/design.hpp"  // the controller names and which of them read the tachometer
+#include "finhil/controller/plugin.hpp"  // controller name plugin (the library is checked at validation)
 #include "finhil/plant/plant_card.hpp"
-#ifdef FINHIL_BENCH_CHECKS_PLUGINS
-#include "finhil/controller/plugin.hpp"  // controller name plugin: the library is checked at validation
-#endif
 
 namespace finhil::bench {
 
@@ -120,7 +119,12 @@ const std::vector<std::string> kScenarioKeys{
     "start_delay_s", "watchdog_s", "can_uri",   "seed",        "criteria",    "expect",
     "requires", "sweep", "compare_group", "search"};
 // "plugin": a controller plugin (params library=PATH + its own; docs/controller-plugins.md)
-const std::vector<std::string> kControllers{"pid", "robust_full_state", "robust_output", "robust_observer", "plugin"};
+// The controller names a scenario may give: the controller library's built-ins and `plugin` (issue 15).
+const std::vector<std::string> kControllers = [] {
+  std::vector<std::string> v = controller::controller_names();
+  v.emplace_back(controller::kPluginControllerName);
+  return v;
+}();
 const std::vector<std::string> kCapabilities{"tachometer", "load_rig", "lockstep", "sensor_faults", "ground_truth"};
 const std::vector<std::string> kMoreCriteria{"certified_bound_deg_max",   "entry_time_s_max",
                                              "rms_motor_error_deg_max",
@@ -673,7 +677,15 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
     }
   }
   // implied capabilities (docs/scenarios.md)
-  if (r.plan.controller.name == "robust_full_state") caps.insert("tachometer");
+  {
+    controller::ParamMap pm;
+    for (const auto& kv : r.plan.controller.params) pm[kv.key] = kv.value;
+    try {
+      if (controller::needs_tachometer(r.plan.controller.name, pm)) caps.insert("tachometer");
+    } catch (const std::exception& e) {
+      if (auto f = get("controller")) error(*f, std::string("controller params its design accepts: ") + e.what());
+    }
+  }
   if (r.plan.time_mode == TimeMode::kLockstep) caps.insert("lockstep");
   if (!r.plan.sensor_faults.empty()) caps.insert("sensor_faults");
   for (const auto& sf : r.plan.sensor_faults)

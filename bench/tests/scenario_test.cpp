@@ -1,7 +1,10 @@
 // Good suites: defaults inheritance, includes, deg→rad, schedules, sweeps (counts, determinism), JSON.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <functional>
 #include <numbers>
 #include <regex>
 #include <set>
@@ -504,6 +507,50 @@ TEST(ShippedSuites, RobustnessSuiteAndBudget) {
   EXPECT_TRUE(mc);
   EXPECT_TRUE(flow_step);
   EXPECT_TRUE(expect_fail);
+}
+
+// The bench takes the controller names and the tachometer rule from the controller library (adding a controller
+// touches only controller/): full state reads it, the PID only with use_tach, the others never.
+TEST(ScenarioGood, TachometerCapabilityFollowsTheControllerLibrary) {
+  TempSuiteDir tmp;
+  const Suite s = load_text(tmp, kDefaults + R"(scenarios:
+  - name: pid_angle
+  - name: pid_tach
+    controller: {name: pid, params: {use_tach: 1}}
+  - name: full_state
+    controller: {name: robust_full_state}
+  - name: observer
+    controller: {name: robust_observer}
+)");
+  ASSERT_EQ(s.runs.size(), 4u);
+  auto tach = [](const RunSpec& r) {
+    return std::find(r.requires_caps.begin(), r.requires_caps.end(), "tachometer") != r.requires_caps.end();
+  };
+  EXPECT_FALSE(tach(s.runs[0]));
+  EXPECT_TRUE(tach(s.runs[1]));
+  EXPECT_TRUE(tach(s.runs[2]));
+  EXPECT_FALSE(tach(s.runs[3]));
+}
+
+// docs/scenario-schema.json lists the same controller names as the loader (the controller library's + plugin).
+TEST(ShippedSuites, SchemaControllerNamesAreTheLoadersNames) {
+  std::ifstream in(std::string(FINHIL_SOURCE_DIR) + "/docs/scenario-schema.json");
+  ASSERT_TRUE(in.good());
+  const nlohmann::json schema = nlohmann::json::parse(in);
+  std::vector<std::string> names;
+  std::function<void(const nlohmann::json&)> find = [&](const nlohmann::json& j) {
+    if (j.is_object()) {
+      if (j.contains("properties") && j["properties"].contains("name") && j["properties"].contains("params") &&
+          j["properties"]["name"].contains("enum"))
+        names = j["properties"]["name"]["enum"].get<std::vector<std::string>>();
+      for (const auto& [k, v] : j.items()) find(v);
+    } else if (j.is_array()) {
+      for (const auto& v : j) find(v);
+    }
+  };
+  find(schema);
+  EXPECT_EQ(names, known_controllers());
+  EXPECT_EQ(known_controllers().back(), "plugin");
 }
 
 }  // namespace

@@ -356,15 +356,6 @@ void ControllerNode::arm(const msg::Plan& plan) {
   const ctl::Design& g = r->design;
   d.run_id(plan.run_id());
   d.controller(g.controller);
-  d.K({g.K(0), g.K(1)});
-  d.P({g.P(0, 0), g.P(0, 1), g.P(1, 0), g.P(1, 1)});
-  d.Q({g.Q(0, 0), g.Q(0, 1), g.Q(1, 0), g.Q(1, 1)});
-  d.epsilon(g.epsilon.value_or(0.0));
-  d.gamma(g.gamma.value_or(0.0));
-  d.C1(g.C1.value_or(0.0));
-  d.C2(g.C2.value_or(0.0));
-  d.V_bound(g.certificate == ctl::CertificateKind::kNone ? 0.0 : g.V_bound);
-  d.R_bound(0.0);
   d.json(r->design_json);
   if (!design_writer_->write(d)) throw std::runtime_error("Design write refused for run '" + plan.run_id() + "'");
   telemetry_writer_->wait_for_matched(1, std::chrono::milliseconds(2000));

@@ -272,6 +272,16 @@ const std::vector<std::string>& controller_names() {
   return n;
 }
 
+bool needs_tachometer(const std::string& controller, const ParamMap& params) {
+  if (controller == to_string(ControllerKind::kRobustFullState)) return true;
+  if (controller == to_string(ControllerKind::kPid)) {  // the same switch and parsing as design_pid.cpp
+    ParamMap resolved;
+    detail::Params P(controller, params, resolved);
+    return P.number("use_tach", 0.0) != 0.0;
+  }
+  return false;
+}
+
 ControllerKind parse_controller_kind(const std::string& name) {
   for (ControllerKind k : {ControllerKind::kPid, ControllerKind::kRobustFullState, ControllerKind::kRobustOutput,
                            ControllerKind::kRobustObserver})

@@ -260,3 +260,16 @@ TEST(Design, JsonHasEveryRecordsKey) {
     EXPECT_FALSE(design_to_text(d).empty());
   }
 }
+
+// The bench's tachometer capability comes from this rule; it must say what the design sets.
+TEST(Design, NeedsTachometerIsWhatTheDesignSets) {
+  const auto pp = plant::load_plant_card("config/plant/reference_fin.yaml");
+  for (const auto& [name, params] : std::vector<std::pair<std::string, ParamMap>>{
+           {"pid", {}}, {"pid", {{"use_tach", "1"}}}, {"robust_full_state", {}}, {"robust_output", {}},
+           {"robust_observer", {}}}) {
+    const Design d = make_design(name, pp, params, 1e-3, paper_reference(RefAxis::kFin));
+    EXPECT_EQ(needs_tachometer(name, params), d.uses_tachometer) << name;
+  }
+  EXPECT_THROW((void)needs_tachometer("pid", {{"use_tach", "yes"}}), DesignError);
+  EXPECT_FALSE(needs_tachometer("plugin", {}));
+}

@@ -38,6 +38,10 @@ enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kConeIsotropic44, kLi
 [[nodiscard]] ControllerKind parse_controller_kind(const std::string& name);
 /// The four controller names, in the order of the paper's scenario table.
 [[nodiscard]] const std::vector<std::string>& controller_names();
+/// Whether a built-in controller with these parameters reads the tachometer (what its design will set as
+/// Design::uses_tachometer; the bench derives the run's `tachometer` capability from it without designing).
+/// Unknown names (a plugin decides in create()) → false. Throws DesignError for a malformed switch value.
+[[nodiscard]] bool needs_tachometer(const std::string& controller, const ParamMap& params);
 
 using Poles2 = std::array<std::complex<double>, 2>;
 
