@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <cstring>
+#include <new>
 #include <fstream>
 #include <unistd.h>
 
@@ -364,4 +366,42 @@ TEST(FalsifyNlopt, BadNamesAreRejectedWithTheValidNames) {
     }
   }
   for (const auto& a : ff::nlopt_algorithm_names()) EXPECT_NO_THROW((void)ff::make_search("nlopt:" + a, 3, 1)) << a;
+}
+
+// The evaluation loop allocates nothing: an evaluation of 4 s makes as many operator-new calls as one of 2 s
+// (the setup's allocations — controller, schedule, the Evaluation's map — do not depend on the duration; a loop
+// that allocated would add thousands). Counted by this binary's global operator new on this thread.
+namespace {
+thread_local long t_news = 0;
+thread_local bool t_count = false;
+}  // namespace
+void* operator new(std::size_t n) {
+  if (t_count) ++t_news;
+  if (void* p = std::malloc(n != 0 ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+TEST(FalsifyEvaluate, TheLoopAllocatesNothing) {
+  for (const char* sc : {"full_state_box_flow_exp250", "full_state_box_flow", "pid_box"}) {
+    const fb::RunSpec& base = run(sc);
+    const ff::Evaluator ev(base);
+    std::vector<double> mid(base.search->dims().size(), 0.3);
+    const fb::RunSpec r2 = fb::apply_search_point(base, *base.search, ff::to_physical(base.search->dims(), mid));
+    fb::RunSpec r4 = r2;
+    r4.plan.duration_s = 4.0;
+    (void)ev.evaluate(r2);  // warm: the design cache, lazily built statics
+    auto news = [&](const fb::RunSpec& r) {
+      t_news = 0;
+      t_count = true;
+      const ff::Evaluation e = ev.evaluate(r);
+      t_count = false;
+      EXPECT_TRUE(e.ok) << sc << ": " << e.error;
+      return t_news;
+    };
+    const long n2 = news(r2), n4 = news(r4);
+    EXPECT_EQ(n4, n2) << sc;
+    EXPECT_GT(n2, 0) << sc << ": the counter counts (the setup allocates)";
+  }
 }
