@@ -17,8 +17,8 @@ PACKAGES=(
   can-utils python3 python3-can python3-canmatrix python3-msgpack python3-numpy python3-yaml python3-jsonschema
   # network namespaces, captures, report rendering
   iproute2 tcpdump chromium
-  # run.mcap's independent reader in the tests (tools/mcap-check/, npm packages installed below)
-  nodejs
+  # run.mcap: zstd chunks (finhil::mcap) and the independent reader in the tests (tools/mcap-check/, npm below)
+  libzstd-dev nodejs
 )
 
 # tools/mcap-check/: @mcap/core and Foxglove's OMG IDL/CDR decoder, pinned by its package-lock.json (npm ci).

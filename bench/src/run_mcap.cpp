@@ -2,6 +2,7 @@
 #include "finhil/bench/run_mcap.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -102,14 +103,36 @@ std::vector<CanEntry> can_entries(const fs::path& path, bool lockstep, double pe
   return out;
 }
 
-std::string can_frame_json(const CanEntry& e) {
+// The per-frame JSON is built by hand (tens of thousands of frames a run): shortest round-trip numbers.
+template <class T>
+void put_num(std::string& out, T v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+void put_bool(std::string& out, const char* key, bool v) {
+  out += key;
+  out += v ? "true" : "false";
+}
+
+void can_frame_json(std::string& out, const CanEntry& e) {
   const hil_io::CanFrame& f = e.frame;
-  json j{{"id", f.id},        {"extended", f.extended}, {"remote", f.remote}, {"error", f.error},
-         {"fd", f.fd},        {"dlc", f.dlc},           {"bus_time_ns", e.wall_ns}};
-  json d = json::array();
-  for (std::size_t i = 0; i < f.dlc && i < f.data.size(); ++i) d.push_back(f.data[i]);
-  j["data"] = std::move(d);
-  return j.dump();
+  out.assign("{\"id\":");
+  put_num(out, f.id);
+  put_bool(out, ",\"extended\":", f.extended);
+  put_bool(out, ",\"remote\":", f.remote);
+  put_bool(out, ",\"error\":", f.error);
+  put_bool(out, ",\"fd\":", f.fd);
+  out += ",\"dlc\":";
+  put_num(out, f.dlc);
+  out += ",\"bus_time_ns\":";
+  put_num(out, e.wall_ns);
+  out += ",\"data\":[";
+  for (std::size_t i = 0; i < f.dlc && i < f.data.size(); ++i) {
+    if (i) out += ',';
+    put_num(out, f.data[i]);
+  }
+  out += "]}";
 }
 
 const char* kCanFrameSchema = R"js({"title":"finhil.CanFrame","description":"one frame of can.log","type":"object",
@@ -135,19 +158,30 @@ std::string signals_schema(const hil_io::MessageSpec& m) {
       .dump();
 }
 
-std::string signals_json(const hil_io::CanFrame& f, const hil_io::MessageSpec& m) {
-  hil_io::DecodeStatus st = hil_io::check_structure(f, m);
+// {"valid": structure and E2E CRC ok, "status": the decode status, SIGNAL: physical value, …} (DBC names are
+// identifiers: no JSON escaping needed).
+void signals_json(std::string& out, const hil_io::CanFrame& f, const hil_io::MessageSpec& m) {
+  const hil_io::DecodeStatus structure = hil_io::check_structure(f, m);
+  hil_io::DecodeStatus st = structure;
   if (st == hil_io::DecodeStatus::kOk && m.e2e &&
       f.data[0] != hil_io::e2e_p01_crc(m.data_id, std::span<const std::uint8_t>(f.data.data(), f.dlc)))
     st = hil_io::DecodeStatus::kWrongCrc;
-  json j{{"valid", st == hil_io::DecodeStatus::kOk}, {"status", hil_io::to_string(st)}};
-  if (hil_io::check_structure(f, m) == hil_io::DecodeStatus::kOk) {
+  out.assign("{");
+  put_bool(out, "\"valid\":", st == hil_io::DecodeStatus::kOk);
+  out += ",\"status\":\"";
+  out += hil_io::to_string(st);
+  out += '"';
+  if (structure == hil_io::DecodeStatus::kOk) {
     for (const auto& s : m.signals) {
       double v = 0.0;
-      if (hil_io::decode_signal(f, s, v) == hil_io::DecodeStatus::kOk) j[std::string(s.name)] = v;
+      if (hil_io::decode_signal(f, s, v) != hil_io::DecodeStatus::kOk || !std::isfinite(v)) continue;
+      out += ",\"";
+      out += s.name;
+      out += "\":";
+      put_num(out, v);
     }
   }
-  return j.dump();
+  out += '}';
 }
 
 // One MCAP message to produce, sorted by log time (stable: sources keep their order at equal times).
@@ -217,6 +251,7 @@ McapSummary write_run_mcap(const fs::path& dir, const RunSpec& spec, const RunDa
   reports::write_file_atomic(dir / "run.mcap", [&](std::ostream& os) {
     mcap::WriterOptions wo;
     wo.library = "finhil-mcap (finhil bench)";
+    if (mcap::zstd_available()) wo.compression = mcap::Compression::kZstd;  // JSON rows shrink ~10x
     mcap::Writer w(os, wo);
     const std::map<std::string, std::string> meta{{"time_base", time_base}, {"run_id", plan.run_id}};
     const std::string idl = finhil_idl_text();
@@ -253,7 +288,9 @@ McapSummary write_run_mcap(const fs::path& dir, const RunSpec& spec, const RunDa
     Cdr<msg::TelemetrySamplePubSubType, msg::TelemetrySample> tel_cdr;
     Cdr<msg::NodeStatusPubSubType, msg::NodeStatus> status_cdr;
     Cdr<msg::RunResultPubSubType, msg::RunResult> result_cdr;
-    std::string row_json;
+    std::string row_json, text;
+    std::vector<std::string> keys;  // "column": (JSON-quoted once)
+    for (const auto& c : cols) keys.push_back(json(c).dump() + ":");
     for (const Item& it : items) {
       switch (it.src) {
         case Src::kPlan: w.write(ch_plan, it.t, it.t, plan_cdr(plan_msg)); break;
@@ -264,9 +301,12 @@ McapSummary write_run_mcap(const fs::path& dir, const RunSpec& spec, const RunDa
         case Src::kResult: w.write(ch_result, it.t, it.t, result_cdr(d.results[it.i])); break;
         case Src::kCan: {
           const CanEntry& e = can[it.i];
-          w.write(ch_can, e.log_ns, e.wall_ns, can_frame_json(e));
-          if (const hil_io::MessageSpec* m = hil_io::find_message(e.frame.id, e.frame.extended))
-            w.write(ch_sig.at(m->id), e.log_ns, e.wall_ns, signals_json(e.frame, *m));
+          can_frame_json(text, e);
+          w.write(ch_can, e.log_ns, e.wall_ns, text);
+          if (const hil_io::MessageSpec* m = hil_io::find_message(e.frame.id, e.frame.extended)) {
+            signals_json(text, e.frame, *m);
+            w.write(ch_sig.at(m->id), e.log_ns, e.wall_ns, text);
+          }
           break;
         }
         case Src::kRow: {
@@ -280,8 +320,7 @@ McapSummary write_run_mcap(const fs::path& dir, const RunSpec& spec, const RunDa
             if (cell.empty()) continue;  // not available
             if (!first) row_json += ',';
             first = false;
-            row_json += json(cols[k]).dump();
-            row_json += ':';
+            row_json += keys[k];
             append_number(row_json, cell);
           }
           row_json += '}';

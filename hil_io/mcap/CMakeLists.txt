@@ -1,9 +1,25 @@
 # finhil::mcap — MCAP file writer (https://mcap.dev/spec) for run.mcap (docs/records.md). File I/O only.
 finhil_library(NAME finhil_mcap ALIAS finhil::mcap SOURCES
   src/writer.cpp)
+# zstd chunk compression when Debian's libzstd-dev is there (tools/setup.sh installs it); else uncompressed only.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(FINHIL_ZSTD QUIET IMPORTED_TARGET libzstd)
+endif()
+if(FINHIL_ZSTD_FOUND)
+  target_link_libraries(finhil_mcap PRIVATE PkgConfig::FINHIL_ZSTD)
+  target_compile_definitions(finhil_mcap PRIVATE FINHIL_MCAP_HAVE_ZSTD=1)
+else()
+  message(STATUS "mcap: libzstd not found: run.mcap chunks stay uncompressed")
+  target_compile_definitions(finhil_mcap PRIVATE FINHIL_MCAP_HAVE_ZSTD=0)
+endif()
 
 finhil_gtest(NAME finhil_mcap_test
   SOURCES tests/mcap_writer_test.cpp
   LIBS finhil::mcap
   LABELS unit mcap
   TIMEOUT 60)
+if(TARGET finhil_mcap_test AND FINHIL_ZSTD_FOUND)  # the in-test reader decompresses zstd chunks
+  target_link_libraries(finhil_mcap_test PRIVATE PkgConfig::FINHIL_ZSTD)
+  target_compile_definitions(finhil_mcap_test PRIVATE FINHIL_MCAP_HAVE_ZSTD=1)
+endif()

@@ -8,6 +8,12 @@ import { open, readFile } from "node:fs/promises";
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import { parseIDL } from "@foxglove/omgidl-parser";
 import { MessageReader } from "@foxglove/omgidl-serialization";
+import { decompress as zstdDecompress } from "fzstd";
+
+// Chunk decompression (finhil writes zstd chunks when built with libzstd, else uncompressed ones).
+const decompressHandlers = {
+  zstd: (buffer, decompressedSize) => zstdDecompress(buffer, new Uint8Array(Number(decompressedSize))),
+};
 
 const path = process.argv[2];
 if (!path) {
@@ -41,7 +47,7 @@ async function indexed() {
         return buf;
       },
     };
-    const reader = await McapIndexedReader.Initialize({ readable });
+    const reader = await McapIndexedReader.Initialize({ readable, decompressHandlers });
     const channels = {};
     const decoders = new Map();
     for (const [id, ch] of reader.channelsById) {
@@ -80,14 +86,14 @@ async function indexed() {
         [...st.channelMessageCounts].map(([id, n]) => [reader.channelsById.get(id).topic, Number(n)])),
     };
     return { channels, statistics: stats, chunk_indexes: reader.chunkIndexes.length, log_time_ordered: ordered,
-             library: reader.header.library };
+             library: reader.header.library, compression: [...new Set(reader.chunkIndexes.map((c) => c.compression))] };
   } finally {
     await fh.close();
   }
 }
 
 function stream(bytes) {
-  const r = new McapStreamReader({ validateCrcs: true });
+  const r = new McapStreamReader({ validateCrcs: true, decompressHandlers });
   r.append(bytes);
   const counts = {};
   let records = 0;

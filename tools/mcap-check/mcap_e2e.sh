@@ -18,13 +18,15 @@ rm -rf "$work"; mkdir -p "$work"
 # Own DDS domain and CAN port (other e2e tests use 150-195, 210-227).
 bench() { "$finhil" bench run "$here/suite.yaml" --domain 201 --can-port 45720 --bin-dir "$bindir" --progress plain "$@"; }
 
-bench --out "$work/with" > "$work/with.log" 2>&1 || { cat "$work/with.log"; fail "bench run exit $?"; }
+bench --out "$work/with" > "$work/with.log" 2>&1; rc=$?
+[ $rc -eq 0 ] || { cat "$work/with.log"; fail "bench run exit $rc"; }
 run_dir=$(dirname "$(find "$work/with" -name run.json | head -1)")
 [ -s "$run_dir/run.mcap" ] || fail "no run.mcap in $run_dir"
 node "$here/check.mjs" "$run_dir/run.mcap" > "$work/check.json" || fail "independent reader failed on $run_dir/run.mcap"
 /usr/bin/python3 "$here/check.py" "$run_dir" "$work/check.json" || exit 1
 
-bench --out "$work/without" --no-mcap > "$work/without.log" 2>&1 || { cat "$work/without.log"; fail "--no-mcap run exit $?"; }
+bench --out "$work/without" --no-mcap > "$work/without.log" 2>&1; rc=$?
+[ $rc -eq 0 ] || { cat "$work/without.log"; fail "--no-mcap run exit $rc"; }
 run_dir2=$(dirname "$(find "$work/without" -name run.json | head -1)")
 [ ! -e "$run_dir2/run.mcap" ] || fail "--no-mcap wrote $run_dir2/run.mcap"
 grep -q '"mcap"' "$run_dir2/run.json" && fail "--no-mcap: run.json has an mcap entry"

@@ -4,6 +4,10 @@
 #include <array>
 #include <stdexcept>
 
+#if FINHIL_MCAP_HAVE_ZSTD
+#include <zstd.h>
+#endif
+
 namespace finhil::mcap {
 namespace {
 
@@ -69,6 +73,8 @@ std::vector<std::uint8_t> record(Op op, const std::vector<std::uint8_t>& content
 
 }  // namespace
 
+bool zstd_available() noexcept { return FINHIL_MCAP_HAVE_ZSTD != 0; }
+
 std::uint32_t crc32(std::span<const std::uint8_t> bytes, std::uint32_t crc) noexcept {
   crc = ~crc;
   for (std::uint8_t x : bytes) crc = kCrcTable[(crc ^ x) & 0xFFU] ^ (crc >> 8);
@@ -77,6 +83,8 @@ std::uint32_t crc32(std::span<const std::uint8_t> bytes, std::uint32_t crc) noex
 
 Writer::Writer(std::ostream& out, WriterOptions options) : out_(out), opt_(std::move(options)) {
   if (opt_.chunk_size == 0) throw std::invalid_argument("mcap: WriterOptions.chunk_size must be > 0");
+  if (opt_.compression == Compression::kZstd && !zstd_available())
+    throw std::invalid_argument("mcap: WriterOptions.compression zstd: this build has no libzstd");
   emit(std::vector<std::uint8_t>(std::begin(kMagic), std::end(kMagic)));
   Buf h;
   h.str(opt_.profile);
@@ -162,15 +170,27 @@ void Writer::write(std::uint16_t channel_id, std::uint64_t log_time_ns, std::uin
 
 void Writer::flush_chunk() {
   if (!chunk_has_messages_) return;
+  const char* compression = "";
+  const std::vector<std::uint8_t>* records = &chunk_;
+#if FINHIL_MCAP_HAVE_ZSTD
+  if (opt_.compression == Compression::kZstd) {
+    compressed_.resize(ZSTD_compressBound(chunk_.size()));
+    const std::size_t n = ZSTD_compress(compressed_.data(), compressed_.size(), chunk_.data(), chunk_.size(), opt_.zstd_level);
+    if (ZSTD_isError(n)) throw std::runtime_error(std::string("mcap: zstd: ") + ZSTD_getErrorName(n));
+    compressed_.resize(n);
+    compression = "zstd";
+    records = &compressed_;
+  }
+#endif
   Buf c;
   c.u64(chunk_start_);
   c.u64(chunk_end_);
   c.u64(chunk_.size());               // uncompressed_size
-  c.u32(crc32(chunk_));               // uncompressed_crc
-  c.str("");                          // compression: none
-  c.u64(chunk_.size());               // records: uint64 length-prefixed
-  c.bytes(chunk_);
-  ChunkIndexEntry e{chunk_start_, chunk_end_, offset_, 0, {}, 0, chunk_.size()};
+  c.u32(crc32(chunk_));               // uncompressed_crc (of the uncompressed records)
+  c.str(compression);
+  c.u64(records->size());             // records: uint64 length-prefixed, compressed
+  c.bytes(*records);
+  ChunkIndexEntry e{chunk_start_, chunk_end_, offset_, 0, {}, 0, records->size(), chunk_.size(), compression};
   const std::vector<std::uint8_t> rec = record(Op::kChunk, c.b);
   e.chunk_length = rec.size();
   emit(rec);
@@ -232,9 +252,9 @@ void Writer::close() {
     ci.u64(e.chunk_length);
     ci.count_map(e.index_offsets);
     ci.u64(e.index_length);
-    ci.str("");
-    ci.u64(e.records_size);  // compressed_size (= uncompressed: no compression)
-    ci.u64(e.records_size);  // uncompressed_size
+    ci.str(e.compression);
+    ci.u64(e.compressed_size);
+    ci.u64(e.uncompressed_size);
     chunk_indexes.push_back(record(Op::kChunkIndex, ci.b));
   }
   group(Op::kChunkIndex, chunk_indexes);

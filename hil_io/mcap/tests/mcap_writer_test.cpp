@@ -11,6 +11,10 @@
 
 #include "finhil/mcap/writer.hpp"
 
+#if FINHIL_MCAP_HAVE_ZSTD
+#include <zstd.h>
+#endif
+
 namespace {
 
 using finhil::mcap::Op;
@@ -115,6 +119,8 @@ Parsed parse(const Bytes& b) {
     std::map<std::uint16_t, std::size_t> index_offsets;
     std::size_t index_length = 0;
     std::uint64_t t0, t1;
+    std::string compression = {};
+    std::uint64_t compressed_size = 0, uncompressed_size = 0;
   };
   std::vector<ChunkSeen> seen;
   std::size_t data_end_at = 0;
@@ -149,19 +155,35 @@ Parsed parse(const Bytes& b) {
       ChunkSeen cs{r.start, r.end() - r.start, {}, 0, c.u64(), c.u64()};
       const std::uint64_t usize = c.u64();
       const std::uint32_t ucrc = c.u32();
-      if (!c.str().empty()) throw std::runtime_error("compressed chunk");
+      cs.compression = c.str();
       const std::uint64_t rlen = c.u64();
-      if (rlen != usize || c.p + rlen != r.end()) throw std::runtime_error("chunk sizes");
-      const std::size_t rs = c.p;
-      if (ucrc != crc_of(b, rs, rs + rlen)) throw std::runtime_error("chunk CRC mismatch");
+      if (c.p + rlen != r.end()) throw std::runtime_error("chunk sizes");
+      cs.compressed_size = rlen;
+      cs.uncompressed_size = usize;
+      Bytes plain;  // the uncompressed records
+      if (cs.compression.empty()) {
+        if (rlen != usize) throw std::runtime_error("uncompressed chunk: sizes differ");
+        plain.assign(b.begin() + static_cast<std::ptrdiff_t>(c.p), b.begin() + static_cast<std::ptrdiff_t>(c.p + rlen));
+      } else if (cs.compression == "zstd") {
+#if FINHIL_MCAP_HAVE_ZSTD
+        plain.resize(usize);
+        const std::size_t n = ZSTD_decompress(plain.data(), plain.size(), b.data() + c.p, rlen);
+        if (ZSTD_isError(n) || n != usize) throw std::runtime_error("zstd chunk does not decompress to its size");
+#else
+        throw std::runtime_error("zstd chunk, reader built without zstd");
+#endif
+      } else {
+        throw std::runtime_error("unknown compression " + cs.compression);
+      }
+      if (ucrc != crc_of(plain, 0, plain.size())) throw std::runtime_error("chunk CRC mismatch");
       std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> expect_index;
-      for (std::size_t q = rs; q < rs + rlen;) {
-        const Record inner = read_record(b, q, rs + rlen);
+      for (std::size_t q = 0; q < plain.size();) {
+        const Record inner = read_record(plain, q, plain.size());
         if (inner.op != Op::kMessage) throw std::runtime_error("unexpected record in chunk");
-        Msg m = parse_message(b, inner);
+        Msg m = parse_message(plain, inner);
         if (!out.channels.count(m.channel)) throw std::runtime_error("message before its channel");
         if (m.log_time < cs.t0 || m.log_time > cs.t1) throw std::runtime_error("chunk time range");
-        expect_index[m.channel].emplace_back(m.log_time, q - rs);
+        expect_index[m.channel].emplace_back(m.log_time, q);
         out.messages.push_back(std::move(m));
         q = inner.end();
       }
@@ -221,9 +243,9 @@ Parsed parse(const Bytes& b) {
         offs[ch] = static_cast<std::size_t>(c.u64());
       }
       if (offs != cs.index_offsets || c.u64() != cs.index_length) throw std::runtime_error("chunk index offsets");
-      if (!c.str().empty()) throw std::runtime_error("chunk index compression");
+      if (c.str() != cs.compression) throw std::runtime_error("chunk index compression");
       const std::uint64_t csize = c.u64(), usize = c.u64();
-      if (csize != usize) throw std::runtime_error("chunk index sizes");
+      if (csize != cs.compressed_size || usize != cs.uncompressed_size) throw std::runtime_error("chunk index sizes");
       ++out.chunk_indexes;
     } else if (r.op == Op::kStatistics) {
       out.stat_messages = c.u64();
@@ -272,12 +294,12 @@ TEST(McapCrc, KnownVector) {
   EXPECT_EQ(finhil::mcap::crc32(b, finhil::mcap::crc32(a)), 0xCBF43926U);
 }
 
-TEST(McapWriter, RoundTripManyChunksSeeded) {
+void round_trip(finhil::mcap::Compression compression) {
   std::mt19937_64 rng(20261217);
   std::ostringstream os;
   finhil::mcap::WriterOptions o;
   o.chunk_size = 4096;  // many chunks
-  o.profile = "";
+  o.compression = compression;
   finhil::mcap::Writer w(os, o);
   const auto s1 = w.add_schema("finhil::msg::TruthSample", "omgidl", "module finhil { };");
   const auto s2 = w.add_schema("can.Frame", "jsonschema", R"({"type":"object"})");
@@ -313,6 +335,31 @@ TEST(McapWriter, RoundTripManyChunksSeeded) {
   EXPECT_EQ(p.summary_groups.at(Op::kSchema), 2U);
   EXPECT_EQ(p.summary_groups.at(Op::kChannel), 3U);
   EXPECT_EQ(p.summary_groups.at(Op::kStatistics), 1U);
+}
+
+TEST(McapWriter, RoundTripManyChunksSeeded) { round_trip(finhil::mcap::Compression::kNone); }
+
+TEST(McapWriter, RoundTripZstdChunks) {
+  if (!finhil::mcap::zstd_available()) GTEST_SKIP() << "built without libzstd";
+  round_trip(finhil::mcap::Compression::kZstd);
+}
+
+TEST(McapWriter, ZstdShrinksRedundantData) {
+  if (!finhil::mcap::zstd_available()) GTEST_SKIP() << "built without libzstd";
+  std::size_t size[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    std::ostringstream os;
+    finhil::mcap::WriterOptions o;
+    o.compression = k ? finhil::mcap::Compression::kZstd : finhil::mcap::Compression::kNone;
+    finhil::mcap::Writer w(os, o);
+    const auto c = w.add_channel(0, "/row", "json");
+    for (std::uint64_t i = 0; i < 2000; ++i)
+      w.write(c, i * 1000000, i * 1000000, std::string_view(R"({"t_s":0.001,"u_c_V":1.25,"theta_m_rad":0.5})"));
+    w.close();
+    EXPECT_EQ(parse(to_bytes(os.str())).messages.size(), 2000U);
+    size[k] = os.str().size();
+  }
+  EXPECT_LT(size[1] * 3, size[0]);  // the message indexes (16 bytes a message) stay uncompressed
 }
 
 TEST(McapWriter, OutOfOrderTimesStayIndexed) {

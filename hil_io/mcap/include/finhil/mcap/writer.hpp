@@ -37,10 +37,17 @@ enum class Op : std::uint8_t {
 /// uses everywhere. `crc` is a previous result to continue from (0 to start).
 [[nodiscard]] std::uint32_t crc32(std::span<const std::uint8_t> bytes, std::uint32_t crc = 0) noexcept;
 
+/// Chunk compression (spec registry, "well-known compression formats").
+enum class Compression : std::uint8_t { kNone, kZstd };
+/// True when this build has libzstd (Compression::kZstd usable).
+[[nodiscard]] bool zstd_available() noexcept;
+
 struct WriterOptions {
   std::string profile;                ///< Header.profile ("" = none of the well-known profiles)
   std::string library = "finhil-mcap";  ///< Header.library
-  std::size_t chunk_size = 1U << 20;  ///< a chunk is closed once its records reach this many bytes
+  std::size_t chunk_size = 1U << 20;  ///< a chunk is closed once its (uncompressed) records reach this many bytes
+  Compression compression = Compression::kNone;  ///< kZstd without libzstd: the constructor throws
+  int zstd_level = 3;                 ///< ZSTD_compress level (1 fastest … 19)
 };
 
 /// What the Statistics record says (also available after close()).
@@ -88,7 +95,8 @@ class Writer {
   struct ChunkIndexEntry {
     std::uint64_t start_time, end_time, chunk_offset, chunk_length;
     std::map<std::uint16_t, std::uint64_t> index_offsets;
-    std::uint64_t index_length, records_size;
+    std::uint64_t index_length, compressed_size, uncompressed_size;
+    std::string compression;
   };
   void emit(const std::vector<std::uint8_t>& bytes);
   void flush_chunk();
@@ -101,7 +109,7 @@ class Writer {
   std::vector<std::vector<std::uint8_t>> schema_records_, channel_records_;  // record bytes, for the summary
   std::vector<std::uint16_t> channel_schema_;
   // open chunk
-  std::vector<std::uint8_t> chunk_;
+  std::vector<std::uint8_t> chunk_, compressed_;
   std::uint64_t chunk_start_ = 0, chunk_end_ = 0;
   bool chunk_has_messages_ = false;
   std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_index_;  // ch → (time, offset)
