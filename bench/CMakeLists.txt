@@ -8,6 +8,10 @@ endif()
 finhil_library(NAME finhil_bench ALIAS finhil::bench
   SOURCES
     src/scenario.cpp
+    src/scenario_entry.cpp
+    src/scenario_fields.cpp
+    src/scenario_parts.cpp
+    src/scenario_sweep.cpp
     src/scenario_json.cpp
     src/scenario_search.cpp
     src/controller_profile.cpp)
