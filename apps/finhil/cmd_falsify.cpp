@@ -28,6 +28,12 @@
 namespace finhil::cli {
 
 namespace {
+// An algorithm name as part of a file name: nlopt:GN_DIRECT_L -> nlopt-GN_DIRECT_L (no ':' in file names).
+std::string file_part(std::string n) {
+  for (char& ch : n)
+    if (ch == ':') ch = '-';
+  return n;
+}
 namespace fb = finhil::bench;
 namespace ff = finhil::falsify;
 namespace fs = std::filesystem;
@@ -239,7 +245,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
                                                                 controller_title(*base, *ev)));
       if (all.size() > 1)
         for (const auto& r : all)
-          write_file(out / ("falsify-" + r.search + ".json"), result_json_of(r, suite.name, o->scenario, *base, *ev));
+          write_file(out / ("falsify-" + file_part(r.search) + ".json"), result_json_of(r, suite.name, o->scenario, *base, *ev));
       if (res.best >= 0) {
         const ff::Record& b = res.records[static_cast<std::size_t>(res.best)];
         inproc = b.robustness;
