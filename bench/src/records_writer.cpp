@@ -212,9 +212,13 @@ void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& 
   if (!o.controller_profile.empty()) run["controller_profile"] = o.controller_profile;
   if (mcap) {  // after the other records: it is made from them (timeseries.csv, can.log)
     const auto t0 = std::chrono::steady_clock::now();
-    const McapSummary m = write_run_mcap(dir, spec, d);
-    run["mcap"] = json{{"bytes", m.bytes}, {"messages", m.messages},
-                       {"write_ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()}};
+    try {
+      const McapSummary m = write_run_mcap(dir, spec, d);
+      run["mcap"] = json{{"bytes", m.bytes}, {"messages", m.messages},
+                         {"write_ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()}};
+    } catch (const std::exception& e) {  // a derived view: its failure is noted, the records stay complete
+      run["mcap"] = json{{"error", e.what()}};
+    }
   }
   write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
 }
