@@ -236,6 +236,12 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
       std::cerr << "finhil bench falsify: " << e.what() << "; nothing run\n";
       return 2;
     }
+    if (ev->on_bench() && !res.records.empty() &&
+        std::none_of(res.records.begin(), res.records.end(), [](const ff::Record& r) { return r.ev.ok; })) {
+      std::cerr << "finhil bench falsify: no bench run of the external controller could be made (infrastructure error): "
+                << res.records.front().ev.error << "\n";
+      return 2;
+    }
     fs::path worst_path = out / "worst.yaml";
     double inproc = NAN;
     try {
@@ -331,6 +337,9 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
         std::ifstream in(bo.out / "report.json");
         const nlohmann::json rep = nlohmann::json::parse(in);
         bench_r = bench_robustness(rep.at("runs").at(0), opt.objective);
+        if (!std::isfinite(bench_r))  // say why the bench gave no value (an ERROR run: its reasons)
+          for (const auto& why : rep.at("runs").at(0).value("reasons", nlohmann::json::array()))
+            std::cerr << "finhil bench falsify --confirm: bench run: " << why.get<std::string>() << "\n";
       } catch (const std::exception& e) {
         std::cerr << berr.str() << "finhil bench falsify --confirm: no bench result (" << e.what() << "), bench exit " << brc << "\n";
         return 2;

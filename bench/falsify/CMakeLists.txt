@@ -64,3 +64,25 @@ if(TARGET finhil_example_pd_plugin AND TARGET finhil_builtin_plugin)
       FINHIL_PD_PLUGIN="$<TARGET_FILE:finhil_example_pd_plugin>" FINHIL_BUILTIN_PLUGIN="$<TARGET_FILE:finhil_builtin_plugin>")
   endif()
 endif()
+
+# The CLI on plugins (in process, no bus), --confirm of a plugin's worst case on the bench (DDS domain 167, udp port
+# 45650), and an external controller searched through the bench (the Python SDK's PD inside the loopback-only
+# namespace of tools/netns/confine.sh; DDS domain 168, udp port 45660).
+if(FINHIL_BUILD_TESTS AND TARGET finhil_example_pd_plugin AND TARGET finhil_builtin_plugin)
+  set(_f2_args $<TARGET_FILE:finhil> $<TARGET_FILE:finhil_example_pd_plugin> $<TARGET_FILE:finhil_builtin_plugin>)
+  add_test(NAME finhil_falsify_plugin_cli
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/plugin_falsify_test.sh ${_f2_args} plugin
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_falsify_plugin_cli PROPERTIES LABELS "falsify" TIMEOUT 60)
+  add_test(NAME finhil_falsify_plugin_confirm
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/plugin_falsify_test.sh ${_f2_args} confirm
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_falsify_plugin_confirm PROPERTIES
+    LABELS "falsify;e2e" TIMEOUT 60 RESOURCE_LOCK finhil_bench_e2e)
+  add_test(NAME finhil_falsify_external
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+            sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/plugin_falsify_test.sh ${_f2_args} external
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_falsify_external PROPERTIES
+    LABELS "falsify;e2e;external" SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
+endif()

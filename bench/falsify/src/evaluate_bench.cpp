@@ -34,6 +34,7 @@ void write_text(const fs::path& p, const std::string& s) {
 std::string concrete_suite_yaml(const fb::RunSpec& run, const std::string& name, bool falsified, const std::string& note,
                                 const std::string& csv_name, std::string* csv_out) {
   fb::RunSpec r = run;
+  r.plant_card_path = fs::absolute(run.plant_card_path).lexically_normal().string();
   for (auto& kv : r.plan.controller.params)
     if (r.plan.controller.name == controller::kPluginControllerName && kv.key == controller::kPluginLibraryParam)
       kv.value = fs::absolute(kv.value).lexically_normal().string();
