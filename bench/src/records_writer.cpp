@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <cstdio>
 #include <map>
@@ -212,10 +213,12 @@ void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& 
   if (!o.controller_profile.empty()) run["controller_profile"] = o.controller_profile;
   if (mcap) {  // after the other records: it is made from them (timeseries.csv, can.log)
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     try {
       const McapSummary m = write_run_mcap(dir, spec, d);
       run["mcap"] = json{{"bytes", m.bytes}, {"messages", m.messages},
-                         {"write_ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()}};
+                         {"write_ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count()},
+                         {"cpu_ms", 1e3 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC}};
     } catch (const std::exception& e) {  // a derived view: its failure is noted, the records stay complete
       run["mcap"] = json{{"error", e.what()}};
     }

@@ -337,6 +337,25 @@ void round_trip(finhil::mcap::Compression compression) {
   EXPECT_EQ(p.summary_groups.at(Op::kStatistics), 1U);
 }
 
+// Bit-by-bit CRC-32 (the definition), against the writer's table-driven one.
+std::uint32_t crc_bitwise(const Bytes& b) {
+  std::uint32_t c = 0xFFFFFFFFU;
+  for (std::uint8_t x : b) {
+    c ^= x;
+    for (int k = 0; k < 8; ++k) c = (c & 1U) ? 0xEDB88320U ^ (c >> 1) : c >> 1;
+  }
+  return ~c;
+}
+
+TEST(McapCrc, MatchesTheBitwiseDefinition) {
+  std::mt19937 rng(7);
+  for (std::size_t n : {0U, 1U, 7U, 8U, 9U, 15U, 16U, 17U, 31U, 1000U, 65537U}) {
+    Bytes b(n);
+    for (auto& x : b) x = static_cast<std::uint8_t>(rng());
+    EXPECT_EQ(finhil::mcap::crc32(b), crc_bitwise(b)) << n << " bytes";
+  }
+}
+
 TEST(McapWriter, RoundTripManyChunksSeeded) { round_trip(finhil::mcap::Compression::kNone); }
 
 TEST(McapWriter, RoundTripZstdChunks) {
