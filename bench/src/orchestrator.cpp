@@ -384,328 +384,403 @@ bool complete_and_same(const fs::path& dir, const RunSpec& spec) {
 }  // namespace
 
 // ---------------------------------------------------------------- run_bench
-int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
-  const auto t_start = Clock::now();
-  // 1. suites: a bad suite runs nothing.
-  std::vector<Suite> suites;
-  try {
-    suites = load_suites(o.suites);
-  } catch (const ScenarioError& e) {
-    for (const auto& d : e.diagnostics()) err << d.message() << "\n";
-    err << "finhil bench: " << e.diagnostics().size() << " error(s) in the suites; nothing run\n";
-    return 2;
-  }
-  // issue 15: a controller profile for every run (a contradiction, e.g. certificate criteria for an external
-  // controller without a declared certificate, is bad input: nothing runs)
-  if (!o.controller_profile.empty()) {
-    ControllerProfile cp;
-    try {
-      cp = resolve_controller_profile(o.controller_profile);
-    } catch (const std::exception& e) {
-      err << "finhil bench: --controller-profile: " << e.what() << "\n";
-      return 2;
-    }
-    std::string contradictions;
-    for (auto& s : suites)
-      for (auto& r : s.runs)
-        if (const std::string why = apply_controller_profile(cp, r); !why.empty())
-          contradictions += "\n  " + r.plan.run_id + ": " + why;
-    if (!contradictions.empty()) {
-      err << "finhil bench: controller profile '" << cp.name << "' contradicts the suite (nothing run):"
-          << contradictions << "\n";
-      return 2;
-    }
-  }
-  reports::Formats formats;
-  std::optional<Shard> shard = o.shard;
-  try {
-    formats = reports::Formats::parse(o.formats);
-    if (!shard) shard = shard_from_env();
-  } catch (const std::exception& e) {
-    err << "finhil bench: " << e.what() << "\n";
-    return 2;
-  }
-  if (o.jobs < 1) {
-    err << "finhil bench: -j " << o.jobs << ": expected at least 1\n";
-    return 2;
-  }
-  const bool attach = o.attach || o.external_actuator;
-  int base_domain = 0;
-  try {
-    base_domain = dds::resolve_domain_id(o.domain);
-  } catch (const std::exception& e) {
-    err << "finhil bench: " << e.what() << "\n";
-    return 2;
-  }
-  if (base_domain + o.jobs - 1 > 232) {
-    err << "finhil bench: --domain " << base_domain << " with -j " << o.jobs << " needs domains up to "
-        << base_domain + o.jobs - 1 << " (max 232)\n";
-    return 2;
-  }
-  std::string base_partition = o.partition;
-  if (base_partition.empty()) {
-    const char* p = std::getenv("FINHIL_DDS_PARTITION");
-    base_partition = p && *p ? p : "finhil";
-  }
-  const std::string bin_dir = o.bin_dir.empty() ? executable_dir() : o.bin_dir;
-  const std::string plant_exe = !o.plant_exe.empty() ? o.plant_exe : (fs::path(bin_dir) / "finhil-plant").string();
-  const std::string controller_exe =
-      !o.controller_exe.empty() ? o.controller_exe : (fs::path(bin_dir) / "finhil-controller").string();
+// One invocation in named phases: prepare (suites, profiles, options) → select (shard, actuator negotiation,
+// capabilities) → open the output directory → run the slots → finish (reports, exit code, summary). Each phase
+// returns kContinue or the exit code (2: bad input / infrastructure, nothing or not everything run).
+namespace {
 
-  // 2. which runs (shard, actuator capabilities)
-  std::vector<RunRef> runs = all_runs(suites);
-  const std::size_t n_all = runs.size();
-  if (shard) runs = select_shard(suites, runs, *shard);
+constexpr int kContinue = -1;
 
-  // issue 6: the actuator profile and capability negotiation (run / skip with the reason / contradiction)
-  std::optional<ActuatorProfile> profile;
-  std::vector<RunRef> negotiated;
-  std::vector<std::pair<std::string, std::string>> negotiated_skips;
-  if (!o.actuator_profile.empty() || o.dry_run) {
+class BenchInvocation {
+ public:
+  BenchInvocation(const BenchOptions& o, std::ostream& out, std::ostream& err) : o_(o), out_(out), err_(err) {}
+
+  int run() {
+    for (int (BenchInvocation::*phase)() : {&BenchInvocation::prepare, &BenchInvocation::select,
+                                           &BenchInvocation::open_output, &BenchInvocation::run_slots}) {
+      if (const int rc = (this->*phase)(); rc != kContinue) return rc;
+    }
+    return finish();
+  }
+
+ private:
+  // 1. suites (a bad suite runs nothing), the controller profile for every run, options, node executables
+  int prepare() {
     try {
-      profile = resolve_actuator_profile(o.actuator_profile.empty() ? "emulator" : o.actuator_profile);
-    } catch (const std::exception& e) {
-      err << "finhil bench: --actuator: " << e.what() << "\n";
+      suites_ = load_suites(o_.suites);
+    } catch (const ScenarioError& e) {
+      for (const auto& d : e.diagnostics()) err_ << d.message() << "\n";
+      err_ << "finhil bench: " << e.diagnostics().size() << " error(s) in the suites; nothing run\n";
       return 2;
     }
-    if (o.dry_run) {
+    // a contradiction (e.g. certificate criteria for an external controller without a declared certificate) is
+    // bad input: nothing runs
+    if (!o_.controller_profile.empty()) {
+      ControllerProfile cp;
+      try {
+        cp = resolve_controller_profile(o_.controller_profile);
+      } catch (const std::exception& e) {
+        err_ << "finhil bench: --controller-profile: " << e.what() << "\n";
+        return 2;
+      }
+      std::string contradictions;
+      for (auto& s : suites_)
+        for (auto& r : s.runs)
+          if (const std::string why = apply_controller_profile(cp, r); !why.empty())
+            contradictions += "\n  " + r.plan.run_id + ": " + why;
+      if (!contradictions.empty()) {
+        err_ << "finhil bench: controller profile '" << cp.name << "' contradicts the suite (nothing run):"
+             << contradictions << "\n";
+        return 2;
+      }
+    }
+    shard_ = o_.shard;
+    try {
+      formats_ = reports::Formats::parse(o_.formats);
+      if (!shard_) shard_ = shard_from_env();
+    } catch (const std::exception& e) {
+      err_ << "finhil bench: " << e.what() << "\n";
+      return 2;
+    }
+    if (o_.jobs < 1) {
+      err_ << "finhil bench: -j " << o_.jobs << ": expected at least 1\n";
+      return 2;
+    }
+    attach_ = o_.attach || o_.external_actuator;
+    try {
+      base_domain_ = dds::resolve_domain_id(o_.domain);
+    } catch (const std::exception& e) {
+      err_ << "finhil bench: " << e.what() << "\n";
+      return 2;
+    }
+    if (base_domain_ + o_.jobs - 1 > 232) {
+      err_ << "finhil bench: --domain " << base_domain_ << " with -j " << o_.jobs << " needs domains up to "
+           << base_domain_ + o_.jobs - 1 << " (max 232)\n";
+      return 2;
+    }
+    base_partition_ = o_.partition;
+    if (base_partition_.empty()) {
+      const char* p = std::getenv("FINHIL_DDS_PARTITION");
+      base_partition_ = p && *p ? p : "finhil";
+    }
+    bin_dir_ = o_.bin_dir.empty() ? executable_dir() : o_.bin_dir;
+    plant_exe_ = !o_.plant_exe.empty() ? o_.plant_exe : (fs::path(bin_dir_) / "finhil-plant").string();
+    controller_exe_ =
+        !o_.controller_exe.empty() ? o_.controller_exe : (fs::path(bin_dir_) / "finhil-controller").string();
+    return kContinue;
+  }
+
+  // 2. which runs: the shard, the actuator profile's negotiation (run / skip with the reason / contradiction;
+  // --dry-run ends here)
+  int select() {
+    runs_ = all_runs(suites_);
+    n_all_ = runs_.size();
+    if (shard_) runs_ = select_shard(suites_, runs_, *shard_);
+    if (o_.actuator_profile.empty() && !o_.dry_run) return kContinue;
+    try {
+      profile_ = resolve_actuator_profile(o_.actuator_profile.empty() ? "emulator" : o_.actuator_profile);
+    } catch (const std::exception& e) {
+      err_ << "finhil bench: --actuator: " << e.what() << "\n";
+      return 2;
+    }
+    if (o_.dry_run) {
       std::vector<const RunSpec*> specs;
-      for (const auto& r : runs) specs.push_back(&suites[r.suite].runs[r.run]);
-      return dry_run(*profile, specs, out, err);
+      for (const auto& r : runs_) specs.push_back(&spec_of(r));
+      return dry_run(*profile_, specs, out_, err_);
     }
     std::string contradictions;
-    for (const auto& r : runs) {
-      const RunSpec& spec = suites[r.suite].runs[r.run];
-      const Negotiation n = negotiate(*profile, spec);
+    for (const auto& r : runs_) {
+      const RunSpec& spec = spec_of(r);
+      const Negotiation n = negotiate(*profile_, spec);
       if (n.decision == Decision::kError) contradictions += "\n  " + spec.plan.run_id + ": " + n.reason;
-      else if (n.decision == Decision::kSkip) negotiated_skips.emplace_back(spec.plan.run_id, n.reason);
-      else negotiated.push_back(r);
+      else if (n.decision == Decision::kSkip) negotiated_skips_.emplace_back(spec.plan.run_id, n.reason);
+      else negotiated_.push_back(r);
     }
     if (!contradictions.empty()) {
-      err << "finhil bench: actuator '" << profile->name << "' contradicts the suite (nothing run):" << contradictions
-          << "\n";
+      err_ << "finhil bench: actuator '" << profile_->name << "' contradicts the suite (nothing run):"
+           << contradictions << "\n";
       return 2;
     }
-  }
-  const bool issue6_external = profile && profile->kind == ActuatorKind::kExternal;
-  std::vector<std::string> names;
-  for (const auto& s : suites) names.push_back(s.name);
-
-  // 3. output directory: lock, leftovers of a killed bench, stale files
-  std::error_code ec;
-  fs::create_directories(o.out, ec);
-  if (ec) {
-    err << "finhil bench: cannot create " << o.out.string() << ": " << ec.message() << "\n";
-    return 2;
-  }
-  const fs::path lock_path = o.out / ".finhil-bench.lock";
-  const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (lock_fd < 0 || ::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
-    err << "finhil bench: " << o.out.string() << " is in use by another finhil bench (lock " << lock_path.string()
-        << ")\n";
-    if (lock_fd >= 0) ::close(lock_fd);
-    return 2;
-  }
-  struct LockGuard {
-    int fd;
-    ~LockGuard() { ::close(fd); }
-  } lock_guard{lock_fd};
-  const fs::path nodes_file = o.out / ".finhil-bench.nodes";
-  if (NodeRegistry::kill_leftovers(nodes_file, err) >= 0) {
-    // The previous bench did not end cleanly: Fast DDS shared-memory segments of killed processes may be left.
-    if (std::system("fastdds shm clean >/dev/null 2>&1") != 0)
-      err << "finhil bench: note: 'fastdds shm clean' failed (fastdds-tools missing?)\n";
-  }
-  for (const auto& p : clean_stale(o.out, names)) err << "finhil bench: removed stale " << p.string() << "\n";
-  NodeRegistry registry(nodes_file);
-
-  Progress progress(o.progress, runs.size(), out, err);
-  {
-    json start{{"event", "start"}, {"runs", runs.size()}, {"runs_all_shards", n_all}, {"jobs", o.jobs},
-               {"out", o.out.string()}, {"domain", base_domain}};
-    if (shard) start["shard"] = std::to_string(shard->index) + "/" + std::to_string(shard->count);
-    progress.event(start);
-  }
-  if (progress.mode() == ProgressMode::kTty || progress.mode() == ProgressMode::kPlain) {
-    std::ostringstream m;
-    m << "finhil bench: " << runs.size() << " run(s)";
-    if (shard) m << " (shard " << shard->index << "/" << shard->count << " of " << n_all << ")";
-    m << " from " << suites.size() << " suite(s), -j " << o.jobs << ", "
-      << (attach ? "attached nodes" : "local nodes from " + bin_dir) << ", records in " << o.out.string();
-    err << m.str() << "\n";
+    profile_external_ = profile_->kind == ActuatorKind::kExternal;
+    return kContinue;
   }
 
-  // Capabilities of the actuator: the emulator has all of them; an external actuator only a tachometer.
-  std::set<std::string> caps;
-  if (o.external_actuator) caps = {"tachometer"};
-  else caps.insert(known_capabilities().begin(), known_capabilities().end());
-  std::vector<RunRef> todo;
-  if (profile) {  // issue 6: negotiated above
-    for (const auto& [id, why] : negotiated_skips) progress.skipped(id, why);
-    runs.clear();
-    todo = negotiated;
-  }
-  for (const auto& r : runs) {
-    const RunSpec& spec = suites[r.suite].runs[r.run];
-    std::string missing;
-    for (const auto& c : spec.requires_caps)
-      if (!caps.count(c)) missing += (missing.empty() ? "" : ",") + c;
-    if (!missing.empty()) progress.skipped(spec.plan.run_id, "the actuator lacks " + missing);
-    else todo.push_back(r);
+  // 3. the output directory: created, locked, leftovers of a killed bench killed, stale files removed; then the
+  // progress reporter and the runs the actuator can do
+  int open_output() {
+    std::error_code ec;
+    fs::create_directories(o_.out, ec);
+    if (ec) {
+      err_ << "finhil bench: cannot create " << o_.out.string() << ": " << ec.message() << "\n";
+      return 2;
+    }
+    const fs::path lock_path = o_.out / ".finhil-bench.lock";
+    const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (lock_fd < 0 || ::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+      err_ << "finhil bench: " << o_.out.string() << " is in use by another finhil bench (lock "
+           << lock_path.string() << ")\n";
+      if (lock_fd >= 0) ::close(lock_fd);
+      return 2;
+    }
+    lock_.fd = lock_fd;
+    const fs::path nodes_file = o_.out / ".finhil-bench.nodes";
+    if (NodeRegistry::kill_leftovers(nodes_file, err_) >= 0) {
+      // The previous bench did not end cleanly: Fast DDS shared-memory segments of killed processes may be left.
+      if (std::system("fastdds shm clean >/dev/null 2>&1") != 0)
+        err_ << "finhil bench: note: 'fastdds shm clean' failed (fastdds-tools missing?)\n";
+    }
+    std::vector<std::string> names;
+    for (const auto& s : suites_) names.push_back(s.name);
+    for (const auto& p : clean_stale(o_.out, names)) err_ << "finhil bench: removed stale " << p.string() << "\n";
+    registry_ = std::make_unique<NodeRegistry>(nodes_file);
+
+    progress_ = std::make_unique<Progress>(o_.progress, runs_.size(), out_, err_);
+    announce();
+    // Capabilities of the actuator: the emulator has all of them; an external actuator only a tachometer.
+    std::set<std::string> caps;
+    if (o_.external_actuator) caps = {"tachometer"};
+    else caps.insert(known_capabilities().begin(), known_capabilities().end());
+    if (profile_) {  // negotiated in select()
+      for (const auto& [id, why] : negotiated_skips_) progress_->skipped(id, why);
+      runs_.clear();
+      todo_ = negotiated_;
+    }
+    for (const auto& r : runs_) {
+      const RunSpec& spec = spec_of(r);
+      std::string missing;
+      for (const auto& c : spec.requires_caps)
+        if (!caps.count(c)) missing += (missing.empty() ? "" : ",") + c;
+      if (!missing.empty()) progress_->skipped(spec.plan.run_id, "the actuator lacks " + missing);
+      else todo_.push_back(r);
+    }
+    return kContinue;
   }
 
-  // 4. slots
-  const std::atomic<bool>& stop = hil_io::rt::install_stop_signal_handlers();
-  std::atomic<std::size_t> next{0};
-  std::mutex results_mu;
-  std::vector<reports::ScoredRun> scored(todo.size());
-  std::vector<bool> have(todo.size(), false);
-  std::atomic<bool> infra{false};
-  bool any_external_controller = false;  // issue 15: one external controller on one bus: one slot
-  for (const auto& r : todo)
-    if (suites[r.suite].runs[r.run].controller_profile.kind == "external") any_external_controller = true;
-  if (any_external_controller && (o.external_actuator || issue6_external)) {
-    err << "finhil bench: an external controller needs the plant emulator (it is the time master and the actuator "
-           "the bench starts); with an external actuator too there is nothing for the bench to run — nothing run\n";
-    return 2;
+  void announce() {
+    json start{{"event", "start"}, {"runs", runs_.size()}, {"runs_all_shards", n_all_}, {"jobs", o_.jobs},
+               {"out", o_.out.string()}, {"domain", base_domain_}};
+    if (shard_) start["shard"] = std::to_string(shard_->index) + "/" + std::to_string(shard_->count);
+    progress_->event(start);
+    if (progress_->mode() == ProgressMode::kTty || progress_->mode() == ProgressMode::kPlain) {
+      std::ostringstream m;
+      m << "finhil bench: " << runs_.size() << " run(s)";
+      if (shard_) m << " (shard " << shard_->index << "/" << shard_->count << " of " << n_all_ << ")";
+      m << " from " << suites_.size() << " suite(s), -j " << o_.jobs << ", "
+        << (attach_ ? "attached nodes" : "local nodes from " + bin_dir_) << ", records in " << o_.out.string();
+      err_ << m.str() << "\n";
+    }
   }
-  const int issue6_jobs = issue6_external || any_external_controller ? 1 : o.jobs;  // issue 6: one actuator, one slot
-  const int slots = std::max(1, std::min<int>(issue6_jobs, static_cast<int>(std::max<std::size_t>(todo.size(), 1))));
-  auto slot_main = [&](int slot) {
+
+  // 4. the slots: one thread each, taking runs from a shared counter (-j; one slot when one actuator or one
+  // external controller serves every run)
+  int run_slots() {
+    stop_ = &hil_io::rt::install_stop_signal_handlers();
+    scored_.resize(todo_.size());
+    have_.assign(todo_.size(), false);
+    bool any_external_controller = false;  // one external controller on one bus: one slot
+    for (const auto& r : todo_)
+      if (spec_of(r).controller_profile.kind == "external") any_external_controller = true;
+    if (any_external_controller && (o_.external_actuator || profile_external_)) {
+      err_ << "finhil bench: an external controller needs the plant emulator (it is the time master and the "
+              "actuator the bench starts); with an external actuator too there is nothing for the bench to run — "
+              "nothing run\n";
+      return 2;
+    }
+    const int jobs = profile_external_ || any_external_controller ? 1 : o_.jobs;
+    const int slots = std::max(1, std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(todo_.size(), 1))));
+    std::vector<std::thread> threads;
+    for (int s = 0; s < slots; ++s) threads.emplace_back([this, s] { slot_main(s); });
+    for (auto& t : threads) t.join();
+    registry_->clear();
+    progress_->done();
+    return kContinue;
+  }
+
+  SlotConfig slot_config(int slot) {
     SlotConfig c;
     c.index = slot;
-    c.domain_id = base_domain + slot;
-    c.partition = attach ? base_partition : base_partition + "-" + std::to_string(::getpid());
-    c.dds_profile = o.dds_profile;
-    c.can_uri = "udp://239.74.163.2:" + std::to_string(o.can_port + slot) + "?iface=127.0.0.1";
-    c.attach = attach;
-    c.external_actuator = o.external_actuator;
-    c.fresh_nodes = o.fresh_nodes;
-    c.mcap = !o.no_mcap;
-    c.plant_exe = plant_exe;
-    c.controller_exe = controller_exe;
-    c.plant_args = o.plant_args;
-    c.controller_args = o.controller_args;
-    if (profile) {  // issue 6: the profile's bus and safety limits
-      c.external_actuator = c.external_actuator || issue6_external;
-      if (issue6_external) c.can_uri = profile->bus;
+    c.domain_id = base_domain_ + slot;
+    c.partition = attach_ ? base_partition_ : base_partition_ + "-" + std::to_string(::getpid());
+    c.dds_profile = o_.dds_profile;
+    c.can_uri = "udp://239.74.163.2:" + std::to_string(o_.can_port + slot) + "?iface=127.0.0.1";
+    c.attach = attach_;
+    c.external_actuator = o_.external_actuator;
+    c.fresh_nodes = o_.fresh_nodes;
+    c.mcap = !o_.no_mcap;
+    c.plant_exe = plant_exe_;
+    c.controller_exe = controller_exe_;
+    c.plant_args = o_.plant_args;
+    c.controller_args = o_.controller_args;
+    if (profile_) {  // the actuator profile's bus and safety limits
+      c.external_actuator = c.external_actuator || profile_external_;
+      if (profile_external_) c.can_uri = profile_->bus;
       c.controller_args.insert(c.controller_args.end(),
-                               {"--safety", hil_io::to_kv(profile->safety), "--safety-sensors",
-                                profile->from_card ? "card" : "declared"});
+                               {"--safety", hil_io::to_kv(profile_->safety), "--safety-sensors",
+                                profile_->from_card ? "card" : "declared"});
     }
-    c.run_timeout_s = o.timeout_s;
-    c.startup_timeout_s = o.startup_timeout_s;
-    c.on_spawn = [&](pid_t pid, const std::string& exe) { registry.add(pid, exe); };
-    c.on_reap = [&](pid_t pid) { registry.remove(pid); };
+    c.run_timeout_s = o_.timeout_s;
+    c.startup_timeout_s = o_.startup_timeout_s;
+    c.on_spawn = [this](pid_t pid, const std::string& exe) { registry_->add(pid, exe); };
+    c.on_reap = [this](pid_t pid) { registry_->remove(pid); };
+    return c;
+  }
+
+  void slot_main(int slot) {
+    const SlotConfig c = slot_config(slot);
     std::unique_ptr<RunSlot> rs;
-    std::string slot_error;
     try {
       rs = std::make_unique<RunSlot>(c);
     } catch (const std::exception& e) {
-      slot_error = std::string("DDS: ") + e.what();
-      infra = true;
-      progress.message("finhil bench: slot " + std::to_string(slot) + ": " + slot_error);
+      infra_ = true;
+      progress_->message("finhil bench: slot " + std::to_string(slot) + ": DDS: " + e.what());
       return;
     }
     int runs_in_slot = 0;
     for (;;) {
-      if (stop.load()) break;
-      const std::size_t i = next.fetch_add(1);
+      if (stop_->load()) break;
+      const std::size_t i = next_.fetch_add(1);
       // --fresh-nodes: a new slot (participant, writers, nodes) per run, so that the --once nodes see
       // neither old plans nor old run control (transient-local) of the slot's earlier runs.
-      if (i < todo.size() && runs_in_slot >= (o.fresh_nodes ? 1 : kRunsPerSlot)) {
+      if (i < todo_.size() && runs_in_slot >= (o_.fresh_nodes ? 1 : kRunsPerSlot)) {
         rs->shutdown();
         rs.reset();
         try {
           rs = std::make_unique<RunSlot>(c);
         } catch (const std::exception& e) {
-          infra = true;
-          progress.message("finhil bench: slot " + std::to_string(slot) + ": DDS: " + e.what());
+          infra_ = true;
+          progress_->message("finhil bench: slot " + std::to_string(slot) + ": DDS: " + e.what());
           return;
         }
         runs_in_slot = 0;
       }
-      if (i >= todo.size()) break;
-      const RunSpec& spec = suites[todo[i].suite].runs[todo[i].run];
-      const fs::path dir = o.out / spec.plan.suite / spec.plan.scenario / spec.plan.run_id;
+      if (i >= todo_.size()) break;
+      const RunSpec& spec = spec_of(todo_[i]);
+      const fs::path dir = o_.out / spec.plan.suite / spec.plan.scenario / spec.plan.run_id;
       SlotRunResult sr;
       bool resumed = false;
-      if (o.resume && complete_and_same(dir, spec)) {
+      if (o_.resume && complete_and_same(dir, spec)) {
         resumed = true;
         sr.outcome = "completed";
       } else {
-        progress.started(spec.plan.run_id, slot);
-        sr = rs->execute(spec, dir, stop);
+        progress_->started(spec.plan.run_id, slot);
+        sr = rs->execute(spec, dir, *stop_);
         ++runs_in_slot;
-        if (sr.infrastructure_error) infra = true;
+        if (sr.infrastructure_error) infra_ = true;
       }
       reports::ScoredRun s = reports::score_run(dir);
       if (!resumed && s.wall_s == s.wall_s) sr.wall_s = s.wall_s;
-      progress.finished(slot, s, sr, resumed);
-      std::lock_guard<std::mutex> lk(results_mu);
-      scored[i] = std::move(s);
-      have[i] = true;
+      progress_->finished(slot, s, sr, resumed);
+      std::lock_guard<std::mutex> lk(results_mu_);
+      scored_[i] = std::move(s);
+      have_[i] = true;
     }
     rs->shutdown();
-  };
-  std::vector<std::thread> threads;
-  for (int s = 0; s < slots; ++s) threads.emplace_back(slot_main, s);
-  for (auto& t : threads) t.join();
-  registry.clear();
-  progress.done();
+  }
 
-  // 5. reports over the runs of this invocation
-  std::vector<reports::ScoredRun> done;
-  for (std::size_t i = 0; i < scored.size(); ++i)
-    if (have[i]) done.push_back(std::move(scored[i]));
-  const bool interrupted = stop.load();
-  const std::size_t not_run = todo.size() - done.size();
-  if (done.empty()) {
-    err << "finhil bench: no run completed" << (interrupted ? " (interrupted)" : "") << "\n";
-    return 2;
+  // 5. reports over the runs of this invocation, the exit code and the summary
+  int finish() {
+    std::vector<reports::ScoredRun> done;
+    for (std::size_t i = 0; i < scored_.size(); ++i)
+      if (have_[i]) done.push_back(std::move(scored_[i]));
+    const bool interrupted = stop_->load();
+    const std::size_t not_run = todo_.size() - done.size();
+    if (done.empty()) {
+      err_ << "finhil bench: no run completed" << (interrupted ? " (interrupted)" : "") << "\n";
+      return 2;
+    }
+    reports::SuiteReport report = reports::build_report(std::move(done));
+    std::vector<fs::path> written;
+    try {
+      written = reports::write_reports(report, o_.out, formats_);
+    } catch (const std::exception& e) {
+      err_ << "finhil bench: cannot write reports: " << e.what() << "\n";
+      return 2;
+    }
+    // 1: some run did not meet its expect (an ERROR run never does). 2: a record of a run that completed is
+    // malformed (e.g. a criterion the reporter does not know: bad input), or the bench itself failed. A run
+    // that did not complete lacks records by nature (no design.json after a rejection): that alone is 1.
+    int rc = 0;
+    for (const auto& r : report.runs) {
+      if (!r.met_expect) rc = std::max(rc, 1);
+      if (r.bad_records && r.outcome == "completed") rc = 2;
+    }
+    if (infra_.load() || interrupted || not_run > 0) rc = 2;
+    summarise(report, written, rc, interrupted, not_run);
+    return rc;
   }
-  reports::SuiteReport report = reports::build_report(std::move(done));
-  std::vector<fs::path> written;
-  try {
-    written = reports::write_reports(report, o.out, formats);
-  } catch (const std::exception& e) {
-    err << "finhil bench: cannot write reports: " << e.what() << "\n";
-    return 2;
-  }
-  // 1: some run did not meet its expect (an ERROR run never does). 2: a record of a run that completed is
-  // malformed (e.g. a criterion the reporter does not know: bad input), or the bench itself failed. A run
-  // that did not complete lacks records by nature (no design.json after a rejection): that alone is 1.
-  int rc = 0;
-  for (const auto& r : report.runs) {
-    if (!r.met_expect) rc = std::max(rc, 1);
-    if (r.bad_records && r.outcome == "completed") rc = 2;
-  }
-  if (infra.load() || interrupted || not_run > 0) rc = 2;
-  const double wall = std::chrono::duration<double>(Clock::now() - t_start).count();
-  const auto& sm = report.summary;
-  json summary{{"event", "summary"},      {"runs", sm.runs},       {"pass", sm.pass},
-               {"fail", sm.fail},         {"error", sm.error},     {"outside_certificate", sm.outside_certificate},
-               {"met_expect", sm.met_expect}, {"not_met_expect", sm.not_met_expect},
-               {"skipped", progress.counts().skipped}, {"wall_s", wall}, {"exit_code", rc},
-               {"interrupted", interrupted}, {"infrastructure_error", infra.load()}};
-  json files = json::array();
-  for (const auto& p : written) files.push_back(p.string());
-  summary["reports"] = files;
-  progress.event(summary);
-  if (progress.mode() != ProgressMode::kJsonLines) {
+
+  void summarise(const reports::SuiteReport& report, const std::vector<fs::path>& written, int rc, bool interrupted,
+                 std::size_t not_run) {
+    const double wall = std::chrono::duration<double>(Clock::now() - t_start_).count();
+    const auto& sm = report.summary;
+    json summary{{"event", "summary"},      {"runs", sm.runs},       {"pass", sm.pass},
+                 {"fail", sm.fail},         {"error", sm.error},     {"outside_certificate", sm.outside_certificate},
+                 {"met_expect", sm.met_expect}, {"not_met_expect", sm.not_met_expect},
+                 {"skipped", progress_->counts().skipped}, {"wall_s", wall}, {"exit_code", rc},
+                 {"interrupted", interrupted}, {"infrastructure_error", infra_.load()}};
+    json files = json::array();
+    for (const auto& p : written) files.push_back(p.string());
+    summary["reports"] = files;
+    progress_->event(summary);
+    if (progress_->mode() == ProgressMode::kJsonLines) return;
     std::ostringstream m;
     m << "finhil bench: " << sm.runs << " runs: " << sm.pass << " pass, " << sm.fail << " fail, " << sm.error
       << " error, " << sm.outside_certificate << " outside certificate; " << sm.met_expect << " met expect, "
       << sm.not_met_expect << " did not";
-    if (progress.counts().skipped) m << "; " << progress.counts().skipped << " skipped";
+    if (progress_->counts().skipped) m << "; " << progress_->counts().skipped << " skipped";
     m << "; " << std::fixed << std::setprecision(1) << wall << " s";
     if (interrupted) m << "; INTERRUPTED (" << not_run << " runs not run)";
-    if (infra.load()) m << "; infrastructure error";
-    err << m.str() << "\n";
-    if (progress.mode() != ProgressMode::kQuiet)
-      for (const auto& p : written) err << "  " << p.string() << "\n";
+    if (infra_.load()) m << "; infrastructure error";
+    err_ << m.str() << "\n";
+    if (progress_->mode() != ProgressMode::kQuiet)
+      for (const auto& p : written) err_ << "  " << p.string() << "\n";
   }
-  return rc;
+
+  const RunSpec& spec_of(const RunRef& r) const { return suites_[r.suite].runs[r.run]; }
+
+  struct LockFd {
+    int fd = -1;
+    ~LockFd() {
+      if (fd >= 0) ::close(fd);
+    }
+  };
+
+  const BenchOptions& o_;
+  std::ostream& out_;
+  std::ostream& err_;
+  const Clock::time_point t_start_ = Clock::now();
+  // prepare
+  std::vector<Suite> suites_;
+  reports::Formats formats_;
+  std::optional<Shard> shard_;
+  bool attach_ = false;
+  int base_domain_ = 0;
+  std::string base_partition_, bin_dir_, plant_exe_, controller_exe_;
+  // select
+  std::vector<RunRef> runs_;
+  std::size_t n_all_ = 0;
+  std::optional<ActuatorProfile> profile_;
+  bool profile_external_ = false;
+  std::vector<RunRef> negotiated_;
+  std::vector<std::pair<std::string, std::string>> negotiated_skips_;
+  // open_output (the lock is released last: declared before what uses the directory)
+  LockFd lock_;
+  std::unique_ptr<NodeRegistry> registry_;
+  std::unique_ptr<Progress> progress_;
+  std::vector<RunRef> todo_;
+  // run_slots
+  const std::atomic<bool>* stop_ = nullptr;
+  std::atomic<std::size_t> next_{0};
+  std::atomic<bool> infra_{false};
+  std::mutex results_mu_;
+  std::vector<reports::ScoredRun> scored_;
+  std::vector<bool> have_;
+};
+
+}  // namespace
+
+int run_bench(const BenchOptions& o, std::ostream& out, std::ostream& err) {
+  return BenchInvocation(o, out, err).run();
 }
 
 }  // namespace finhil::bench
