@@ -345,7 +345,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
         return 2;
       }
       const bool agree = std::isfinite(bench_r) && std::abs(bench_r - inproc) <= kConfirmTol;
-      std::cout << "  confirm: in-process " << fmt(inproc, 17) << ", replay of worst.yaml " << fmt(replay, 17) << ", bench (lockstep) "
+      std::cout << (external ? "  confirm: search evaluation (a bench run) " : "  confirm: in-process ") << fmt(inproc, 17) << ", replay of worst.yaml " << fmt(replay, 17) << ", bench (lockstep) "
                 << fmt(bench_r, 17) << ": |bench - in-process| = " << fmt(std::abs(bench_r - inproc), 3) << (agree ? " <= " : " > ")
                 << kConfirmTol << (agree ? (bench_r == inproc ? " (agree, bit for bit)" : " (agree)") : " (DISAGREE)") << "; bench records under " << bo.out.string() << "\n";
     }

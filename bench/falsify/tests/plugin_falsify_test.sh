@@ -8,7 +8,8 @@
 #        (finhil-controller loads the plugin; lockstep; DDS domain 167, udp port 45650): agrees with the in-process value
 #   plugin_falsify_test.sh FINHIL PD_PLUGIN BUILTIN_PLUGIN external  inside tools/netns/confine.sh: the Python SDK's
 #        PD on the bus (udp port 45660, DDS domain 168), a declared-broken certificate: falsified (exit 1) in 4 bench-run
-#        evaluations, -j 2 ignored with a message, falsify.json lists the bench runs; the kept claim: exit 0
+#        evaluations, -j 2 ignored with a message, falsify.json lists the bench runs; the kept claim: exit 0, and
+#        --confirm re-runs its worst case on the bench: the same robustness
 set -u
 FINHIL=$1
 PD=$2
@@ -128,9 +129,13 @@ print("external: %d bench-run evaluations in %.1f s (%.2f s per evaluation)" % (
 PY
   grep -q "profile: \"$ROOT/tools/controller_sdk/tests/python_pd_declared_broken.yaml\"" "$T/x/worst.yaml" \
     || { cat "$T/x/worst.yaml"; fail "worst.yaml does not reach the external profile"; }
+  # The kept claim: not falsified; --confirm re-runs its worst case on the bench (no in-process replay exists).
   expect_rc 0 "external, kept claim" "$FINHIL" bench falsify "$XS" --scenario sdk_pd_declared_kept --search random \
-    --budget 2 --out "$T/xk" --can-port "$port" -q
+    --budget 2 --out "$T/xk" --can-port "$port" --confirm -q
   grep -q "not falsified within the budget" "$T/out" || { cat "$T/out"; fail "external, kept claim"; }
+  grep "confirm:" "$T/out"
+  grep -q "confirm: search evaluation (a bench run) .*replay of worst.yaml n/a.*(agree" "$T/out" \
+    || { cat "$T/out" "$T/err"; fail "external --confirm: the bench re-run does not agree"; }
   echo "PASS (external)"
   ;;
 *) fail "unknown mode $MODE" ;;
