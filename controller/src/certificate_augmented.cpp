@@ -372,6 +372,16 @@ double smallest(const AugmentedLoop& L, const Shape& s, const std::vector<Channe
   return hi;
 }
 
+/// The loop as the fine proof sees it: the ρ-dependent channels (the load) split into at least 4 pieces per step.
+/// Each piece's mean is a generator, so the residual ball (the within-step variation the generators miss, a
+/// triangle-inequality bound) shrinks about 4×; the shape search keeps the coarse channels (fewer vertices).
+AugmentedLoop proof_loop(const AugmentedLoop& L) {
+  AugmentedLoop Lp = L;
+  for (auto& ch : Lp.channels)
+    if (!ch.held && ch.r1 > 0.0) ch.pieces = std::max(ch.pieces, 4);
+  return Lp;
+}
+
 }  // namespace
 
 double augmented_law(const AugmentedLoop& L, const VectorXd& z, const VectorXd& n, double rho) {
@@ -423,12 +433,13 @@ double augmented_spectral_radius(const AugmentedLoop& L, double* g_at) {
 }
 
 AugmentedCheck check_augmented(const AugmentedLoop& L, const MatrixXd& M, double c, int rho_cells, int quadrature) {
-  const auto prep = prepare(L, std::max(quadrature, 1));
+  const AugmentedLoop Lp = proof_loop(L);
+  const auto prep = prepare(Lp, std::max(quadrature, 1));
   const Shape s = make_shape(M, prep);
-  return check_with(L, s.U, s.Uinv, prep, s.res, c, std::max(rho_cells, 1));
+  return check_with(Lp, s.U, s.Uinv, prep, s.res, c, std::max(rho_cells, 1));
 }
 
-AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limit) {
+AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limit, const Eigen::MatrixXd* warm) {
   AugmentedCertificate out;
   out.state_names = L.state_names;
   // 1. Stability of the loop at every gain the law can take (g ∈ [0, g_max]).
@@ -554,22 +565,28 @@ AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limi
   double bc = 0.0;
   MatrixXd bM;
   double best = eval(Lf, bc, bM);
+  // A shape replaces the best one when its smallest passing level projects to a smaller angle.
+  auto try_shape = [&](const MatrixXd& Lc) {
+    double c = 0.0;
+    MatrixXd M;
+    const double v = eval(Lc, c, M);
+    if (!(v < best)) return false;
+    best = v;
+    bc = c;
+    bM = M;
+    Lf = Lc;
+    return true;
+  };
+  // Warm start (a fixed point's previous round, a nearby loop): its shape competes with the candidate's.
+  if (warm && warm->rows() == n && warm->cols() == n) {
+    const Eigen::LLT<MatrixXd> lw(Dm * (*warm) * Dm);
+    if (lw.info() == Eigen::Success) (void)try_shape(MatrixXd(lw.matrixL()));
+  }
   {
     double step = 0.2;
     for (int it = 0; it < 250 && step > 2e-3; ++it) {
-      const MatrixXd Lc = perturb(Lf, step);
-      double c = 0.0;
-      MatrixXd M;
-      const double v = eval(Lc, c, M);
-      if (v < best) {
-        best = v;
-        bc = c;
-        bM = M;
-        Lf = Lc;
-        step = std::min(0.4, step * 1.3);
-      } else {
-        step *= 0.95;
-      }
+      if (try_shape(perturb(Lf, step))) step = std::min(0.4, step * 1.3);
+      else step *= 0.95;
     }
   }
   if (!std::isfinite(best)) {
@@ -582,12 +599,13 @@ AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limi
   out.rho_cells = 64;
   out.quadrature = std::min(16384, 8 * q_coarse);
   if (q_coarse > 64) out.quadrature = std::min(16384, 2 * q_coarse);
-  const auto prep = prepare(L, out.quadrature);
+  const AugmentedLoop Lp = proof_loop(L);
+  const auto prep = prepare(Lp, out.quadrature);
   const Shape s = make_shape(bM, prep);
   double c = bc, c_fail = 0.0;
   AugmentedCheck ck;
   for (int it = 0; it < 40; ++it) {
-    ck = check_with(L, s.U, s.Uinv, prep, s.res, c, out.rho_cells);
+    ck = check_with(Lp, s.U, s.Uinv, prep, s.res, c, out.rho_cells);
     if (ck.proved) break;
     c_fail = c;
     c *= 1.05;
@@ -599,7 +617,7 @@ AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limi
   double lo = c_fail > 0.0 ? c_fail : c * 0.5;
   for (int it = 0; it < 12; ++it) {
     const double mid = std::sqrt(lo * c);
-    const AugmentedCheck k2 = check_with(L, s.U, s.Uinv, prep, s.res, mid, out.rho_cells);
+    const AugmentedCheck k2 = check_with(Lp, s.U, s.Uinv, prep, s.res, mid, out.rho_cells);
     if (k2.proved) {
       c = mid;
       ck = k2;

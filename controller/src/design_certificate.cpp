@@ -88,7 +88,10 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
       P.record("epsilon", *d.epsilon);
     }
     L = build(d, plant, u, false);
-    C = certify_augmented(L, angle_limit);
+    // The previous round's set competes with the shape search's own start (the loop changed only through the
+    // guesses): the rounds do not lose a good shape to the random search, and the search starts closer.
+    const Eigen::MatrixXd warm = C.exists ? C.M : Eigen::MatrixXd();
+    C = certify_augmented(L, angle_limit, C.exists ? &warm : nullptr);
     // Unstable at a gain the design itself can take (the reference's ρ range plus the sensors' resolution): refused.
     if (it == 0 && !(C.spectral_radius < 1.0) && required)
       P.fail(tuning_key, tuning_value, "the sampled loop is unstable at some rho in [0, rho_max]: " + C.reason);

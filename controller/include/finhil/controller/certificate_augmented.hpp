@@ -97,13 +97,15 @@ struct AugmentedCertificate {
 [[nodiscard]] double augmented_spectral_radius(const AugmentedLoop& L, double* g_at = nullptr);
 
 /// Check E = {zᵀMz ≤ c} (see AugmentedCheck) on `rho_cells` cells of [0, ρ_max] and `quadrature` intervals of
-/// the residual integral.
+/// the residual integral, with the channels split as the proof splits them (the load: ≥ 4 pieces per step).
 [[nodiscard]] AugmentedCheck check_augmented(const AugmentedLoop& L, const Eigen::MatrixXd& M, double c,
                                              int rho_cells, int quadrature);
 
 /// The smallest proved invariant ellipsoid (shape searched to minimise the θ̃_m projection). exists = false with
 /// the reason when the loop is unstable at some g, no ellipsoid is invariant, or the set's angle projection
-/// exceeds angle_limit_motor_rad.
-[[nodiscard]] AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limit_motor_rad);
+/// exceeds angle_limit_motor_rad. `warm`: a shape (e.g. the previous round of a fixed point) the search starts
+/// from when it is better than its own candidate.
+[[nodiscard]] AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limit_motor_rad,
+                                                     const Eigen::MatrixXd* warm = nullptr);
 
 }  // namespace finhil::controller
