@@ -37,6 +37,8 @@ for mode in ("mcap", "no_mcap"):
         out[mode]["mcap_messages_mean"] = statistics.mean(c["messages"] for c in cost)
         out[mode]["mcap_write_ms"] = [round(c["write_ms"], 1) for c in cost]
         out[mode]["mcap_write_ms_median"] = statistics.median(c["write_ms"] for c in cost)
+        if all("cpu_ms" in c for c in cost):
+            out[mode]["mcap_cpu_ms_median"] = statistics.median(c["cpu_ms"] for c in cost)
 a, b = out["mcap"]["lateness_p99_us_median"], out["no_mcap"]["lateness_p99_us_median"]
 if a is not None and b:
     out["p99_change_percent"] = round(100.0 * (a - b) / b, 1)
