@@ -104,6 +104,12 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
     set_tests_properties(finhil_bench_mcap_e2e PROPERTIES
       LABELS "bench;mcap;e2e" SKIP_RETURN_CODE 77 TIMEOUT 60)
   endif()
+
+  finhil_gtest(NAME finhil_bench_run_mcap_test
+    SOURCES tests/run_mcap_test.cpp
+    LIBS finhil::bench finhil::hil_io finhil::dds finhil_mcap_test_reader nlohmann_json::nlohmann_json
+    LABELS bench mcap
+    TIMEOUT 60)
   target_link_libraries(finhil_bench
     PUBLIC
       finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types
