@@ -29,3 +29,6 @@ finhil_gtest(NAME finhil_mcap_test
   LIBS finhil::mcap finhil_mcap_test_reader
   LABELS unit mcap
   TIMEOUT 60)
+
+# Writer throughput (build/…/finhil_mcap_bench; FINHIL_BUILD_BENCHMARKS).
+finhil_benchmark(NAME finhil_mcap_bench SOURCES bench/mcap_bench.cpp LIBS finhil::mcap)
