@@ -281,7 +281,9 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
     os << "measurement noise beyond quantisation + the design's declared noise bound (x" << noise_excess << ")";
     why.push_back(os.str());
   }
-  if (cert && sat_any && !d.sampled.saturation_free) why.push_back("the command saturated");
+  // A declared certificate is outside only when it assumes no saturation (the reporter checks saturation_free only
+  // then; a plugin's export states it, a profile's block leaves it assumed).
+  if (cert && sat_any && !d.sampled.saturation_free && !declared_) why.push_back("the command saturated");
   if (cert && sat_any && d.sampled.saturation_free) why.push_back("the command saturated (the proof assumes it does not)");
   for (const auto& s : run.plan.load)
     if (s.extra_torque_nm != 0.0) {

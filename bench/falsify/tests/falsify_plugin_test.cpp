@@ -258,3 +258,19 @@ TEST(FalsifyExternal, ABenchRunIsScoredFromTheReport) {
   EXPECT_FALSE(x.ok);
   EXPECT_NE(x.error.find("controller timeout at tick 500"), std::string::npos);
 }
+
+TEST(FalsifyPlugin, SaturationIsOutsideADeclaredClaimOnlyWhenItAssumesNone) {
+  // The example PD's export does not assume saturation_free (the reporter then does not check it): a PD with gains
+  // that saturate most of the run is scored against its claim, not set aside as outside the assumptions.
+  fb::RunSpec b = run("pd_claim_kept");
+  for (auto& kv : b.plan.controller.params)
+    if (kv.key == "wn_hz") kv.value = "120";
+  const ff::Evaluator ev(b);
+  ASSERT_TRUE(ev.certificate_declared());
+  EXPECT_FALSE(ev.nominal_design().sampled.saturation_free);
+  const ff::Evaluation e = ev.evaluate(b);
+  ASSERT_TRUE(e.ok) << e.error;
+  EXPECT_GT(e.saturation_fraction, 0.5);
+  EXPECT_FALSE(e.outside_assumptions) << e.outside_why;
+  EXPECT_TRUE(std::isfinite(e.cert_margin));
+}
