@@ -337,7 +337,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
         std::ifstream in(bo.out / "report.json");
         const nlohmann::json rep = nlohmann::json::parse(in);
         bench_r = bench_robustness(rep.at("runs").at(0), opt.objective);
-        if (!std::isfinite(bench_r))  // say why the bench gave no value (an ERROR run: its reasons)
+        if (!std::isfinite(bench_r) || rep.at("runs").at(0).value("verdict", "") == "ERROR")  // say why (its reasons)
           for (const auto& why : rep.at("runs").at(0).value("reasons", nlohmann::json::array()))
             std::cerr << "finhil bench falsify --confirm: bench run: " << why.get<std::string>() << "\n";
       } catch (const std::exception& e) {
