@@ -371,322 +371,344 @@ struct RunSlot::Impl {
   }
 
   // ---------------------------------------------------------------- one run
-  SlotRunResult execute(const RunSpec& spec_in, const fs::path& run_dir, const std::atomic<bool>& stop) {
-    const auto t0 = Clock::now();
-    RunSpec spec = spec_in;
-    const RunControllerProfile& cprof = spec_in.controller_profile;
-    ext_ctl = cprof.kind == "external";
-    if (ext_ctl && !cprof.bus.empty() && spec.plan.can_uri.empty()) spec.plan.can_uri = cprof.bus;
-    if (spec.plan.can_uri.empty()) spec.plan.can_uri = cfg.can_uri;
-    const Plan& plan = spec.plan;
-    const std::string& id = plan.run_id;
+  // ---------------------------------------------------------------- one run, in phases
+  // prepare (run dir, nodes up and ready, the CAN listener) → arm (plan, ARM → ARMED + Design) → pre-run checks
+  // of an external controller → start (START → every node's result, drain) → collect (the store, can.log, an
+  // external controller's telemetry) → finish (node health, logs, records). A phase that fails sets the outcome;
+  // the later ones see it and only collect and write what there is.
+  struct Attempt {
+    Attempt(const RunSpec& spec_in, const fs::path& dir, const std::atomic<bool>& stop_flag)
+        : spec(spec_in), cprof(spec_in.controller_profile), run_dir(dir), stop(stop_flag) {}
+    RunSpec spec;
+    const RunControllerProfile& cprof;
+    const fs::path& run_dir;
+    const std::atomic<bool>& stop;
+    const Clock::time_point t0 = Clock::now();
     SlotRunResult res;
     RunData data;
-    std::vector<std::string>& reasons = data.stop_reasons;
-    const std::size_t n_ticks =
-        static_cast<std::size_t>(std::llround(plan.duration_s / plan.control_period_s));
-    const bool lockstep = plan.time_mode == TimeMode::kLockstep;
+    std::size_t n_ticks = 0;
+    bool lockstep = true;
+    std::unique_ptr<CanRecorder> rec;
+    Clock::time_point rec_opened;
+    bool plan_published = false;
+    std::size_t lost_before = 0;
 
-    auto fail = [&](const std::string& outcome, const std::string& why, bool infra) {
+    const Plan& plan() const { return spec.plan; }
+    const std::string& id() const { return spec.plan.run_id; }
+    bool ok() const { return res.outcome.empty(); }
+    void fail(const std::string& outcome, const std::string& why, bool infra) {
       if (res.outcome.empty()) {
         res.outcome = outcome;
         res.reason = why;
         res.infrastructure_error = infra;
       }
-      reasons.push_back("bench: " + why);
-    };
+      data.stop_reasons.push_back("bench: " + why);
+    }
+  };
 
-    reset_run_dir(run_dir);
-    if (id.size() > dds::detail::kMaxKeyLength) fail("error", "run_id longer than 255 characters", true);
+  SlotRunResult execute(const RunSpec& spec_in, const fs::path& run_dir, const std::atomic<bool>& stop) {
+    Attempt a(spec_in, run_dir, stop);
+    ext_ctl = a.cprof.kind == "external";
+    if (ext_ctl && !a.cprof.bus.empty() && a.spec.plan.can_uri.empty()) a.spec.plan.can_uri = a.cprof.bus;
+    if (a.spec.plan.can_uri.empty()) a.spec.plan.can_uri = cfg.can_uri;
+    a.n_ticks = static_cast<std::size_t>(std::llround(a.plan().duration_s / a.plan().control_period_s));
+    a.lockstep = a.plan().time_mode == TimeMode::kLockstep;
+    prepare(a);
+    if (a.ok()) arm(a);
+    if (a.ok() && ext_ctl && a.rec) prerun_checks(a);
+    // A node that armed while another rejected (or a timeout) must not stay armed: ABORT returns it to IDLE.
+    if (!a.ok() && a.plan_published) send_control(a.id(), msg::CMD_ABORT, 0, a.res.reason);
+    if (a.ok()) start_and_wait(a);
+    collect(a);
+    return finish(a);
+  }
 
-    // 1. nodes up (an external controller: no controller node). Switching between an external and a started
-    // controller restarts the slot's nodes, so every node is new and the readers match their writers again.
+  // 1. the run directory; nodes up (an external controller: no controller node). Switching between an external
+  // and a started controller restarts the slot's nodes, so every node is new and the readers match their writers
+  // again. The bench's passive CAN listener opens before ARM.
+  void prepare(Attempt& a) {
+    reset_run_dir(a.run_dir);
+    if (a.id().size() > dds::detail::kMaxKeyLength) a.fail("error", "run_id longer than 255 characters", true);
     if (!cfg.attach && last_ext_ctl && *last_ext_ctl != ext_ctl) stop_nodes();
     last_ext_ctl = ext_ctl;
-    if (res.outcome.empty()) {
-      if (const std::string why = ensure_nodes(); !why.empty()) fail("error", why, true);
+    if (a.ok()) {
+      if (const std::string why = ensure_nodes(); !why.empty()) a.fail("error", why, true);
     }
-    if (res.outcome.empty()) {
-      if (const std::string why = wait_ready(stop); !why.empty()) fail("error", why, dead_node().empty());
+    if (a.ok()) {
+      if (const std::string why = wait_ready(a.stop); !why.empty()) a.fail("error", why, dead_node().empty());
     }
-
-    std::unique_ptr<CanRecorder> rec;
-    const auto rec_opened = Clock::now();
-    if (res.outcome.empty()) {
+    a.rec_opened = Clock::now();
+    if (a.ok()) {
       try {
-        rec = std::make_unique<CanRecorder>(plan.can_uri, run_dir);
+        a.rec = std::make_unique<CanRecorder>(a.plan().can_uri, a.run_dir);
       } catch (const std::exception& e) {
-        fail("error", e.what(), true);
+        a.fail("error", e.what(), true);
       }
     }
+  }
 
-    bool plan_published = false;
-    if (res.outcome.empty()) {
-      store.begin(id);
-      std::size_t lost_before = 0;
-      {
-        std::lock_guard<std::mutex> lk(store.mu);
-        lost_before = static_cast<std::size_t>(store.liveliness_lost);
-      }
-      if (!publish_plan(to_msg(plan))) {
-        fail("error", "DDS refused the plan", true);
-      } else {
-        plan_published = true;
-        send_control(id, msg::CMD_ARM, 0, "");
-      }
+  // Supervision common to every wait: process exit, liveliness, stop. Returns the reason or "".
+  std::string supervise_locked(const Attempt& a, std::unique_lock<std::mutex>& lk) {
+    if (a.stop.load()) return "interrupted (signal)";
+    if (static_cast<std::size_t>(store.liveliness_lost) > a.lost_before &&
+        store.status_alive < static_cast<int>(roles().size()))
+      return "node status liveliness lost (lease 500 ms)";
+    lk.unlock();
+    std::string dead = dead_node();
+    lk.lock();
+    return dead;
+  }
+  // A node's outcome for the run: its RunResult, else a terminal status naming the run.
+  std::optional<std::pair<msg::RunOutcome, std::string>> node_outcome_locked(const std::string& role) const {
+    const auto name = node_of_role_locked(role);
+    if (!name) return std::nullopt;
+    if (auto it = store.results.find(*name); it != store.results.end())
+      return std::make_pair(it->second.outcome(), it->second.reason());
+    if (auto it = store.run_status.find(*name); it != store.run_status.end() && is_terminal(it->second.state()))
+      return std::make_pair(outcome_of_state(it->second.state()), it->second.detail());
+    return std::nullopt;
+  }
+  bool all_nodes_done_locked() const {
+    for (const auto& role : roles())
+      if (!node_outcome_locked(role)) return false;
+    return true;
+  }
 
-      // Supervision common to every wait: process exit, liveliness, stop. Returns the reason or "".
-      auto supervise_locked = [&](std::unique_lock<std::mutex>& lk) -> std::string {
-        if (stop.load()) return "interrupted (signal)";
-        if (static_cast<std::size_t>(store.liveliness_lost) > lost_before &&
-            store.status_alive < static_cast<int>(roles().size()))
-          return "node status liveliness lost (lease 500 ms)";
-        lk.unlock();
-        std::string dead = dead_node();
-        lk.lock();
-        return dead;
-      };
-      // A node's outcome for the run: its RunResult, else a terminal status naming the run.
-      auto node_outcome_locked = [&](const std::string& role) -> std::optional<std::pair<msg::RunOutcome, std::string>> {
-        const auto name = node_of_role_locked(role);
-        if (!name) return std::nullopt;
-        if (auto it = store.results.find(*name); it != store.results.end())
-          return std::make_pair(it->second.outcome(), it->second.reason());
-        if (auto it = store.run_status.find(*name); it != store.run_status.end() && is_terminal(it->second.state()))
-          return std::make_pair(outcome_of_state(it->second.state()), it->second.detail());
-        return std::nullopt;
-      };
-
-      // 2. ARM → ARMED (+ Design) or rejected
-      if (res.outcome.empty()) {
-        std::unique_lock<std::mutex> lk(store.mu);
-        const auto deadline = Clock::now() + seconds(cfg.arm_timeout_s);
-        for (;;) {
-          std::string rejected;
-          bool all_armed = true;
-          for (const auto& role : roles()) {
-            if (auto o = node_outcome_locked(role); o && o->first != msg::OUTCOME_COMPLETED)
-              rejected += (rejected.empty() ? "" : "; ") + role + " " + finhil::dds::to_string(o->first) + ": " + o->second;
-            const auto name = node_of_role_locked(role);
-            auto it = name ? store.run_status.find(*name) : store.run_status.end();
-            if (it == store.run_status.end() || it->second.state() != msg::NS_ARMED) all_armed = false;
-          }
-          if (!rejected.empty()) {
-            const bool is_reject = rejected.find("rejected") != std::string::npos;
-            lk.unlock();
-            fail(is_reject ? "rejected" : "error", "plan not accepted: " + rejected, false);
-            break;
-          }
-          if (all_armed && (ext_ctl || store.design_json)) break;
-          if (const std::string why = supervise_locked(lk); !why.empty()) {
-            lk.unlock();
-            fail("error", why + " before START", false);
-            break;
-          }
-          if (Clock::now() >= deadline) {
-            std::string which;
-            for (const auto& role : roles()) {
-              const auto name = node_of_role_locked(role);
-              auto it = name ? store.run_status.find(*name) : store.run_status.end();
-              which += " " + role + "=" + (it == store.run_status.end() ? "no status for this run" : to_string(it->second.state()));
-            }
-            if (!store.design_json) which += " design=missing";
-            lk.unlock();
-            std::ostringstream m;
-            m << "not armed within " << cfg.arm_timeout_s << " s:" << which;
-            fail("error", m.str(), false);
-            break;
-          }
-          store.cv.wait_for(lk, std::chrono::milliseconds(10));
-        }
-      }
-
-      // An external controller's pre-run checks (docs/controller-contract.md §6): before START the bench's listener
-      // must see its heartbeat HB_CONTROLLER (fresh, Operational) and the controller disabled: no AMP_CMD with
-      // Amp_Enable = 1 for the last `quiet` (the previous run's ramp-down — sensor timeout + ramp, 0.1 s in the
-      // SDK — may still be finishing when the next run's check begins). Enabling frames still arriving when the
-      // window ends abort the run.
-      if (res.outcome.empty() && ext_ctl && rec) {
-        const double window = cprof.prerun_window_s > 0.0 ? cprof.prerun_window_s : 1.0;
-        const auto deadline = rec_opened + seconds(window);
-        const auto quiet = std::chrono::duration_cast<Clock::duration>(seconds(std::min(0.3, 0.5 * window)));
-        for (;;) {
-          const ControllerPresence pr = rec->controller_presence();
-          const auto now = Clock::now();
-          const bool enabling = pr.amp_enable_frames > 0 && now - pr.last_enable < quiet;
-          std::ostringstream m;
-          if (enabling && now >= deadline) {
-            m << "prerun_controller_enabled_early: " << pr.amp_enable_frames
-              << " AMP_CMD frame(s) with Amp_Enable = 1 before the run started, the last " << std::fixed
-              << std::setprecision(3) << std::chrono::duration<double>(now - pr.last_enable).count()
-              << " s ago (the controller must be disabled for " << std::chrono::duration<double>(quiet).count()
-              << " s before a run; controller profile '" << cprof.name << "')";
-            fail("aborted", m.str(), false);
-            break;
-          }
-          if (!enabling && pr.heartbeats >= 2 && now - rec_opened >= std::chrono::milliseconds(250)) {
-            if (pr.last_state != 0x05) {
-              m << "prerun_controller_heartbeat: HB_CONTROLLER (0x702) reports NMT state 0x" << std::hex
-                << static_cast<int>(pr.last_state) << std::dec << ", not Operational (0x05)";
-              fail("aborted", m.str(), false);
-            }
-            break;
-          }
-          if (stop.load()) {
-            fail("aborted", "interrupted (signal) before START", false);
-            break;
-          }
-          if (Clock::now() >= deadline) {
-            m << "prerun_controller_heartbeat: no controller on " << plan.can_uri << ": " << pr.heartbeats
-              << " HB_CONTROLLER (0x702) frame(s) within " << window << " s (controller profile '" << cprof.name
-              << "' is external: start it first)";
-            fail("aborted", m.str(), false);
-            break;
-          }
-          std::this_thread::sleep_for(std::chrono::milliseconds(10));
-        }
-      }
-
-      // A node that armed while another rejected (or a timeout) must not stay armed: ABORT returns it to IDLE.
-      if (!res.outcome.empty() && plan_published) send_control(id, msg::CMD_ABORT, 0, res.reason);
-
-      // 3. START → results
-      if (res.outcome.empty()) {
-        std::int64_t start_ns = 0;
-        if (!lockstep)
-          start_ns = hil_io::realtime_now_ns() +
-                     static_cast<std::int64_t>(std::max(plan.start_delay_s, 0.25) * 1e9);
-        send_control(id, msg::CMD_START, start_ns, "");
-        const double timeout = cfg.run_timeout_s > 0 ? cfg.run_timeout_s
-                                                     : 20.0 + 3.0 * (plan.duration_s + std::max(plan.start_delay_s, 0.25));
-        const auto deadline = Clock::now() + seconds(timeout);
-        std::unique_lock<std::mutex> lk(store.mu);
-        for (;;) {
-          bool all = true;
-          for (const auto& role : roles())
-            if (!node_outcome_locked(role)) all = false;
-          if (all) break;
-          if (const std::string why = supervise_locked(lk); !why.empty()) {
-            lk.unlock();
-            fail("error", why + " during the run", false);
-            send_control(id, msg::CMD_ABORT, 0, why);
-            break;
-          }
-          if (Clock::now() >= deadline) {
-            lk.unlock();
-            std::ostringstream m;
-            m << "run timeout: no result from every node within " << timeout << " s";
-            fail("error", m.str(), false);
-            send_control(id, msg::CMD_ABORT, 0, "bench run timeout");
-            break;
-          }
-          store.cv.wait_for(lk, std::chrono::milliseconds(10));
-        }
-        if (!lk.owns_lock()) lk.lock();
-        // An aborted run (signal, node loss, timeout): the surviving nodes ramp down and disable the amplifier
-        // on ABORT; wait (bounded) for their results so the records — the CAN log above all — show how the
-        // hardware was left, not just that the bench gave up.
-        if (!res.outcome.empty()) {
-          const auto grace_end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                                    std::chrono::duration<double>(cfg.abort_grace_s));
-          for (;;) {
-            bool all = true;
-            for (const auto& role : roles())
-              if (!node_outcome_locked(role)) all = false;
-            if (all || Clock::now() >= grace_end) break;
-            store.cv.wait_for(lk, std::chrono::milliseconds(10));
-          }
-        }
-        // 4. drain: every sample of each series (bounded)
-        if (res.outcome.empty()) {
-          const auto drain_end = Clock::now() + seconds(cfg.drain_timeout_s);
-          for (;;) {
-            const bool truth_done = cfg.external_actuator || distinct_ticks(store.truth, plan.control_period_s, n_ticks) >= n_ticks;
-            const bool tel_done = ext_ctl || distinct_ticks(store.telemetry, plan.control_period_s, n_ticks) >= n_ticks;
-            if ((truth_done && tel_done) || Clock::now() >= drain_end) break;
-            store.cv.wait_for(lk, std::chrono::milliseconds(10));
-          }
-        }
-        // node results → outcome
-        for (const auto& role : roles()) {
-          auto o = node_outcome_locked(role);
-          if (!o) continue;
-          reasons.push_back(role + ": " + finhil::dds::to_string(o->first) + (o->second.empty() ? "" : ": " + o->second));
-          if (res.outcome.empty() && o->first != msg::OUTCOME_COMPLETED) {
-            res.outcome = finhil::dds::to_string(o->first);
-            res.reason = role + ": " + o->second;
-          }
-        }
-        if (res.outcome.empty()) {
-          const std::size_t nt = distinct_ticks(store.truth, plan.control_period_s, n_ticks);
-          const std::size_t ne = distinct_ticks(store.telemetry, plan.control_period_s, n_ticks);
-          if ((!cfg.external_actuator && nt < n_ticks) || (!ext_ctl && ne < n_ticks)) {
-            std::ostringstream m;
-            m << "incomplete data after " << cfg.drain_timeout_s << " s: truth " << nt << "/" << n_ticks
-              << ", telemetry " << ne << "/" << n_ticks << " ticks";
-            if (store.samples_lost) m << " (" << store.samples_lost << " batches lost by DDS)";
-            res.outcome = "error";
-            res.reason = m.str();
-            reasons.push_back("bench: " + m.str());
-          }
-        }
-      }
-    }
-
-    // 5. collect, clean up DDS state of the run
+  // 2. the plan, ARM → every node ARMED (+ the Design) or rejected
+  void arm(Attempt& a) {
+    store.begin(a.id());
     {
       std::lock_guard<std::mutex> lk(store.mu);
-      data.truth = store.truth;
-      data.telemetry = store.telemetry;
-      data.design_json = store.design_json;
-      data.design = store.design;
-      for (const auto& [name, r] : store.results) data.results.push_back(r);
+      a.lost_before = static_cast<std::size_t>(store.liveliness_lost);
+    }
+    if (!publish_plan(to_msg(a.plan()))) {
+      a.fail("error", "DDS refused the plan", true);
+      return;
+    }
+    a.plan_published = true;
+    send_control(a.id(), msg::CMD_ARM, 0, "");
+    std::unique_lock<std::mutex> lk(store.mu);
+    const auto deadline = Clock::now() + seconds(cfg.arm_timeout_s);
+    for (;;) {
+      std::string rejected;
+      bool all_armed = true;
+      for (const auto& role : roles()) {
+        if (auto o = node_outcome_locked(role); o && o->first != msg::OUTCOME_COMPLETED)
+          rejected += (rejected.empty() ? "" : "; ") + role + " " + finhil::dds::to_string(o->first) + ": " + o->second;
+        const auto name = node_of_role_locked(role);
+        auto it = name ? store.run_status.find(*name) : store.run_status.end();
+        if (it == store.run_status.end() || it->second.state() != msg::NS_ARMED) all_armed = false;
+      }
+      if (!rejected.empty()) {
+        const bool is_reject = rejected.find("rejected") != std::string::npos;
+        lk.unlock();
+        a.fail(is_reject ? "rejected" : "error", "plan not accepted: " + rejected, false);
+        return;
+      }
+      if (all_armed && (ext_ctl || store.design_json)) return;
+      if (const std::string why = supervise_locked(a, lk); !why.empty()) {
+        lk.unlock();
+        a.fail("error", why + " before START", false);
+        return;
+      }
+      if (Clock::now() >= deadline) {
+        std::string which;
+        for (const auto& role : roles()) {
+          const auto name = node_of_role_locked(role);
+          auto it = name ? store.run_status.find(*name) : store.run_status.end();
+          which += " " + role + "=" + (it == store.run_status.end() ? "no status for this run" : to_string(it->second.state()));
+        }
+        if (!store.design_json) which += " design=missing";
+        lk.unlock();
+        std::ostringstream m;
+        m << "not armed within " << cfg.arm_timeout_s << " s:" << which;
+        a.fail("error", m.str(), false);
+        return;
+      }
+      store.cv.wait_for(lk, std::chrono::milliseconds(10));
+    }
+  }
+
+  // An external controller's pre-run checks (docs/controller-contract.md §6): before START the bench's listener
+  // must see its heartbeat HB_CONTROLLER (fresh, Operational) and the controller disabled: no AMP_CMD with
+  // Amp_Enable = 1 for the last `quiet` (the previous run's ramp-down — sensor timeout + ramp, 0.1 s in the
+  // SDK — may still be finishing when the next run's check begins). Enabling frames still arriving when the
+  // window ends abort the run.
+  void prerun_checks(Attempt& a) {
+    const RunControllerProfile& cprof = a.cprof;
+    const double window = cprof.prerun_window_s > 0.0 ? cprof.prerun_window_s : 1.0;
+    const auto deadline = a.rec_opened + seconds(window);
+    const auto quiet = std::chrono::duration_cast<Clock::duration>(seconds(std::min(0.3, 0.5 * window)));
+    for (;;) {
+      const ControllerPresence pr = a.rec->controller_presence();
+      const auto now = Clock::now();
+      const bool enabling = pr.amp_enable_frames > 0 && now - pr.last_enable < quiet;
+      std::ostringstream m;
+      if (enabling && now >= deadline) {
+        m << "prerun_controller_enabled_early: " << pr.amp_enable_frames
+          << " AMP_CMD frame(s) with Amp_Enable = 1 before the run started, the last " << std::fixed
+          << std::setprecision(3) << std::chrono::duration<double>(now - pr.last_enable).count()
+          << " s ago (the controller must be disabled for " << std::chrono::duration<double>(quiet).count()
+          << " s before a run; controller profile '" << cprof.name << "')";
+        a.fail("aborted", m.str(), false);
+        return;
+      }
+      if (!enabling && pr.heartbeats >= 2 && now - a.rec_opened >= std::chrono::milliseconds(250)) {
+        if (pr.last_state != 0x05) {
+          m << "prerun_controller_heartbeat: HB_CONTROLLER (0x702) reports NMT state 0x" << std::hex
+            << static_cast<int>(pr.last_state) << std::dec << ", not Operational (0x05)";
+          a.fail("aborted", m.str(), false);
+        }
+        return;
+      }
+      if (a.stop.load()) {
+        a.fail("aborted", "interrupted (signal) before START", false);
+        return;
+      }
+      if (Clock::now() >= deadline) {
+        m << "prerun_controller_heartbeat: no controller on " << a.plan().can_uri << ": " << pr.heartbeats
+          << " HB_CONTROLLER (0x702) frame(s) within " << window << " s (controller profile '" << cprof.name
+          << "' is external: start it first)";
+        a.fail("aborted", m.str(), false);
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+
+  // 3. START → every node's result (supervised, with a run timeout), then the drain of every series; the nodes'
+  // outcomes and the completeness of the data decide the run's outcome.
+  void start_and_wait(Attempt& a) {
+    const Plan& plan = a.plan();
+    std::int64_t start_ns = 0;
+    if (!a.lockstep)
+      start_ns = hil_io::realtime_now_ns() + static_cast<std::int64_t>(std::max(plan.start_delay_s, 0.25) * 1e9);
+    send_control(a.id(), msg::CMD_START, start_ns, "");
+    const double timeout =
+        cfg.run_timeout_s > 0 ? cfg.run_timeout_s : 20.0 + 3.0 * (plan.duration_s + std::max(plan.start_delay_s, 0.25));
+    const auto deadline = Clock::now() + seconds(timeout);
+    std::unique_lock<std::mutex> lk(store.mu);
+    for (;;) {
+      if (all_nodes_done_locked()) break;
+      if (const std::string why = supervise_locked(a, lk); !why.empty()) {
+        lk.unlock();
+        a.fail("error", why + " during the run", false);
+        send_control(a.id(), msg::CMD_ABORT, 0, why);
+        break;
+      }
+      if (Clock::now() >= deadline) {
+        lk.unlock();
+        std::ostringstream m;
+        m << "run timeout: no result from every node within " << timeout << " s";
+        a.fail("error", m.str(), false);
+        send_control(a.id(), msg::CMD_ABORT, 0, "bench run timeout");
+        break;
+      }
+      store.cv.wait_for(lk, std::chrono::milliseconds(10));
+    }
+    if (!lk.owns_lock()) lk.lock();
+    // An aborted run (signal, node loss, timeout): the surviving nodes ramp down and disable the amplifier on
+    // ABORT; wait (bounded) for their results so the records — the CAN log above all — show how the hardware
+    // was left, not just that the bench gave up.
+    if (!a.ok()) {
+      const auto grace_end =
+          Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(cfg.abort_grace_s));
+      while (!all_nodes_done_locked() && Clock::now() < grace_end) store.cv.wait_for(lk, std::chrono::milliseconds(10));
+    }
+    // drain: every sample of each series (bounded)
+    if (a.ok()) {
+      const auto drain_end = Clock::now() + seconds(cfg.drain_timeout_s);
+      for (;;) {
+        const bool truth_done =
+            cfg.external_actuator || distinct_ticks(store.truth, plan.control_period_s, a.n_ticks) >= a.n_ticks;
+        const bool tel_done = ext_ctl || distinct_ticks(store.telemetry, plan.control_period_s, a.n_ticks) >= a.n_ticks;
+        if ((truth_done && tel_done) || Clock::now() >= drain_end) break;
+        store.cv.wait_for(lk, std::chrono::milliseconds(10));
+      }
+    }
+    // node results → outcome
+    for (const auto& role : roles()) {
+      auto o = node_outcome_locked(role);
+      if (!o) continue;
+      a.data.stop_reasons.push_back(role + ": " + finhil::dds::to_string(o->first) +
+                                    (o->second.empty() ? "" : ": " + o->second));
+      if (a.ok() && o->first != msg::OUTCOME_COMPLETED) {
+        a.res.outcome = finhil::dds::to_string(o->first);
+        a.res.reason = role + ": " + o->second;
+      }
+    }
+    if (!a.ok()) return;
+    const std::size_t nt = distinct_ticks(store.truth, plan.control_period_s, a.n_ticks);
+    const std::size_t ne = distinct_ticks(store.telemetry, plan.control_period_s, a.n_ticks);
+    if ((!cfg.external_actuator && nt < a.n_ticks) || (!ext_ctl && ne < a.n_ticks)) {
+      std::ostringstream m;
+      m << "incomplete data after " << cfg.drain_timeout_s << " s: truth " << nt << "/" << a.n_ticks << ", telemetry "
+        << ne << "/" << a.n_ticks << " ticks";
+      if (store.samples_lost) m << " (" << store.samples_lost << " batches lost by DDS)";
+      a.res.outcome = "error";
+      a.res.reason = m.str();
+      a.data.stop_reasons.push_back("bench: " + m.str());
+    }
+  }
+
+  // 4. collect the run's samples and statuses, clean up its DDS state, close can.log; an external controller's
+  // telemetry is what the bus carried, its design.json the profile's claim.
+  void collect(Attempt& a) {
+    {
+      std::lock_guard<std::mutex> lk(store.mu);
+      a.data.truth = store.truth;
+      a.data.telemetry = store.telemetry;
+      a.data.design_json = store.design_json;
+      a.data.design = store.design;
+      for (const auto& [name, r] : store.results) a.data.results.push_back(r);
+      const auto rs = roles();
       for (const auto& [name, seen] : store.nodes) {
         auto it = store.run_status.find(name);
-        const auto rs = roles();
         const bool mine = cfg.attach ? (it != store.run_status.end()) : std::find(rs.begin(), rs.end(), name) != rs.end();
         if (!mine) continue;
-        data.status[name] = it != store.run_status.end() && is_terminal(it->second.state()) ? it->second : seen.status;
+        a.data.status[name] = it != store.run_status.end() && is_terminal(it->second.state()) ? it->second : seen.status;
       }
     }
     store.end();
     // No dispose(): with Fast DDS 2.9 here a disposed Plan instance stops every later plan from reaching
     // the nodes (measured: ARM then "no plan received"). The writer's history (max_instances 256) is kept
     // bounded by recreating the writer instead (publish_plan).
-    (void)plan_published;
-    if (rec) {
+    const Plan& plan = a.plan();
+    if (a.rec) {
       try {
-        data.bus = rec->finish(run_dir / "can.log", lockstep, plan.duration_s, plan.control_period_s);
+        a.data.bus = a.rec->finish(a.run_dir / "can.log", a.lockstep, plan.duration_s, plan.control_period_s);
       } catch (const std::exception& e) {
-        fail("error", std::string("can.log: ") + e.what(), true);
+        a.fail("error", std::string("can.log: ") + e.what(), true);
       }
     }
-    // An external controller: its telemetry is what the bus carried; its design.json is the profile's claim.
-    if (ext_ctl) {
-      std::error_code ec;
-      if (fs::exists(run_dir / "can.log", ec)) {
-        try {
-          BusTelemetryStats bs;
-          data.telemetry = telemetry_from_can_log(run_dir / "can.log", spec, &bs);
-          std::ostringstream m;
-          m << "bench: controller '" << cprof.name << "' (external): telemetry from the CAN log: " << bs.answered_ticks
-            << " ticks answered, " << bs.held_ticks << " held (no answer of their own), " << bs.bad_amp_frames
-            << " AMP_CMD frames failed the E2E check";
-          reasons.push_back(m.str());
-        } catch (const std::exception& e) {
-          fail("error", e.what(), false);
-        }
-      }
+    if (!ext_ctl) return;
+    std::error_code ec;
+    if (fs::exists(a.run_dir / "can.log", ec)) {
       try {
-        const plant::PlantParams card = plant::parse_plant_card(plan.plant_card_yaml, spec.plant_card_path);
-        data.design_json = external_design_json(spec, card.gear(), card.u_c_max).dump(2);
+        BusTelemetryStats bs;
+        a.data.telemetry = telemetry_from_can_log(a.run_dir / "can.log", a.spec, &bs);
+        std::ostringstream m;
+        m << "bench: controller '" << a.cprof.name << "' (external): telemetry from the CAN log: " << bs.answered_ticks
+          << " ticks answered, " << bs.held_ticks << " held (no answer of their own), " << bs.bad_amp_frames
+          << " AMP_CMD frames failed the E2E check";
+        a.data.stop_reasons.push_back(m.str());
       } catch (const std::exception& e) {
-        fail("error", std::string("design.json of the external controller: ") + e.what(), false);
+        a.fail("error", e.what(), false);
       }
     }
-    if (res.outcome.empty()) res.outcome = "completed";
+    try {
+      const plant::PlantParams card = plant::parse_plant_card(plan.plant_card_yaml, a.spec.plant_card_path);
+      a.data.design_json = external_design_json(a.spec, card.gear(), card.u_c_max).dump(2);
+    } catch (const std::exception& e) {
+      a.fail("error", std::string("design.json of the external controller: ") + e.what(), false);
+    }
+  }
 
-    // A node in an unknown state is restarted before the next run; with --once they exit by themselves.
+  // 5. nodes in an unknown state are restarted before the next run (with --once they exit by themselves); the
+  // logs and the records.
+  SlotRunResult finish(Attempt& a) {
+    SlotRunResult& res = a.res;
+    if (res.outcome.empty()) res.outcome = "completed";
     if (!cfg.attach) {
       const bool unhealthy = res.outcome == "error" || res.outcome == "aborted";
       for (const auto& role : roles()) {
@@ -704,24 +726,22 @@ struct RunSlot::Impl {
       }
     }
     std::map<std::string, std::string> logs;
-    for (auto& [role, text] : pending_log) {
-      logs[role] = std::move(text);
-    }
+    for (auto& [role, text] : pending_log) logs[role] = std::move(text);
     pending_log.clear();
-    if (cfg.attach) logs["bench"] = "# nodes attached (domain " + std::to_string(cfg.domain_id) + ", partition '" +
-                                    cfg.partition + "'): their logs stay on their hosts\n";
-
+    if (cfg.attach)
+      logs["bench"] = "# nodes attached (domain " + std::to_string(cfg.domain_id) + ", partition '" + cfg.partition +
+                      "'): their logs stay on their hosts\n";
     RunOutcome o;
     o.outcome = res.outcome;
     o.reason = res.reason;
-    res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    res.wall_s = std::chrono::duration<double>(Clock::now() - a.t0).count();
     o.wall_s = res.wall_s;
     o.actuator = cfg.external_actuator ? "external" : "emulator";
     o.truth = !cfg.external_actuator;
-    o.controller_kind = cprof.kind.empty() ? "builtin" : cprof.kind;
-    o.controller_profile = cprof.name;
+    o.controller_kind = a.cprof.kind.empty() ? "builtin" : a.cprof.kind;
+    o.controller_profile = a.cprof.name;
     try {
-      write_run_records(run_dir, spec, data, o, logs, cfg.mcap);
+      write_run_records(a.run_dir, a.spec, a.data, o, logs, cfg.mcap);
     } catch (const std::exception& e) {
       res.outcome = "error";
       res.reason = std::string("cannot write records: ") + e.what();
