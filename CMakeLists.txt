@@ -46,6 +46,9 @@ endif()
 
 # One library target per top-level folder. FINHIL_COMPONENTS may restrict the set while developing
 # (e.g. -DFINHIL_COMPONENTS="plant_emulator;controller"); the default builds everything.
+if(FINHIL_BUILD_TESTS)
+  add_subdirectory(tests/support)  # finhil::test_alloc: the real-time tests' allocation counter
+endif()
 set(FINHIL_ALL_COMPONENTS plant_emulator controller hil_io idl reports bench)
 set(FINHIL_COMPONENTS "${FINHIL_ALL_COMPONENTS}" CACHE STRING "Top-level folders to build")
 foreach(c IN LISTS FINHIL_ALL_COMPONENTS)   # order matters: dependencies first

@@ -31,8 +31,7 @@ finhil_gtest(NAME finhil_controller_tests
     tests/test_controllers.cpp
     tests/test_closed_loop.cpp
     tests/test_saturation.cpp
-    tests/alloc_guard.cpp
-  LIBS finhil::controller nlohmann_json::nlohmann_json
+  LIBS finhil::controller finhil::test_alloc nlohmann_json::nlohmann_json
   LABELS controller unit
   TIMEOUT 300)
 
@@ -92,8 +91,8 @@ if(FINHIL_BUILD_TESTS)
     math(EXPR _i "${_i} + 1")
   endforeach()
   finhil_gtest(NAME finhil_controller_plugin_tests
-    SOURCES tests/test_plugin.cpp tests/alloc_guard.cpp
-    LIBS finhil::controller_plugin finhil::plant nlohmann_json::nlohmann_json
+    SOURCES tests/test_plugin.cpp
+    LIBS finhil::controller_plugin finhil::plant finhil::test_alloc nlohmann_json::nlohmann_json
     LABELS controller plugin unit
     TIMEOUT 300)
   add_dependencies(finhil_controller_plugin_tests finhil_builtin_plugin finhil_example_pd_plugin)

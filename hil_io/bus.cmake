@@ -50,15 +50,9 @@ endif()
 
 # No allocation in send()/poll() of every backend and of the fault injector (uses the rt part's test
 # allocation counter, which replaces operator new in its own binary).
-if(EXISTS ${FINHIL_BUS_DIR}/tests/rt_alloc_guard.cpp)
-  finhil_gtest(NAME finhil_bus_rt_tests
-    SOURCES
-      ${FINHIL_BUS_DIR}/tests/bus_no_alloc_test.cpp
-      ${FINHIL_BUS_DIR}/tests/rt_alloc_guard.cpp
-    LIBS finhil::hil_io
-    LABELS unit hil_io bus rt
-    TIMEOUT 60)
-  if(TARGET finhil_bus_rt_tests)
-    target_include_directories(finhil_bus_rt_tests PRIVATE ${FINHIL_BUS_DIR}/tests)
-  endif()
-endif()
+finhil_gtest(NAME finhil_bus_rt_tests
+  SOURCES
+    ${FINHIL_BUS_DIR}/tests/bus_no_alloc_test.cpp
+  LIBS finhil::hil_io finhil::test_alloc
+  LABELS unit hil_io bus rt
+  TIMEOUT 60)

@@ -8,7 +8,7 @@ finhil_gtest(NAME finhil_codec_tests
     ${FINHIL_CODEC_DIR}/tests/codec_messages_test.cpp
     ${FINHIL_CODEC_DIR}/tests/codec_e2e_test.cpp
     ${FINHIL_CODEC_DIR}/tests/codec_noalloc_test.cpp
-  LIBS finhil::hil_io
+  LIBS finhil::hil_io finhil::test_alloc
   LABELS unit hil_io codec
   TIMEOUT 60)
 

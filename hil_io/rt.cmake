@@ -1,7 +1,6 @@
 # finhil::hil_io — tests and benchmarks of the real-time runtime (owner: rt). Included by hil_io/CMakeLists.txt.
 finhil_gtest(NAME finhil_rt_tests
   SOURCES
-    ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_alloc_guard.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_histogram_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_spsc_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_periodic_loop_test.cpp
@@ -9,7 +8,7 @@ finhil_gtest(NAME finhil_rt_tests
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_publisher_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_process_test.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_no_alloc_test.cpp
-  LIBS finhil::hil_io
+  LIBS finhil::hil_io finhil::test_alloc
   LABELS rt
   TIMEOUT 120)
 

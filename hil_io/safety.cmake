@@ -11,8 +11,7 @@ finhil_gtest(NAME finhil_safety_tests
 finhil_gtest(NAME finhil_safety_noalloc_test
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/safety_noalloc_test.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_alloc_guard.cpp
-  LIBS finhil::hil_io
+  LIBS finhil::hil_io finhil::test_alloc
   LABELS safety hil_io
   TIMEOUT 60)
 

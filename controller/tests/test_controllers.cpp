@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "alloc_guard.hpp"
+#include "finhil/test/alloc_guard.hpp"
 #include "finhil/controller/controller.hpp"
 #include "finhil/plant/plant_card.hpp"
 
@@ -49,22 +49,21 @@ TEST(Controllers, UpdateAllocatesNothing) {
     auto c = make_controller(v.name, pp, v.params, 1e-3);
     c->reset(0.0);
     double acc = 0.0;
-    const std::size_t before = finhil::test::allocation_count();
+    finhil::test::AllocGuard guard;
     for (int k = 0; k < 5000; ++k) {
       const Command cmd = c->update(meas(k, k % 50 != 0, k % 30 != 0, 3.0), ref(k));
       acc += cmd.u_c + cmd.mu + cmd.rho;
     }
-    const std::size_t after = finhil::test::allocation_count();
-    EXPECT_EQ(after, before) << v.name << " allocated in update()";
+    EXPECT_EQ(guard.count(), 0u) << v.name << " allocated in update()";
     EXPECT_TRUE(std::isfinite(acc)) << v.name;
   }
 }
 
 TEST(Controllers, GuardDetectsAllocation) {  // the guard itself works
-  const std::size_t before = finhil::test::allocation_count();
+  finhil::test::AllocGuard guard;
   auto* p = new std::vector<double>(10);
   delete p;
-  EXPECT_GT(finhil::test::allocation_count(), before);
+  EXPECT_GT(guard.count(), 0u);
 }
 
 TEST(Controllers, OutputAndObserverNeverReadTheTachometer) {

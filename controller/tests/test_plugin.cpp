@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "alloc_guard.hpp"
+#include "finhil/test/alloc_guard.hpp"
 #include "finhil/controller/closed_loop.hpp"
 #include "finhil/controller/plugin.hpp"
 #include "finhil/plant/plant_card.hpp"
@@ -183,12 +183,12 @@ TEST(PluginBuiltin, DerivedCertificateIsExportedAsDeclared) {
 // ---- real time: update() through the ABI allocates nothing --------------------------------------------------
 
 TEST(PluginRealtime, UpdateAllocatesNothing) {
-  const std::size_t before_create = finhil::test::allocation_count();
+  finhil::test::AllocGuard create_guard;
   ParamMap op = params_for("robust_observer");
   op["controller"] = "robust_observer";
   auto obs = load(FINHIL_BUILTIN_PLUGIN, op);
   // the guard sees the plugin's own allocations (make_design inside the .so), so a zero below is meaningful
-  EXPECT_GT(finhil::test::allocation_count(), before_create + 10);
+  EXPECT_GT(create_guard.count(), 10u);
   auto pd = load(FINHIL_PD_PLUGIN, {{"declare_fin_bound_deg", "0.1"}});
   auto full = load(FINHIL_BUILTIN_PLUGIN, {{"controller", "robust_full_state"}});
   const ReferenceGenerator gen(paper_reference(RefAxis::kMotor), card().gear());
@@ -197,7 +197,7 @@ TEST(PluginRealtime, UpdateAllocatesNothing) {
     Measurement m;
     m.theta_m_valid = true;
     m.omega_m_valid = true;
-    const std::size_t n0 = finhil::test::allocation_count();
+    finhil::test::AllocGuard guard;
     double sum = 0.0;
     for (int k = 0; k < 2000; ++k) {
       m.t = k * 1e-3;
@@ -207,7 +207,7 @@ TEST(PluginRealtime, UpdateAllocatesNothing) {
       sum += c->update(m, gen.motor(m.t)).u_c;
     }
     c->reset(0.1, 0.0);
-    EXPECT_EQ(finhil::test::allocation_count(), n0) << c->plugin_name() << " allocated in update()/reset()";
+    EXPECT_EQ(guard.count(), 0u) << c->plugin_name() << " allocated in update()/reset()";
     EXPECT_TRUE(std::isfinite(sum));
   }
 }

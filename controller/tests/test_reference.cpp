@@ -4,7 +4,7 @@
 #include <numbers>
 
 #include "finhil/controller/reference.hpp"
-#include "alloc_guard.hpp"
+#include "finhil/test/alloc_guard.hpp"
 
 using namespace finhil::controller;
 
@@ -102,10 +102,10 @@ TEST(Reference, EvaluationAllocatesNothing) {
     gens.emplace_back(base(k), 0.01);
   gens.emplace_back(r, 0.01);
   double acc = 0.0;
-  const std::size_t before = finhil::test::allocation_count();
+  finhil::test::AllocGuard guard;
   for (const auto& g : gens)
     for (int i = 0; i < 1000; ++i) acc += g.motor(i * 1e-3).x2_dot;
-  EXPECT_EQ(finhil::test::allocation_count(), before);
+  EXPECT_EQ(guard.count(), 0u);
   EXPECT_TRUE(std::isfinite(acc));
 }
 

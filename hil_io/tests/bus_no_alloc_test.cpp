@@ -1,5 +1,5 @@
 // finhil::hil_io — the real-time paths of every bus (send, poll, fault-injected send) allocate nothing.
-// Uses the rt part's test allocation counter (rt_alloc_guard: counts this thread's operator new calls).
+// Uses the tests' allocation counter (tests/support: counts this thread's operator new calls).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -7,10 +7,10 @@
 
 #include "finhil/hil_io/bus.hpp"
 #include "finhil/hil_io/fault_injection.hpp"
-#include "rt_alloc_guard.hpp"
+#include "finhil/test/alloc_guard.hpp"
 
 using namespace finhil::hil_io;
-using finhil::hil_io::rt::test::AllocGuard;
+using finhil::test::AllocGuard;
 
 namespace {
 void exercise(Bus& tx, Bus& rx) {

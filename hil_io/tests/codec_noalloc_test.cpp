@@ -1,30 +1,10 @@
 // Real-time safety of the codec and the receiver: no heap allocation in encode/decode/check/poll.
-// This test binary replaces the global operator new/delete to count allocations made while armed.
+// finhil::test_alloc replaces the global operator new/delete of this binary (allocations counted per AllocGuard).
 #include <gtest/gtest.h>
-
-#include <cstdlib>
-#include <new>
 
 #include "finhil/hil_io/codec.hpp"
 #include "finhil/hil_io/e2e.hpp"
-
-namespace {
-thread_local bool g_armed = false;
-thread_local std::uint64_t g_allocs = 0;
-void* counted_alloc(std::size_t n) {
-  if (g_armed) ++g_allocs;
-  void* p = std::malloc(n == 0 ? 1 : n);
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-}  // namespace
-
-void* operator new(std::size_t n) { return counted_alloc(n); }
-void* operator new[](std::size_t n) { return counted_alloc(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "finhil/test/alloc_guard.hpp"
 
 namespace finhil::hil_io {
 namespace {
@@ -33,8 +13,7 @@ TEST(CodecRealTime, NoAllocationInEncodeDecodeCheckPoll) {
   ContractReceiver rx(0);
   AliveCounter pot_ctr, amp_ctr, tach_ctr, st_ctr, sync_ctr;
   std::uint64_t usable = 0;
-  g_allocs = 0;
-  g_armed = true;
+  finhil::test::AllocGuard guard;
   for (std::uint32_t k = 0; k < 2000; ++k) {
     const std::int64_t now = static_cast<std::int64_t>(k) * 1'000'000;
     CanFrame f;
@@ -63,8 +42,8 @@ TEST(CodecRealTime, NoAllocationInEncodeDecodeCheckPoll) {
     double v = 0;
     (void)decode_signal_by_name(f, message_spec(MessageId::kAmplifierCommand), "Amp_Uc", v);
   }
-  g_armed = false;
-  EXPECT_EQ(g_allocs, 0U);
+  const std::uint64_t allocations = guard.count();  // read before the checks (they may allocate)
+  EXPECT_EQ(allocations, 0U);
   EXPECT_GT(usable, 7000U);  // the loop really exercised the usable path
   EXPECT_GT(rx.monitor().counters(MessageId::kPotentiometer)[E2eStatus::kWrongCrc], 200U);
   EXPECT_GT(rx.monitor().counters(MessageId::kTachometer)[E2eStatus::kMalformed], 150U);
@@ -73,12 +52,11 @@ TEST(CodecRealTime, NoAllocationInEncodeDecodeCheckPoll) {
 
 TEST(CodecRealTime, TheCounterDetectsAllocations) {
   // The instrument itself works (so the test above can fail).
-  g_allocs = 0;
-  g_armed = true;
+  finhil::test::AllocGuard guard;
   void* p = ::operator new(16);  // a direct call cannot be elided like a new-expression
-  g_armed = false;
+  const std::uint64_t n = guard.count();
   ::operator delete(p);
-  EXPECT_EQ(g_allocs, 1U);
+  EXPECT_EQ(n, 1U);
 }
 
 }  // namespace

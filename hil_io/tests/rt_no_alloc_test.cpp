@@ -1,5 +1,5 @@
 // No allocation in the real-time path: push/pop, histogram record, loop cycle, watchdog, latency matcher.
-// The global operator new of this test binary is replaced (rt_alloc_guard.cpp) and counts this thread's
+// The global operator new of this test binary is replaced (tests/support/alloc_guard.cpp) and counts this thread's
 // allocations while an AllocGuard lives. The first test proves the counter itself works.
 #include <gtest/gtest.h>
 
@@ -12,10 +12,10 @@
 #include "finhil/hil_io/rt/periodic_loop.hpp"
 #include "finhil/hil_io/rt/spsc_ring.hpp"
 #include "finhil/hil_io/rt/watchdog.hpp"
-#include "rt_alloc_guard.hpp"
+#include "finhil/test/alloc_guard.hpp"
 
 namespace rt = finhil::hil_io::rt;
-using rt::test::AllocGuard;
+using finhil::test::AllocGuard;
 
 namespace {
 struct Sample {

@@ -1,11 +1,11 @@
 // Real-time safety of the interlocks: no heap allocation in on_frame / poll / command / pre_run, including
-// the trip and the ramp-down (this binary replaces the global operator new, see rt_alloc_guard.cpp).
+// the trip and the ramp-down (this binary replaces the global operator new, see tests/support/alloc_guard.cpp).
 #include <gtest/gtest.h>
 
 #include "finhil/hil_io/codec.hpp"
 #include "finhil/hil_io/e2e.hpp"
 #include "finhil/hil_io/interlocks.hpp"
-#include "rt_alloc_guard.hpp"
+#include "finhil/test/alloc_guard.hpp"
 
 namespace finhil::hil_io {
 namespace {
@@ -16,7 +16,7 @@ TEST(SafetyRealTime, NoAllocationInTheCycle) {
   SafetySupervisor sup(cfg, 0);
   AliveCounter pc, tc, sc;
   std::uint64_t enabled = 0, disabled_after_trip = 0;
-  rt::test::AllocGuard guard;
+  finhil::test::AllocGuard guard;
   for (std::int64_t k = 0; k < 3000; ++k) {
     const std::int64_t now = k * 1'000'000;
     CanFrame f;

@@ -5,7 +5,7 @@ finhil_gtest(NAME finhil_plant_tests
 # Separate binary: it replaces the global operator new to count allocations.
 finhil_gtest(NAME finhil_plant_alloc_tests
   SOURCES test_alloc.cpp
-  LIBS finhil::plant
+  LIBS finhil::plant finhil::test_alloc
   LABELS plant unit realtime)
 
 # `finhil plant simulate` end to end (the umbrella CLI is built by apps/; this runs once it exists).

@@ -1,39 +1,17 @@
-// The real-time methods allocate nothing: a replaced global operator new counts allocations (Drake
-// LimitMalloc style). This binary holds only this test, so the replacement affects nothing else.
+// The real-time methods allocate nothing: finhil::test_alloc's replaced global operator new counts this thread's
+// allocations while an AllocGuard lives (Drake LimitMalloc style).
 #include <gtest/gtest.h>
-
-#include <atomic>
-#include <cstdlib>
-#include <new>
 
 #include "finhil/plant/disturbance_schedule.hpp"
 #include "finhil/plant/fin_actuator.hpp"
-
-namespace {
-std::atomic<long> g_allocs{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  g_allocs.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "finhil/test/alloc_guard.hpp"
 
 namespace fp = finhil::plant;
 
 TEST(PlantAlloc, CounterWorks) {
-  const long before = g_allocs.load();
+  finhil::test::AllocGuard guard;
   auto* v = new int(3);
-  EXPECT_EQ(g_allocs.load() - before, 1);
+  EXPECT_EQ(guard.count(), 1u);
   delete v;
 }
 
@@ -56,7 +34,7 @@ TEST(PlantAlloc, StepSensorsAndScheduleAllocateNothing) {
   fp::PlantOutputs o;
   fp::SensorFaults f;
   f.pot_noise_burst_sigma = 0.01;
-  const long before = g_allocs.load();
+  finhil::test::AllocGuard guard;
   for (int k = 0; k < 2000; ++k) {
     const fp::Disturbance d = sched.at(x.t);
     plant.step(x, 3.0, d, &o);
@@ -72,8 +50,8 @@ TEST(PlantAlloc, StepSensorsAndScheduleAllocateNothing) {
   (void)plant.evaluate(x, 1.0, sched.at(x.t));
   plant.advance_steps(x, 50, 1.0, sched.at(x.t));
   plant.advance_steps(x, 50, 1.0, sched.at(x.t), &o);
-  const long n = g_allocs.load() - before;
-  EXPECT_EQ(n, 0) << "real-time path allocated " << n << " times";
+  const auto n = guard.count();
+  EXPECT_EQ(n, 0u) << "real-time path allocated " << n << " times";
   EXPECT_GT(x.t, 0.04);
 }
 
@@ -91,14 +69,14 @@ TEST(PlantAlloc, ExponentialIntegratorAllocatesNothing) {
     const fp::Disturbance d = plant.nominal_disturbance();
     fp::PlantState x = plant.initial_state(0.1);
     fp::PlantOutputs o;
-    const long before = g_allocs.load();
+    finhil::test::AllocGuard guard;
     for (int k = 0; k < 100; ++k) {
       plant.advance_steps(x, 50, k % 2 ? 2.0 : -1.0, d);
       plant.step(x, 1.0, d);
       plant.advance(x, 1e-3, 0.5, d);
     }
     plant.step(x, 1.0, d, &o);
-    const long n = g_allocs.load() - before;
-    EXPECT_EQ(n, 0) << "exponential path allocated " << n << " times (variant " << variant << ")";
+    const auto n = guard.count();
+    EXPECT_EQ(n, 0u) << "exponential path allocated " << n << " times (variant " << variant << ")";
   }
 }

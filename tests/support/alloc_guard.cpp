@@ -1,5 +1,5 @@
 // Replaced global allocation functions that count allocations of the current thread while a guard is active.
-#include "rt_alloc_guard.hpp"
+#include "finhil/test/alloc_guard.hpp"
 
 #include <cstdlib>
 #include <new>
@@ -53,9 +53,9 @@ void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
-namespace finhil::hil_io::rt::test {
+namespace finhil::test {
 std::uint64_t thread_allocations() noexcept { return t_count; }
 AllocGuard::AllocGuard() noexcept : start_(t_count) { ++t_active; }
 AllocGuard::~AllocGuard() { --t_active; }
 std::uint64_t AllocGuard::count() const noexcept { return t_count - start_; }
-}  // namespace finhil::hil_io::rt::test
+}  // namespace finhil::test
