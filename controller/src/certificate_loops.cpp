@@ -44,6 +44,17 @@ void plant_channels(AugmentedLoop& L, const PlantModel& pm, const LoopUncertaint
   }
 }
 
+/// The observer's law on the loop: boundary layer with the design's K, S = BᵀP, ε; the pot's error only.
+void observer_law(AugmentedLoop& L, const Design& d, const LoopUncertainty& u, const MatrixXd& A_p) {
+  L.K = d.K;
+  L.S = d.B.transpose() * d.P;
+  L.gain = AugmentedLoop::Gain::kBoundaryLayer;
+  L.epsilon = *d.epsilon;
+  L.rho_max = u.rho_max;
+  L.A_p = A_p;
+  L.noise = Eigen::VectorXd::Constant(1, u.noise(0));
+}
+
 std::vector<std::string> plant_names(int p) {
   std::vector<std::string> n{"theta_m_err_rad", "omega_m_err_radps"};
   if (p == 3) n.push_back("j_err_radps2");
@@ -105,13 +116,7 @@ AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, co
   MatrixXd Phi;
   VectorXd Gam;
   zoh(pm, L.T, Phi, Gam);
-  L.K = d.K;
-  L.S = d.B.transpose() * d.P;
-  L.gain = AugmentedLoop::Gain::kBoundaryLayer;
-  L.epsilon = *d.epsilon;
-  L.rho_max = u.rho_max;
-  L.A_p = pm.A;
-  L.noise = Eigen::VectorXd::Constant(1, u.noise(0));
+  observer_law(L, d, u, pm.A);
   const MatrixXd I2 = MatrixXd::Identity(2, 2);
   if (d.observer == ObserverVariant::kFullOrder) {
     // x̂ = x̂⁻ + L(θ + n − x̂⁻₁): x − x̂ = (I − L C) ε − L n; x̂⁻⁺ = Φ x̂ + Γ u + Γ e_nom(x̂) (controllers.cpp).
@@ -167,6 +172,71 @@ AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, co
     L.channels.push_back({"feedforward", pm.B_u, Ef, u.delta_input, 0.0, false});
     L.channels.push_back({"nominal_load_at_estimate", pm.B_w, En, 0.0, 1.0, true});
   }
+  return L;
+}
+
+AugmentedLoop observer_loop_inductance(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u,
+                                       const ReferenceGenerator& ref) {
+  const PlantModel p3 = plant_model(d, plant, true), p2 = plant_model(d, plant, false);
+  AugmentedLoop L;
+  L.T = d.control_period;
+  MatrixXd Phi3, Phi;
+  VectorXd Gam3, Gam;
+  zoh(p3, L.T, Phi3, Gam3);
+  zoh(p2, L.T, Phi, Gam);
+  MatrixXd P = MatrixXd::Zero(2, 3);
+  P(0, 0) = P(1, 1) = 1.0;
+  const Eigen::Vector2d Lg = d.G_discrete;
+  Eigen::Matrix2d ILC = Eigen::Matrix2d::Identity();
+  ILC.col(0) -= Lg;
+  // z = [x̃3, ε]: x3 = x3^d + x̃3 (x3^d = [θ^d, ω^d, θ̈^d]), ε = P x3 − x̂⁻. With x̂ = P x3 − (I − LC)ε + L n and
+  // x̂⁻⁺ = Φ x̂ + Γ u + Γ e_nom(x̂) (the 2-state predictor of update()):
+  //   ε⁺ = (PΦ3 − ΦP) x̃3 + Φ(I − LC) ε − ΦL n + (PΓ3 − Γ) v + P d_load − Γ e_nom + m_k,
+  //   m_k = (PΦ3 − ΦP) x3^d_k + (PΓ3 − Γ) u_ff(t_k)   (the predictor's model mismatch along the reference).
+  const MatrixXd Dx = P * Phi3 - Phi * P;
+  const VectorXd Dg = P * Gam3 - Gam;
+  L.state_names = {"theta_m_err_rad", "omega_m_err_radps", "j_err_radps2", "theta_m_pred_err_rad", "omega_m_pred_err_radps"};
+  L.A = MatrixXd::Zero(5, 5);
+  L.A.topLeftCorner(3, 3) = Phi3;
+  L.A.block(3, 0, 2, 3) = Dx;
+  L.A.bottomRightCorner(2, 2) = Phi * ILC;
+  L.N = MatrixXd::Zero(5, 1);
+  L.N.bottomRows(2) = -Phi * Lg;
+  L.G_v = VectorXd::Zero(5);
+  L.G_v.head(3) = Gam3;
+  L.G_v.tail(2) = Dg;
+  L.C_m = MatrixXd::Zero(2, 5);
+  L.C_m.leftCols(3) = P;
+  L.C_m.rightCols(2) = -ILC;
+  L.D_m = MatrixXd(Lg);
+  observer_law(L, d, u, p3.A);
+  MatrixXd El = MatrixXd::Zero(5, 3), Ei = MatrixXd::Zero(5, 3);
+  El.topRows(3) = MatrixXd::Identity(3, 3);
+  El.bottomRows(2) = P;
+  Ei.topRows(3) = MatrixXd::Identity(3, 3);
+  L.channels.push_back({"load", p3.B_w, El, u.delta_load, 1.0, false, 2});
+  L.channels.push_back({"input", p3.B_u, Ei, u.delta_input, 0.0, false, 2});
+  // Held vectors injected into ε through the plant's angle input (A_p's first column is zero, so
+  // ∫₀ᵀ e^{A_p s} e1 ds = T e1): E = [0; q/T] e1ᵀ gives exactly q per unit amplitude.
+  auto held_vector = [&](const std::string& name, const Eigen::Vector2d& q, double r0, double r1) {
+    MatrixXd E = MatrixXd::Zero(5, 3);
+    E.block(3, 0, 2, 1) = q / L.T;
+    VectorXd B = VectorXd::Zero(3);
+    B(0) = 1.0;
+    L.channels.push_back({name, B, E, r0, r1, true, 1});
+  };
+  held_vector("nominal_load_at_estimate", Gam, 0.0, 1.0);
+  // m_k at every control instant of the reference's horizon (exact: the predictor sees the reference only there).
+  Eigen::Vector2d mmax = Eigen::Vector2d::Zero();
+  const auto nk = static_cast<long>(std::ceil(d.reference_horizon / L.T));
+  for (long k = 0; k <= nk; ++k) {
+    const RefSample r = ref.motor(static_cast<double>(k) * L.T);
+    const Eigen::Vector3d xd(r.x1, r.x2, r.x2_dot);
+    const Eigen::Vector2d m = Dx * xd + Dg * d.rho_fn.feedforward(r);
+    mmax = mmax.cwiseMax(m.cwiseAbs());
+  }
+  held_vector("model_mismatch_theta", Eigen::Vector2d(1.0, 0.0), mmax(0), 0.0);
+  held_vector("model_mismatch_omega", Eigen::Vector2d(0.0, 1.0), mmax(1), 0.0);
   return L;
 }
 

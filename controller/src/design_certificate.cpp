@@ -71,15 +71,32 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
   AugmentedLoop L;
   AugmentedCertificate C;
   bool converged = false;
+  // The uncertainty a set with these extents is proved under (δ_ρ from the Lipschitz constants over the extents).
+  auto uncertainty = [&](const Eigen::Vector2d& ge, const Eigen::Vector2d& gr, double go) {
+    const auto lip = d.rho_fn.lipschitz_components(d.gear * (th_max + ge(0)), d.gear * (om_max + ge(1)));
+    const double om_step = om_max + go;
+    const double al_step = al_max + std::abs(d.a1) * go + d.b1 * (d.u_c_max + d.rho_max);
+    LoopUncertainty w;
+    w.delta_load = lip.a * (T * om_step + gr(0)) + lip.b * (T * al_step + gr(1));
+    w.rho_max = d.rho_max + lip.a * ge(0) + lip.b * ge(1);
+    w.delta_input = sc.delta_feedforward;
+    w.noise = noise;
+    return w;
+  };
+  // The fixed point's test: the set's extents are covered by the guesses it was proved under; otherwise grow them.
+  auto covered_or_grow = [](const AugmentedLoop& Lc, const AugmentedCertificate& Cc, Eigen::Vector2d& ge,
+                            Eigen::Vector2d& gr, double& go) {
+    const EstimateExtents ex = estimate_extents(Lc, Cc.M, Cc.c);
+    if ((ex.estimate.array() <= ge.array()).all() && (ex.error.array() <= gr.array()).all() && Cc.bound_velocity_radps <= go)
+      return true;
+    ge = ge.cwiseMax(1.1 * ex.estimate);
+    gr = gr.cwiseMax(1.1 * ex.error);
+    go = std::max(go, 1.1 * Cc.bound_velocity_radps);
+    return false;
+  };
   for (int it = 0; it < 8; ++it) {
-    const auto lip = d.rho_fn.lipschitz_components(d.gear * (th_max + g_est(0)), d.gear * (om_max + g_est(1)));
-    const double om_step = om_max + g_om;
-    const double al_step = al_max + std::abs(d.a1) * g_om + d.b1 * (d.u_c_max + d.rho_max);
-    sc.delta_rho = lip.a * (T * om_step + g_err(0)) + lip.b * (T * al_step + g_err(1));
-    u.rho_max = d.rho_max + lip.a * g_est(0) + lip.b * g_est(1);
-    u.delta_load = sc.delta_rho;
-    u.delta_input = sc.delta_feedforward;
-    u.noise = noise;
+    u = uncertainty(g_est, g_err, g_om);
+    sc.delta_rho = u.delta_load;
     // Observer, default ε: the boundary layer's velocity gain at the largest ρ the law can evaluate inside the set
     // equals κ/(b1 T) (the full state's rule with the loop's ρ range, not only the reference's).
     if (d.kind == ControllerKind::kRobustObserver && !P.has("epsilon")) {
@@ -96,15 +113,10 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
     if (it == 0 && !(C.spectral_radius < 1.0) && required)
       P.fail(tuning_key, tuning_value, "the sampled loop is unstable at some rho in [0, rho_max]: " + C.reason);
     if (!C.exists) break;
-    const EstimateExtents ex = estimate_extents(L, C.M, C.c);
-    if ((ex.estimate.array() <= g_est.array()).all() && (ex.error.array() <= g_err.array()).all() &&
-        C.bound_velocity_radps <= g_om) {
+    if (covered_or_grow(L, C, g_est, g_err, g_om)) {
       converged = true;
       break;
     }
-    g_est = g_est.cwiseMax(1.1 * ex.estimate);
-    g_err = g_err.cwiseMax(1.1 * ex.error);
-    g_om = std::max(g_om, 1.1 * C.bound_velocity_radps);
   }
   if (C.exists && !converged) {
     C.exists = false;
@@ -200,9 +212,55 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
   sc.inductance_exists = false;
   if (!(plant.L > 0.0)) {
     sc.inductance_note = "L = 0 on the card: the 2-state model is exact (no third state)";
+  } else if (d.kind == ControllerKind::kRobustObserver && d.observer != ObserverVariant::kFullOrder) {
+    sc.inductance_note = "not built for the reduced-order observer (its velocity estimate's recursion with the 3-state "
+                         "plant is not derived); the full-order observer has it (inductance_bound=1)";
+  } else if (d.kind == ControllerKind::kRobustObserver && P.number("inductance_bound", 0.0) == 0.0) {
+    sc.inductance_note = "not computed (inductance_bound=0; --param inductance_bound=1 computes it)";
   } else if (d.kind == ControllerKind::kRobustObserver) {
-    sc.inductance_note = "not built for the observer: its predictor is the 2-state model, so with L the prediction "
-                         "error picks up a reference-dependent model mismatch that this construction does not bound yet";
+    // The 2-state predictor against the 3-state plant: its model mismatch along the reference is a held channel.
+    // Its own fixed point (ε is the design's now): the 3-state set's extents must be covered by the guesses its
+    // ρ range and δ_ρ were computed for, starting from the 2-state set's.
+    const double tau_e = plant.L / plant.R_c;
+    const double w_jerk = tau_e * reference_jerk_max(d, ref) / d.b1;
+    Eigen::Vector2d ge = g_est, gr = g_err;
+    double go = g_om;
+    AugmentedCertificate C3;
+    bool covered = false;
+    double rho3 = u.rho_max;
+    int rounds = 0;
+    for (int it = 0; it < 8; ++it, ++rounds) {
+      LoopUncertainty u3 = uncertainty(ge, gr, go);
+      rho3 = u3.rho_max;
+      u3.delta_input += w_jerk;
+      const AugmentedLoop L3 = observer_loop_inductance(d, plant, u3, ref);
+      const Eigen::MatrixXd warm = C3.exists ? C3.M : Eigen::MatrixXd();
+      C3 = certify_augmented(L3, angle_limit, C3.exists ? &warm : nullptr);
+      if (!C3.exists) break;
+      if (covered_or_grow(L3, C3, ge, gr, go)) {
+        covered = true;
+        break;
+      }
+    }
+    sc.inductance_cert = C3;
+    sc.inductance_same_method_2state_fin_deg = d.theta_L_bound_deg;
+    if (covered) {
+      sc.inductance_exists = true;
+      sc.inductance_bound_motor_deg = C3.bound_motor_rad * kRad2Deg;
+      sc.inductance_bound_fin_deg = sc.inductance_bound_motor_deg * d.gear;
+      sc.inductance_note = "3-state loop (theta, omega, j = K_t i/I_eq; tau_e = " + num(tau_e) + " s) with the 2-state "
+                           "predictor (model mismatch along the reference as a held channel): " +
+                           num(sc.inductance_bound_fin_deg) + " deg fin vs " + num(d.theta_L_bound_deg) +
+                           " deg with 2 states (same construction); spectral radius " + num(C3.spectral_radius);
+    } else if (C3.exists) {
+      sc.inductance_note = "a 3-state set is proved (" + num(C3.bound_motor_rad * kRad2Deg * d.gear) +
+                           " deg fin) but its extent and the rho range it assumes did not converge: not claimed";
+    } else {
+      sc.inductance_note = "no invariant set with the armature inductance as a third state (round " +
+                           std::to_string(rounds + 1) + " of its fixed point, rho_max " + num(u.rho_max) + " -> " +
+                           num(rho3) + " V as the 3-state set grew; spectral radius max " + num(C3.spectral_radius) +
+                           ", 2 states: " + num(C.spectral_radius) + "): " + C3.reason;
+    }
   } else {
     const double tau_e = plant.L / plant.R_c;
     LoopUncertainty u3 = u;

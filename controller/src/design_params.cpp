@@ -301,7 +301,7 @@ std::vector<std::string> parameter_keys(ControllerKind kind) {
     case ControllerKind::kRobustObserver:
       return {"bandwidth", "zeta", "poles", "k1", "k2", "q11", "q12", "q22", "epsilon", "kappa", "lumping",
               "rho_margin", "rho_extra", "variant", "observer_placement", "observer_poles", "observer_ratio",
-              "observer_radius", "noise_bound_pot_rad", "require_certificate"};
+              "observer_radius", "noise_bound_pot_rad", "require_certificate", "inductance_bound"};
     case ControllerKind::kRobustOutput:
       return {"bandwidth", "zeta", "poles", "gamma", "lambda", "w1", "C1", "C2", "m1", "m2", "m2_theta", "m2_omega",
               "gamma_rule", "kappa", "deriv_tau", "derivative_of", "noise_ratio", "lumping", "rho_margin", "rho_extra",

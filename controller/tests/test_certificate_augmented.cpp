@@ -153,6 +153,15 @@ bool some_sequence_leaves(const AugmentedLoop& L, const MatrixXd& M, double c_sm
   return false;
 }
 
+/// The observer's input: the pot angle only.
+Measurement pot_only(double theta) {
+  Measurement m;
+  m.theta_m = theta;
+  m.theta_m_valid = true;
+  m.omega_m_valid = false;
+  return m;
+}
+
 Design light(const std::string& ctl, ParamMap pm = {}) { return make_design(ctl, light_card(), pm, 1e-3, fin_ref()); }
 }  // namespace
 
@@ -224,11 +233,7 @@ TEST(CertificateAugmented, ObserverLoopIsTheObserverThatRuns) {
       const RefSample r = gen.motor(1e-3 * k);
       x = Eigen::Vector2d(r.x1 + e(rng), r.x2 + w(rng));  // any true state
       const double nz = un(rng) * L.noise(0);
-      Measurement m;
-      m.theta_m = x(0) + nz;
-      m.theta_m_valid = true;
-      m.omega_m_valid = false;
-      const Command c = ctl->update(m, r);
+      const Command c = ctl->update(pot_only(x(0) + nz), r);
       const VectorXd n = VectorXd::Constant(1, nz);
       VectorXd z(L.A.rows());
       z(0) = x(0) - r.x1;
@@ -261,6 +266,74 @@ TEST(CertificateAugmented, ObserverLoopIsTheObserverThatRuns) {
       u_prev = Eigen::Vector2d(c.u_c, g2(c.xhat1, c.xhat2));
     }
   }
+}
+
+// The observer's 3-state loop: the controller that runs (2-state predictor) against the exact ZOH of the 3-state
+// plant (no load): z = [x̃3, ε] propagates as A z + N n + G_v v + the reference's own one-step error (into x̃3) and
+// −Γ e_nom(x̂) + m_k (into ε, m_k the predictor's model mismatch along the reference).
+TEST(CertificateAugmented, ObserverInductanceLoopIsTheObserverOnThe3StatePlant) {
+  const plant::PlantParams pc = light_card();
+  const Design d = light("robust_observer");
+  const ReferenceGenerator gen(fin_ref(), d.gear);
+  LoopUncertainty u;
+  u.rho_max = 0.1;
+  u.noise << d.sampled.loop.noise(0), 0.0;
+  const AugmentedLoop L = observer_loop_inductance(d, pc, u, gen);
+  ASSERT_EQ(L.A.rows(), 5);
+  const PlantModel p3 = plant_model(d, pc, true);
+  const Discrete z3 = discretize_zoh(p3.A, MatrixXd(p3.B_u), d.control_period);
+  const Discrete z2 = discretize_zoh(d.A, MatrixXd(d.B), d.control_period);
+  const auto& ld = d.load_nominal;
+  auto e_nom = [&](double x1, double x2) {
+    return d.c1 * plant::load_torque(ld.model, ld.d, d.gear * x1, d.gear * x2, ld.rho_f, ld.A_R, ld.U) / d.b1;
+  };
+  auto ref3 = [&](double t) {
+    const RefSample r = gen.motor(t);
+    return Eigen::Vector3d(r.x1, r.x2, r.x2_dot);
+  };
+  auto ctl = make_controller(d);
+  const double th0 = 0.01, om0 = 2.0;
+  ctl->reset(th0, om0);
+  Eigen::Vector3d x(th0, om0, 0.0);
+  Eigen::Vector2d xpred(th0, om0);
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> un(-1.0, 1.0);
+  const double T = d.control_period;
+  Eigen::Vector2d mmax = Eigen::Vector2d::Zero();
+  for (int k = 0; k < 300; ++k) {
+    const RefSample r = gen.motor(T * k);
+    const double nz = un(rng) * L.noise(0);
+    const Command c = ctl->update(pot_only(x(0) + nz), r);
+    ASSERT_EQ(c.u_c, c.u_unsat) << "step " << k << ": the test assumes no saturation";
+    const VectorXd n = VectorXd::Constant(1, nz);
+    VectorXd z(5);
+    z.head(3) = x - ref3(T * k);
+    z.tail(2) = x.head(2) - xpred;
+    const VectorXd xm = L.C_m * z + L.D_m * n;
+    EXPECT_NEAR(c.xhat1 - r.x1, xm(0), 1e-9) << "step " << k;
+    EXPECT_NEAR(c.xhat2 - r.x2, xm(1), 1e-7 * std::max(1.0, std::abs(xm(1)))) << "step " << k;
+    const double v = augmented_law(L, z, n, c.rho);
+    EXPECT_NEAR(c.u_unsat - d.rho_fn.feedforward(r), v, 1e-7) << "step " << k;
+    // the loop's prediction of z⁺
+    const double uff = d.rho_fn.feedforward(r), en = e_nom(c.xhat1, c.xhat2);
+    VectorXd zl = L.A * z + L.N * n + L.G_v * v;
+    zl.head(3) += z3.Phi * ref3(T * k) + z3.Gamma.col(0) * uff - ref3(T * (k + 1));
+    MatrixXd P = MatrixXd::Zero(2, 3);
+    P(0, 0) = P(1, 1) = 1.0;
+    const Eigen::Vector2d mk = (P * z3.Phi - z2.Phi * P) * ref3(T * k) + (P * z3.Gamma.col(0) - z2.Gamma.col(0)) * uff;
+    mmax = mmax.cwiseMax(mk.cwiseAbs());
+    zl.tail(2) += -z2.Gamma.col(0) * en + mk;
+    // the plant and the controller's own prediction
+    x = z3.Phi * x + z3.Gamma.col(0) * c.u_c;
+    xpred = z2.Phi * Eigen::Vector2d(c.xhat1, c.xhat2) + z2.Gamma.col(0) * (c.u_c + en);
+    VectorXd za(5);
+    za.head(3) = x - ref3(T * (k + 1));
+    za.tail(2) = x.head(2) - xpred;
+    for (int i = 0; i < 5; ++i) EXPECT_NEAR(za(i), zl(i), 1e-7 * std::max(1.0, std::abs(za(i)))) << "step " << k << " state " << i;
+  }
+  // the held mismatch channels bound m_k (their amplitudes are its maxima over the reference's control instants)
+  EXPECT_LE(mmax(0), L.channels[3].r0 * (1.0 + 1e-9) + 1e-300);
+  EXPECT_LE(mmax(1), L.channels[4].r0 * (1.0 + 1e-9) + 1e-300);
 }
 
 // ---------------------------------------------------------------------------------------------------------------

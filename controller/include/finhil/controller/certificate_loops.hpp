@@ -35,6 +35,11 @@ struct PlantModel {
 /// robust_observer, full order: z = [x̃, ε] with ε = x − x̂⁻ the prediction error (current estimator
 /// x̂ = x̂⁻ + L(y − x̂⁻₁)); reduced order: z = [x̃, ē] with ω − x̂2 = ē − l n_θ. 2-state plant only.
 [[nodiscard]] AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u);
+/// robust_observer (full order) with the armature inductance: z = [x̃3, ε], the plant's 3 states and the 2-state
+/// predictor's error; the predictor's model mismatch along the reference (m_k, at the control instants) and the
+/// nominal load it subtracts are held channels into ε (docs/certificate.md, "Armature inductance").
+[[nodiscard]] AugmentedLoop observer_loop_inductance(const Design& d, const plant::PlantParams& plant,
+                                                     const LoopUncertainty& u, const ReferenceGenerator& ref);
 /// robust_output (derivative of the error): z = [x̃, v_{k−1}, e1_{k−1}] (the filter's state and its previous
 /// input, e1 = θ̃ + n_θ), law u − u_ff = −W0 e1 − γ (C0 e1 + C1 v_k) with γ as its rule computes it.
 [[nodiscard]] AugmentedLoop output_loop(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u,
