@@ -21,7 +21,7 @@ target_link_libraries(finhil_bench
     finhil::controller   # scenario.hpp: the Reference is controller::Reference
     yaml-cpp
     nlohmann_json::nlohmann_json)
-# Controller name `plugin` (issue 15): the scenario check opens the library (entry symbol, ABI version).
+# Controller name `plugin`: the scenario check opens the library (entry symbol, ABI version).
 if(TARGET finhil::controller_plugin)
   target_link_libraries(finhil_bench PRIVATE finhil::controller_plugin)
   target_compile_definitions(finhil_bench PRIVATE FINHIL_BENCH_CHECKS_PLUGINS=1)
@@ -39,7 +39,7 @@ if(TARGET finhil_bench_scenario_test)
     FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-# Controller profiles (issue 15, docs/controller-contract.md): load/validate (file:line:col), apply to runs;
+# Controller profiles (docs/controller-contract.md): load/validate (file:line:col), apply to runs;
 # the conformance probe of a live controller (`finhil controller probe`, needs the CAN bus of hil_io).
 if(TARGET finhil::hil_io)
   target_sources(finhil_bench PRIVATE src/controller_probe.cpp)
@@ -89,14 +89,14 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
     src/orchestrator.cpp
     src/run_mcap.cpp)
   target_sources(finhil_bench PRIVATE ${FINHIL_BENCH_ORCHESTRATOR_SOURCES})
-  # run.mcap (issue 13): the omgidl schema text of the DDS channels is finhil.idl itself, embedded here.
+  # run.mcap: the omgidl schema text of the DDS channels is finhil.idl itself, embedded here.
   file(READ ${PROJECT_SOURCE_DIR}/idl/finhil.idl FINHIL_IDL_TEXT)
   configure_file(src/finhil_idl_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp @ONLY)
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/idl/finhil.idl)
   target_sources(finhil_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp)
   target_link_libraries(finhil_bench PRIVATE finhil::mcap)
 
-  # run.mcap read back by an independent reader (@mcap/core under Node, tools/mcap-check/; issue 13).
+  # run.mcap read back by an independent reader (@mcap/core under Node, tools/mcap-check/).
   if(FINHIL_BUILD_TESTS)
     add_test(NAME finhil_bench_mcap_e2e
       COMMAND bash ${PROJECT_SOURCE_DIR}/tools/mcap-check/mcap_e2e.sh $<TARGET_FILE:finhil> ${CMAKE_BINARY_DIR}/mcap-e2e
@@ -141,7 +141,7 @@ if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
 endif()
 
 # ---------------------------------------------------------------------------------------------------------
-# Actuator profiles + capability negotiation (issue 6, docs/actuator-contract.md) — owned by the actuator /
+# Actuator profiles + capability negotiation (docs/actuator-contract.md) —
 # safety engineer; this block only. Pure (YAML → validated profile; negotiate(profile, run) → run/skip/error).
 if(TARGET finhil::hil_io)
   target_sources(finhil_bench PRIVATE src/actuator_profile.cpp src/actuator_probe.cpp)
@@ -181,7 +181,7 @@ if(TARGET finhil::hil_io)
 endif()
 # ---------------------------------------------------------------------------------------------------------
 
-# Worst-case search (`finhil bench falsify`, issue 10, docs/falsify.md): search algorithms + the in-process
+# Worst-case search (`finhil bench falsify`, docs/falsify.md): search algorithms + the in-process
 # evaluator (bench/falsify/).
 if(TARGET finhil::controller)
   add_subdirectory(falsify)

@@ -1,4 +1,4 @@
-# The installed CMake package for out-of-tree controller plugins (issue 15, docs/controller-plugins.md):
+# The installed CMake package for out-of-tree controller plugins (docs/controller-plugins.md):
 #   cmake --install build --prefix X   →  X/include/finhil/controller/plugin_abi.h,
 #   X/lib/cmake/finhil/{finhilConfig,finhilConfigVersion,finhilTargets}.cmake (finhil::plugin_abi),
 #   X/lib/finhil/libfinhil_builtin_plugin.so. Component `plugin_sdk` is just these

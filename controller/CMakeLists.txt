@@ -47,7 +47,7 @@ finhil_benchmark(NAME finhil_controller_bench
   LIBS finhil::controller)
 
 # ---------------------------------------------------------------------------------------------------------
-# Controller plugins (issue 15, docs/controller-plugins.md). The C ABI header is its own header-only target
+# Controller plugins (docs/controller-plugins.md). The C ABI header is its own header-only target
 # (installed as finhil::plugin_abi); the loader does I/O (dlopen), so it is a separate library, not part of
 # the pure finhil_controller.
 add_library(finhil_plugin_abi INTERFACE)

@@ -1,4 +1,4 @@
-# Tests of examples/ (issue 15). The example itself is a separate CMake project (examples/controllers/pd_plugin)
+# Tests of examples/. The example itself is a separate CMake project (examples/controllers/pd_plugin)
 # built against an installed finhil; this file only registers the CTest that does so.
 if(NOT TARGET finhil OR NOT TARGET finhil_builtin_plugin)
   return()

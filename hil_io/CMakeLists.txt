@@ -27,5 +27,5 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/bus.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/rt.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/safety.cmake OPTIONAL)
 
-# MCAP writer (run.mcap, issue 13): its own small library in hil_io/mcap/.
+# MCAP writer (run.mcap): its own small library in hil_io/mcap/.
 add_subdirectory(mcap)

@@ -1,4 +1,4 @@
-# finhil::hil_io — tests and benchmarks of the real-time runtime (owner: rt). Included by hil_io/CMakeLists.txt.
+# finhil::hil_io — tests and benchmarks of the real-time runtime. Included by hil_io/CMakeLists.txt.
 finhil_gtest(NAME finhil_rt_tests
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/rt_histogram_test.cpp

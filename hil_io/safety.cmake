@@ -1,4 +1,4 @@
-# finhil::hil_io — tests of the actuator safety interlocks (owner: safety, issue 6). Included by
+# finhil::hil_io — tests of the actuator safety interlocks. Included by
 # hil_io/CMakeLists.txt. Deterministic: every test passes the time in (no clock, no sleep).
 finhil_gtest(NAME finhil_safety_tests
   SOURCES

@@ -1,4 +1,4 @@
-# finhil::hil_io — real-time cycle runtime sources (owner: rt). Included by hil_io/CMakeLists.txt.
+# finhil::hil_io — real-time cycle runtime sources. Included by hil_io/CMakeLists.txt.
 set(FINHIL_HIL_IO_RT_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/src/rt_clock.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/rt_histogram.cpp

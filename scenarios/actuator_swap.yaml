@@ -1,4 +1,4 @@
-# Actuator-swap suite (issue 6, docs/actuator-contract.md): the same file runs against the plant emulator
+# Actuator-swap suite (docs/actuator-contract.md): the same file runs against the plant emulator
 # (`finhil bench run scenarios/actuator_swap.yaml`) and against a real or stand-in actuator
 # (`--actuator standin` / `--actuator external-socketcan`), with only the actuator profile changed.
 # Real time only (lockstep is emulator-only); small motions well inside the 28 deg soft limits.

@@ -13,7 +13,7 @@ description: Paper Figs. 2-4 (PID, robust output with the paper's C1=0.2, observ
 defaults:
   plant: {card: ../config/plant/reference_fin.yaml}
   duration_s: 2.0
-  settle_time_s: 1.0            # the paper's plots settle within 1 s; issue 2 scores "after 1 s"
+  settle_time_s: 1.0            # the paper's plots settle within 1 s; the suites score "after 1 s"
   time_mode: lockstep
   control_period_s: 0.001
   reference: {kind: sine, axis: fin, amplitude_deg: 5, frequency_hz: 3}

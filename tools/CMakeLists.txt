@@ -1,7 +1,7 @@
 # tools — filled in by its owner
 
 # ---------------------------------------------------------------------------------------------------------
-# Issue 15: the Python controller SDK (tools/controller_sdk/) and an external controller under test, end to end
+# the Python controller SDK (tools/controller_sdk/) and an external controller under test, end to end
 # through `finhil bench run` (docs/controller-contract.md). Inside a loopback-only network namespace (python-can
 # joins its multicast group on the default-route interface), like the stand-in actuator's tests.
 if(FINHIL_BUILD_TESTS)

@@ -42,7 +42,7 @@ run_pair() {  # run_pair NAME CAN driver-args...   (CTL_EXTRA: extra controller 
 run_pair lockstep "udp://239.74.163.2:43210?iface=127.0.0.1" --duration "$LS" ||
   { echo "{\"error\": \"lockstep run failed\"}"; cat "$WORK"/lockstep*.log >&2; exit 1; }
 # As the plant's watchdog: the measurement run must survive the stalls of a shared box, so the controller's
-# sensor/status freshness interlocks (issue 6, 50 ms / 100 ms) are widened for it.
+# sensor/status freshness interlocks (50 ms / 100 ms) are widened for it.
 CTL_EXTRA="--safety sensor_timeout_s=${WD_SENSORS:-0.5},status_timeout_s=${WD_STATUS:-1}" \
 run_pair realtime "udp://239.74.163.2:43211?iface=127.0.0.1" --mode realtime --duration "$RTS" \
   --start-delay 0.5 --watchdog-s "$WD" --candump "$WORK/rt-can.log" ||

@@ -19,14 +19,14 @@ function(finhil_subcommand file)
   target_link_libraries(finhil PRIVATE ${ARGN})
 endfunction()
 
-# One line per subcommand file (owners add theirs):
+# One line per subcommand file:
 finhil_subcommand(cmd_report.cpp finhil::reports)
 finhil_subcommand(cmd_plant.cpp finhil::plant)
 finhil_subcommand(cmd_scenario.cpp finhil::bench)
 finhil_subcommand(cmd_design.cpp finhil::controller)
 finhil_subcommand(cmd_loop.cpp finhil::controller finhil::controller_plugin)
 finhil_subcommand(cmd_can.cpp finhil::hil_io)
-if(TARGET finhil::falsify)  # issue 10: `finhil bench falsify` is part of the bench subcommand (cmd_bench.cpp's hook)
+if(TARGET finhil::falsify)  # `finhil bench falsify` is part of the bench subcommand (cmd_bench.cpp's hook)
   finhil_subcommand(cmd_bench.cpp finhil::bench finhil::dds finhil::hil_io finhil::reports finhil::falsify)
   finhil_subcommand(cmd_falsify.cpp finhil::bench finhil::dds finhil::hil_io finhil::reports finhil::falsify)
 endif()

@@ -70,12 +70,12 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("--controller-arg", o->b.controller_args, "Extra argument for the controller node (repeatable)")
           ->allow_extra_args(false);
       run->add_option("--format", o->b.formats, "Report formats: junit,json,html,md (any subset)")->capture_default_str();
-      CLI::App* falsify = nullptr;  // issue 10: `finhil bench falsify` (cmd_falsify.cpp)
+      CLI::App* falsify = nullptr;  // `finhil bench falsify` (cmd_falsify.cpp)
       const finhil::cli::RunFn falsify_fn = finhil::cli::add_bench_falsify(app, falsify);
       return [o, run, falsify, falsify_fn]() -> int {
         if (falsify->parsed()) return falsify_fn();
         o->b.out = o->out;
-        // issue 6: an explicit --actuator other than the legacy 'external' is an actuator profile
+        // an explicit --actuator other than the legacy 'external' is an actuator profile
         if (run->count("--actuator") > 0 && o->actuator != "external") o->b.actuator_profile = o->actuator;
         if (!o->shard.empty()) o->b.shard = fb::parse_shard(o->shard);
         o->b.external_actuator = o->actuator == "external";

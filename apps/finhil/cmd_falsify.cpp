@@ -76,7 +76,7 @@ std::string controller_title(const fb::RunSpec& base, const ff::Evaluator& ev) {
   return s;
 }
 
-/// falsify.json, with what ran the controller and where the certificate came from (issue 15 §4): a declared
+/// falsify.json, with what ran the controller and where the certificate came from: a declared
 /// certificate is marked "declared, not derived"; a bench evaluation names its bench run.
 std::string result_json_of(const ff::Result& r, const std::string& suite, const std::string& scenario,
                            const fb::RunSpec& base, const ff::Evaluator& ev) {

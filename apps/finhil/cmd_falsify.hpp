@@ -1,5 +1,5 @@
 #pragma once
-// `finhil bench falsify` (issue 10): added to the `bench` subcommand by cmd_bench.cpp (this one hook).
+// `finhil bench falsify`: added to the `bench` subcommand by cmd_bench.cpp (this one hook).
 #include "subcommand.hpp"
 
 namespace finhil::cli {

@@ -171,7 +171,7 @@ const finhil::cli::Registrar reg{
           ref.frequency_hz = ro->freq;
           ref.ramp_s = ref.kind == c::RefKind::kTrapezoid ? 0.1 : 0.0;
           ref.hold_s = 0.5;
-          // issue 15: --controller plugin --param library=PATH (docs/controller-plugins.md)
+          // --controller plugin --param library=PATH (docs/controller-plugins.md)
           std::unique_ptr<c::Controller> ctl;
           if (ro->controller == c::kPluginControllerName)
             ctl = c::load_plugin(kv(ro->params, "--param"), pp, finhil::plant::to_yaml(pp), ro->period, ref);

@@ -22,9 +22,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "finhil/bench/actuator_probe.hpp"    // issue 6
-#include "finhil/bench/actuator_profile.hpp"  // issue 6
-#include "finhil/bench/controller_profile.hpp"  // issue 15
+#include "finhil/bench/actuator_probe.hpp"
+#include "finhil/bench/actuator_profile.hpp"
+#include "finhil/bench/controller_profile.hpp"
 #include "finhil/bench/run_slot.hpp"
 #include "finhil/dds/participant.hpp"
 #include "finhil/hil_io/rt/process.hpp"

@@ -232,7 +232,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       caps.insert("tachometer");
   if (r.expect == Expect::kOutsideCertificate) caps.insert("ground_truth");
   r.requires_caps.assign(caps.begin(), caps.end());
-  if (plugin_no_certificate) {  // issue 15: certificate criteria need a certificate the plugin can declare
+  if (plugin_no_certificate) {  // certificate criteria need a certificate the plugin can declare
     if (const auto crit = certificate_criteria_of(r.criteria, r.expect); !crit.empty())
       error(*plugin_no_certificate, "a plugin that can declare a certificate (the scenario uses certificate criteria: " +
                                         join(crit) + "; this library's table has no certificate function)");
@@ -242,7 +242,7 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
       error(*ctl_profile_field, "a profile the scenario does not contradict (" + why + ")");
   }
   if (auto f = own.find("sweep"); f != own.end()) parse_sweep(f->second, t);
-  if (auto f = own.find("search"); f != own.end()) {  // issue 10: scenario_search.cpp
+  if (auto f = own.find("search"); f != own.end()) {  // scenario_search.cpp
     if (t.sweep.kind != SweepKind::kNone) error(f->second, "either 'sweep:' or 'search:', not both", {}, true);
     else if (t.plant.ok) r.search = parse_search_block(f->second.value, *f->second.file, f->second.path, t.plant.params, r.plan.duration_s, diags);
   }

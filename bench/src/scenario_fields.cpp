@@ -76,7 +76,7 @@ const std::vector<std::string> kScenarioKeys{
     "start_delay_s", "watchdog_s", "can_uri",   "seed",        "criteria",    "expect",
     "requires", "sweep", "compare_group", "search"};
 // "plugin": a controller plugin (params library=PATH + its own; docs/controller-plugins.md)
-// The controller names a scenario may give: the controller library's built-ins and `plugin` (issue 15).
+// The controller names a scenario may give: the controller library's built-ins and `plugin`.
 const std::vector<std::string> kControllers = [] {
   std::vector<std::string> v = controller::controller_names();
   v.emplace_back(controller::kPluginControllerName);

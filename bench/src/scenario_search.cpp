@@ -1,4 +1,4 @@
-// finhil::bench — the scenario `search:` block (issue 10): parse/validate with file:line:col, apply a point.
+// finhil::bench — the scenario `search:` block: parse/validate with file:line:col, apply a point.
 #include "finhil/bench/scenario_search.hpp"
 
 #include <algorithm>

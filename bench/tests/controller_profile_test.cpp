@@ -1,4 +1,4 @@
-// Tests of controller profiles (issue 15, docs/controller-contract.md): the shipped profiles load, bad ones are
+// Tests of controller profiles (docs/controller-contract.md): the shipped profiles load, bad ones are
 // refused with file:line:col naming key and value, a profile maps onto a run (builtin / plugin / external),
 // certificate criteria need a certificate, `controller: {profile: FILE}` in a suite, plan.json round trip.
 #include <gtest/gtest.h>

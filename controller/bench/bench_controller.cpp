@@ -48,7 +48,7 @@ void BM_PaperLoop(benchmark::State& st, const std::string& name, plant::Integrat
 }  // namespace
 
 // The sampled-data certificate of the default full-state design (fin axis, reference card): the proof alone,
-// without the design-time memo (issue 9: < 2 s per design).
+// without the design-time memo (the requirement: < 2 s per design).
 void BM_CertifyFullState(benchmark::State& st) {
   const plant::PlantParams pp = plant::load_plant_card("config/plant/reference_fin.yaml");
   const Design d = make_design("robust_full_state", pp, {}, 1e-3, paper_reference(RefAxis::kFin));

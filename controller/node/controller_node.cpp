@@ -1,5 +1,5 @@
 #include "controller_node.hpp"
-#include "safety_gate.hpp"  // issue 6: actuator safety interlocks
+#include "safety_gate.hpp"  // actuator safety interlocks
 
 #include <array>
 #include <chrono>
@@ -15,7 +15,7 @@
 
 #include <finhil/controller/controller.hpp>
 #include <finhil/controller/design.hpp>
-#include <finhil/controller/plugin.hpp>  // issue 15: controller name "plugin" (docs/controller-plugins.md)
+#include <finhil/controller/plugin.hpp>  // controller name "plugin" (docs/controller-plugins.md)
 #include <finhil/controller/reference.hpp>
 #include <finhil/dds/reference_def.hpp>
 #include <finhil/hil_io/bus.hpp>
@@ -73,7 +73,7 @@ struct ControllerNode::Run {
   std::unique_ptr<ctl::ReferenceGenerator> reference;
   std::string design_json;
   bool rho_recorded = false;  // telemetry rho: a built-in with a bounding function, or a plugin reporting one
-  bool ref_from_fin_cmd = false;  // issue 15: param reference_source=fin_cmd: the reference is FIN_CMD, like an ECU
+  bool ref_from_fin_cmd = false;  // param reference_source=fin_cmd: the reference is FIN_CMD, like an ECU
   bool lockstep = true;
   double T = 1e-3;
   std::uint64_t N = 0;
@@ -110,7 +110,7 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
   } catch (const std::exception& e) {
     bad("reference", e.what());
   }
-  // issue 15: `reference_source` (plan | fin_cmd) is the node's, not the design's: read it, pass the rest on.
+  // `reference_source` (plan | fin_cmd) is the node's, not the design's: read it, pass the rest on.
   auto params = dds::to_map(p.controller().params());
   if (auto it = params.find("reference_source"); it != params.end()) {
     if (it->second != "plan" && it->second != "fin_cmd")
@@ -118,7 +118,7 @@ std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::No
     r->ref_from_fin_cmd = it->second == "fin_cmd";
     params.erase(it);
   }
-  if (p.controller().name() == ctl::kPluginControllerName) {  // issue 15: a shared library through the C ABI
+  if (p.controller().name() == ctl::kPluginControllerName) {  // a shared library through the C ABI
     try {
       auto pc = ctl::load_plugin(params, r->card, p.plant_card_yaml(), r->T, ref);
       r->design = pc->design();
@@ -160,11 +160,11 @@ struct Inputs {
   ctl::Measurement meas{};
   bool sync_seen = false;
   std::uint32_t sync_tick = 0;
-  ctl::RefSample fin_ref{};  // issue 15: the latest FIN_CMD on the motor side (x2_dot: difference of rates)
+  ctl::RefSample fin_ref{};  // the latest FIN_CMD on the motor side (x2_dot: difference of rates)
   std::uint16_t fin_tick = 0;
   bool fin_have = false;
   std::uint64_t rx_n = 0, tach_seen = 0;
-  SafetyGate* gate = nullptr;  // issue 6: sees every classified frame
+  SafetyGate* gate = nullptr;  // sees every classified frame
 
   Inputs(ControllerNode::Run& run, const ControllerNodeOptions& o)
       : r(run), opt(o), rx(0), use_tach(run.controller->uses_tachometer()) {}
@@ -172,7 +172,7 @@ struct Inputs {
   void on_frame(const CanFrame& f, std::int64_t now_ns) noexcept {
     ++rx_n;
     const hil_io::FrameCheck c = rx.on_frame(f, now_ns);
-    if (gate != nullptr) gate->on_frame(c, rx, now_ns);  // issue 6
+    if (gate != nullptr) gate->on_frame(c, rx, now_ns);
     if (c.message == nullptr) return;
     const bool ok = hil_io::is_usable(c.status);
     if (!ok) {
@@ -209,7 +209,7 @@ struct Inputs {
         sync_seen = true;
         sync_tick = rx.sync().tick;
         break;
-      case hil_io::MessageId::kFinCommand: {  // issue 15: the autopilot's command (reference_source=fin_cmd)
+      case hil_io::MessageId::kFinCommand: {  // the autopilot's command (reference_source=fin_cmd)
         const hil_io::FinCommandFrame& fc = rx.fin_command();
         const double g = r.card.gear();
         const double x1 = fc.angle_rad / g;
@@ -312,7 +312,7 @@ void ControllerNode::arm(const msg::Plan& plan) {
                                         exact(hil_io::can_id::kActuatorStatus),
                                         exact(hil_io::can_id::heartbeat(hil_io::NodeId::kActuator))};
   if (r->controller->uses_tachometer()) filters.push_back(exact(hil_io::can_id::kTachometer));
-  if (r->ref_from_fin_cmd) filters.push_back(exact(hil_io::can_id::kFinCommand));  // issue 15
+  if (r->ref_from_fin_cmd) filters.push_back(exact(hil_io::can_id::kFinCommand));
   r->bus->set_filters(filters);
   r->bus->open();
   std::size_t cap = 1024;
@@ -373,7 +373,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   if (!run_) throw std::logic_error("run() without arm()");
   Run& r = *run_;
   Inputs in(r, opt_);
-  // ---- issue 6: safety interlocks (pre-run gate, soft limits, E2E burst, node loss, ramp-down + disable)
+  // ---- safety interlocks (pre-run gate, soft limits, E2E burst, node loss, ramp-down + disable)
   SafetyGate gate(SafetyGate::resolve(opt_.safety_kv, opt_.safety_sensors_from_card, r.card, r.lockstep, r.T,
                                       r.controller->uses_tachometer()),
                   r.lockstep, std::llround(r.T * 1e9));
@@ -407,12 +407,12 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     if (!in.pot_fresh) m.theta_m_valid = false;
     if (!in.use_tach || !in.tach_fresh) m.omega_m_valid = false;
     if (k == 0) c.reset(m.theta_m, 0.0);
-    if (gate.begin(k)) c.reset(m.theta_m, 0.0);  // issue 6: enabled late by the pre-run gate: start from rest
-    const ctl::RefSample ref = r.ref_from_fin_cmd ? in.fin_ref : r.reference->motor(t);  // issue 15: FIN_CMD
+    if (gate.begin(k)) c.reset(m.theta_m, 0.0);  // enabled late by the pre-run gate: start from rest
+    const ctl::RefSample ref = r.ref_from_fin_cmd ? in.fin_ref : r.reference->motor(t);  // FIN_CMD
     const ctl::Command cmd = c.update(m, ref);
     hil_io::AmplifierCommand a;
     a.counter = amp_counter.next();
-    const hil_io::AmpOutput g = gate.command(cmd.u_c);  // issue 6: the interlocks own Amp_Enable
+    const hil_io::AmpOutput g = gate.command(cmd.u_c);  // the interlocks own Amp_Enable
     a.enable = g.enable;
     a.tick = answer_tick;
     a.u_c_V = g.u_c_V;
@@ -477,7 +477,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     const std::int64_t wait_ns = std::llround(opt_.rt_wait_s * 1e9);
     const auto res = loop.run([&](const rt::CycleInfo& ci) {
       if (ci.tick < r.N && gate.stopping_for(ctx.stop.load(std::memory_order_relaxed), rt::monotonic_ns())) {
-        in.drain(ci.wake_ns);  // issue 6: ramp down (then Amp_Enable = 0) before leaving on STOP/ABORT/signal
+        in.drain(ci.wake_ns);  // ramp down (then Amp_Enable = 0) before leaving on STOP/ABORT/signal
         control(ci.tick, in.pot_tick, false);
         k_done = ci.tick + 1;
         return rt::CycleAction::kContinue;
@@ -500,7 +500,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     counters_.push_summary(loop.summary());
   }
   r.pub->stop();
-  gate.send_disable(*r.bus, amp_counter, in.pot_tick);  // issue 6: leave the actuator Disabled
+  gate.send_disable(*r.bus, amp_counter, in.pot_tick);  // leave the actuator Disabled
   telemetry_writer_->wait_for_acknowledgments(std::chrono::milliseconds(3000));
   const hil_io::BusCounters bc = r.bus->counters();
   std::fprintf(stderr,
@@ -525,7 +525,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
                  : s == static_cast<int>(dds::StopRequest::kAbort) ? "ABORT received"
                                                                     : "node shutting down (signal)";
   }
-  if (gate.tripped()) {  // issue 6: the interlock's stop reason reaches RunResult → run.json / status.json
+  if (gate.tripped()) {  // the interlock's stop reason reaches RunResult → run.json / status.json
     if (rep.outcome == msg::OUTCOME_COMPLETED) rep.outcome = msg::OUTCOME_ABORTED;
     rep.reason += (rep.reason.empty() ? "" : "; ") + gate.reason();
   }

@@ -21,7 +21,7 @@ struct ControllerNodeOptions {
   double rt_wait_s = 3e-4;            ///< controller.rt_wait_s: spin this long for the period's pot frame
   std::size_t telemetry_batch = 100;  ///< controller.telemetry_batch
   double publish_period_s = 0.01;     ///< controller.publish_period_s
-  // issue 6 — safety interlocks (docs/actuator-contract.md §9; the bench passes the actuator profile's limits)
+  // safety interlocks (docs/actuator-contract.md §9; the bench passes the actuator profile's limits)
   std::string safety_kv;                  ///< --safety: hil_io::to_kv() text ("" = hil_io::SafetyConfig defaults)
   bool safety_sensors_from_card = true;   ///< --safety-sensors card|declared: sensor ranges from the card or the KV
 };

@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   dds::add_common_options(app, common);
   std::string pot_source;
   app.add_option("--pot-source", pot_source, "counts (the card's ADC calibration, default) or angle (the frame's)");
-  // issue 6: the actuator profile's safety limits (set by `finhil bench run --actuator PROFILE`)
+  // the actuator profile's safety limits (set by `finhil bench run --actuator PROFILE`)
   std::string safety_kv, safety_sensors = "card";
   app.add_option("--safety", safety_kv, "safety interlock limits, key=value,... (hil_io::to_kv; docs/actuator-contract.md)");
   app.add_option("--safety-sensors", safety_sensors, "card (sensor ranges from the plant card, default) or declared (from --safety)");

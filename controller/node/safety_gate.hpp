@@ -1,5 +1,5 @@
 #pragma once
-// finhil-controller: the safety interlocks of issue 6 in the node (docs/actuator-contract.md §9). A thin,
+// finhil-controller: the safety interlocks in the node (docs/actuator-contract.md §9). A thin,
 // node-specific wrapper around hil_io::SafetySupervisor (which holds all the logic and its tests):
 //  * resolves the actuator profile's limits (`--safety KV`, `--safety-sensors card|declared`) for the run;
 //  * keeps the supervisor's clock: CLOCK_MONOTONIC in real time, virtual time k·T in lockstep;

@@ -1,4 +1,4 @@
-// Saturation in closed loop (issue 9 §9). The paper scenario never saturates (PaperScenario.
+// Saturation in closed loop. The paper scenario never saturates (PaperScenario.
 // NoSaturationAndBoundedCommands), so nothing else exercises the clipped branch of the laws: a PID with an inverted
 // anti-windup condition, or an observer that predicts with the unclipped command, passed every other test.
 //

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# run.mcap end to end (issue 13, docs/records.md §run.mcap): a 2 s lockstep bench run with real finhil-plant /
+# run.mcap end to end (docs/records.md §run.mcap): a 2 s lockstep bench run with real finhil-plant /
 # finhil-controller processes, then the independent reader (check.mjs: @mcap/core + Foxglove's OMG IDL/CDR decoder)
 # reads every message back; check.py compares the counts with can.log, timeseries.csv and status.json. A second
 # run with --no-mcap must leave no run.mcap.

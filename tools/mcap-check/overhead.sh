@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# run.mcap overhead (issue 13): real-time p99 lateness (status.json, max over the nodes) of the same suite with
+# run.mcap overhead: real-time p99 lateness (status.json, max over the nodes) of the same suite with
 # and without run.mcap, rounds alternating (so load drift on a shared machine hits both alike), plus run.mcap's
 # size and write time per run (run.json "mcap"). Prints one JSON object.
 #   overhead.sh FINHIL [ROUNDS=2] [WORKDIR=/tmp/finhil-mcap-overhead]

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Stand-in real fin actuator for finhil's bench (issue 6; contract: docs/actuator-contract.md).
+"""Stand-in real fin actuator for finhil's bench (contract: docs/actuator-contract.md).
 
 Deliberately independent of finhil's C++ code: python-can (udp_multicast interface, Debian python3-can), NumPy,
 and canmatrix only to read the signal layout out of hil_io/fin_actuator.dbc; packing, AUTOSAR E2E profile 1

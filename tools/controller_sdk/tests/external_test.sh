@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 15 end to end: an EXTERNAL controller under test on the bus — the Python SDK's example PD
+# End to end: an EXTERNAL controller under test on the bus — the Python SDK's example PD
 # (tools/controller_sdk/examples/pd.py, profile config/controllers/python_pd.yaml) — driven by `finhil bench run`,
 # which starts finhil-plant only. Run inside tools/netns/confine.sh (python-can joins on the default route).
 #   external_test.sh FINHIL_EXE lockstep|realtime|faults|prerun

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# `finhil actuator check|probe` against the shipped profiles and the stand-in actuator (issue 6).
+# `finhil actuator check|probe` against the shipped profiles and the stand-in actuator.
 # Run inside tools/netns/confine.sh (python-can joins its multicast group on the default-route interface).
 #   actuator_cli_test.sh FINHIL_EXE
 # Checks: check → 0 (runs/skips with reasons), 2 (bad profile, unknown bus, contradiction);

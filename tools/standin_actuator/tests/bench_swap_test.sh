@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 6 end to end: the same suite against the emulator and against the stand-in real actuator (only the
+# End to end: the same suite against the emulator and against the stand-in real actuator (only the
 # actuator profile changes), and the safety interlocks firing when the stand-in misbehaves.
 # Run inside tools/netns/confine.sh (python-can joins its group on the default-route interface).
 #   bench_swap_test.sh FINHIL_EXE [emulator|standin|dryrun|interlocks|sigint|all]

@@ -1,5 +1,5 @@
 #pragma once
-// finhil::bench — the I/O side of actuator profiles (issue 6): a passive pre-run probe of a bus and the
+// finhil::bench — the I/O side of actuator profiles: a passive pre-run probe of a bus and the
 // `finhil bench run --dry-run` report. Never sends a frame; never enables an amplifier.
 #include <ostream>
 #include <string>

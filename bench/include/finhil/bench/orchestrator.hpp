@@ -48,14 +48,14 @@ struct BenchOptions {
   std::optional<Shard> shard;     ///< nullopt: shard_from_env(), else everything
   bool attach = false;
   bool external_actuator = false;  ///< --actuator external (implies attach; no truth)
-  /// issue 6 (docs/actuator-contract.md §10): --actuator NAME|FILE, an actuator profile. "" = the built-in
+  /// (docs/actuator-contract.md §10): --actuator NAME|FILE, an actuator profile. "" = the built-in
   /// emulator without negotiation. A profile's runs are negotiated (run / skip with reason / contradiction →
   /// exit 2); an external profile starts no plant, drives the profile's bus (one slot) and has no truth.
   std::string actuator_profile;
-  /// issue 15 (docs/controller-contract.md): --controller-profile NAME|FILE replaces every run's controller
+  /// (docs/controller-contract.md): --controller-profile NAME|FILE replaces every run's controller
   /// (builtin / plugin / external). An external one: the bench starts no controller node; one slot.
   std::string controller_profile;
-  bool dry_run = false;  ///< issue 6: validate + negotiate + probe an external bus; start and enable nothing
+  bool dry_run = false;  ///< validate + negotiate + probe an external bus; start and enable nothing
   ProgressMode progress = ProgressMode::kAuto;
   int domain = -1;                ///< base DDS domain (slot i uses domain + i); < 0: env / 42
   std::string partition;          ///< "" : env / "finhil" (+ "-<pid>" for local nodes)

@@ -110,7 +110,7 @@ struct Plan {
 };
 
 // ---------------------------------------------------------------- beyond the Plan
-struct SearchSpace;  // scenario_search.hpp: the `search:` block (finhil bench falsify, issue 10)
+struct SearchSpace;  // scenario_search.hpp: the `search:` block (finhil bench falsify)
 
 /// Pass criteria; an unset criterion is not checked. Names are the YAML / JSON / reporter names.
 struct Criteria {

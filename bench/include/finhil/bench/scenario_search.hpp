@@ -1,5 +1,5 @@
 #pragma once
-// finhil::bench — the `search:` block of a scenario (issue 10, docs/falsify.md): the space `finhil bench falsify`
+// finhil::bench — the `search:` block of a scenario (docs/falsify.md): the space `finhil bench falsify`
 // searches for the run that breaks the controller's certificate or criteria. Parsed and validated by the suite
 // loader (file:line:col diagnostics, nothing runs on an error); applied to a run by apply_search_point().
 //

@@ -1,5 +1,5 @@
 #pragma once
-// finhil::hil_io — actuator safety interlocks (issue 6). Pure and real-time safe: no allocation, no
+// finhil::hil_io — actuator safety interlocks. Pure and real-time safe: no allocation, no
 // exceptions, no locking, no I/O, no clock reads. The caller passes the time in (CLOCK_MONOTONIC ns in real
 // time; in lockstep the virtual time t_k = k·T of the tick being handled: heartbeats and status come every N
 // ticks there, and a silent plant is caught by the lockstep timeout). The same component
