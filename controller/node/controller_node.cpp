@@ -80,9 +80,9 @@ struct ControllerNode::Run {
   std::string can_uri;
   std::unique_ptr<boost::asio::io_context> io;
   std::unique_ptr<hil_io::Bus> bus;
+  std::uint32_t batch_index = 0;  // before pub: the publisher's final drain (in its destructor) still counts
   std::unique_ptr<rt::SpscRing<TelemetryRow>> ring;
   std::unique_ptr<rt::Publisher> pub;
-  std::uint32_t batch_index = 0;
 };
 
 namespace {
@@ -315,42 +315,30 @@ void ControllerNode::arm(const msg::Plan& plan) {
   if (r->ref_from_fin_cmd) filters.push_back(exact(hil_io::can_id::kFinCommand));
   r->bus->set_filters(filters);
   r->bus->open();
-  std::size_t cap = 1024;
-  while (cap < r->N + 16 && cap < (std::size_t{1} << 17)) cap <<= 1U;
-  r->ring = std::make_unique<rt::SpscRing<TelemetryRow>>(cap);
+  r->ring = std::make_unique<rt::SpscRing<TelemetryRow>>(rt::ring_capacity_for(r->N));
   r->pub = std::make_unique<rt::Publisher>(
       std::chrono::nanoseconds(static_cast<std::int64_t>(opt_.publish_period_s * 1e9)), "ctl-pub");
-  Run* rp = r.get();
-  r->pub->add_channel<TelemetryRow>(
-      "telemetry", *r->ring,
-      [this, rp](std::span<const TelemetryRow> rows) {
-        std::vector<msg::TelemetrySample> v;
-        v.reserve(rows.size());
-        for (const auto& w : rows) {
-          msg::TelemetrySample s;
-          s.t_s(w.t_s);
-          s.u_c(w.u_c);
-          s.y_theta_m(w.y_theta_m);
-          s.y_omega_m(w.y_omega_m);
-          s.xd1(w.xd1);
-          s.xd2(w.xd2);
-          s.xd2_dot(w.xd2_dot);
-          s.xhat1(w.xhat1);
-          s.xhat2(w.xhat2);
-          s.mu(w.mu);
-          s.p(w.p);
-          s.rho(w.rho);
-          s.compute_ns(w.compute_ns);
-          s.flags(w.flags);
-          v.push_back(s);
-        }
-        msg::TelemetryBatch b;
-        b.run_id(rp->plan.run_id());
-        b.batch_index(rp->batch_index++);
-        b.samples(std::move(v));
-        telemetry_writer_->write(b);
+  rt::add_batch_channel<msg::TelemetryBatch>(
+      *r->pub, "telemetry", *r->ring, opt_.telemetry_batch, r->plan.run_id(), r->batch_index,
+      [](const TelemetryRow& w) {
+        msg::TelemetrySample s;
+        s.t_s(w.t_s);
+        s.u_c(w.u_c);
+        s.y_theta_m(w.y_theta_m);
+        s.y_omega_m(w.y_omega_m);
+        s.xd1(w.xd1);
+        s.xd2(w.xd2);
+        s.xd2_dot(w.xd2_dot);
+        s.xhat1(w.xhat1);
+        s.xhat2(w.xhat2);
+        s.mu(w.mu);
+        s.p(w.p);
+        s.rho(w.rho);
+        s.compute_ns(w.compute_ns);
+        s.flags(w.flags);
+        return s;
       },
-      opt_.telemetry_batch);
+      [this](const msg::TelemetryBatch& b) { telemetry_writer_->write(b); });
   // The design this controller runs — the certificate the reporter scores against (transient-local).
   msg::Design d;
   const ctl::Design& g = r->design;

@@ -105,10 +105,9 @@ struct PlantNode::Run {
   std::unique_ptr<hil_io::Bus> bus;
   hil_io::UdpBus* udp = nullptr;  // lockstep on udp without emulation: batched sends (cork/flush)
   std::unique_ptr<hil_io::FaultEngine> tx_engine, rx_engine;  // lockstep (virtual time)
+  std::uint32_t batch_index = 0;  // before pub: the publisher's final drain (in its destructor) still counts
   std::unique_ptr<rt::SpscRing<TruthRow>> ring;
   std::unique_ptr<rt::Publisher> pub;
-  std::uint32_t batch_index = 0;
-  std::vector<msg::TruthSample> batch_buf;
 };
 
 namespace {
@@ -289,43 +288,30 @@ void PlantNode::arm(const msg::Plan& plan) {
   bus->open();
   if (r->own_barrier) r->udp = dynamic_cast<hil_io::UdpBus*>(bus.get());
   r->bus = std::move(bus);
-  std::size_t cap = 1024;
-  while (cap < r->N + 16 && cap < (std::size_t{1} << 17)) cap <<= 1U;
-  r->ring = std::make_unique<rt::SpscRing<TruthRow>>(cap);
-  r->batch_buf.reserve(opt_.truth_batch);
+  r->ring = std::make_unique<rt::SpscRing<TruthRow>>(rt::ring_capacity_for(r->N));
   r->pub = std::make_unique<rt::Publisher>(
       std::chrono::nanoseconds(static_cast<std::int64_t>(opt_.publish_period_s * 1e9)), "plant-pub");
-  Run* rp = r.get();
-  r->pub->add_channel<TruthRow>(
-      "truth", *r->ring,
-      [this, rp](std::span<const TruthRow> rows) {
-        std::vector<msg::TruthSample> v;
-        v.reserve(rows.size());
-        for (const auto& w : rows) {
-          msg::TruthSample s;
-          s.t_s(w.t_s);
-          s.theta_m(w.theta_m);
-          s.omega_m(w.omega_m);
-          s.i_a(w.i_a);
-          s.theta_L(w.theta_L);
-          s.omega_L(w.omega_L);
-          s.T_L(w.T_L);
-          s.u_amp(w.u_amp);
-          s.u_c_applied(w.u_c_applied);
-          s.U(w.U);
-          s.e_bound(w.e_bound);
-          s.saturated(w.saturated);
-          s.at_end_stop(w.at_end_stop);
-          s.safe_state(w.safe_state);
-          v.push_back(s);
-        }
-        msg::TruthBatch b;
-        b.run_id(rp->plan.run_id());
-        b.batch_index(rp->batch_index++);
-        b.samples(std::move(v));
-        truth_writer_->write(b);
+  rt::add_batch_channel<msg::TruthBatch>(
+      *r->pub, "truth", *r->ring, opt_.truth_batch, r->plan.run_id(), r->batch_index,
+      [](const TruthRow& w) {
+        msg::TruthSample s;
+        s.t_s(w.t_s);
+        s.theta_m(w.theta_m);
+        s.omega_m(w.omega_m);
+        s.i_a(w.i_a);
+        s.theta_L(w.theta_L);
+        s.omega_L(w.omega_L);
+        s.T_L(w.T_L);
+        s.u_amp(w.u_amp);
+        s.u_c_applied(w.u_c_applied);
+        s.U(w.U);
+        s.e_bound(w.e_bound);
+        s.saturated(w.saturated);
+        s.at_end_stop(w.at_end_stop);
+        s.safe_state(w.safe_state);
+        return s;
       },
-      opt_.truth_batch);
+      [this](const msg::TruthBatch& b) { truth_writer_->write(b); });
   // The bench's truth reader exists before ARM (docs/run-protocol.md): make sure this writer knows it.
   truth_writer_->wait_for_matched(1, std::chrono::milliseconds(2000));
   run_ = std::move(r);

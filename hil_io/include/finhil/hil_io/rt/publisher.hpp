@@ -25,6 +25,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -131,5 +132,36 @@ class Publisher {
   std::atomic<bool> running_{false};
   std::atomic<std::uint64_t> wakeups_{0};
 };
+
+/// A ring big enough for a run of `ticks` rows with headroom: the next power of two ≥ ticks + 16, at least 1024,
+/// at most 2^17 (the publisher drains it while the run goes on).
+[[nodiscard]] inline std::size_t ring_capacity_for(std::size_t ticks) noexcept {
+  std::size_t cap = 1024;
+  while (cap < ticks + 16 && cap < (std::size_t{1} << 17)) cap <<= 1U;
+  return cap;
+}
+
+/// The nodes' one way of publishing a series: every drained batch of rows becomes one `Batch` message (run_id,
+/// a running batch_index, the rows converted by `to_sample`), handed to `write`. Batch is a DDS-generated type
+/// (run_id(), batch_index(), samples()); nothing here depends on DDS. `run_id` and `batch_index` must outlive
+/// the publisher. The callback runs on the publisher's thread (it allocates; the real-time side only pushes).
+template <class Batch, class Row, class ToSample, class Write>
+void add_batch_channel(Publisher& pub, std::string name, SpscRing<Row>& ring, std::size_t max_batch,
+                       const std::string& run_id, std::uint32_t& batch_index, ToSample to_sample, Write write) {
+  pub.add_channel<Row>(
+      std::move(name), ring,
+      [&run_id, &batch_index, to_sample, write](std::span<const Row> rows) {
+        using Sample = std::decay_t<decltype(to_sample(rows.front()))>;
+        std::vector<Sample> v;
+        v.reserve(rows.size());
+        for (const Row& w : rows) v.push_back(to_sample(w));
+        Batch b;
+        b.run_id(run_id);
+        b.batch_index(batch_index++);
+        b.samples(std::move(v));
+        write(b);
+      },
+      max_batch);
+}
 
 }  // namespace finhil::hil_io::rt
