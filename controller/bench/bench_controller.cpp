@@ -84,9 +84,14 @@ void BM_CertifyAugmented(benchmark::State& st, const std::string& name, const Pa
 void BM_CertifyObserver(benchmark::State& st) { BM_CertifyAugmented(st, "robust_observer", {}); }
 void BM_CertifyObserverReduced(benchmark::State& st) { BM_CertifyAugmented(st, "robust_observer", {{"variant", "reduced"}}); }
 void BM_CertifyOutput(benchmark::State& st) { BM_CertifyAugmented(st, "robust_output", {}); }
+// With the 3-state (inductance) bound's own fixed point, as `finhil design --param inductance_bound=1` computes it.
+void BM_CertifyObserverInductance(benchmark::State& st) {
+  BM_CertifyAugmented(st, "robust_observer", {{"inductance_bound", "1"}});
+}
 BENCHMARK(BM_CertifyObserver)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_CertifyObserverReduced)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_CertifyOutput)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_CertifyObserverInductance)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 BENCHMARK_CAPTURE(BM_Update, pid, std::string("pid"), ParamMap{});
 BENCHMARK_CAPTURE(BM_Update, robust_full_state, std::string("robust_full_state"), ParamMap{});

@@ -259,6 +259,9 @@ AugmentedCheck check_with(const AugmentedLoop& L, const MatrixXd& U, const Matri
   const auto m = L.noise.size();
   const std::size_t nch = L.channels.size();
   double worst = -1.0;
+  // kept[i]: generator i (noise columns with a bound, then every channel's pieces) is a zonotope generator; the
+  // others are covered by the ball (sign 0 in the witness).
+  std::vector<char> kept;
   auto record = [&](double v, double resid, const VectorXd& xi, unsigned pat, double rho, double g) {
     if (!(v > worst)) return;
     worst = v;
@@ -267,11 +270,15 @@ AugmentedCheck check_with(const AugmentedLoop& L, const MatrixXd& U, const Matri
     out.rho = rho;
     out.g = g;
     out.signs.clear();
-    std::size_t gi = 0;
-    auto sign_of = [&](std::size_t j) { return (j == 0 || !((pat >> (j - 1)) & 1u)) ? 1 : -1; };
-    for (Eigen::Index j = 0; j < m; ++j) out.signs.push_back(L.noise(j) > 0.0 ? sign_of(gi++) : 1);
+    std::size_t gi = 0, all = 0;
+    auto sign_of = [&]() {
+      if (!kept[all++]) return 0;
+      const std::size_t j = gi++;
+      return (j == 0 || !((pat >> (j - 1)) & 1u)) ? 1 : -1;
+    };
+    for (Eigen::Index j = 0; j < m; ++j) out.signs.push_back(L.noise(j) > 0.0 ? sign_of() : 1);
     for (std::size_t k = 0; k < nch; ++k)
-      for (std::size_t q = 0; q < prep[k].gens.size(); ++q) out.signs.push_back(sign_of(gi++));
+      for (std::size_t q = 0; q < prep[k].gens.size(); ++q) out.signs.push_back(sign_of());
   };
   for (int i = 0; i < cells; ++i) {
     const double ra = L.rho_max * i / cells, rb = L.rho_max * (i + 1) / cells;
@@ -289,14 +296,27 @@ AugmentedCheck check_with(const AugmentedLoop& L, const MatrixXd& U, const Matri
       P.lam = es.eigenvalues();
       P.V = es.eigenvectors();
       const MatrixXd Ng = noise_map(L, g);
+      std::vector<VectorXd> gens;
       for (Eigen::Index j = 0; j < m; ++j)
-        if (L.noise(j) > 0.0) P.gens.push_back(U * Ng.col(j) * (L.noise(j) / sc));
+        if (L.noise(j) > 0.0) gens.push_back(U * Ng.col(j) * (L.noise(j) / sc));
       for (std::size_t k = 0; k < nch; ++k)
-        for (const VectorXd& gk : prep[k].gens) P.gens.push_back(U * gk * (rho_amp(L.channels[k], rb) / sc));
+        for (const VectorXd& gk : prep[k].gens) gens.push_back(U * gk * (rho_amp(L.channels[k], rb) / sc));
+      // A generator below 0.1 % of their total length is covered by a ball of its length instead (triangle
+      // inequality: ±g ⊂ ‖g‖·ball); it halves the vertices per such generator and loosens the bound by ‖g‖.
+      double total = 0.0, ball = 0.0;
+      for (const VectorXd& gv : gens) total += gv.norm();
+      kept.assign(gens.size(), 1);
+      for (std::size_t j = 0; j < gens.size(); ++j)
+        if (gens[j].norm() < 1e-3 * total) {
+          kept[j] = 0;
+          ball += gens[j].norm();
+        } else {
+          P.gens.push_back(gens[j]);
+        }
       VectorXd xi;
       unsigned pat = 0;
-      const double v = std::sqrt(std::max(piece_value(P, xi, pat), 0.0)) + resid;
-      record(v, resid, xi, pat, rb, g);
+      const double v = std::sqrt(std::max(piece_value(P, xi, pat), 0.0)) + resid + ball;
+      record(v, resid + ball, xi, pat, rb, g);
       if (glo == ghi) break;
     }
   }

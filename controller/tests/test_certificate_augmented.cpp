@@ -445,9 +445,9 @@ TEST(CertificateAugmented, InductanceBounds) {
   ::testing::Test::RecordProperty("full_state_fin_deg_2state_ldi", std::to_string(b2));
   ::testing::Test::RecordProperty("full_state_fin_deg_3state_ldi", std::to_string(b3));
   EXPECT_GT(b2, 0.0);
-  // The issue expects < 5 %. This construction gives about +17 % (0.508° vs 0.435°, the load split in 4 pieces per
+  // The issue expects < 5 %. This construction gives about +16 % (0.503° vs 0.435°, the load split in 4 pieces per
   // step in both): the 3-state kernel turns within a step (τ_e < T), so its residual and its gain range are larger.
-  // What is proved: the inductance moves this construction's bound by at most ~17 % — the tighter < 5 % statement
+  // What is proved: the inductance moves this construction's bound by at most ~16 % — the tighter < 5 % statement
   // is NOT shown by this test.
   EXPECT_LT((b3 - b2) / b2, 0.2) << "3-state " << b3 << " vs 2-state " << b2;
   // L = 0: the 2-state model is exact, no third state
