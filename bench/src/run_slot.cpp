@@ -147,6 +147,29 @@ struct RunSlot::Impl {
     result_r = std::make_unique<dds::ResultReader>(*dp, std::move(rh));
   }
 
+  // A series reader's hooks: the batches of the current run appended to `rows`, the writers it matched counted
+  // in `matches` (wait_ready), lost batches noted.
+  template <class Batch, class Sample>
+  dds::ReaderHooks<Batch> series_hooks(std::vector<Sample>& rows, int& matches) {
+    dds::ReaderHooks<Batch> h;
+    h.on_data = [this, &rows](const Batch& b, const dds::SampleMeta&) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      if (b.run_id() != store.run_id || store.run_id.empty()) return;
+      rows.insert(rows.end(), b.samples().begin(), b.samples().end());
+      store.cv.notify_all();
+    };
+    h.on_subscription_matched = [this, &matches](const dds::MatchedStatus& m) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      matches = m.total_count;
+      store.cv.notify_all();
+    };
+    h.on_sample_lost = [this](std::int32_t n) {
+      std::lock_guard<std::mutex> lk(store.mu);
+      store.samples_lost = n;
+    };
+    return h;
+  }
+
   // Truth, telemetry and design readers. The data readers allow 16 instances (= runs) each
   // (config/dds/*.xml) while the nodes keep their instances registered: the orchestrator therefore replaces
   // the whole slot (participant + nodes) every kRunsPerSlot runs (run_slot.hpp).
@@ -161,41 +184,9 @@ struct RunSlot::Impl {
       truth_matches_at_spawn = 0;
       telemetry_matches_at_spawn = 0;
     }
-    dds::ReaderHooks<msg::TruthBatch> th;
-    th.on_data = [this](const msg::TruthBatch& b, const dds::SampleMeta&) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      if (b.run_id() != store.run_id || store.run_id.empty()) return;
-      store.truth.insert(store.truth.end(), b.samples().begin(), b.samples().end());
-      store.cv.notify_all();
-    };
-    th.on_subscription_matched = [this](const dds::MatchedStatus& m) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      store.truth_matches = m.total_count;
-      store.cv.notify_all();
-    };
-    th.on_sample_lost = [this](std::int32_t n) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      store.samples_lost = n;
-    };
-    truth_r = std::make_unique<dds::TruthReader>(*dp, std::move(th));
-
-    dds::ReaderHooks<msg::TelemetryBatch> eh;
-    eh.on_data = [this](const msg::TelemetryBatch& b, const dds::SampleMeta&) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      if (b.run_id() != store.run_id || store.run_id.empty()) return;
-      store.telemetry.insert(store.telemetry.end(), b.samples().begin(), b.samples().end());
-      store.cv.notify_all();
-    };
-    eh.on_subscription_matched = [this](const dds::MatchedStatus& m) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      store.telemetry_matches = m.total_count;
-      store.cv.notify_all();
-    };
-    eh.on_sample_lost = [this](std::int32_t n) {
-      std::lock_guard<std::mutex> lk(store.mu);
-      store.samples_lost = n;
-    };
-    telemetry_r = std::make_unique<dds::TelemetryReader>(*dp, std::move(eh));
+    truth_r = std::make_unique<dds::TruthReader>(*dp, series_hooks<msg::TruthBatch>(store.truth, store.truth_matches));
+    telemetry_r = std::make_unique<dds::TelemetryReader>(
+        *dp, series_hooks<msg::TelemetryBatch>(store.telemetry, store.telemetry_matches));
 
     dds::ReaderHooks<msg::Design> dh;
     dh.on_data = [this](const msg::Design& d, const dds::SampleMeta&) {
