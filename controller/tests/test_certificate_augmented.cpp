@@ -432,6 +432,31 @@ TEST(CertificateAugmented, DesignJsonCarriesTheProjectionAndTheFullSet) {
   EXPECT_NEAR(std::sqrt(c["c"].get<double>() * P.inverse()(0, 0)), d.theta_m_bound_rad, 1e-9 * d.theta_m_bound_rad);
 }
 
+// The observer's 3-state bound: computed only on request (the nodes' default design skips it), and then either
+// proved under its own fixed point or declined with the reason — never claimed without it.
+TEST(CertificateAugmented, ObserverInductanceBoundOnRequestOnly) {
+  const auto p = card();
+  const Reference mref = paper_reference(RefAxis::kMotor);
+  const Design d0 = make_design("robust_observer", p, {}, 1e-3, mref);
+  ASSERT_EQ(d0.certificate, CertificateKind::kSampledEllipsoid) << d0.certificate_note;
+  EXPECT_FALSE(d0.sampled.inductance_exists);
+  EXPECT_NE(d0.sampled.inductance_note.find("not computed"), std::string::npos) << d0.sampled.inductance_note;
+  const Design d1 = make_design("robust_observer", p, {{"inductance_bound", "1"}}, 1e-3, mref);
+  EXPECT_EQ(d1.theta_L_bound_deg, d0.theta_L_bound_deg);  // the 2-state certificate is untouched
+  ::testing::Test::RecordProperty("observer_3state_note", d1.sampled.inductance_note);
+  if (d1.sampled.inductance_exists) {
+    EXPECT_TRUE(d1.sampled.inductance_cert.check.proved);
+    EXPECT_EQ(d1.sampled.inductance_cert.state_names.size(), 5U);
+    EXPECT_GT(d1.sampled.inductance_bound_fin_deg, 0.0);
+  } else {
+    EXPECT_TRUE(d1.sampled.inductance_note.find("no invariant set") != std::string::npos ||
+                d1.sampled.inductance_note.find("did not converge") != std::string::npos)
+        << d1.sampled.inductance_note;
+  }
+  const auto j = nlohmann::json::parse(design_to_json(d1));
+  EXPECT_EQ(j["certificate"]["inductance"]["exists"].get<bool>(), d1.sampled.inductance_exists);
+}
+
 TEST(CertificateAugmented, InductanceBounds) {
   const auto p = card();
   Design d = make_design("robust_full_state", p, {}, 1e-3, fin_ref());
