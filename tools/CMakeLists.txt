@@ -25,3 +25,18 @@ if(FINHIL_BUILD_TESTS)
       LABELS "bench;controller_sdk;e2e" SKIP_RETURN_CODE 77 TIMEOUT 200 RUN_SERIAL TRUE)
   endif()
 endif()
+
+# The stand-in actuator (tools/standin_actuator/, Python, independent of finhil's code): its packer and CRC
+# against canmatrix, and the vendor conformance test run against it inside a loopback-only namespace.
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_standin_selftest
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/standin_actuator/standin_actuator.py --self-test
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_standin_selftest PROPERTIES LABELS "safety;standin" SKIP_RETURN_CODE 77 TIMEOUT 60)
+  add_test(NAME finhil_standin_conformance
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+            bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/conformance_test.sh ${Python3_EXECUTABLE}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_standin_conformance PROPERTIES
+    LABELS "safety;standin" SKIP_RETURN_CODE 77 TIMEOUT 60 RESOURCE_LOCK finhil_udp_43113)
+endif()
