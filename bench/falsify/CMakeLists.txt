@@ -21,7 +21,7 @@ target_link_libraries(finhil_falsify
 
 finhil_gtest(NAME finhil_falsify_test
   SOURCES tests/falsify_test.cpp
-  LIBS finhil::falsify
+  LIBS finhil::falsify finhil::test_alloc
   LABELS falsify
   TIMEOUT 60)
 if(TARGET finhil_falsify_test)

@@ -14,6 +14,7 @@
 #include "finhil/falsify/evaluate.hpp"
 #include "finhil/falsify/falsify.hpp"
 #include "finhil/falsify/search.hpp"
+#include "finhil/test/alloc_guard.hpp"
 
 namespace fb = finhil::bench;
 namespace ff = finhil::falsify;
@@ -370,19 +371,7 @@ TEST(FalsifyNlopt, BadNamesAreRejectedWithTheValidNames) {
 
 // The evaluation loop allocates nothing: an evaluation of 4 s makes as many operator-new calls as one of 2 s
 // (the setup's allocations — controller, schedule, the Evaluation's map — do not depend on the duration; a loop
-// that allocated would add thousands). Counted by this binary's global operator new on this thread.
-namespace {
-thread_local long t_news = 0;
-thread_local bool t_count = false;
-}  // namespace
-void* operator new(std::size_t n) {
-  if (t_count) ++t_news;
-  if (void* p = std::malloc(n != 0 ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-
+// that allocated would add thousands). Counted by finhil::test_alloc on this thread.
 TEST(FalsifyEvaluate, TheLoopAllocatesNothing) {
   for (const char* sc : {"full_state_box_flow_exp250", "full_state_box_flow", "pid_box"}) {
     const fb::RunSpec& base = run(sc);
@@ -393,15 +382,18 @@ TEST(FalsifyEvaluate, TheLoopAllocatesNothing) {
     r4.plan.duration_s = 4.0;
     (void)ev.evaluate(r2);  // warm: the design cache, lazily built statics
     auto news = [&](const fb::RunSpec& r) {
-      t_news = 0;
-      t_count = true;
-      const ff::Evaluation e = ev.evaluate(r);
-      t_count = false;
+      std::uint64_t n = 0;
+      ff::Evaluation e;
+      {
+        finhil::test::AllocGuard guard;
+        e = ev.evaluate(r);
+        n = guard.count();
+      }
       EXPECT_TRUE(e.ok) << sc << ": " << e.error;
-      return t_news;
+      return n;
     };
-    const long n2 = news(r2), n4 = news(r4);
+    const std::uint64_t n2 = news(r2), n4 = news(r4);
     EXPECT_EQ(n4, n2) << sc;
-    EXPECT_GT(n2, 0) << sc << ": the counter counts (the setup allocates)";
+    EXPECT_GT(n2, 0u) << sc << ": the counter counts (the setup allocates)";
   }
 }
