@@ -162,6 +162,35 @@ Measurement pot_only(double theta) {
   return m;
 }
 
+/// A stronger one-step adversary: a (deterministic) local search over the state on ∂{zᵀMz ≤ c_small}, started at
+/// the proof's witness, maximising the exact next V (9 values of ρ, noise corners, 5 switch times and both signs per
+/// channel, the law at the state). True when some boundary state leaves in one step.
+bool boundary_search_leaves(const AugmentedLoop& L, const MatrixXd& M, double c_small, const VectorXd& witness, int iters) {
+  const Table tb = disturbance_table(L, 5);
+  const auto n = M.rows();
+  const MatrixXd Lc = Eigen::LLT<MatrixXd>(M.inverse()).matrixL();
+  auto on_boundary = [&](const VectorXd& xi) { return VectorXd(std::sqrt(c_small) * (Lc * (xi / xi.norm()))); };
+  auto next_v = [&](const VectorXd& xi) { return Vz(M, worst_step(L, tb, M, on_boundary(xi), 8)) / c_small; };
+  VectorXd xi = Lc.triangularView<Eigen::Lower>().solve(witness);
+  double best = next_v(xi), step = 0.3;
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  for (int it = 0; it < iters && best <= 1.0 + 1e-9; ++it) {
+    VectorXd t = xi;
+    for (Eigen::Index i = 0; i < n; ++i) t(i) += step * nd(rng);
+    const double v = next_v(t);
+    if (v > best) {
+      best = v;
+      xi = t / t.norm();
+      step *= 1.3;
+    } else {
+      step *= 0.97;
+    }
+  }
+  ::testing::Test::RecordProperty("boundary_search_max_next_v_over_c", std::to_string(best));
+  return best > 1.0 + 1e-9;
+}
+
 Design light(const std::string& ctl, ParamMap pm = {}) { return make_design(ctl, light_card(), pm, 1e-3, fin_ref()); }
 }  // namespace
 
@@ -341,9 +370,10 @@ TEST(CertificateAugmented, ObserverInductanceLoopIsTheObserverOnThe3StatePlant) 
 
 namespace {
 /// (i) never leaves; (ii) shrunk sets are left. tight_10pct: the set shrunk by 10 % in every direction (c × 0.81) is
-/// left (asserted where it holds: the output loop). Otherwise c is stepped down (× 0.9) until a sequence leaves, and
-/// the factor must be at least `left_by` (the observers: the LDI lets the robust gain take ρ²/ε where the witness
-/// state saturates the layer, docs/certificate.md "Evidence").
+/// left (asserted where it holds: the output loop and the full-order observer, the latter found by the boundary
+/// search). Otherwise c is stepped down (× 0.9) until a sequence leaves, and the factor must be at least `left_by`
+/// (the reduced-order observer: the LDI lets the robust gain take ρ²/ε where the witness state saturates the layer,
+/// docs/certificate.md "Evidence").
 void never_leaves_and_tight(const Design& d, const char* what, bool tight_10pct, double left_by) {
   ASSERT_EQ(d.certificate, CertificateKind::kSampledEllipsoid) << what << ": " << d.certificate_note;
   const AugmentedLoop& L = d.sampled.aug_loop;
@@ -356,7 +386,8 @@ void never_leaves_and_tight(const Design& d, const char* what, bool tight_10pct,
   ::testing::Test::RecordProperty(std::string(what) + "_vmax_over_c", std::to_string(vmax));
   const AugmentedCheck w = check_augmented(L, C.M, 0.81 * C.c, C.rho_cells, C.quadrature);
   EXPECT_FALSE(w.proved) << what;
-  const bool left = some_sequence_leaves(L, C.M, 0.81 * C.c, w.z, 20, 200);
+  const bool left = some_sequence_leaves(L, C.M, 0.81 * C.c, w.z, 20, 200) ||
+                    (tight_10pct && boundary_search_leaves(L, C.M, 0.81 * C.c, w.z, 300));
   ::testing::Test::RecordProperty(std::string(what) + "_shrunk_10pct_left", left ? "yes" : "no");
   if (tight_10pct) {
     EXPECT_TRUE(left) << what << ": the set shrunk by 10 % is not left";
@@ -375,7 +406,7 @@ TEST(CertificateAugmented, OutputFixedGammaSetIsNeverLeftAndASmallerOneIs) {
 }
 
 TEST(CertificateAugmented, ObserverSetIsNeverLeftAndASmallerOneIs) {
-  never_leaves_and_tight(light("robust_observer"), "observer_full", false, 0.7);
+  never_leaves_and_tight(light("robust_observer"), "observer_full", true, 0.81);
 }
 
 TEST(CertificateAugmented, ReducedObserverSetIsNeverLeftAndASmallerOneIs) {
