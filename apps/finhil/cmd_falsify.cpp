@@ -68,8 +68,10 @@ std::string fmt(double v, int prec = 6) {
 /// How the controller was run and whose certificate it is (console, falsify.html title).
 std::string controller_title(const fb::RunSpec& base, const ff::Evaluator& ev) {
   std::string s;
-  if (ev.on_bench())
+  if (ev.on_bench() && base.controller_profile.kind == "external")
     s = " — external controller (profile " + base.controller_profile.name + "): every evaluation a bench run";
+  else if (ev.on_bench())
+    s = " — CAN loss in the search: every evaluation a bench run (the bench's fault injection)";
   else if (base.plan.controller.name == "plugin")
     s = " — controller plugin (in process)";
   if (ev.certificate_declared()) s += ", certificate declared, not derived";
@@ -83,7 +85,9 @@ std::string result_json_of(const ff::Result& r, const std::string& suite, const 
   const std::string text = ff::result_json(r, suite, scenario);
   if (!ev.on_bench() && !ev.certificate_declared() && base.plan.controller.name != "plugin") return text;
   nlohmann::json j = nlohmann::json::parse(text);
-  const std::string kind = ev.on_bench() ? "external" : "plugin";
+  const std::string kind = base.controller_profile.kind == "external" ? "external"
+                           : base.plan.controller.name == "plugin"     ? "plugin"
+                                                                       : "builtin";
   j["controller"] = {{"kind", kind},
                      {"profile", base.controller_profile.name},
                      {"evaluated", ev.on_bench() ? "bench (lockstep, real processes; one run per evaluation, sequential)"
@@ -167,11 +171,15 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     opt.budget = o->budget ? o->budget : (space.budget ? space.budget : 100);
     opt.seed = o->seed;
     opt.jobs = o->jobs ? o->jobs : 1;
-    // An external controller (profile kind external): every evaluation is a bench run on one bus, one at a time.
+    // An external controller (profile kind external), or CAN loss in the search space (the in-process loop has no
+    // bus; the bench's fault injection drops the frames): every evaluation is a bench run on one bus, one at a time.
     const bool external = base->controller_profile.kind == "external";
-    if (external && opt.jobs > 1) {
-      std::cerr << "finhil bench falsify: -j " << opt.jobs << " ignored: controller profile '" << base->controller_profile.name
-                << "' is external, each evaluation is a bench run on one bus (sequential)\n";
+    const bool on_bench = external || space.can_loss_max.has_value();
+    if (on_bench && opt.jobs > 1) {
+      std::cerr << "finhil bench falsify: -j " << opt.jobs << " ignored: "
+                << (external ? "controller profile '" + base->controller_profile.name + "' is external"
+                             : std::string("the search has CAN loss"))
+                << ", each evaluation is a bench run on one bus (sequential)\n";
       opt.jobs = 1;
     }
     const fs::path out = o->out.empty() ? fs::path("out") / "falsify" / o->scenario : fs::path(o->out);
@@ -205,7 +213,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     std::vector<ff::Result> all;
     ff::Result res;
     try {
-      if (external) {
+      if (on_bench) {
         ff::BenchEvalOptions be;
         be.dir = (out / "bench_evals").string();
         be.domain = o->domain;
@@ -238,7 +246,7 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     }
     if (ev->on_bench() && !res.records.empty() &&
         std::none_of(res.records.begin(), res.records.end(), [](const ff::Record& r) { return r.ev.ok; })) {
-      std::cerr << "finhil bench falsify: no bench run of the external controller could be made (infrastructure error): "
+      std::cerr << "finhil bench falsify: no bench run of the search could be made (infrastructure error): "
                 << res.records.front().ev.error << "\n";
       return 2;
     }
@@ -312,11 +320,12 @@ RunFn add_bench_falsify(CLI::App& bench, CLI::App*& sub) {
     int rc = res.falsified ? 1 : 0;
     if (o->confirm && res.best >= 0) {
       // In-process replay of worst.yaml (through the loader) and the bench run of the same file.
-      // (An external controller has no in-process replay: its evaluations already were bench runs.)
+      // (A bench search — an external controller, CAN loss — has no in-process replay: its evaluations already
+      // were bench runs.)
       double replay = NAN;
       try {
         const fb::Suite ws = fb::load_suite(worst_path.string());
-        if (!external) {
+        if (!on_bench) {
           const ff::Evaluation e = ff::Evaluator(ws.runs.at(0)).evaluate(ws.runs.at(0));
           replay = opt.objective == ff::Objective::kCertificate ? e.cert_margin : e.criteria_margin;
         }

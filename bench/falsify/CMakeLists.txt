@@ -48,6 +48,11 @@ if(FINHIL_BUILD_TESTS)
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_falsify_confirm PROPERTIES
     LABELS "falsify;e2e" TIMEOUT 60 RESOURCE_LOCK finhil_bench_e2e)
+  # CAN loss in the search space: every evaluation a bench run with the bench's drop fault (DDS domain 169, udp 45670)
+  add_test(NAME finhil_falsify_can_loss
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/can_loss_test.sh $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_falsify_can_loss PROPERTIES LABELS "falsify;e2e" TIMEOUT 120)
 endif()
 
 # Controllers the bench did not design (issue 15 §4): plugins in process (the example PD plugin, the built-in

@@ -334,6 +334,9 @@ RunSpec apply_search_point(const RunSpec& base, const SearchSpace& s, const std:
       CanFault f;
       f.kind = CanFaultKind::kDrop;
       f.probability = rate;
+      // during the run, from its second tick: the pre-run handshake (heartbeats, enable) is the interlocks' own
+      // business, tested by their own faults; a heartbeat lost at t = 0 would only abort the run
+      f.t_start_s = p.control_period_s;
       p.can_faults.push_back(f);
     }
   }

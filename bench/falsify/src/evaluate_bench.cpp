@@ -10,6 +10,9 @@
 #include <stdexcept>
 
 #include "evaluate_plugin.hpp"
+#include "finhil/controller/design.hpp"
+#include "finhil/controller/plugin.hpp"
+#include "finhil/plant/plant_card.hpp"
 #include "finhil/bench/orchestrator.hpp"
 #include "finhil/falsify/falsify.hpp"
 
@@ -134,14 +137,27 @@ Evaluation BenchEvaluator::evaluate(const fb::RunSpec& run) const {
 }
 
 Evaluator::Evaluator(const fb::RunSpec& base, const BenchEvalOptions& bench) {
-  if (base.controller_profile.kind != "external")
-    throw std::runtime_error("scenario '" + base.plan.scenario + "': the bench evaluator is for external controllers "
-                             "(profile kind external); controller '" + base.plan.controller.name + "' runs in process");
+  const bool external = base.controller_profile.kind == "external";
+  if (!external && (base.plan.controller.name == controller::kPluginControllerName ||
+                    base.controller_profile.kind == "plugin"))
+    throw std::runtime_error("scenario '" + base.plan.scenario + "': the bench evaluator runs external controllers and "
+                             "the built-in ones (a search with CAN loss); a plugin is searched in process");
   if (base.plan.time_mode != fb::TimeMode::kLockstep)
-    throw std::runtime_error("scenario '" + base.plan.scenario + "': an external controller is searched in lockstep "
-                             "only (each evaluation must be reproducible: time_mode: lockstep)");
-  nominal_ = std::make_shared<const controller::Design>(external_design(base));
-  declared_ = has_certificate();
+    throw std::runtime_error("scenario '" + base.plan.scenario + "': a search on the bench runs in lockstep only (each "
+                             "evaluation must be reproducible: time_mode: lockstep)");
+  if (external) {
+    nominal_ = std::make_shared<const controller::Design>(external_design(base));
+    declared_ = has_certificate();
+  } else {  // a built-in controller: the design (and its certificate) the controller node computes
+    nominal_ = std::make_shared<const controller::Design>(controller::make_design(
+        base.plan.controller.name, plant::parse_plant_card(base.plan.plant_card_yaml, base.plant_card_path.empty() ? "plan" : base.plant_card_path),
+        [&] {
+          controller::ParamMap m;
+          for (const auto& kv : base.plan.controller.params) m[kv.key] = kv.value;
+          return m;
+        }(),
+        base.plan.control_period_s, base.plan.reference));
+  }
   bench_ = std::make_shared<const BenchEvaluator>(bench);
 }
 

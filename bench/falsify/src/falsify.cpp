@@ -103,10 +103,10 @@ std::vector<double> to_physical(const std::vector<bench::SearchDim>& dims, const
 
 Result falsify(const bench::RunSpec& base, const bench::SearchSpace& space, const Evaluator& ev, const Options& opt) {
   if (opt.budget == 0) throw std::invalid_argument("--budget: got '0', expected an integer >= 1 (a budget of 0 runs nothing)");
-  if (space.can_loss_max)
+  if (space.can_loss_max && !ev.on_bench())
     throw std::invalid_argument(space.file + ":" + std::to_string(space.line) + ":" + std::to_string(space.column) +
-                                ": search.can_loss: the in-process loop has no CAN bus, so frame loss cannot be searched "
-                                "in process; search it with a monte_carlo sweep on the bench (finhil bench run)");
+                                ": search.can_loss: the in-process loop has no CAN bus, so frame loss is searched with "
+                                "an evaluator on the bench (finhil bench falsify does so; a plugin cannot be)");
   if (opt.objective == Objective::kCertificate && !ev.has_certificate())
     throw std::invalid_argument("--objective certificate: controller '" + base.plan.controller.name +
                                 "' has no certificate; use --objective criteria");
