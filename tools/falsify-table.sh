@@ -87,7 +87,8 @@ if "2" in SEC:
 # 3. Certified bound / worst peak fin error, per robust controller (cmaes + vertices, both objectives).
 if "3" in SEC:
     print("\n## Certified bound / worst peak fin error found (robust controllers; cmaes x3 seeds x2 objectives + vertices)")
-    for sc in ("full_state_box_flow", "output_box_flow", "observer_box_flow"):
+    for sc in ("full_state_box_flow", "output_box_flow", "observer_box_flow", "full_state_motor_box_flow",
+               "output_motor_box_flow", "observer_motor_box_flow"):
         peak, bound = 0.0, None
         probe = falsify(sc, "random", 1, 1, "criteria")
         certified = probe["certified_bound_fin_deg"] is not None

@@ -70,3 +70,21 @@ scenarios:
     controller: {name: robust_full_state}
     criteria: {rms_fin_error_deg_max: 0.04, peak_fin_error_deg_max: 0.06}
     search: {d1: box, d2: box, flow: {points: 4, range: box}}
+
+  # The motor-axis reference (the paper's 5 deg sine on the motor angle), where every robust design has a
+  # sampled-data certificate: the bound / worst-peak ratio of all three (tools/falsify-table.sh section 3).
+  - name: full_state_motor_box_flow
+    controller: {name: robust_full_state}
+    reference: {kind: sine, axis: motor, amplitude_deg: 5, frequency_hz: 3}
+    plant: {overrides: {integrator: exponential, dt: 2.5e-4}}
+    search: {d1: box, d2: box, flow: {points: 4, range: box}}
+  - name: output_motor_box_flow
+    controller: {name: robust_output}
+    reference: {kind: sine, axis: motor, amplitude_deg: 5, frequency_hz: 3}
+    plant: {overrides: {integrator: exponential, dt: 2.5e-4}}
+    search: {d1: box, d2: box, flow: {points: 4, range: box}}
+  - name: observer_motor_box_flow
+    controller: {name: robust_observer}
+    reference: {kind: sine, axis: motor, amplitude_deg: 5, frequency_hz: 3}
+    plant: {overrides: {integrator: exponential, dt: 2.5e-4}}
+    search: {d1: box, d2: box, flow: {points: 4, range: box}}
