@@ -32,3 +32,9 @@ if(TARGET finhil::falsify)  # `finhil bench falsify` is part of the bench subcom
 endif()
 finhil_subcommand(cmd_actuator.cpp finhil::bench finhil::hil_io)
 finhil_subcommand(cmd_controller.cpp finhil::bench finhil::hil_io)
+
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_cli_typos COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_typos_test.sh $<TARGET_FILE:finhil>
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_cli_typos PROPERTIES LABELS "cli" TIMEOUT 30)
+endif()

@@ -3,8 +3,74 @@
 #include <exception>
 #include <iostream>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "subcommand.hpp"
+
+namespace {
+
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0U : 1U)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+// After a parse error: the first word that is not a subcommand where one was expected, and the nearest name.
+// "finhil bench runn" → "did you mean 'finhil bench run'?". Returns false when there is nothing to suggest.
+bool suggest_subcommand(CLI::App& app, int argc, char** argv) {
+  CLI::App* at = &app;
+  std::string path = "finhil";
+  for (int i = 1; i < argc; ++i) {
+    const std::string w = argv[i];
+    if (w.empty() || w[0] == '-') continue;
+    const auto subs = at->get_subcommands([](CLI::App*) { return true; });
+    if (subs.empty()) return false;
+    CLI::App* next = nullptr;
+    for (CLI::App* s : subs)
+      if (s->get_name() == w) next = s;
+    if (next) {
+      at = next;
+      path += " " + w;
+      continue;
+    }
+    // a command that also takes positional arguments (finhil report RUN_DIR…): the word is one of them
+    if (!at->get_options([](const CLI::Option* o) { return o->get_positional(); }).empty()) return false;
+    if (at == &app && w == "help") {
+      std::cerr << "finhil: 'help' is not a subcommand; did you mean 'finhil --help' (or 'finhil SUBCOMMAND --help')?\n\n"
+                << app.help();
+      return true;
+    }
+    std::string best;
+    std::size_t best_d = std::string::npos;
+    for (CLI::App* s : subs) {
+      const std::size_t d = edit_distance(w, s->get_name());
+      if (d < best_d) {
+        best_d = d;
+        best = s->get_name();
+      }
+    }
+    if (best.empty() || best_d > std::max<std::size_t>(2, best.size() / 3)) {
+      std::cerr << "finhil: '" << path << " " << w << "': unknown subcommand; '" << path << " --help' lists them\n";
+    } else {
+      std::cerr << "finhil: '" << path << " " << w << "': unknown subcommand; did you mean '" << path << " " << best
+                << "'?\n";
+    }
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"finhil — hardware-in-the-loop test bench for an underwater-vehicle fin actuator"};
@@ -20,6 +86,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() != 0 && suggest_subcommand(app, argc, argv)) return 2;
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
