@@ -56,7 +56,8 @@ std::string timeseries_csv(const std::vector<msg::TruthSample>& truth,
 
   std::string out;
   out.reserve(rows.size() * 400 + 512);
-  out += "# finhil run records: one row per control tick; units in the column names; empty cell = not available\n";
+  // No comment line: pandas.read_csv and numpy.genfromtxt(names=True) read the header at their defaults
+  // (docs/records.md: one row per control tick, units in the column names, empty cell = not available).
   const auto& cols = timeseries_columns();
   for (std::size_t i = 0; i < cols.size(); ++i) {
     if (i) out += ',';

@@ -72,6 +72,17 @@ def complete(out):
         t = [float(r[0]) for r in rows]
         if any(b <= a for a, b in zip(t, t[1:])):
             fail("%s: t_s not strictly increasing" % d)
+        # loads with the usual readers at their defaults (no comment line before the header)
+        with open(os.path.join(d, "timeseries.csv")) as fh:
+            if not fh.readline().startswith("t_s,"):
+                fail("%s: timeseries.csv does not start with its header row" % d)
+        try:
+            import numpy
+            arr = numpy.genfromtxt(os.path.join(d, "timeseries.csv"), names=True, delimiter=",")
+            if len(arr) != ticks or "theta_m_rad" not in arr.dtype.names:
+                fail("%s: numpy.genfromtxt(names=True) read %d rows / %s" % (d, len(arr), arr.dtype.names[:3]))
+        except ImportError:
+            pass
         lines = open(os.path.join(d, "can.log")).read().splitlines()
         if len(lines) < ticks:
             fail("%s: can.log has %d frames for %d ticks" % (d, len(lines), ticks))
