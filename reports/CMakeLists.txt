@@ -13,6 +13,16 @@ add_custom_command(
   COMMENT "Embedding HTML report assets"
   VERBATIM)
 
+# The git revision and version the report metadata names (rewritten at every build, touched only on change).
+set(FINHIL_BUILD_INFO_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
+add_custom_target(finhil_build_info
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/generated
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${FINHIL_BUILD_INFO_CPP} -DVERSION=${PROJECT_VERSION}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/build_info.cmake
+  BYPRODUCTS ${FINHIL_BUILD_INFO_CPP}
+  COMMENT "git revision for the report metadata"
+  VERBATIM)
+
 finhil_library(NAME finhil_reports ALIAS finhil::reports
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/src/records.cpp
@@ -27,7 +37,10 @@ finhil_library(NAME finhil_reports ALIAS finhil::reports
     ${CMAKE_CURRENT_SOURCE_DIR}/src/report.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/html.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/diff.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/metadata.cpp
+    ${FINHIL_BUILD_INFO_CPP}
     ${FINHIL_REPORT_ASSETS_HPP})
+add_dependencies(finhil_reports finhil_build_info)
 target_include_directories(finhil_reports PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json PRIVATE finhil::controller finhil::plant)
 

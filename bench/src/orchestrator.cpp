@@ -587,9 +587,9 @@ class BenchInvocation {
       return 2;
     }
     const int jobs = profile_external_ || any_external_controller ? 1 : o_.jobs;
-    const int slots = std::max(1, std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(todo_.size(), 1))));
+    slots_ = std::max(1, std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(todo_.size(), 1))));
     std::vector<std::thread> threads;
-    for (int s = 0; s < slots; ++s) threads.emplace_back([this, s] { slot_main(s); });
+    for (int s = 0; s < slots_; ++s) threads.emplace_back([this, s] { slot_main(s); });
     for (auto& t : threads) t.join();
     registry_->clear();
     progress_->done();
@@ -689,6 +689,14 @@ class BenchInvocation {
       return 2;
     }
     reports::SuiteReport report = reports::build_report(std::move(done));
+    report.meta.dds = {{"domains", json::array()}, {"partition", attach_ ? base_partition_ : base_partition_ + "-<pid>"},
+                       {"profile", o_.dds_profile.empty() ? std::string("default (loopback)") : o_.dds_profile},
+                       {"attached_nodes", attach_}};
+    for (int slot = 0; slot < slots_; ++slot) {
+      const SlotConfig c = slot_config(slot);
+      report.meta.dds["domains"].push_back(c.domain_id);
+      report.meta.can.push_back(c.can_uri);
+    }
     std::vector<fs::path> written;
     try {
       written = reports::write_reports(report, o_.out, formats_);
@@ -770,6 +778,7 @@ class BenchInvocation {
   std::vector<RunRef> todo_;
   // run_slots
   const std::atomic<bool>* stop_ = nullptr;
+  int slots_ = 0;
   std::atomic<std::size_t> next_{0};
   std::atomic<bool> infra_{false};
   std::mutex results_mu_;

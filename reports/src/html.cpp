@@ -516,6 +516,15 @@ std::string render_html(const SuiteReport& rep) {
                                                             : "<span class=\"met-no\">Some runs did not meet their expect.</span>")
     << " " << s.runs << " runs: " << s.pass << " PASS, " << s.fail << " FAIL, " << s.outside_certificate
     << " OUTSIDE_CERTIFICATE, " << s.error << " ERROR; " << s.met_expect << " met expect, " << s.not_met_expect << " not.</p>\n";
+  {
+    const Metadata& m = rep.meta;
+    std::string can;
+    for (const auto& u : m.can) can += (can.empty() ? "" : ", ") + u;
+    o << "<p class=\"meta\">finhil " << esc(m.finhil_version) << " (" << esc(m.git_revision) << ") on " << esc(m.host)
+      << ", " << esc(m.date_utc) << "<br><code>" << esc(m.command_line) << "</code>"
+      << (m.dds.empty() ? std::string() : "<br>DDS " + esc(m.dds.dump())) << (can.empty() ? std::string() : "<br>CAN " + esc(can))
+      << "</p>\n";
+  }
   o << "<h2 id=\"summary\">Suite summary</h2>\n<table class=\"summary\"><tr><th>run</th><th>controller</th><th>verdict</th><th>expect</th>"
        "<th>met</th><th>margin</th><th>entry time [s]</th><th>fin bound [deg]</th><th>rms fin err [deg]</th><th>peak fin err [deg]</th>"
        "<th>u_rms [V]</th><th>sat.</th><th>assumptions</th><th>state</th><th>reason</th></tr>\n";

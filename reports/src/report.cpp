@@ -153,6 +153,7 @@ json render_json(const SuiteReport& rep) {
                   {"not_met_expect", s.not_met_expect}, {"bad_records", s.bad_records},
                   {"all_met_expect", rep.all_met_expect()}};
   j["sources"] = rep.sources;
+  j["metadata"] = to_json(rep.meta);
   j["runs"] = json::array();
   for (const auto& r : rep.runs) j["runs"].push_back(to_json(r));
   j["comparisons"] = json::array();
@@ -256,6 +257,17 @@ std::string render_junit(const SuiteReport& rep) {
     o << "  <testsuite name=\"" << xml_escape(suite) << "\" tests=\"" << runs.size() << "\" failures=\"" << sf
       << "\" errors=\"" << se << "\" skipped=\"0\" time=\"" << st << "\" timestamp=\"" << stamp << "\" hostname=\""
       << xml_escape(host) << "\">\n";
+    // the suite-level <properties> (the only place the XSD allows them): what made the report
+    o << "    <properties>\n";
+    auto meta_prop = [&](const char* n, const std::string& v) {
+      o << "      <property name=\"" << n << "\" value=\"" << xml_escape(v) << "\"/>\n";
+    };
+    meta_prop("finhil_version", rep.meta.finhil_version);
+    meta_prop("git_revision", rep.meta.git_revision);
+    meta_prop("command_line", rep.meta.command_line);
+    meta_prop("dds", rep.meta.dds.dump());
+    meta_prop("can", join(rep.meta.can, " "));
+    o << "    </properties>\n";
     for (const auto* r : runs) {
       // The testcase name is the stable test identity (scenario + sweep index), not the run_id, whose plan hash
       // changes with every threshold: CI test history survives a criterion change.

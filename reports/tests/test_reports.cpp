@@ -1240,7 +1240,20 @@ TEST(Report, JunitFollowsTheCommonXsd) {
   // testcase children only error/failure/system-out.
   const SuiteReport a = one_run_report("xsd", "decay-000-61627c85", decay_run(0.5, 0.1, 0.05, 1.5, 0.3));
   const std::string x = render_junit(a);
-  EXPECT_EQ(x.find("<property "), std::string::npos);
+  // the report's metadata: one <properties> block, the testsuite's first child, none inside a testcase
+  const auto props = x.find("<properties>"), first_case = x.find("<testcase ");
+  ASSERT_NE(props, std::string::npos);
+  EXPECT_LT(x.find("<testsuite "), props);
+  EXPECT_LT(x.find("</properties>"), first_case);
+  EXPECT_EQ(x.find("<properties>", props + 1), std::string::npos);
+  EXPECT_LT(x.rfind("<property "), first_case);
+  EXPECT_NE(x.find("<property name=\"git_revision\" value=\""), std::string::npos);
+  EXPECT_NE(x.find("<property name=\"command_line\" value=\""), std::string::npos);
+  // and report.json carries the same metadata
+  const auto j = render_json(a);
+  EXPECT_EQ(j["metadata"]["git_revision"], a.meta.git_revision);
+  EXPECT_FALSE(j["metadata"]["date_utc"].get<std::string>().empty());
+  EXPECT_FALSE(j["metadata"]["finhil_version"].get<std::string>().empty());
   const auto ts = x.find("timestamp=\"");
   ASSERT_NE(ts, std::string::npos);
   EXPECT_EQ(x[ts + 11 + 4], '-');    // YYYY-

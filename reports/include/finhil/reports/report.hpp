@@ -36,11 +36,24 @@ struct ComparisonGroup {
   std::vector<std::size_t> runs;   // indices into SuiteReport::runs
 };
 
+// Who made the report, where and how (report.json "metadata", the HTML header, JUnit <properties>).
+struct Metadata {
+  std::string finhil_version, git_revision;  // of the build that wrote the report ("…-dirty": uncommitted changes)
+  std::string host, date_utc;                // ISO 8601, UTC
+  std::string command_line;                  // of the process that wrote the report
+  nlohmann::json dds = nlohmann::json::object();  // the bench's DDS configuration (domains, partition, profile)
+  std::vector<std::string> can;              // the CAN bus URI of each slot
+};
+// This process's metadata (version, revision, host, now, /proc/self/cmdline); dds and can left empty.
+Metadata current_metadata();
+nlohmann::json to_json(const Metadata& m);
+
 struct SuiteReport {
   std::vector<ScoredRun> runs;     // sorted by suite, scenario, run_id
   Summary summary;
   std::vector<ComparisonGroup> comparisons;
   std::vector<std::string> sources;  // run dirs / shard dirs the report was built from
+  Metadata meta = current_metadata();
 
   bool all_met_expect() const { return summary.runs > 0 && summary.not_met_expect == 0; }
 };
