@@ -44,19 +44,14 @@ if(FINHIL_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()
 
-# One library target per top-level folder. FINHIL_COMPONENTS may restrict the set while developing
-# (e.g. -DFINHIL_COMPONENTS="plant_emulator;controller"); the default builds everything.
+# One library target per top-level folder, always all of them (the build has one shape), dependencies first.
 if(FINHIL_BUILD_TESTS)
   add_subdirectory(tests/support)  # finhil::test_alloc: the real-time tests' allocation counter
 endif()
-set(FINHIL_ALL_COMPONENTS plant_emulator controller hil_io idl reports bench)
-set(FINHIL_COMPONENTS "${FINHIL_ALL_COMPONENTS}" CACHE STRING "Top-level folders to build")
-foreach(c IN LISTS FINHIL_ALL_COMPONENTS)   # order matters: dependencies first
-  if(c IN_LIST FINHIL_COMPONENTS)
-    add_subdirectory(${c})
-  endif()
+foreach(c IN ITEMS plant_emulator controller hil_io idl reports bench)
+  add_subdirectory(${c})
 endforeach()
-add_subdirectory(apps)             # the umbrella CLI `finhil` (subcommands of the components present)
+add_subdirectory(apps)             # the umbrella CLI `finhil`
 add_subdirectory(tools)            # test helpers, stand-in actuator
 include(cmake/FinhilPackage.cmake)  # find_package(finhil): the plugin SDK (docs/controller-plugins.md)
 if(FINHIL_BUILD_TESTS)

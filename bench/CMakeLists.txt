@@ -1,10 +1,6 @@
-# bench — finhil::bench: scenario suites (YAML → validated, expanded runs; no DDS in this part) and, later,
-# the orchestrator. The plant card is loaded and validated through finhil::plant (plant_card.hpp).
-if(NOT TARGET finhil::plant)
-  message(STATUS "bench: finhil::plant not available (add plant_emulator to FINHIL_COMPONENTS); skipping finhil::bench")
-  return()
-endif()
-
+# bench — finhil::bench: scenario suites (YAML → validated, expanded runs), controller and actuator profiles, and
+# the orchestrator (`finhil bench run`, docs/bench.md: DDS plans and run control, the passive CAN listener, the
+# records, the reports). One source list, one set of links.
 finhil_library(NAME finhil_bench ALIAS finhil::bench
   SOURCES
     src/scenario.cpp
@@ -14,18 +10,36 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
     src/scenario_sweep.cpp
     src/scenario_json.cpp
     src/scenario_search.cpp
-    src/controller_profile.cpp)
+    src/controller_profile.cpp
+    src/controller_probe.cpp
+    src/actuator_profile.cpp
+    src/actuator_probe.cpp
+    src/plan_msg.cpp
+    src/records_writer.cpp
+    src/can_recorder.cpp
+    src/node_process.cpp
+    src/run_slot.cpp
+    src/bus_telemetry.cpp
+    src/orchestrator.cpp
+    src/run_mcap.cpp
+    ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp)
+# run.mcap: the omgidl schema text of the DDS channels is finhil.idl itself, embedded here.
+file(READ ${PROJECT_SOURCE_DIR}/idl/finhil.idl FINHIL_IDL_TEXT)
+configure_file(src/finhil_idl_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/idl/finhil.idl)
 target_link_libraries(finhil_bench
   PUBLIC
     finhil::plant
     finhil::controller   # scenario.hpp: the Reference is controller::Reference
+    finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types
+    finhil::hil_io       # actuator_profile.hpp exposes hil_io::SafetyConfig
     yaml-cpp
-    nlohmann_json::nlohmann_json)
-# Controller name `plugin`: the scenario check opens the library (entry symbol, ABI version).
-if(TARGET finhil::controller_plugin)
-  target_link_libraries(finhil_bench PRIVATE finhil::controller_plugin)
-  target_compile_definitions(finhil_bench PRIVATE FINHIL_BENCH_CHECKS_PLUGINS=1)
-endif()
+    nlohmann_json::nlohmann_json
+  PRIVATE
+    finhil::controller_plugin   # controller name `plugin`: the scenario check opens the library
+    finhil::reports
+    finhil::mcap)
+target_compile_definitions(finhil_bench PRIVATE FINHIL_BENCH_CHECKS_PLUGINS=1)
 
 finhil_gtest(NAME finhil_bench_scenario_test
   SOURCES
@@ -34,23 +48,19 @@ finhil_gtest(NAME finhil_bench_scenario_test
   LIBS
     finhil::bench
   LABELS bench)
-if(TARGET finhil_bench_scenario_test)
+if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_bench_scenario_test PRIVATE
     FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-# Controller profiles (docs/controller-contract.md): load/validate (file:line:col), apply to runs;
-# the conformance probe of a live controller (`finhil controller probe`, needs the CAN bus of hil_io).
-if(TARGET finhil::hil_io)
-  target_sources(finhil_bench PRIVATE src/controller_probe.cpp)
-endif()
+# Controller profiles (docs/controller-contract.md): load/validate (file:line:col), apply to runs.
 finhil_gtest(NAME finhil_bench_controller_profile_test
   SOURCES
     tests/controller_profile_test.cpp
   LIBS
     finhil::bench
   LABELS bench)
-if(TARGET finhil_bench_controller_profile_test)
+if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_bench_controller_profile_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
@@ -76,113 +86,80 @@ if(FINHIL_BUILD_TESTS)
 endif()
 
 # ---------------------------------------------------------------------------------------------------------
-# Orchestrator (`finhil bench run`, docs/bench.md) — owned by the bench-orchestrator engineer; this block only.
-# Needs DDS (plans, run control, data), hil_io (the passive CAN listener) and the reporter (scores, reports).
-if(TARGET finhil::dds AND TARGET finhil::hil_io AND TARGET finhil::reports)
-  set(FINHIL_BENCH_ORCHESTRATOR_SOURCES
-    src/plan_msg.cpp
-    src/records_writer.cpp
-    src/can_recorder.cpp
-    src/node_process.cpp
-    src/run_slot.cpp
-    src/bus_telemetry.cpp
-    src/orchestrator.cpp
-    src/run_mcap.cpp)
-  target_sources(finhil_bench PRIVATE ${FINHIL_BENCH_ORCHESTRATOR_SOURCES})
-  # run.mcap: the omgidl schema text of the DDS channels is finhil.idl itself, embedded here.
-  file(READ ${PROJECT_SOURCE_DIR}/idl/finhil.idl FINHIL_IDL_TEXT)
-  configure_file(src/finhil_idl_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp @ONLY)
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/idl/finhil.idl)
-  target_sources(finhil_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp)
-  target_link_libraries(finhil_bench PRIVATE finhil::mcap)
+# Orchestrator tests: unit, run.mcap, and end to end with real finhil-plant / finhil-controller processes.
+# run.mcap read back by an independent reader (@mcap/core under Node, tools/mcap-check/).
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_bench_mcap_e2e
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/mcap-check/mcap_e2e.sh $<TARGET_FILE:finhil> ${CMAKE_BINARY_DIR}/mcap-e2e
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_bench_mcap_e2e PROPERTIES
+    LABELS "bench;mcap;e2e" SKIP_RETURN_CODE 77 TIMEOUT 60)
+endif()
 
-  # run.mcap read back by an independent reader (@mcap/core under Node, tools/mcap-check/).
-  if(FINHIL_BUILD_TESTS)
-    add_test(NAME finhil_bench_mcap_e2e
-      COMMAND bash ${PROJECT_SOURCE_DIR}/tools/mcap-check/mcap_e2e.sh $<TARGET_FILE:finhil> ${CMAKE_BINARY_DIR}/mcap-e2e
+finhil_gtest(NAME finhil_bench_run_mcap_test
+  SOURCES tests/run_mcap_test.cpp
+  LIBS finhil::bench finhil::hil_io finhil::dds finhil_mcap_test_reader nlohmann_json::nlohmann_json
+  LABELS bench mcap
+  TIMEOUT 60)
+
+finhil_gtest(NAME finhil_bench_orch_test
+  SOURCES
+    tests/orch_unit_test.cpp
+  LIBS
+    finhil::bench finhil::reports finhil::hil_io
+  LABELS bench orchestrator)
+if(FINHIL_BUILD_TESTS)
+  target_compile_definitions(finhil_bench_orch_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
+# End to end: real finhil-plant / finhil-controller processes, DDS, udp CAN, lockstep (bench/tests/orch_e2e.sh).
+if(FINHIL_BUILD_TESTS)
+  foreach(case paper bad_suite error_classes kill9_resume shard j2_equivalence html)
+    add_test(NAME finhil_bench_orch_${case}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/orch_e2e.sh ${case} $<TARGET_FILE:finhil>
+              ${CMAKE_BINARY_DIR}/orch-e2e
       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-    set_tests_properties(finhil_bench_mcap_e2e PROPERTIES
-      LABELS "bench;mcap;e2e" SKIP_RETURN_CODE 77 TIMEOUT 60)
-  endif()
-
-  finhil_gtest(NAME finhil_bench_run_mcap_test
-    SOURCES tests/run_mcap_test.cpp
-    LIBS finhil::bench finhil::hil_io finhil::dds finhil_mcap_test_reader nlohmann_json::nlohmann_json
-    LABELS bench mcap
-    TIMEOUT 60)
-  target_link_libraries(finhil_bench
-    PUBLIC
-      finhil::dds          # plan_msg.hpp / records_writer.hpp expose finhil::msg types
-    PRIVATE
-      finhil::hil_io
-      finhil::reports)
-
-  finhil_gtest(NAME finhil_bench_orch_test
-    SOURCES
-      tests/orch_unit_test.cpp
-    LIBS
-      finhil::bench finhil::reports finhil::hil_io
-    LABELS bench orchestrator)
-  if(TARGET finhil_bench_orch_test)
-    target_compile_definitions(finhil_bench_orch_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  endif()
-
-  # End to end: real finhil-plant / finhil-controller processes, DDS, udp CAN, lockstep (bench/tests/orch_e2e.sh).
-  if(FINHIL_BUILD_TESTS)
-    foreach(case paper bad_suite error_classes kill9_resume shard j2_equivalence html)
-      add_test(NAME finhil_bench_orch_${case}
-        COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/orch_e2e.sh ${case} $<TARGET_FILE:finhil>
-                ${CMAKE_BINARY_DIR}/orch-e2e
-        WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-      set_tests_properties(finhil_bench_orch_${case} PROPERTIES
-        LABELS "bench;orchestrator;e2e" SKIP_RETURN_CODE 77 TIMEOUT 180 RESOURCE_LOCK finhil_bench_e2e)
-    endforeach()
-  endif()
+    set_tests_properties(finhil_bench_orch_${case} PROPERTIES
+      LABELS "bench;orchestrator;e2e" SKIP_RETURN_CODE 77 TIMEOUT 180 RESOURCE_LOCK finhil_bench_e2e)
+  endforeach()
 endif()
 
 # ---------------------------------------------------------------------------------------------------------
-# Actuator profiles + capability negotiation (docs/actuator-contract.md) —
-# safety engineer; this block only. Pure (YAML → validated profile; negotiate(profile, run) → run/skip/error).
-if(TARGET finhil::hil_io)
-  target_sources(finhil_bench PRIVATE src/actuator_profile.cpp src/actuator_probe.cpp)
-  target_link_libraries(finhil_bench PUBLIC finhil::hil_io)   # actuator_profile.hpp exposes hil_io::SafetyConfig
-
-  finhil_gtest(NAME finhil_bench_actuator_profile_test
-    SOURCES tests/actuator_profile_test.cpp
-    LIBS finhil::bench
-    LABELS bench actuator)
-  if(TARGET finhil_bench_actuator_profile_test)
-    target_compile_definitions(finhil_bench_actuator_profile_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  endif()
-  # `finhil actuator check|probe` exit codes and the pre-run interlocks against the stand-in actuator
-  # (tools/standin_actuator/), inside a loopback-only network namespace.
-  if(FINHIL_BUILD_TESTS)
-    add_test(NAME finhil_actuator_cli
+# Actuator profiles + capability negotiation (docs/actuator-contract.md): YAML → validated profile;
+# negotiate(profile, run) → run/skip/error.
+finhil_gtest(NAME finhil_bench_actuator_profile_test
+  SOURCES tests/actuator_profile_test.cpp
+  LIBS finhil::bench
+  LABELS bench actuator)
+if(FINHIL_BUILD_TESTS)
+  target_compile_definitions(finhil_bench_actuator_profile_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+# `finhil actuator check|probe` exit codes and the pre-run interlocks against the stand-in actuator
+# (tools/standin_actuator/), inside a loopback-only network namespace.
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_actuator_cli
+    COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+            bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/actuator_cli_test.sh $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_actuator_cli PROPERTIES
+    LABELS "bench;actuator;standin" SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()
+# End to end (needs the orchestrator and the nodes): the same suite against the emulator and the stand-in
+# actuator, and the interlocks firing when the stand-in misbehaves (tools/standin_actuator/tests/).
+if(FINHIL_BUILD_TESTS)
+  foreach(case emulator standin dryrun interlocks sigint)
+    add_test(NAME finhil_actuator_swap_${case}
       COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
-              bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/actuator_cli_test.sh $<TARGET_FILE:finhil>
+              bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/bench_swap_test.sh $<TARGET_FILE:finhil> ${case}
       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-    set_tests_properties(finhil_actuator_cli PROPERTIES
-      LABELS "bench;actuator;standin" SKIP_RETURN_CODE 77 TIMEOUT 120)
-  endif()
-  # End to end (needs the orchestrator and the nodes): the same suite against the emulator and the stand-in
-  # actuator, and the interlocks firing when the stand-in misbehaves (tools/standin_actuator/tests/).
-  if(FINHIL_BUILD_TESTS AND TARGET finhil::dds AND TARGET finhil::reports)
-    foreach(case emulator standin dryrun interlocks sigint)
-      add_test(NAME finhil_actuator_swap_${case}
-        COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
-                bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/bench_swap_test.sh $<TARGET_FILE:finhil> ${case}
-        WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-      set_tests_properties(finhil_actuator_swap_${case} PROPERTIES
-        # Real time against a Python real-time stand-in: run alone, so the parallel fuzzer builds at the start of
-        # a ctest -j run cannot starve it (a starved start-up is an infrastructure ERROR, not an interlock).
-        LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
-    endforeach()
-  endif()
+    set_tests_properties(finhil_actuator_swap_${case} PROPERTIES
+      # Real time against a Python real-time stand-in: run alone, so the parallel fuzzer builds at the start of
+      # a ctest -j run cannot starve it (a starved start-up is an infrastructure ERROR, not an interlock).
+      LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+  endforeach()
 endif()
 # ---------------------------------------------------------------------------------------------------------
 
 # Worst-case search (`finhil bench falsify`, docs/falsify.md): search algorithms + the in-process
 # evaluator (bench/falsify/).
-if(TARGET finhil::controller)
-  add_subdirectory(falsify)
-endif()
+add_subdirectory(falsify)

@@ -106,9 +106,7 @@ if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_controller_plugin_tests PRIVATE ${_defs})
 endif()
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/CMakeLists.txt)
-  add_subdirectory(node)
-endif()
+add_subdirectory(node)   # finhil-controller
 
 # CLI: `finhil design` prints design.json; a bad parameter exits 2 with a message naming it.
 if(FINHIL_BUILD_TESTS)

@@ -11,12 +11,10 @@ target_link_libraries(finhil_plant PRIVATE yaml-cpp)
 # state in registers (the in-process loop benchmark, docs/plant.md).
 set_source_files_properties(src/fin_actuator.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 
-if(FINHIL_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
+if(FINHIL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
-if(FINHIL_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
+if(FINHIL_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node/CMakeLists.txt)
-  add_subdirectory(node)   # the plant node executable (owned by the node's engineer)
-endif()
+add_subdirectory(node)   # finhil-plant

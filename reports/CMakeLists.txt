@@ -50,7 +50,7 @@ finhil_gtest(NAME finhil_reports_tests
   LIBS finhil::reports finhil::controller finhil::plant
   LABELS reports unit
   TIMEOUT 60)
-if(TARGET finhil_reports_tests)
+if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_reports_tests PRIVATE
     FINHIL_TEST_PLANT_CARD="${PROJECT_SOURCE_DIR}/config/plant/reference_fin.yaml")
 endif()
@@ -58,17 +58,15 @@ endif()
 # The criterion names (and expect values) of the reporter, the bench's scenario validator and
 # docs/scenario-schema.json are the same lists (finhil::bench is defined after this folder; the name resolves at
 # generate time).
-if("bench" IN_LIST FINHIL_COMPONENTS)
-  finhil_gtest(NAME finhil_criteria_lists_test
-    SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_criteria_lists.cpp
-    LIBS finhil::reports finhil_bench
-    LABELS reports unit
-    TIMEOUT 30)
-  if(TARGET finhil_criteria_lists_test)
-    target_compile_definitions(finhil_criteria_lists_test PRIVATE
-      FINHIL_SCENARIO_SCHEMA="${PROJECT_SOURCE_DIR}/docs/scenario-schema.json"
-      FINHIL_TEST_PLANT_CARD="${PROJECT_SOURCE_DIR}/config/plant/reference_fin.yaml")
-  endif()
+finhil_gtest(NAME finhil_criteria_lists_test
+  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_criteria_lists.cpp
+  LIBS finhil::reports finhil_bench
+  LABELS reports unit
+  TIMEOUT 30)
+if(FINHIL_BUILD_TESTS)
+  target_compile_definitions(finhil_criteria_lists_test PRIVATE
+    FINHIL_SCENARIO_SCHEMA="${PROJECT_SOURCE_DIR}/docs/scenario-schema.json"
+    FINHIL_TEST_PLANT_CARD="${PROJECT_SOURCE_DIR}/config/plant/reference_fin.yaml")
 endif()
 
 if(FINHIL_BUILD_TESTS)

@@ -1,5 +1,4 @@
 # The umbrella CLI `finhil`. Each subcommand is one cmd_*.cpp that registers itself (see subcommand.hpp).
-# A subcommand is compiled in when the library it needs is part of the build (FINHIL_COMPONENTS).
 finhil_executable(NAME finhil
   SOURCES
     main.cpp
@@ -10,11 +9,6 @@ target_compile_definitions(finhil PRIVATE FINHIL_VERSION="${PROJECT_VERSION}")
 
 # finhil_subcommand(<file> <library>...)
 function(finhil_subcommand file)
-  foreach(lib IN LISTS ARGN)
-    if(NOT TARGET ${lib})
-      return()
-    endif()
-  endforeach()
   target_sources(finhil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/${file})
   target_link_libraries(finhil PRIVATE ${ARGN})
 endfunction()
@@ -26,10 +20,9 @@ finhil_subcommand(cmd_scenario.cpp finhil::bench)
 finhil_subcommand(cmd_design.cpp finhil::controller)
 finhil_subcommand(cmd_loop.cpp finhil::controller finhil::controller_plugin)
 finhil_subcommand(cmd_can.cpp finhil::hil_io)
-if(TARGET finhil::falsify)  # `finhil bench falsify` is part of the bench subcommand (cmd_bench.cpp's hook)
-  finhil_subcommand(cmd_bench.cpp finhil::bench finhil::dds finhil::hil_io finhil::reports finhil::falsify)
-  finhil_subcommand(cmd_falsify.cpp finhil::bench finhil::dds finhil::hil_io finhil::reports finhil::falsify)
-endif()
+# `finhil bench falsify` is part of the bench subcommand (cmd_bench.cpp's hook)
+finhil_subcommand(cmd_bench.cpp finhil::bench finhil::dds finhil::hil_io finhil::reports finhil::falsify)
+finhil_subcommand(cmd_falsify.cpp finhil::bench finhil::dds finhil::hil_io finhil::reports finhil::falsify)
 finhil_subcommand(cmd_actuator.cpp finhil::bench finhil::hil_io)
 finhil_subcommand(cmd_controller.cpp finhil::bench finhil::hil_io)
 

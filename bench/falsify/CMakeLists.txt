@@ -24,7 +24,7 @@ finhil_gtest(NAME finhil_falsify_test
   LIBS finhil::falsify finhil::test_alloc
   LABELS falsify
   TIMEOUT 60)
-if(TARGET finhil_falsify_test)
+if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_falsify_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
@@ -32,7 +32,7 @@ endif()
 finhil_benchmark(NAME finhil_falsify_bench
   SOURCES bench/falsify_bench.cpp
   LIBS finhil::falsify)
-if(TARGET finhil_falsify_bench)
+if(FINHIL_BUILD_BENCHMARKS)
   target_compile_definitions(finhil_falsify_bench PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
@@ -63,7 +63,7 @@ if(TARGET finhil_example_pd_plugin AND TARGET finhil_builtin_plugin)
     LIBS finhil::falsify nlohmann_json::nlohmann_json
     LABELS falsify
     TIMEOUT 60)
-  if(TARGET finhil_falsify_plugin_test)
+  if(FINHIL_BUILD_TESTS)
     add_dependencies(finhil_falsify_plugin_test finhil_example_pd_plugin finhil_builtin_plugin)
     target_compile_definitions(finhil_falsify_plugin_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       FINHIL_PD_PLUGIN="$<TARGET_FILE:finhil_example_pd_plugin>" FINHIL_BUILTIN_PLUGIN="$<TARGET_FILE:finhil_builtin_plugin>")

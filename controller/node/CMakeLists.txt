@@ -1,7 +1,4 @@
 # finhil-controller — the controller node (docs/nodes.md). Needs the DDS data model (idl) and hil_io.
-if(NOT "hil_io" IN_LIST FINHIL_COMPONENTS OR NOT "idl" IN_LIST FINHIL_COMPONENTS)
-  return()
-endif()
 finhil_executable(NAME finhil-controller
   SOURCES main.cpp controller_node.cpp
   LIBS finhil::controller finhil::controller_plugin finhil::plant finhil::hil_io finhil::dds)

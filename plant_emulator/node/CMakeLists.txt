@@ -1,8 +1,5 @@
 # finhil-plant — the plant emulator node (docs/nodes.md). Needs the DDS data model (idl) and hil_io.
 # The FIN_CMD frame is sent from the plan's reference: the reference generator of finhil::controller.
-if(NOT "hil_io" IN_LIST FINHIL_COMPONENTS OR NOT "idl" IN_LIST FINHIL_COMPONENTS OR NOT "controller" IN_LIST FINHIL_COMPONENTS)
-  return()
-endif()
 finhil_executable(NAME finhil-plant
   SOURCES main.cpp plant_node.cpp
   LIBS finhil::plant finhil::controller finhil::hil_io finhil::dds)
