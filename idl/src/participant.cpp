@@ -3,13 +3,18 @@
 #include <finhil/dds/participant.hpp>
 #include <finhil/dds/topics.hpp>
 
+#include <iostream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <stdexcept>
 #include <string>
 
+#include <unistd.h>
+
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
@@ -28,6 +33,29 @@ struct Participant::TopicTable {
 };
 
 namespace {
+// Fast DDS's log entries without ANSI colour codes (for node logs and CI output that are not a terminal).
+class PlainLogConsumer final : public fdds::LogConsumer {
+ public:
+  void Consume(const fdds::Log::Entry& e) override {
+    print_timestamp(std::cerr, e, false);
+    print_header(std::cerr, e, false);
+    print_message(std::cerr, e, false);
+    print_context(std::cerr, e, false);
+    print_new_line(std::cerr, false);
+  }
+};
+
+// Once per process, before the first participant: when stderr is not a terminal, Fast DDS logs in plain text to
+// stderr (its default consumer colours every line).
+void plain_log_when_not_a_tty() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    if (::isatty(2) != 0) return;
+    fdds::Log::ClearConsumers();
+    fdds::Log::RegisterConsumer(std::make_unique<PlainLogConsumer>());
+  });
+}
+
 // Loads `path` into Fast DDS's profile manager once per process; throws naming the file otherwise.
 void load_profile_file(const std::string& path) {
   static std::mutex mutex;
@@ -58,6 +86,7 @@ Participant::Participant(const ParticipantOptions& options)
       partition_(resolve_partition(options.partition)),
       name_(options.name),
       topics_(std::make_unique<TopicTable>()) {
+  plain_log_when_not_a_tty();
   load_profile_file(profile_file_);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos qos;

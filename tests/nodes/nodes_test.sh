@@ -145,6 +145,13 @@ bad_config)
   check "--realtime-fifo" "$BIN/finhil-plant" --realtime-fifo 120
   check "--over-current-a" "$BIN/finhil-plant" --over-current-a -1
   check "no-such-flag" "$BIN/finhil-plant" --no-such-flag
+  # a DDS profile Fast DDS rejects: its own log lines reach the node's stderr as plain text (no ANSI colour codes
+  # when stderr is not a terminal — node logs and CI output)
+  printf '<?xml version="1.0"?>\n<dds><profiles><participant profile_name="finhil_participant"><rtps><builtin><bogus_tag/></builtin></rtps></participant></profiles></dds>\n' >"$WORK/bad.xml"
+  check "XML error" "$BIN/finhil-plant" --dds-profile "$WORK/bad.xml" --domain 150
+  sleep 0.2
+  grep -q "XMLPARSER Error" "$WORK/out.log" || fail "no Fast DDS log line for the bad profile: $(cat "$WORK/out.log")"
+  if grep -q "$(printf '\033')" "$WORK/out.log"; then fail "ANSI colour codes in a node's stderr that is not a terminal"; fi
   # the shipped configs load (a node started with them and a bad domain fails on the domain, not the file)
   check "--domain" "$BIN/finhil-plant" --config config/nodes/plant.yaml --domain 300
   check "--domain" "$BIN/finhil-controller" --config config/nodes/controller.yaml --domain 300
