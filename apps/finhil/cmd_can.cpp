@@ -226,11 +226,23 @@ int run_dump(const Opts& o) {
   bus->set_filters(parse_filters(o.filters));
   bus->open();
   std::cerr << "finhil can dump: listening on " << o.uri << std::endl;
-  receive_loop(*bus, Bounds{o.count, o.duration}, [&](const CanFrame& f) { std::cout << describe(f, dbc.get()) << "\n" << std::flush; });
+  // The rate over the traffic seen (first to last frame), not the load meter's last window: that window is empty
+  // once the traffic has stopped, and reported "0 frames/s" at the end of every run.
+  std::int64_t t_first = 0, t_last = 0;
+  std::uint64_t n = 0;
+  receive_loop(*bus, Bounds{o.count, o.duration}, [&](const CanFrame& f) {
+    const std::int64_t t = finhil::hil_io::monotonic_now_ns();
+    if (n++ == 0) t_first = t;
+    t_last = t;
+    std::cout << describe(f, dbc.get()) << "\n" << std::flush;
+  });
   const auto c = bus->counters();
-  const auto l = bus->load();
-  std::cerr << "finhil can dump: rx " << c.rx << ", dropped " << c.dropped << ", errors " << c.errors << ", load "
-            << l.percent << " %, " << l.frames_per_s << " frames/s\n";
+  const double span_s = static_cast<double>(t_last - t_first) * 1e-9;
+  std::cerr << "finhil can dump: rx " << c.rx << ", dropped " << c.dropped << ", errors " << c.errors << "; " << n
+            << " frames";
+  if (n > 1 && span_s > 0.0)
+    std::cerr << " in " << span_s << " s, " << static_cast<double>(n - 1) / span_s << " frames/s while traffic flowed";
+  std::cerr << "\n";
   return 0;
 }
 

@@ -588,6 +588,16 @@ class BenchInvocation {
     }
     const int jobs = profile_external_ || any_external_controller ? 1 : o_.jobs;
     slots_ = std::max(1, std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(todo_.size(), 1))));
+    // Live view: where each slot's traffic is, so that `finhil can dump URI` (or candump on a real bus) and a DDS
+    // tool can watch the runs while they go.
+    for (int s = 0; s < slots_; ++s) {
+      const SlotConfig c = slot_config(s);
+      progress_->event({{"event", "slot"}, {"slot", s}, {"can_uri", c.can_uri}, {"dds_domain", c.domain_id},
+                        {"dds_partition", c.partition}});
+      if (progress_->mode() == ProgressMode::kTty || progress_->mode() == ProgressMode::kPlain)
+        err_ << "finhil bench: slot " << s << ": CAN " << c.can_uri << " (watch: finhil can dump '" << c.can_uri
+             << "'), DDS domain " << c.domain_id << " partition '" << c.partition << "'\n";
+    }
     std::vector<std::thread> threads;
     for (int s = 0; s < slots_; ++s) threads.emplace_back([this, s] { slot_main(s); });
     for (auto& t : threads) t.join();

@@ -87,6 +87,9 @@ error_classes)
   wait "$bpid"; rc=$?
   echo "bench ended $(( $(date +%s) - t0 )) s after kill -9 of the controller, exit $rc"
   [ $rc -eq 1 ] || fail "killed controller: exit $rc, expected 1"
+  # live view: the slot's CAN URI and DDS domain/partition are announced before the runs
+  grep -q "\"can_uri\":\"udp://239.74.163.2:$port?iface=127.0.0.1\",\"dds_domain\":$dom" "$work/crash.jsonl" ||
+    fail "no slot event with the CAN URI and DDS domain in the JSON lines"
   $check outcome "$work/crash" long_realtime error "controller node killed by signal 9" || exit 1
   # (d) per-run timeout
   bench bench/tests/orch_suites/realtime_long.yaml --out "$work/timeout" --timeout 1 --progress plain; rc=$?
