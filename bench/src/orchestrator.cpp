@@ -295,6 +295,8 @@ class Progress {
     event(j);
     std::lock_guard<std::mutex> lk(mu_);
     running_.erase(slot);
+    sim_.erase(slot);
+    first_.erase(slot);
     ++c_.done;
     switch (r.verdict) {
       case reports::Verdict::pass: ++c_.pass; break;
@@ -320,6 +322,24 @@ class Progress {
     std::lock_guard<std::mutex> lk(mu_);
     ++c_.skipped;
     if (mode_ == ProgressMode::kTty || mode_ == ProgressMode::kPlain) err_ << "skip " << run_id << ": " << why << "\n";
+  }
+  // Within a run: its simulated time and, from the rate so far, the ETA of the run (TTY line, JSON-lines event).
+  void in_run(int slot, const std::string& run_id, double t_sim, double duration, double wall) {
+    double eta = -1.0;  // from the rate since the first sample of the run (start-up excluded); -1: not known yet
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      auto [it, fresh] = first_.try_emplace(slot, std::make_pair(wall, t_sim));
+      if (!fresh && t_sim > it->second.second && wall > it->second.first)
+        eta = (duration - t_sim) * (wall - it->second.first) / (t_sim - it->second.second);
+    }
+    event(json{{"event", "progress"}, {"run_id", run_id}, {"slot", slot}, {"t_sim_s", t_sim},
+               {"duration_s", duration}, {"wall_s", wall}, {"eta_s", eta >= 0.0 ? json(eta) : json(nullptr)}});
+    std::lock_guard<std::mutex> lk(mu_);
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(1) << t_sim << "/" << duration << " s";
+    if (eta >= 0.0) s << ", ETA " << eta << " s";
+    sim_[slot] = s.str();
+    redraw();
   }
   void done() {
     std::lock_guard<std::mutex> lk(mu_);
@@ -349,7 +369,10 @@ class Progress {
     if (c_.not_met) l << "  \033[1mnot as expected " << c_.not_met << "\033[0m";
     l << "  " << std::fixed << std::setprecision(1)
       << std::chrono::duration<double>(Clock::now() - t0_).count() << " s";
-    for (const auto& [slot, id] : running_) l << "  [" << slot << "] " << id;
+    for (const auto& [slot, id] : running_) {
+      l << "  [" << slot << "] " << id;
+      if (auto it = sim_.find(slot); it != sim_.end()) l << " " << it->second;
+    }
     std::string s = l.str();
     if (s.size() > 200) s.resize(200);
     err_ << s << std::flush;
@@ -361,7 +384,8 @@ class Progress {
   std::ostream& err_;
   std::mutex mu_;
   Counts c_;
-  std::map<int, std::string> running_;
+  std::map<int, std::string> running_, sim_;  // per slot: the run, its simulated time / ETA
+  std::map<int, std::pair<double, double>> first_;  // per slot: (wall, simulated time) of the run's first sample
   bool drawn_ = false;
   Clock::time_point t0_;
 };
@@ -636,7 +660,13 @@ class BenchInvocation {
   }
 
   void slot_main(int slot) {
-    const SlotConfig c = slot_config(slot);
+    std::string current;  // the run in this slot, and when it started (for the in-run progress)
+    Clock::time_point current_t0 = Clock::now();
+    SlotConfig c = slot_config(slot);
+    c.on_progress = [this, slot, &current, &current_t0](double t_sim, double duration) {
+      progress_->in_run(slot, current, t_sim, duration,
+                        std::chrono::duration<double>(Clock::now() - current_t0).count());
+    };
     std::unique_ptr<RunSlot> rs;
     try {
       rs = std::make_unique<RunSlot>(c);
@@ -673,6 +703,8 @@ class BenchInvocation {
         sr.outcome = "completed";
       } else {
         progress_->started(spec.plan.run_id, slot);
+        current = spec.plan.run_id;
+        current_t0 = Clock::now();
         sr = rs->execute(spec, dir, *stop_);
         ++runs_in_slot;
         if (sr.infrastructure_error) infra_ = true;

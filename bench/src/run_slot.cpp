@@ -578,9 +578,19 @@ struct RunSlot::Impl {
     const double timeout =
         cfg.run_timeout_s > 0 ? cfg.run_timeout_s : 20.0 + 3.0 * (plan.duration_s + std::max(plan.start_delay_s, 0.25));
     const auto deadline = Clock::now() + seconds(timeout);
+    auto next_progress = Clock::now() + std::chrono::milliseconds(500);
     std::unique_lock<std::mutex> lk(store.mu);
     for (;;) {
       if (all_nodes_done_locked()) break;
+      if (cfg.on_progress && Clock::now() >= next_progress) {
+        next_progress += std::chrono::milliseconds(500);
+        const double t = !store.truth.empty() ? store.truth.back().t_s()
+                         : !store.telemetry.empty() ? store.telemetry.back().t_s() : 0.0;
+        lk.unlock();
+        cfg.on_progress(t, plan.duration_s);
+        lk.lock();
+        continue;
+      }
       if (const std::string why = supervise_locked(a, lk); !why.empty()) {
         lk.unlock();
         a.fail("error", why + " during the run", false);

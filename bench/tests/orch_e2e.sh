@@ -90,11 +90,25 @@ error_classes)
   # live view: the slot's CAN URI and DDS domain/partition are announced before the runs
   grep -q "\"can_uri\":\"udp://239.74.163.2:$port?iface=127.0.0.1\",\"dds_domain\":$dom" "$work/crash.jsonl" ||
     fail "no slot event with the CAN URI and DDS domain in the JSON lines"
+
   $check outcome "$work/crash" long_realtime error "controller node killed by signal 9" || exit 1
   # (d) per-run timeout
   bench bench/tests/orch_suites/realtime_long.yaml --out "$work/timeout" --timeout 1 --progress plain; rc=$?
   [ $rc -eq 1 ] || fail "timeout: exit $rc, expected 1"
   $check outcome "$work/timeout" long_realtime error "run timeout" || exit 1
+  # (e) progress within a run: its simulated time every 0.5 s of wall clock, increasing, near the end at the last
+  "$finhil" bench run --domain "$dom" --can-port "$port" --bin-dir "$bindir" bench/tests/orch_suites/realtime_long.yaml \
+    --out "$work/progress" --json-lines >"$work/progress.jsonl" 2>"$work/progress.err"
+  /usr/bin/python3 - "$work/progress.jsonl" <<'PY' || fail "in-run progress events"
+import json, sys
+ev = [json.loads(l) for l in open(sys.argv[1]) if '"progress"' in l]
+ts = [e["t_sim_s"] for e in ev]
+assert len(ev) >= 4, ev
+assert all(b >= a for a, b in zip(ts, ts[1:])) and ts[-1] >= 2.5, ts
+assert all(e["duration_s"] == 4.0 and e["run_id"].startswith("long_realtime-000-") for e in ev)
+assert any(e["eta_s"] is not None for e in ev)
+print("progress events:", len(ev), "t_sim", ts[0], "...", ts[-1])
+PY
   [ -z "$(pgrep -f "finhil-(plant|controller) --domain $dom ")" ] || fail "node processes left behind"
   ;;
 

@@ -38,6 +38,9 @@ struct SlotConfig {
   /// Called when a node process was started / has been reaped (the orchestrator keeps a pid file).
   std::function<void(pid_t, const std::string& exe)> on_spawn;
   std::function<void(pid_t)> on_reap;
+  /// During a run, about every 0.5 s: the newest simulated time the bench has received (truth, else telemetry)
+  /// and the run's duration [s]. Called from the slot's thread, without the slot's locks held.
+  std::function<void(double t_sim_s, double duration_s)> on_progress;
 };
 
 /// What the slot reports for one run (the records are on disk when it returns).
