@@ -42,7 +42,7 @@ finhil_library(NAME finhil_reports ALIAS finhil::reports
     ${FINHIL_REPORT_ASSETS_HPP})
 add_dependencies(finhil_reports finhil_build_info)
 target_include_directories(finhil_reports PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json PRIVATE finhil::controller finhil::plant)
+target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json finhil::controller PRIVATE finhil::plant)
 
 # ---- tests ----
 finhil_gtest(NAME finhil_reports_tests

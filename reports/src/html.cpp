@@ -296,7 +296,7 @@ double abs_extent(const std::vector<double>& t, const std::vector<double>& y, do
 void error_plots(std::ostringstream& o, const ScoredRun& r, const std::string& ang, const std::string& src) {
   const PlotData& d = r.plot;
   const bool fin = std::isfinite(r.gear_ratio);
-  const bool cert = r.certificate.kind == CertificateKind::sampled_ellipsoid;
+  const bool cert = r.certificate.kind == CertificateKind::kSampledEllipsoid;
   const double b = fin ? r.certificate.bound_fin_deg : r.certificate.bound_motor_deg;
   const std::string declared = r.certificate.declared() ? " (declared, not derived)" : "";
   auto spec = [&](const std::string& title) {
@@ -410,7 +410,7 @@ std::string assumptions_summary(const ScoredRun& r) {
 
 void certificate_rows(std::ostringstream& o, const ScoredRun& r) {
   const Certificate& c = r.certificate;
-  if (c.kind == CertificateKind::none) {
+  if (c.kind == CertificateKind::kNone) {
     kv(o, "certificate", "none — no certified set (margin and entry time not applicable)" + (c.note.empty() ? "" : ": " + c.note));
     return;
   }
@@ -495,7 +495,7 @@ void run_section(std::ostringstream& o, const ScoredRun& r, std::size_t i) {
   kv(o, "state", r.state_note + (r.velocity_source.empty() ? "" : " — velocity: " + r.velocity_source));
   kv(o, "outcome", r.outcome + (r.outcome_reason.empty() ? "" : ": " + r.outcome_reason));
   certificate_rows(o, r);
-  if (r.certificate.kind != CertificateKind::none) kv(o, "certificate assumptions", assumptions_summary(r));
+  if (r.certificate.kind != CertificateKind::kNone) kv(o, "certificate assumptions", assumptions_summary(r));
   metric_rows(o, r);
   o << "</table>\n";
   assumption_table(o, r);

@@ -26,13 +26,6 @@ const char* to_string(Expect e) {
   }
   return "pass";
 }
-const char* to_string(CertificateKind k) {
-  switch (k) {
-    case CertificateKind::sampled_ellipsoid: return "sampled_ellipsoid";
-    case CertificateKind::none: return "none";
-  }
-  return "none";
-}
 const char* to_string(StateSource s) { return s == StateSource::truth ? "truth" : "measured"; }
 const char* to_string(AssumptionStatus s) {
   switch (s) {

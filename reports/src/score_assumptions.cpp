@@ -112,7 +112,7 @@ void check_assumption2(ScoredRun& r, Scoring& s, std::vector<double>& e_abs) {
   Assumption& a = r.assumption;
   const bool has_e = T.available("e_true"), has_rho_tel = T.available("rho"), has_TL = T.available("T_L_Nm");
   const bool have_bf = !s.card_yaml.empty() && !s.rho_lumping.empty() && finite(s.rho_margin) && finite(s.rho_extra);
-  if (r.certificate.kind == CertificateKind::none) {
+  if (r.certificate.kind == CertificateKind::kNone) {
     a.status = AssumptionStatus::not_applicable;
     a.detail = "controller has no certificate (no set to leave, no assumption to check)";
   } else if (!r.truth) {
@@ -389,7 +389,7 @@ void check_assumptions(ScoredRun& r, Scoring& s) {
   std::vector<double> e_full;  // full true e of the design's lumping, when it could be computed
   check_assumption2(r, s, e_full);
   const Certificate& cert = r.certificate;
-  if (cert.kind == CertificateKind::none) {
+  if (cert.kind == CertificateKind::kNone) {
     r.assumptions_status = AssumptionStatus::not_applicable;
     return;
   }

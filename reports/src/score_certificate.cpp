@@ -65,8 +65,8 @@ Inductance read_inductance(const json& j, const std::string& fd) {
 
 CertificateKind read_kind(const json& c, const std::string& fd) {
   const std::string kind = get_str(c, "kind", fd, "certificate.");
-  if (kind.empty() || kind == "none") return CertificateKind::none;
-  if (kind == "sampled_ellipsoid") return CertificateKind::sampled_ellipsoid;
+  if (kind.empty() || kind == "none") return CertificateKind::kNone;
+  if (kind == "sampled_ellipsoid") return CertificateKind::kSampledEllipsoid;
   if (kind == "lyapunov_ball" || kind == "output_ball")
     throw RecordError(fd + ": key 'certificate.kind': \"" + kind +
                       "\" is a retired certificate kind (no longer scored: the certificate is now a sampled-data "
@@ -127,7 +127,7 @@ Certificate read_certificate(const json& design, const std::string& fd, double g
   if (!cert.origin.empty() && cert.origin != "derived" && cert.origin != "declared")
     throw RecordError(fd + ": key 'certificate.origin': expected derived|declared, got \"" + cert.origin + "\"");
   cert.note = get_str(c, "note", fd, "certificate.");
-  if (cert.kind == CertificateKind::none) return cert;  // PID, or a design that proved no set: nothing to score
+  if (cert.kind == CertificateKind::kNone) return cert;  // PID, or a design that proved no set: nothing to score
   read_state_names(c, fd, cert);
   read_ellipsoid(c, fd, g, cert, notes);
   if (c.contains("full") && !c["full"].is_null()) {
@@ -180,7 +180,7 @@ void read_design(ScoredRun& r, Scoring& s) {
     if (!finite(g) && finite(c.bound_motor_deg) && finite(c.bound_fin_deg) && c.bound_motor_deg > 0)
       g = c.bound_fin_deg / c.bound_motor_deg;
     r.gear_ratio = g;
-    if (c.kind == CertificateKind::sampled_ellipsoid && !finite(s.u_c_max)) s.u_c_max = c.assumptions.u_c_max_V;
+    if (c.kind == CertificateKind::kSampledEllipsoid && !finite(s.u_c_max)) s.u_c_max = c.assumptions.u_c_max_V;
   } catch (const RecordError& e) {
     r.certificate = Certificate{};
     s.bad(r, e.what());
@@ -193,7 +193,7 @@ void score_containment(ScoredRun& r, Scoring& s) {
   const Certificate& c = r.certificate;
   const std::size_t n = s.t.size();
   s.V_over_c.assign(n, kNaN);
-  if (c.kind != CertificateKind::sampled_ellipsoid) return;
+  if (c.kind != CertificateKind::kSampledEllipsoid) return;
   Stability& st = r.stability;
   st.applicable = true;
   const double m11 = c.M[0][0], m22 = c.M[1][1], m12 = 0.5 * (c.M[0][1] + c.M[1][0]);

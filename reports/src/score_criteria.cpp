@@ -19,7 +19,7 @@ struct CriterionDef {
 };
 
 double certified_bound(const ScoredRun& r) {
-  return r.certificate.kind == CertificateKind::sampled_ellipsoid ? r.certificate.bound_fin_deg : kNaN;
+  return r.certificate.kind == CertificateKind::kSampledEllipsoid ? r.certificate.bound_fin_deg : kNaN;
 }
 
 const std::vector<CriterionDef>& criterion_defs() {
@@ -106,7 +106,7 @@ void judge_bool(CriterionResult& c, const ScoredRun& r) {
 
 void judge_number(CriterionResult& c, const ScoredRun& r) {
   const bool cert = r.stability.applicable;
-  if (c.name == "certified_bound_deg_max" && r.certificate.kind != CertificateKind::sampled_ellipsoid) {
+  if (c.name == "certified_bound_deg_max" && r.certificate.kind != CertificateKind::kSampledEllipsoid) {
     c.passed = false;
     c.detail = "no certificate proves a bound (certificate kind " + std::string(to_string(r.certificate.kind)) + ")";
   } else if ((c.name == "margin_min" || c.name == "entry_time_s_max") && !cert) {

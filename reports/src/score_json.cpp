@@ -94,7 +94,7 @@ json certificate_json(const Certificate& c) {
 }
 Certificate certificate_from(const json& c) {
   Certificate r;
-  r.kind = enum_from(c.at("kind").get<std::string>(), {CertificateKind::sampled_ellipsoid, CertificateKind::none}, "certificate kind");
+  r.kind = enum_from(c.at("kind").get<std::string>(), {CertificateKind::kSampledEllipsoid, CertificateKind::kNone}, "certificate kind");
   r.method = c.value("method", "");
   r.origin = c.value("origin", "");
   r.state = c.value("state", std::vector<std::string>{});

@@ -839,7 +839,7 @@ TEST(Score, CertificateFieldsAreReadAndRoundTrip) {
   S.write_to(d);
   const ScoredRun r = score_run(d);
   const Certificate& c = r.certificate;
-  EXPECT_EQ(c.kind, CertificateKind::sampled_ellipsoid);
+  EXPECT_EQ(c.kind, CertificateKind::kSampledEllipsoid);
   EXPECT_EQ(c.method, "zoh_sampled_invariant_ellipsoid");
   EXPECT_EQ(c.origin, "derived");
   EXPECT_FALSE(c.declared());

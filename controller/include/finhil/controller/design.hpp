@@ -12,15 +12,13 @@
 #include "finhil/controller/certificate.hpp"
 #include "finhil/controller/certificate_augmented.hpp"
 #include "finhil/controller/reference.hpp"
+#include "finhil/controller/certificate_kind.hpp"
 #include "finhil/controller/types.hpp"
 #include "finhil/plant/plant_params.hpp"
 
 namespace finhil::controller {
 
 enum class ControllerKind : std::uint8_t { kPid, kRobustFullState, kRobustOutput, kRobustObserver };
-/// kSampledEllipsoid: an invariant ellipse of the sampled loop that runs (docs/certificate.md); kNone: no
-/// certificate (the PID, or a design for which no sampled-data proof is built) — never a vacuous one.
-enum class CertificateKind : std::uint8_t { kNone, kSampledEllipsoid };
 enum class ObserverVariant : std::uint8_t { kNone, kFullOrder, kReducedOrder };
 /// How γ's lower bound is computed (docs/controllers.md): cone = (44) in componentwise form (QᵀQ diagonal,
 /// |e| ≤ m1 + m2θ|x̃1| + m2ω|x̃2|); cone_isotropic = (44) as printed (λmin(QᵀQ), m2 on ‖x̃‖);
@@ -31,7 +29,6 @@ enum class ObserverVariant : std::uint8_t { kNone, kFullOrder, kReducedOrder };
 enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kConeIsotropic44, kLipschitz46, kPointwise33 };
 
 [[nodiscard]] const char* to_string(ControllerKind k) noexcept;
-[[nodiscard]] const char* to_string(CertificateKind k) noexcept;
 [[nodiscard]] const char* to_string(ObserverVariant v) noexcept;
 [[nodiscard]] const char* to_string(GammaRule g) noexcept;
 /// "pid|robust_full_state|robust_output|robust_observer" → kind; throws DesignError listing the names.

@@ -11,19 +11,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "finhil/controller/certificate_kind.hpp"
 #include "finhil/reports/records.hpp"
 
 namespace finhil::reports {
 
 enum class Verdict { pass, fail, error, outside_certificate };
 enum class Expect { pass, fail, outside_certificate, error };
-enum class CertificateKind { sampled_ellipsoid, none };
+using CertificateKind = controller::CertificateKind;  // one definition (controller/certificate_kind.hpp)
 enum class StateSource { truth, measured };
 enum class AssumptionStatus { held, violated, unavailable, not_applicable };
 
 const char* to_string(Verdict v);            // "PASS" "FAIL" "ERROR" "OUTSIDE_CERTIFICATE"
 const char* to_string(Expect e);             // "pass" "fail" "outside_certificate" "error"
-const char* to_string(CertificateKind k);    // "sampled_ellipsoid" "none"
 const char* to_string(StateSource s);        // "truth" "measured"
 const char* to_string(AssumptionStatus s);   // "held" "violated" "unavailable" "not_applicable"
 
@@ -52,7 +52,7 @@ struct Inductance {
 // The certified set the run is scored against, as read from design.json `certificate`:
 // E = { x~ᵀ M x~ ≤ c }, x~ = [θ_m − θ_mᵈ, ω_m − ω_mᵈ] (true tracking error, motor side).
 struct Certificate {
-  CertificateKind kind = CertificateKind::none;
+  CertificateKind kind = CertificateKind::kNone;
   std::string method;                  // e.g. "zoh_sampled_invariant_ellipsoid"
   std::string origin;                  // "derived" | "declared" | "" (not stated)
   std::vector<std::string> state;      // coordinates of M
