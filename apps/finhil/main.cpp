@@ -6,24 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "finhil/bench/scenario.hpp"  // edit_distance
 #include "subcommand.hpp"
 
 namespace {
-
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0U : 1U)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
 
 // After a parse error: the first word that is not a subcommand where one was expected, and the nearest name.
 // "finhil bench runn" → "did you mean 'finhil bench run'?". Returns false when there is nothing to suggest.
@@ -53,7 +39,7 @@ bool suggest_subcommand(CLI::App& app, int argc, char** argv) {
     std::string best;
     std::size_t best_d = std::string::npos;
     for (CLI::App* s : subs) {
-      const std::size_t d = edit_distance(w, s->get_name());
+      const std::size_t d = finhil::bench::edit_distance(w, s->get_name());
       if (d < best_d) {
         best_d = d;
         best = s->get_name();

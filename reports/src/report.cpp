@@ -46,6 +46,7 @@ Formats Formats::parse(std::string_view list) {
 
 SuiteReport build_report(std::vector<ScoredRun> runs) {
   SuiteReport rep;
+  rep.meta = current_metadata();
   std::sort(runs.begin(), runs.end(), [](const ScoredRun& a, const ScoredRun& b) {
     return std::tie(a.suite, a.scenario, a.run_id) < std::tie(b.suite, b.scenario, b.run_id);
   });

@@ -234,5 +234,7 @@ class ScenarioError : public std::runtime_error {
 
 /// Stable 64-bit FNV-1a (used for run ids and default seeds).
 [[nodiscard]] std::uint64_t fnv1a64(const std::string& s) noexcept;
+/// Levenshtein distance (the "did you mean" of the loader and of the CLI).
+[[nodiscard]] std::size_t edit_distance(const std::string& a, const std::string& b);
 
 }  // namespace finhil::bench

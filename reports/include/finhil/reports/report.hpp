@@ -53,7 +53,7 @@ struct SuiteReport {
   Summary summary;
   std::vector<ComparisonGroup> comparisons;
   std::vector<std::string> sources;  // run dirs / shard dirs the report was built from
-  Metadata meta = current_metadata();
+  Metadata meta;                     // filled by build_report (current_metadata())
 
   bool all_met_expect() const { return summary.runs > 0 && summary.not_met_expect == 0; }
 };
