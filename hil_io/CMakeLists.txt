@@ -80,6 +80,7 @@ finhil_gtest(NAME finhil_rt_tests
     tests/rt_histogram_test.cpp
     tests/rt_spsc_test.cpp
     tests/rt_periodic_loop_test.cpp
+    tests/rt_trigger_test.cpp
     tests/rt_watchdog_test.cpp
     tests/rt_publisher_test.cpp
     tests/rt_process_test.cpp

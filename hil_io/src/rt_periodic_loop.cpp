@@ -49,6 +49,12 @@ PeriodicLoop::PeriodicLoop(const LoopConfig& config, Clock& clock)
   miss_threshold_ = config_.miss_threshold_ns < 0 ? config_.period_ns / 2 : config_.miss_threshold_ns;
 }
 
+PeriodicLoop::PeriodicLoop(const LoopConfig& config, Clock& clock, CycleTrigger& trigger)
+    : PeriodicLoop(config, clock) {
+  trigger_ = &trigger;
+  trigger_timeout_ = config_.trigger_timeout_ns < 0 ? config_.period_ns / 2 : config_.trigger_timeout_ns;
+}
+
 PeriodicLoop::PeriodicLoop(const LoopConfig& config, TickSource& source, Clock* clock)
     : config_(config), mode_(TimeMode::kLockstep), clock_(clock), source_(&source) {
   config_.validate();
@@ -69,7 +75,18 @@ StepResult PeriodicLoop::begin_cycle(CycleInfo& info) noexcept {
       started_ = true;
     }
     const std::int64_t deadline = origin_ns_ + static_cast<std::int64_t>(next_tick_) * period;
-    clock_->sleep_until_ns(deadline);
+    if (trigger_ == nullptr) {
+      clock_->sleep_until_ns(deadline);
+    } else {
+      const TriggerWait w = trigger_->wait_trigger(next_tick_, deadline + trigger_timeout_);
+      if (w == TriggerWait::kStop) return StepResult::kStopped;
+      if (w == TriggerWait::kTriggered) {
+        ++stats_.triggered;
+      } else {
+        clock_->sleep_until_ns(deadline + trigger_timeout_);  // a trigger source may return a little early
+        ++stats_.trigger_timeouts;
+      }
+    }
     const std::int64_t wake = clock_->now_ns();
     info.tick = next_tick_;
     info.t_ns = static_cast<std::int64_t>(next_tick_) * period;
@@ -144,6 +161,7 @@ CycleStatsSummary PeriodicLoop::summary() const noexcept {
   s.late_wakeups = stats_.late_wakeups;
   s.skipped_ticks = stats_.skipped_ticks;
   s.timeouts = stats_.timeouts;
+  s.trigger_timeouts = stats_.trigger_timeouts;
   s.lateness = summarize(stats_.lateness);
   s.compute = summarize(stats_.compute);
   return s;

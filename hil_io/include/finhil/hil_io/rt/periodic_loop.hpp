@@ -4,6 +4,9 @@
 //   Real time  (TimeMode::kRealTime): ticks come from a Clock (MonotonicClock in production, ManualClock in
 //              tests). Deadline of tick k: d_k = start_ns + k·period_ns, slept to with an absolute-deadline
 //              sleep (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)).
+//   Triggered  real time with a CycleTrigger: the cycle of tick k starts when tick k's trigger (its SYNC or
+//              sensor frame) arrives, like a CANopen SYNC-driven drive; the Clock is the timeout: without a
+//              trigger by d_k + trigger_timeout_ns the cycle runs on the clock (counted in trigger_timeouts).
 //   Lockstep   (TimeMode::kLockstep): ticks come from a TickSource — an external event such as the arrival
 //              of a SYNC(k) frame (controller), or "the previous cycle finished" (plant, the time master).
 //              Virtual time of tick k is k·period_ns; nothing sleeps on the clock.
@@ -52,6 +55,9 @@ struct LoopConfig {
   std::uint64_t max_cycles = 0;             ///< stop run() after this many executed cycles; 0 = unlimited
   /// Lockstep: how long to wait for one tick event; on expiry the wait counts as a timeout.
   std::int64_t lockstep_timeout_ns = 100 * kNsPerMs;
+  /// Triggered real time: the cycle of tick k runs on the clock when no trigger came by d_k + this; < 0 →
+  /// period_ns / 2.
+  std::int64_t trigger_timeout_ns = -1;
   /// Lockstep: end run() with RunResult::kTimeout on the first timeout (true) or keep waiting (false).
   bool stop_on_timeout = true;
 
@@ -105,6 +111,33 @@ class FreeRunningTickSource final : public TickSource {
   std::uint64_t next_;
 };
 
+/// Result of one wait for a cycle trigger.
+enum class TriggerWait : std::uint8_t {
+  kTriggered,  ///< the trigger of the awaited tick (or of a later one) has arrived
+  kTimeout,    ///< the clock reached the timeout first: the cycle runs on the clock
+  kStop,       ///< the trigger source ended (the run is over)
+};
+
+/// The event that starts a real-time cycle: e.g. the arrival of tick k's SYNC or sensor frame. Called from the
+/// cycle thread only; implementations block (e.g. in epoll on the bus socket) no longer than until_ns.
+class CycleTrigger {
+ public:
+  CycleTrigger() = default;
+  CycleTrigger(const CycleTrigger&) = delete;
+  CycleTrigger& operator=(const CycleTrigger&) = delete;
+  virtual ~CycleTrigger() = default;
+  /// Wait until the trigger of a tick ≥ `tick` has arrived (return at once if it already has) or the loop's
+  /// Clock reaches `until_ns`.                                                               // real-time
+  [[nodiscard]] virtual TriggerWait wait_trigger(std::uint64_t tick, std::int64_t until_ns) noexcept = 0;
+};
+
+/// The 64-bit tick nearest to `near` whose low 16 bits are `tick16` (frames carry 16-bit ticks).
+[[nodiscard]] constexpr std::uint64_t unwrap_tick16(std::uint64_t near, std::uint16_t tick16) noexcept {
+  const auto d = static_cast<std::int16_t>(static_cast<std::uint16_t>(tick16 - static_cast<std::uint16_t>(near)));
+  const auto t = static_cast<std::int64_t>(near) + d;
+  return t < 0 ? 0 : static_cast<std::uint64_t>(t);
+}
+
 struct CycleStats {
   LogLinearHistogram lateness;     ///< L_k [ns], real time only
   LogLinearHistogram compute;      ///< C_k [ns], both modes (monotonic clock in lockstep)
@@ -115,6 +148,8 @@ struct CycleStats {
   std::uint64_t skipped_ticks = 0;
   std::uint64_t timeouts = 0;      ///< lockstep waits that expired
   std::uint64_t stale_ticks = 0;   ///< lockstep events whose tick was not newer than the last one (ignored)
+  std::uint64_t triggered = 0;       ///< triggered real time: cycles started by their trigger
+  std::uint64_t trigger_timeouts = 0;  ///< triggered real time: cycles run on the clock (no trigger in time)
 };
 
 /// Trivially copyable digest for status/telemetry (push it through an SpscRing).
@@ -125,6 +160,7 @@ struct CycleStatsSummary {
   std::uint64_t late_wakeups = 0;
   std::uint64_t skipped_ticks = 0;
   std::uint64_t timeouts = 0;
+  std::uint64_t trigger_timeouts = 0;
   HistogramSummary lateness;
   HistogramSummary compute;
 };
@@ -137,6 +173,9 @@ class PeriodicLoop {
  public:
   /// Real-time mode on `clock` (which must outlive the loop). Throws std::invalid_argument on a bad config.
   PeriodicLoop(const LoopConfig& config, Clock& clock);
+  /// Triggered real-time mode: tick k's cycle starts on `trigger`, at the latest at d_k + trigger_timeout_ns
+  /// of `clock` (both must outlive the loop).
+  PeriodicLoop(const LoopConfig& config, Clock& clock, CycleTrigger& trigger);
   /// Lockstep mode driven by `source` (must outlive the loop); `clock` only times the body (default:
   /// an internal MonotonicClock).
   PeriodicLoop(const LoopConfig& config, TickSource& source, Clock* clock = nullptr);
@@ -180,6 +219,7 @@ class PeriodicLoop {
   [[nodiscard]] TimeMode mode() const noexcept { return mode_; }
   [[nodiscard]] const LoopConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::int64_t miss_threshold_ns() const noexcept { return miss_threshold_; }
+  [[nodiscard]] bool triggered() const noexcept { return trigger_ != nullptr; }
   [[nodiscard]] const CycleStats& stats() const noexcept { return stats_; }
   [[nodiscard]] CycleStatsSummary summary() const noexcept;                                 // real-time
   void reset_stats() noexcept { stats_ = CycleStats{}; }
@@ -189,8 +229,10 @@ class PeriodicLoop {
   TimeMode mode_;
   Clock* clock_;
   TickSource* source_ = nullptr;
+  CycleTrigger* trigger_ = nullptr;
   MonotonicClock own_clock_;
   std::int64_t miss_threshold_ = 0;
+  std::int64_t trigger_timeout_ = 0;
   CycleStats stats_;
   bool started_ = false;
   std::uint64_t next_tick_ = 0;     // real time: tick to run next; lockstep: lowest acceptable tick
