@@ -42,7 +42,7 @@ const char* to_string(E2eStatus s) noexcept {
 
 std::uint64_t E2eCounters::errors() const noexcept {
   return (*this)[E2eStatus::kRepeated] + (*this)[E2eStatus::kWrongSequence] + (*this)[E2eStatus::kWrongCrc] +
-         (*this)[E2eStatus::kStale] + (*this)[E2eStatus::kMalformed] + (*this)[E2eStatus::kUnknownId];
+         (*this)[E2eStatus::kMalformed] + (*this)[E2eStatus::kUnknownId];
 }
 
 E2eChecker::E2eChecker(const MessageSpec& m, const E2eCheckerConfig& cfg, std::int64_t now_ns) noexcept
@@ -162,6 +162,12 @@ void FrameMonitor::reset(std::int64_t now_ns) noexcept {
 std::uint64_t FrameMonitor::total_errors() const noexcept {
   std::uint64_t n = unknown_id_;
   for (const auto& c : checkers_) n += c.counters().errors();
+  return n;
+}
+
+std::uint64_t FrameMonitor::total_timeouts() const noexcept {
+  std::uint64_t n = 0;
+  for (const auto& c : checkers_) n += c.counters().timeouts();
   return n;
 }
 

@@ -89,6 +89,7 @@ TEST_F(CheckerTest, MalformedWrongDlcFormatAndCounter15) {
 }
 
 TEST_F(CheckerTest, StaleByPollOnceThenInitialOnRecovery) {
+  CanFrame f_bad;
   EXPECT_EQ(c.poll(5 * kMs), E2eStatus::kOk);
   EXPECT_EQ(c.poll(11 * kMs), E2eStatus::kStale);  // never received anything
   EXPECT_EQ(c.poll(12 * kMs), E2eStatus::kStale);
@@ -99,6 +100,14 @@ TEST_F(CheckerTest, StaleByPollOnceThenInitialOnRecovery) {
   // A gap detected at reception (nobody polled) is a stale episode too, and the sequence restarts.
   EXPECT_EQ(c.check(pot(5), 40 * kMs), E2eStatus::kInitial);
   EXPECT_EQ(c.counters()[E2eStatus::kStale], 2U);
+  // Timeouts are counted apart from the E2E errors (CRC, counter, data ID).
+  EXPECT_EQ(c.counters().timeouts(), 2U);
+  EXPECT_EQ(c.counters().errors(), 0U);
+  f_bad = pot(6);
+  f_bad.data[0] = static_cast<std::uint8_t>(f_bad.data[0] ^ 0x5A);
+  EXPECT_EQ(c.check(f_bad, 41 * kMs), E2eStatus::kWrongCrc);
+  EXPECT_EQ(c.counters().errors(), 1U);
+  EXPECT_EQ(c.counters().timeouts(), 2U);
 }
 
 TEST_F(CheckerTest, LivePlusReplayedStaleFramesNeverYieldUsableDataAndGoStale) {
@@ -162,7 +171,8 @@ TEST(FrameMonitor, ClassifiesEveryKindAndCountsUnknownIds) {
                                                    FrameMonitor::bit(MessageId::kAmplifierCommand));
   EXPECT_EQ(stale, FrameMonitor::bit(MessageId::kAmplifierCommand));
   EXPECT_EQ(m.counters(MessageId::kAmplifierCommand)[E2eStatus::kStale], 1U);
-  EXPECT_EQ(m.total_errors(), 2U /*unknown*/ + 1U /*malformed hb*/ + 1U /*stale amp*/);
+  EXPECT_EQ(m.total_errors(), 2U /*unknown*/ + 1U /*malformed hb*/) << "a stale episode is a timeout, not an error";
+  EXPECT_EQ(m.total_timeouts(), 1U /*stale amp*/);
 }
 
 TEST(ContractReceiver, BadFramesAreCountedAndNeverActedOn) {

@@ -72,8 +72,11 @@ struct E2eCounters {
   [[nodiscard]] std::uint64_t operator[](E2eStatus s) const noexcept {
     return by_status[static_cast<std::size_t>(s)];
   }
-  /// Frames that failed a check (repeated, wrong sequence, wrong CRC, malformed) plus stale episodes.
+  /// E2E errors: frames that failed a check (repeated, wrong sequence, wrong CRC, malformed, wrong id).
+  /// Timeouts (stale episodes) are not errors: see timeouts().
   [[nodiscard]] std::uint64_t errors() const noexcept;
+  /// Timeouts: stale episodes (no usable frame for longer than the message's timeout).
+  [[nodiscard]] std::uint64_t timeouts() const noexcept { return (*this)[E2eStatus::kStale]; }
 };
 
 /// Receiver-side state machine of one message. For messages without E2E (heartbeats) it checks the
@@ -136,8 +139,10 @@ class FrameMonitor {
   }
   [[nodiscard]] const E2eCounters& counters(MessageId m) const noexcept { return checker(m).counters(); }
   [[nodiscard]] std::uint64_t unknown_id() const noexcept { return unknown_id_; }
-  /// Sum over all messages of E2eCounters::errors() plus unknown ids.
+  /// Sum over all messages of E2eCounters::errors() plus unknown ids (CRC, counter, data ID, structure).
   [[nodiscard]] std::uint64_t total_errors() const noexcept;
+  /// Sum over all messages of E2eCounters::timeouts() (stale episodes), counted apart from the errors.
+  [[nodiscard]] std::uint64_t total_timeouts() const noexcept;
 
   static constexpr std::uint32_t bit(MessageId m) noexcept { return 1U << static_cast<unsigned>(m); }
 
