@@ -257,6 +257,24 @@ std::string RealtimeReport::to_json() const {
   return o + "}";
 }
 
+std::string RealtimeReport::refused() const {
+  std::string o;
+  for (const auto& s : steps)
+    if (s.status == StepStatus::kFailed) o += (o.empty() ? "" : "; ") + s.name + ": " + s.detail;
+  return o;
+}
+
+RealtimeOptions node_realtime_options(int fifo_priority, const std::vector<int>& cpus, bool lock_memory,
+                                      bool defaults) {
+  RealtimeOptions ro;
+  ro.fifo_priority = fifo_priority > 0 ? fifo_priority : (defaults ? kDefaultNodeFifoPriority : 0);
+  ro.cpus = cpus;
+  ro.lock_memory = lock_memory || defaults;
+  ro.prefault_stack_bytes = ro.lock_memory ? (256U << 10) : 0;
+  ro.timer_slack_ns = 1;
+  return ro;
+}
+
 RealtimeReport configure_realtime(const RealtimeOptions& options) noexcept {
   try {
     return configure_impl(options);

@@ -117,6 +117,30 @@ TEST(RtRealtimeSetup, InvalidRequestsFailGracefullyWithReasons) {
   EXPECT_EQ(after.policy, before.policy);
   EXPECT_EQ(after.cpus, before.cpus);
   EXPECT_NE(rep.to_string().find("FAILED"), std::string::npos);
+  // refused(): the failed steps with their reasons, for NodeStatus.realtime.
+  const std::string refused = rep.refused();
+  EXPECT_NE(refused.find("sched_fifo: EINVAL"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("; affinity: "), std::string::npos) << refused;
+  EXPECT_EQ(refused.find("timer_slack"), std::string::npos) << "skipped steps are not refused: " << refused;
+  EXPECT_EQ(rt::configure_realtime(rt::RealtimeOptions{}).refused(), "");
+}
+
+TEST(RtRealtimeSetup, NodeDefaultsRequestFifo80AndMlockUnlessTurnedOff) {
+  const rt::RealtimeOptions d = rt::node_realtime_options(0, {}, false, true);
+  EXPECT_EQ(d.fifo_priority, 80);
+  EXPECT_TRUE(d.lock_memory);
+  EXPECT_EQ(d.prefault_stack_bytes, 256U * 1024U);
+  EXPECT_EQ(d.timer_slack_ns, 1U);
+  const rt::RealtimeOptions explicit_prio = rt::node_realtime_options(42, {1}, false, true);
+  EXPECT_EQ(explicit_prio.fifo_priority, 42) << "a configured priority wins over the default";
+  EXPECT_EQ(explicit_prio.cpus, std::vector<int>{1});
+  const rt::RealtimeOptions off = rt::node_realtime_options(0, {}, false, false);
+  EXPECT_EQ(off.fifo_priority, 0);
+  EXPECT_FALSE(off.lock_memory);
+  EXPECT_EQ(off.prefault_stack_bytes, 0U);
+  const rt::RealtimeOptions off_but_asked = rt::node_realtime_options(70, {}, true, false);
+  EXPECT_EQ(off_but_asked.fifo_priority, 70);
+  EXPECT_TRUE(off_but_asked.lock_memory);
 }
 
 TEST(RtRealtimeSetup, AppliesWhatIsPermittedOnAWorkerThread) {

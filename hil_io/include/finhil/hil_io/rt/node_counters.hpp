@@ -16,14 +16,14 @@ namespace finhil::hil_io::rt {
 /// One reading of NodeCounters (field names as in msg::NodeStatus).
 struct NodeCounterValues {
   std::uint64_t cycles = 0, deadline_misses = 0, can_tx = 0, can_rx = 0, can_errors = 0, e2e_errors = 0,
-                watchdog_trips = 0;
+                e2e_timeouts = 0, watchdog_trips = 0;
   double lateness_p50_us = 0.0, lateness_p99_us = 0.0, lateness_max_us = 0.0, rss_mib = 0.0;
 };
 
 class NodeCounters {
  public:
   std::atomic<std::uint64_t> cycles{0}, deadline_misses{0}, can_tx{0}, can_rx{0}, can_errors{0}, e2e_errors{0},
-      watchdog_trips{0};
+      e2e_timeouts{0}, watchdog_trips{0};
 
   /// Cycle side: the loop's latest lateness summary (dropped if the status thread is behind). // real-time
   void push_summary(const CycleStatsSummary& s) noexcept { (void)summaries_.push(s); }
@@ -38,6 +38,7 @@ class NodeCounters {
     v.can_rx = can_rx.load(std::memory_order_relaxed);
     v.can_errors = can_errors.load(std::memory_order_relaxed);
     v.e2e_errors = e2e_errors.load(std::memory_order_relaxed);
+    v.e2e_timeouts = e2e_timeouts.load(std::memory_order_relaxed);
     v.watchdog_trips = watchdog_trips.load(std::memory_order_relaxed);
     v.lateness_p50_us = static_cast<double>(last_.lateness.p50_ns) * 1e-3;
     v.lateness_p99_us = static_cast<double>(last_.lateness.p99_ns) * 1e-3;

@@ -45,9 +45,20 @@ struct RealtimeReport {
   [[nodiscard]] std::string to_string() const;
   /// JSON object {"name": {"status": "...", "errno": n, "detail": "..."}, ...}.
   [[nodiscard]] std::string to_json() const;
+  /// The refused steps, "name: detail; name: detail" ("" when nothing requested failed): NodeStatus.realtime.
+  [[nodiscard]] std::string refused() const;
 };
 
 [[nodiscard]] RealtimeReport configure_realtime(const RealtimeOptions& options) noexcept;
+
+/// SCHED_FIFO priority a node requests for its real-time cycle by default.
+inline constexpr int kDefaultNodeFifoPriority = 80;
+/// What a node requests for a real-time run. With `defaults` (the nodes' default; `--no-realtime-defaults`
+/// turns it off): SCHED_FIFO kDefaultNodeFifoPriority unless `fifo_priority` names one, and mlockall (with
+/// malloc tuning and a 256 KiB stack prefault). Without: exactly `fifo_priority` / `lock_memory`. Timer slack
+/// 1 ns and `cpus` in both cases.
+[[nodiscard]] RealtimeOptions node_realtime_options(int fifo_priority, const std::vector<int>& cpus, bool lock_memory,
+                                                    bool defaults);
 
 /// Inspect the calling thread: scheduling policy name ("SCHED_FIFO", "SCHED_OTHER", …) and priority.
 struct ThreadSchedInfo {
