@@ -1,4 +1,5 @@
 #include "controller_node.hpp"
+#include "controller_cycle.hpp"  // the per-run computation (shared with finhil replay)
 #include "safety_gate.hpp"  // actuator safety interlocks
 
 #include <array>
@@ -32,17 +33,6 @@ namespace rt = hil_io::rt;
 namespace ctl = finhil::controller;
 using hil_io::CanFrame;
 
-namespace {
-
-struct TelemetryRow {  // trivially copyable (SPSC ring)
-  double t_s, u_c, y_theta_m, y_omega_m, xd1, xd2, xd2_dot, xhat1, xhat2, mu, p, rho;
-  std::uint32_t compute_ns, flags;
-};
-
-hil_io::IdFilter exact(std::uint32_t id) { return hil_io::IdFilter{id, 0x7FFU | CanFrame::kExtendedFlag, false}; }
-
-}  // namespace
-
 const std::set<std::string>& controller_config_keys() {
   static const std::set<std::string> k{"controller.pot_source",     "controller.lockstep_timeout_s",
                                        "controller.rt_phase_s",     "controller.rt_wait_s",
@@ -65,19 +55,8 @@ ControllerNodeOptions controller_options_from(const dds::NodeConfigFile& f) {
   return o;
 }
 
-struct ControllerNode::Run {
-  msg::Plan plan;
-  plant::PlantParams card;  // the design model: the card's nominal values (overrides are the plant's secret)
-  ctl::Design design;
-  std::unique_ptr<ctl::Controller> controller;
-  std::unique_ptr<ctl::ReferenceGenerator> reference;
-  std::string design_json;
-  bool rho_recorded = false;  // telemetry rho: a built-in with a bounding function, or a plugin reporting one
-  bool ref_from_fin_cmd = false;  // param reference_source=fin_cmd: the reference is FIN_CMD, like an ECU
-  bool lockstep = true;
-  double T = 1e-3;
-  std::uint64_t N = 0;
-  std::string can_uri;
+struct ControllerNode::Run : ControllerSetup {
+  explicit Run(ControllerSetup&& s) : ControllerSetup(std::move(s)) {}
   std::unique_ptr<boost::asio::io_context> io;
   std::unique_ptr<hil_io::Bus> bus;
   std::uint32_t batch_index = 0;  // before pub: the publisher's final drain (in its destructor) still counts
@@ -88,143 +67,16 @@ struct ControllerNode::Run {
 namespace {
 
 std::unique_ptr<ControllerNode::Run> build_run(const msg::Plan& p, const dds::NodeCommonOptions& common) {
-  auto r = std::make_unique<ControllerNode::Run>();
-  r->plan = p;
-  const auto bad = [](const std::string& field, const std::string& why) {
-    throw std::invalid_argument("plan." + field + ": " + why);
-  };
-  const dds::PlanBasics basics = dds::plan_basics(p, common.can_uri, static_cast<int>(hil_io::NodeId::kController));
-  r->lockstep = basics.lockstep;
-  r->T = basics.T;
-  r->N = basics.N;
-  if (p.controller().name().empty()) bad("controller.name", "empty");
-  if (p.plant_card_yaml().empty()) bad("plant_card_yaml", "empty");
-  try {
-    r->card = plant::parse_plant_card(p.plant_card_yaml(), "plan.plant_card_yaml");
-  } catch (const std::exception& e) {
-    throw std::invalid_argument(e.what());
-  }
-  const ctl::Reference ref = dds::reference_from_plan(p.reference());
-  try {
-    r->reference = std::make_unique<ctl::ReferenceGenerator>(ref, r->card.gear());
-  } catch (const std::exception& e) {
-    bad("reference", e.what());
-  }
-  // `reference_source` (plan | fin_cmd) is the node's, not the design's: read it, pass the rest on.
-  auto params = dds::to_map(p.controller().params());
-  if (auto it = params.find("reference_source"); it != params.end()) {
-    if (it->second != "plan" && it->second != "fin_cmd")
-      bad("controller.params.reference_source", "'" + it->second + "': must be plan or fin_cmd");
-    r->ref_from_fin_cmd = it->second == "fin_cmd";
-    params.erase(it);
-  }
-  if (p.controller().name() == ctl::kPluginControllerName) {  // a shared library through the C ABI
-    try {
-      auto pc = ctl::load_plugin(params, r->card, p.plant_card_yaml(), r->T, ref);
-      r->design = pc->design();
-      r->design_json = ctl::plugin_design_json(*pc);
-      r->rho_recorded = pc->reports_rho();
-      r->controller = std::move(pc);
-    } catch (const std::exception& e) {
-      bad("controller", e.what());
-    }
-  } else {
-    try {
-      r->design = ctl::make_design(p.controller().name(), r->card, params, r->T, ref);
-    } catch (const std::exception& e) {
-      bad("controller", e.what());
-    }
-    r->controller = ctl::make_controller(r->design);
-    r->design_json = ctl::design_to_json(r->design);
-    r->rho_recorded = r->design.kind != ctl::ControllerKind::kPid;
-  }
-  r->can_uri = basics.can_uri;
-  try {
-    (void)hil_io::parse_bus_uri(r->can_uri);
-  } catch (const std::exception& e) {
-    bad("can_uri", e.what());
-  }
-  return r;
+  return std::make_unique<ControllerNode::Run>(build_setup(p, common.can_uri));
 }
 
-/// The controller's view of the bus in one run: the contract receiver + the latest measurement.
-struct Inputs {
+/// The controller's view of the bus in one run, with the node's bus.
+struct Inputs : CycleInputs {
   ControllerNode::Run& r;
-  const ControllerNodeOptions& opt;
-  hil_io::ContractReceiver rx;
   std::array<CanFrame, 64> buf{};
-  bool use_tach;
-  // fresh since the last control cycle
-  bool pot_fresh = false, tach_fresh = false, e2e_error = false;
-  std::uint16_t pot_tick = 0;
-  ctl::Measurement meas{};
-  bool sync_seen = false;
-  std::uint32_t sync_tick = 0;
-  ctl::RefSample fin_ref{};  // the latest FIN_CMD on the motor side (x2_dot: difference of rates)
-  std::uint16_t fin_tick = 0;
-  bool fin_have = false;
-  std::uint64_t rx_n = 0, tach_seen = 0;
-  SafetyGate* gate = nullptr;  // sees every classified frame
 
-  Inputs(ControllerNode::Run& run, const ControllerNodeOptions& o)
-      : r(run), opt(o), rx(0), use_tach(run.controller->uses_tachometer()) {}
+  Inputs(ControllerNode::Run& run, const ControllerNodeOptions& o) : CycleInputs(run, o.pot_from_counts), r(run) {}
 
-  void on_frame(const CanFrame& f, std::int64_t now_ns) noexcept {
-    ++rx_n;
-    const hil_io::FrameCheck c = rx.on_frame(f, now_ns);
-    if (gate != nullptr) gate->on_frame(c, rx, now_ns);
-    if (c.message == nullptr) return;
-    const bool ok = hil_io::is_usable(c.status);
-    if (!ok) {
-      e2e_error = true;
-      return;
-    }
-    switch (c.message->message) {
-      case hil_io::MessageId::kPotentiometer: {
-        const hil_io::PotentiometerFrame& pf = rx.potentiometer();
-        const auto& pot = r.card.pot;
-        double fin = pf.angle_rad;
-        if (opt.pot_from_counts) {
-          // Same arithmetic as the actuator's calibration (plant::Sensors): angle of the measured shaft.
-          const double a = plant::Sensors::pot_counts_to_angle(pot, pf.counts);
-          fin = pot.shaft == plant::PotentiometerParams::Shaft::kFin ? a : a * r.card.gear();
-        }
-        meas.theta_m = fin / r.card.gear();
-        meas.theta_m_valid = !(pf.status.fault || pf.status.clip_low || pf.status.clip_high);
-        pot_tick = pf.tick;
-        pot_fresh = true;
-        break;
-      }
-      case hil_io::MessageId::kTachometer: {
-        ++tach_seen;
-        if (!use_tach) break;
-        const hil_io::TachometerFrame& tf = rx.tachometer();
-        meas.omega_m = opt.pot_from_counts ? plant::Sensors::tach_counts_to_omega(r.card.tach, tf.counts)
-                                           : tf.speed_radps;
-        meas.omega_m_valid = !(tf.status.fault || tf.status.clip_low || tf.status.clip_high);
-        tach_fresh = true;
-        break;
-      }
-      case hil_io::MessageId::kSync:
-        sync_seen = true;
-        sync_tick = rx.sync().tick;
-        break;
-      case hil_io::MessageId::kFinCommand: {  // the autopilot's command (reference_source=fin_cmd)
-        const hil_io::FinCommandFrame& fc = rx.fin_command();
-        const double g = r.card.gear();
-        const double x1 = fc.angle_rad / g;
-        const double x2 = fc.rate_valid ? fc.rate_radps / g : (fin_have ? (x1 - fin_ref.x1) / r.T : 0.0);
-        const auto dk = static_cast<std::uint16_t>(fc.tick - fin_tick);
-        if (fin_have && dk > 0) fin_ref.x2_dot = (x2 - fin_ref.x2) / (static_cast<double>(dk) * r.T);
-        fin_ref.x1 = x1;
-        fin_ref.x2 = x2;
-        fin_tick = fc.tick;
-        fin_have = true;
-        break;
-      }
-      default: break;
-    }
-  }
   void drain(std::int64_t now_ns) noexcept {
     for (;;) {
       const std::size_t n = r.bus->poll(buf.data(), buf.size());
@@ -307,13 +159,7 @@ void ControllerNode::arm(const msg::Plan& plan) {
     bo.io = r->io.get();
   }
   r->bus = hil_io::make_bus(r->can_uri, bo);
-  // Only the frames this controller may use reach it: no tachometer for output / observer controllers.
-  std::vector<hil_io::IdFilter> filters{exact(hil_io::can_id::kSync), exact(hil_io::can_id::kPotentiometer),
-                                        exact(hil_io::can_id::kActuatorStatus),
-                                        exact(hil_io::can_id::heartbeat(hil_io::NodeId::kActuator))};
-  if (r->controller->uses_tachometer()) filters.push_back(exact(hil_io::can_id::kTachometer));
-  if (r->ref_from_fin_cmd) filters.push_back(exact(hil_io::can_id::kFinCommand));
-  r->bus->set_filters(filters);
+  r->bus->set_filters(input_filters(*r));  // only the frames this controller may use reach it
   r->bus->open();
   r->ring = std::make_unique<rt::SpscRing<TelemetryRow>>(rt::ring_capacity_for(r->N));
   r->pub = std::make_unique<rt::Publisher>(
@@ -370,14 +216,11 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     while (r.bus->poll(in.buf.data(), in.buf.size()) > 0) {
     }
   }
-  ctl::Controller& c = *r.controller;
   hil_io::AliveCounter amp_counter;
   std::uint64_t tx = 0, tx_fail = 0;
   counters_.cycles = 0;
   counters_.deadline_misses = 0;
   const std::int64_t T_ns = std::llround(r.T * 1e9);
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  const bool has_bound = r.rho_recorded;
   const auto publish_counters = [&](const rt::PeriodicLoop& loop) {
     counters_.cycles.store(loop.stats().cycles, std::memory_order_relaxed);
     counters_.deadline_misses.store(loop.stats().deadline_misses, std::memory_order_relaxed);
@@ -389,35 +232,12 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   /// One control cycle for tick k (same code in both modes). `answer_tick`: tick echoed in the frame.
   const auto control = [&](std::uint64_t k, std::uint16_t answer_tick, bool block) {
     const std::int64_t c0 = rt::monotonic_ns();
-    const double t = static_cast<double>(k) * r.T;
-    ctl::Measurement m = in.meas;
-    m.t = t;
-    if (!in.pot_fresh) m.theta_m_valid = false;
-    if (!in.use_tach || !in.tach_fresh) m.omega_m_valid = false;
-    if (k == 0) c.reset(m.theta_m, 0.0);
-    if (gate.begin(k)) c.reset(m.theta_m, 0.0);  // enabled late by the pre-run gate: start from rest
-    const ctl::RefSample ref = r.ref_from_fin_cmd ? in.fin_ref : r.reference->motor(t);  // FIN_CMD
-    const ctl::Command cmd = c.update(m, ref);
-    hil_io::AmplifierCommand a;
-    a.counter = amp_counter.next();
-    const hil_io::AmpOutput g = gate.command(cmd.u_c);  // the interlocks own Amp_Enable
-    a.enable = g.enable;
-    a.tick = answer_tick;
-    a.u_c_V = g.u_c_V;
-    CanFrame f;
-    (void)hil_io::encode(a, f);
-    if (r.bus->send(f) == hil_io::SendResult::kOk) ++tx;
+    CycleOutput out = control_cycle(in, gate, amp_counter, k, answer_tick);
+    if (r.bus->send(out.frame) == hil_io::SendResult::kOk) ++tx;
     else ++tx_fail;
-    const auto compute = static_cast<std::uint32_t>(std::min<std::int64_t>(rt::monotonic_ns() - c0, 0xFFFFFFFF));
-    const std::uint32_t flags = (m.theta_m_valid ? 0U : 1U) | (in.e2e_error ? 2U : 0U) |
-                                (cmd.result == ctl::ControlResult::kSaturated ? 4U : 0U);
-    const TelemetryRow row{t,     g.u_c_V,   m.theta_m, in.use_tach && m.omega_m_valid ? m.omega_m : nan,
-                           ref.x1, ref.x2,    ref.x2_dot, cmd.xhat1, cmd.xhat2, cmd.mu, cmd.p,
-                           has_bound ? cmd.rho : nan,  // PID: no bounding function → ρ unavailable
-                           compute, flags};
-    if (!r.ring->push(row))
-      while (block && !r.ring->push(row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
-    in.pot_fresh = in.tach_fresh = in.e2e_error = false;
+    out.row.compute_ns = static_cast<std::uint32_t>(std::min<std::int64_t>(rt::monotonic_ns() - c0, 0xFFFFFFFF));
+    if (!r.ring->push(out.row))
+      while (block && !r.ring->push(out.row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
   };
 
   dds::RunReport rep;
