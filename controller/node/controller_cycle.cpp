@@ -122,7 +122,9 @@ void CycleInputs::on_frame(const CanFrame& f, std::int64_t now_ns) noexcept {
       const hil_io::PotentiometerFrame& pf = rx.potentiometer();
       const auto& pot = card.pot;
       double fin = pf.angle_rad;
-      if (pot_from_counts) {
+      if (declared != nullptr) {  // the profile's calibration, never the card's, for a declared actuator
+        if (declared->pot_source_counts) fin = hil_io::pot_counts_to_angle(*declared, pf.counts);
+      } else if (pot_from_counts) {
         // Same arithmetic as the actuator's calibration (plant/sensor_calibration.hpp): angle of the measured shaft.
         const double a = plant::pot_counts_to_angle(pot, pf.counts);
         fin = pot.shaft == plant::PotentiometerParams::Shaft::kFin ? a : a * card.gear();
@@ -137,7 +139,11 @@ void CycleInputs::on_frame(const CanFrame& f, std::int64_t now_ns) noexcept {
       ++tach_seen;
       if (!use_tach) break;
       const hil_io::TachometerFrame& tf = rx.tachometer();
-      meas.omega_m = pot_from_counts ? plant::tach_counts_to_omega(card.tach, tf.counts) : tf.speed_radps;
+      if (declared != nullptr)
+        meas.omega_m = declared->pot_source_counts ? hil_io::tach_counts_to_speed(*declared, tf.counts)
+                                                   : tf.speed_radps;
+      else
+        meas.omega_m = pot_from_counts ? plant::tach_counts_to_omega(card.tach, tf.counts) : tf.speed_radps;
       meas.omega_m_valid = !(tf.status.fault || tf.status.clip_low || tf.status.clip_high);
       tach_fresh = true;
       break;
@@ -181,6 +187,7 @@ CycleOutput control_cycle(CycleInputs& in, SafetyGate& gate, hil_io::AliveCounte
   a.counter = amp_counter.next();
   const hil_io::AmpOutput g = gate.command(cmd.u_c);  // the interlocks own Amp_Enable
   a.enable = g.enable;
+  a.fault_reset = g.fault_reset;
   a.tick = answer_tick;
   a.u_c_V = g.u_c_V;
   CycleOutput out{};

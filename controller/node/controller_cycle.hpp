@@ -15,6 +15,7 @@
 #include <finhil/hil_io/bus.hpp>
 #include <finhil/hil_io/codec.hpp>
 #include <finhil/hil_io/e2e.hpp>
+#include <finhil/hil_io/interlocks.hpp>
 #include <finhil/msg/finhil.h>
 #include <finhil/plant/plant_params.hpp>
 
@@ -69,6 +70,8 @@ struct CycleInputs {
   bool fin_have = false;
   std::uint64_t rx_n = 0, tach_seen = 0;
   SafetyGate* gate = nullptr;  // sees every classified frame
+  /// Declared sensors (an external actuator's profile): its calibration and pot source replace the card's.
+  const hil_io::SafetyConfig* declared = nullptr;
 
   CycleInputs(ControllerSetup& s, bool pot_counts);
   /// One received frame (accepted by input_filters). now_ns: the node's clock (unused by the gate in lockstep).

@@ -212,6 +212,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
                                       r.controller->uses_tachometer()),
                   r.lockstep, std::llround(r.T * 1e9));
   in.gate = &gate;
+  if (!opt_.safety_sensors_from_card) in.declared = &gate.supervisor().config();
   if (!r.lockstep) {  // frames queued since ARM are old: the pre-run window starts now, at START
     while (r.bus->poll(in.buf.data(), in.buf.size()) > 0) {
     }
@@ -337,6 +338,10 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
     if (rep.outcome == msg::OUTCOME_COMPLETED) rep.outcome = msg::OUTCOME_ABORTED;
     rep.reason += (rep.reason.empty() ? "" : "; ") + gate.reason();
   }
+  if (const std::uint32_t n = gate.supervisor().fault_resets_sent(); n != 0)
+    rep.reason += (rep.reason.empty() ? "" : "; ") + std::string("pre-run: the actuator reported Fault; ") +
+                  std::to_string(n) + " AMP_CMD with Amp_FaultReset sent, " +
+                  (gate.supervisor().fault_reset_done() ? "it reported Disabled" : "it stayed in Fault");
   if (r.ring->dropped() != 0)
     rep.reason += (rep.reason.empty() ? "" : "; ") + std::to_string(r.ring->dropped()) + " telemetry samples dropped";
   if (const auto* pc = dynamic_cast<const ctl::PluginController*>(r.controller.get()); pc && pc->error_cycles() != 0)

@@ -45,6 +45,8 @@ class SafetyGate {
     in.card_pot_rate_hz = card.pot.rate_hz;
     in.card_tach_present = card.tach.present;
     in.card_tach_range_radps = card.tach.v_range / card.tach.volts_per_krpm * 1000.0 * 0.10471975511965977;
+    in.card_pot_bits = static_cast<std::uint32_t>(std::clamp(card.pot.adc_bits, 2, 16));
+    in.card_tach_bits = static_cast<std::uint32_t>(std::clamp(card.tach.adc_bits, 2, 16));
     const hil_io::SafetyConfig s = hil_io::resolve_for_run(base, in);
     if (const std::string err = hil_io::validate(s); !err.empty()) throw std::invalid_argument(err);
     return s;

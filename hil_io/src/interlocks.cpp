@@ -44,6 +44,9 @@ constexpr std::array<ReasonInfo, kStopReasonCount> kReasons{{
     {StopReason::kSensorStale, "sensor_stale", "sensor frames stopped (node loss)"},
     {StopReason::kStatusStale, "status_stale", "actuator status frames stopped (node loss)"},
     {StopReason::kActuatorFault, "actuator_fault", "the actuator entered its safe state (Fault)"},
+    {StopReason::kSensorStuck, "sensor_stuck", "the potentiometer is stuck while the fin moves"},
+    {StopReason::kSensorDisagreement, "sensor_disagreement", "potentiometer and tachometer disagree"},
+    {StopReason::kEndStop, "end_stop", "the fin is at a mechanical end stop"},
     {StopReason::kOperatorAbort, "operator_abort", "operator abort (Ctrl-C / SIGTERM)"},
     {StopReason::kBenchAbort, "bench_abort", "the bench stopped the run"},
     {StopReason::kNodeLost, "node_lost", "a node of the run was lost"},
@@ -158,6 +161,21 @@ std::string format_stop(const StopEvent& e) {
     case StopReason::kPreRunNoSensor:
       std::snprintf(buf, sizeof buf, "%.0f usable %s frames, need %.0f", e.value, msg, e.limit);
       break;
+    case StopReason::kSensorStuck:
+      if (e.message == MessageId::kAmplifierCommand)
+        std::snprintf(buf, sizeof buf, "POT within 1 LSB for %.3f s under a command |u_c| >= the stuck limit (%.3f s)",
+                      e.value, e.limit);
+      else
+        std::snprintf(buf, sizeof buf, "POT within 1 LSB while TACH x gear integrates to %.4f rad (%.2f deg), bound %.4f rad",
+                      e.value, e.value * kRadToDeg, e.limit);
+      break;
+    case StopReason::kSensorDisagreement:
+      std::snprintf(buf, sizeof buf, "POT angle change minus TACH x gear integral %.4f rad (%.2f deg), bound %.4f rad",
+                    e.value, e.value * kRadToDeg, e.limit);
+      break;
+    case StopReason::kEndStop:
+      std::snprintf(buf, sizeof buf, "ACT_STATUS %s", e.value < 0.0 ? "St_EndStopNeg" : "St_EndStopPos");
+      break;
     case StopReason::kPreRunE2eErrors:
       std::snprintf(buf, sizeof buf, "%.0f E2E errors during the pre-run window, allowed %.0f", e.value, e.limit);
       break;
@@ -217,6 +235,17 @@ std::string validate(const SafetyConfig& c) {
     return bad("prerun_window_s must be in (0, 60]", c.prerun_window_s);
   if (c.prerun_min_sensor_frames > 100000)
     return bad("prerun_min_sensor_frames must be ≤ 100000", c.prerun_min_sensor_frames);
+  if (c.pot_adc_bits < 2 || c.pot_adc_bits > 16) return bad("pot_adc_bits must be in [2, 16]", c.pot_adc_bits);
+  if (c.tach_adc_bits < 2 || c.tach_adc_bits > 16) return bad("tach_adc_bits must be in [2, 16]", c.tach_adc_bits);
+  if (!finite(c.pot_gain) || c.pot_gain == 0.0) return bad("pot_gain must be finite and non-zero", c.pot_gain);
+  if (!finite(c.tach_gain) || c.tach_gain == 0.0) return bad("tach_gain must be finite and non-zero", c.tach_gain);
+  if (!finite(c.pot_offset_rad) || !finite(c.tach_offset_radps))
+    return bad("pot_offset_rad and tach_offset_radps must be finite", c.pot_offset_rad);
+  if (!finite(c.stuck_pot_motion_rad) || !finite(c.stuck_pot_command_V) || !finite(c.stuck_pot_command_s) ||
+      !finite(c.pot_tach_disagree_rad))
+    return bad("stuck_pot_* and pot_tach_disagree_rad must be finite (≤ 0 disables)", c.stuck_pot_motion_rad);
+  if (!(c.pot_tach_window_s > 0.0) || c.pot_tach_window_s * c.pot_rate_hz >= 60.0)
+    return bad("pot_tach_window_s must be > 0 and span < 60 POT samples", c.pot_tach_window_s);
   return {};
 }
 
@@ -228,7 +257,7 @@ struct KvField {
   std::uint32_t SafetyConfig::*u;
   bool SafetyConfig::*b;
 };
-constexpr std::array<KvField, 21> kKv{{
+constexpr std::array<KvField, 36> kKv{{
     {"angle_min_rad", &SafetyConfig::angle_min_rad, nullptr, nullptr, nullptr},
     {"angle_max_rad", &SafetyConfig::angle_max_rad, nullptr, nullptr, nullptr},
     {"rate_max_radps", &SafetyConfig::rate_max_radps, nullptr, nullptr, nullptr},
@@ -250,6 +279,20 @@ constexpr std::array<KvField, 21> kKv{{
     {"prerun_window_s", &SafetyConfig::prerun_window_s, nullptr, nullptr, nullptr},
     {"prerun_min_sensor_frames", nullptr, nullptr, &SafetyConfig::prerun_min_sensor_frames, nullptr},
     {"prerun_require_sensors", nullptr, nullptr, nullptr, &SafetyConfig::prerun_require_sensors},
+    {"fault_reset", nullptr, nullptr, nullptr, &SafetyConfig::fault_reset},
+    {"pot_source_counts", nullptr, nullptr, nullptr, &SafetyConfig::pot_source_counts},
+    {"pot_adc_bits", nullptr, nullptr, &SafetyConfig::pot_adc_bits, nullptr},
+    {"pot_offset_rad", &SafetyConfig::pot_offset_rad, nullptr, nullptr, nullptr},
+    {"pot_gain", &SafetyConfig::pot_gain, nullptr, nullptr, nullptr},
+    {"tach_adc_bits", nullptr, nullptr, &SafetyConfig::tach_adc_bits, nullptr},
+    {"tach_offset_radps", &SafetyConfig::tach_offset_radps, nullptr, nullptr, nullptr},
+    {"tach_gain", &SafetyConfig::tach_gain, nullptr, nullptr, nullptr},
+    {"stuck_pot_motion_rad", &SafetyConfig::stuck_pot_motion_rad, nullptr, nullptr, nullptr},
+    {"stuck_pot_command_V", &SafetyConfig::stuck_pot_command_V, nullptr, nullptr, nullptr},
+    {"stuck_pot_command_s", &SafetyConfig::stuck_pot_command_s, nullptr, nullptr, nullptr},
+    {"pot_tach_disagree_rad", &SafetyConfig::pot_tach_disagree_rad, nullptr, nullptr, nullptr},
+    {"pot_tach_window_s", &SafetyConfig::pot_tach_window_s, nullptr, nullptr, nullptr},
+    {"end_stop_stops", nullptr, nullptr, nullptr, &SafetyConfig::end_stop_stops},
 }};
 }  // namespace
 
@@ -314,6 +357,11 @@ SafetyConfig resolve_for_run(SafetyConfig s, const RunSafetyInputs& in) {
     s.pot_rate_hz = in.card_pot_rate_hz;
     s.use_tachometer = in.card_tach_present;
     s.tach_range_radps = in.card_tach_range_radps;
+    s.pot_adc_bits = in.card_pot_bits;
+    s.tach_adc_bits = in.card_tach_bits;
+    s.pot_offset_rad = s.tach_offset_radps = 0.0;  // the emulator's frames carry the card's own calibration
+    s.pot_gain = s.tach_gain = 1.0;
+    s.pot_source_counts = false;
   }
   s.use_tachometer = s.use_tachometer && in.controller_uses_tachometer;
   if (in.lockstep) {
@@ -324,6 +372,22 @@ SafetyConfig resolve_for_run(SafetyConfig s, const RunSafetyInputs& in) {
   s.angle_min_rad = std::max(s.angle_min_rad, s.pot_range_min_rad);
   s.angle_max_rad = std::min(s.angle_max_rad, s.pot_range_max_rad);
   return s;
+}
+
+double pot_counts_to_angle(const SafetyConfig& c, std::uint16_t counts) noexcept {
+  const double full = static_cast<double>((1U << c.pot_adc_bits) - 1U);
+  const double x = std::min(static_cast<double>(counts), full) / full;
+  return c.pot_gain * (c.pot_range_min_rad + x * (c.pot_range_max_rad - c.pot_range_min_rad)) + c.pot_offset_rad;
+}
+
+double tach_counts_to_speed(const SafetyConfig& c, std::int16_t counts) noexcept {
+  const double full = static_cast<double>((1U << (c.tach_adc_bits - 1U)) - 1U);
+  return c.tach_gain * static_cast<double>(counts) / full * c.tach_range_radps + c.tach_offset_radps;
+}
+
+double pot_lsb_rad(const SafetyConfig& c) noexcept {
+  return std::fabs(c.pot_gain) * (c.pot_range_max_rad - c.pot_range_min_rad) /
+         static_cast<double>((1U << c.pot_adc_bits) - 1U);
 }
 
 // ---------------------------------------------------------------------------------------------- BurstDetector
@@ -388,6 +452,8 @@ void SafetySupervisor::restart_pre_run(std::int64_t now_ns) noexcept {
   last_hb_ns_ = last_pot_ns_ = last_tach_ns_ = last_status_ns_ = now_ns;
   hist_count_ = hist_head_ = 0;
   angle_violations_ = rate_violations_ = 0;
+  tach_int_ok_ = stuck_ref_ok_ = false;
+  stuck_cmd_since_ns_ = -1;
 }
 
 void SafetySupervisor::arm(std::int64_t now_ns) noexcept {
@@ -455,6 +521,7 @@ void SafetySupervisor::on_pot(const PotentiometerFrame& p, std::int64_t now_ns) 
   // difference-quotient history (by sample tick: jitter-free)
   hist_tick_[hist_head_] = p.tick;
   hist_angle_[hist_head_] = p.angle_rad;
+  hist_tach_[hist_head_] = tach_int_ok_ ? tach_angle_ : std::nan("");
   hist_head_ = (hist_head_ + 1U) % kPotHistory;
   if (hist_count_ < kPotHistory) ++hist_count_;
   if (phase_ != Phase::kRunning) return;
@@ -479,6 +546,8 @@ void SafetySupervisor::on_pot(const PotentiometerFrame& p, std::int64_t now_ns) 
   } else {
     angle_violations_ = 0;
   }
+  check_plausibility(p, now_ns);
+  if (tripped()) return;
   const bool tach_rate = cfg_.use_tachometer && tach_valid_ && have_tach_ && now_ns - last_tach_ns_ <= sensor_timeout_ns_;
   if (!tach_rate && hist_count_ >= 2) {
     // newest sample vs. the most recent one at least rate_estimate_window_s older
@@ -501,10 +570,12 @@ void SafetySupervisor::on_tach(const TachometerFrame& t, std::int64_t now_ns) no
   ++tach_frames_;
   have_tach_ = true;
   last_tach_ns_ = now_ns;
+  integrate_tach(t);
   tach_ = t;
   if (!cfg_.use_tachometer || phase_ != Phase::kRunning) return;
   if (any_flag(t.status)) {
     tach_valid_ = false;  // the rate limit falls back to the potentiometer
+    tach_int_ok_ = false;
     if (cfg_.tach_loss_stops) trip(StopReason::kSensorFault, now_ns, flag_bits(t.status), 0.0, MessageId::kTachometer);
     return;
   }
@@ -530,11 +601,67 @@ void SafetySupervisor::check_rate(std::int64_t now_ns) noexcept {
   }
 }
 
+void SafetySupervisor::integrate_tach(const TachometerFrame& t) noexcept {
+  // Fin angle change from TACH × gear, summed over sample ticks (gaps of more than 20 ticks restart it).
+  const bool usable = !any_flag(t.status);
+  const auto dticks = static_cast<std::uint16_t>(t.tick - tach_int_tick_);
+  if (usable && tach_int_ok_ && dticks >= 1U && dticks <= 20U) {
+    tach_angle_ += t.speed_radps * cfg_.gear_ratio * static_cast<double>(dticks) / cfg_.pot_rate_hz;
+  } else {
+    tach_int_ok_ = usable;
+    stuck_ref_ok_ = false;  // the stuck check restarts from the next POT
+  }
+  tach_int_tick_ = t.tick;
+}
+
+void SafetySupervisor::check_plausibility(const PotentiometerFrame& p, std::int64_t now_ns) noexcept {
+  const bool tach_fresh = cfg_.use_tachometer && tach_valid_ && tach_int_ok_ && have_tach_ &&
+                          now_ns - last_tach_ns_ <= sensor_timeout_ns_;
+  // stuck potentiometer: no change beyond 1 LSB while TACH (or a saturated command) says the fin moves
+  if (!stuck_ref_ok_ || std::fabs(p.angle_rad - stuck_ref_angle_) > pot_lsb_rad(cfg_) * 1.001) {
+    stuck_ref_ok_ = true;
+    stuck_ref_angle_ = p.angle_rad;
+    stuck_ref_tach_ = tach_angle_;
+    stuck_cmd_since_ns_ = -1;
+  } else if (tach_fresh) {
+    const double moved = std::fabs(tach_angle_ - stuck_ref_tach_);
+    if (cfg_.stuck_pot_motion_rad > 0.0 && moved > cfg_.stuck_pot_motion_rad) {
+      trip(StopReason::kSensorStuck, now_ns, moved, cfg_.stuck_pot_motion_rad, MessageId::kPotentiometer);
+      return;
+    }
+  } else if (cfg_.stuck_pot_command_s > 0.0 && cfg_.stuck_pot_command_V > 0.0 &&
+             std::fabs(last_u_c_) >= cfg_.stuck_pot_command_V) {
+    if (stuck_cmd_since_ns_ < 0) stuck_cmd_since_ns_ = now_ns;
+    const double held = static_cast<double>(now_ns - stuck_cmd_since_ns_) * 1e-9;
+    if (held >= cfg_.stuck_pot_command_s) {
+      trip(StopReason::kSensorStuck, now_ns, held, cfg_.stuck_pot_command_s, MessageId::kAmplifierCommand);
+      return;
+    }
+  } else {
+    stuck_cmd_since_ns_ = -1;
+  }
+  // disagreement: POT's change over the window vs. the TACH integral over the same POT samples
+  if (!(cfg_.pot_tach_disagree_rad > 0.0) || !tach_fresh || hist_count_ < 2) return;
+  const std::size_t newest = (hist_head_ + kPotHistory - 1U) % kPotHistory;
+  const double window_ticks = std::max(1.0, cfg_.pot_tach_window_s * cfg_.pot_rate_hz);
+  for (std::size_t k = 1; k < hist_count_; ++k) {
+    const std::size_t i = (newest + kPotHistory - k) % kPotHistory;
+    const auto dticks = static_cast<std::uint16_t>(hist_tick_[newest] - hist_tick_[i]);
+    if (static_cast<double>(dticks) < window_ticks) continue;
+    if (std::isnan(hist_tach_[i]) || std::isnan(hist_tach_[newest])) return;
+    const double diff = (hist_angle_[newest] - hist_angle_[i]) - (hist_tach_[newest] - hist_tach_[i]);
+    if (std::fabs(diff) > cfg_.pot_tach_disagree_rad)
+      trip(StopReason::kSensorDisagreement, now_ns, diff, cfg_.pot_tach_disagree_rad, MessageId::kTachometer);
+    return;
+  }
+}
+
 void SafetySupervisor::on_status(const ActuatorStatusFrame& s, std::int64_t now_ns) noexcept {
   ++status_frames_;
   have_status_ = true;
   last_status_ns_ = now_ns;
   state_ = s.state;
+  if (fault_seen_ && s.state == ActuatorState::kDisabled) fault_reset_done_ = true;
   status_sensor_fault_ = s.faults.sensor_fault;
   status_safe_state_ = s.faults.safe_state;
   if (phase_ != Phase::kRunning) return;
@@ -542,6 +669,8 @@ void SafetySupervisor::on_status(const ActuatorStatusFrame& s, std::int64_t now_
     trip(StopReason::kActuatorFault, now_ns, static_cast<double>(s.state), 0.0, MessageId::kActuatorStatus);
   } else if (s.faults.sensor_fault) {
     trip(StopReason::kSensorFault, now_ns, 8.0, 0.0, MessageId::kActuatorStatus);
+  } else if (cfg_.end_stop_stops && (s.faults.end_stop_neg || s.faults.end_stop_pos)) {
+    trip(StopReason::kEndStop, now_ns, s.faults.end_stop_neg ? -1.0 : 1.0, 0.0, MessageId::kActuatorStatus);
   }
 }
 
@@ -571,46 +700,63 @@ PreRunReport SafetySupervisor::pre_run(std::int64_t now_ns) const noexcept {
   r.heartbeats = hb_frames_;
   r.state = state_;
   r.angle_rad = pot_.angle_rad;
-  auto set = [&](PreRunCheck c, bool ok, StopReason why, double value, double limit) {
-    r.checks[static_cast<std::size_t>(c)] = PreRunCheckResult{ok, ok ? StopReason::kNone : why, value, limit};
+  auto set = [&](PreRunCheck c, bool ok, StopReason why, double value, double limit,
+                 MessageId m = MessageId::kPotentiometer) {
+    r.checks[static_cast<std::size_t>(c)] = PreRunCheckResult{ok, ok ? StopReason::kNone : why, value, limit, m};
   };
   const auto sec = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-9; };
-  set(PreRunCheck::kBusAlive, frames_ > 0, StopReason::kPreRunBusSilent, static_cast<double>(frames_), 1.0);
+  set(PreRunCheck::kBusAlive, frames_ > 0, StopReason::kPreRunBusSilent, static_cast<double>(frames_), 1.0,
+      MessageId::kHeartbeatActuator);
   {
     const std::int64_t age = now_ns - last_hb_ns_;
     const bool ok = have_hb_ && age <= hb_timeout_ns_ && hb_state_ == NmtState::kOperational;
     set(PreRunCheck::kHeartbeat, ok, StopReason::kPreRunNoHeartbeat,
         have_hb_ ? (hb_state_ != NmtState::kOperational ? static_cast<double>(hb_state_) : sec(age)) : 0.0,
-        have_hb_ && hb_state_ != NmtState::kOperational ? 0.0 : cfg_.heartbeat_timeout_s);
+        have_hb_ && hb_state_ != NmtState::kOperational ? 0.0 : cfg_.heartbeat_timeout_s,
+        MessageId::kHeartbeatActuator);
   }
   {
     const std::int64_t age = now_ns - last_status_ns_;
     const bool ok = have_status_ && (status_timeout_ns_ <= 0 || age <= status_timeout_ns_);
-    set(PreRunCheck::kStatus, ok, StopReason::kPreRunNoStatus, static_cast<double>(status_frames_), 1.0);
+    set(PreRunCheck::kStatus, ok, StopReason::kPreRunNoStatus, static_cast<double>(status_frames_), 1.0,
+        MessageId::kActuatorStatus);
   }
   {
     bool ok = true;
     double value = static_cast<double>(pot_frames_);
+    MessageId m = MessageId::kPotentiometer;
     if (cfg_.prerun_require_sensors) {
       const bool pot_ok = pot_frames_ >= cfg_.prerun_min_sensor_frames && now_ns - last_pot_ns_ <= sensor_timeout_ns_;
       const bool tach_ok = !cfg_.use_tachometer || (tach_frames_ >= cfg_.prerun_min_sensor_frames &&
                                                     now_ns - last_tach_ns_ <= sensor_timeout_ns_);
       ok = pot_ok && tach_ok;
-      if (pot_ok && !tach_ok) value = static_cast<double>(tach_frames_);
+      if (pot_ok && !tach_ok) {
+        value = static_cast<double>(tach_frames_);
+        m = MessageId::kTachometer;
+      }
     }
     set(PreRunCheck::kSensors, ok, StopReason::kPreRunNoSensor, value,
-        static_cast<double>(cfg_.prerun_min_sensor_frames));
+        static_cast<double>(cfg_.prerun_min_sensor_frames), m);
   }
   {
+    // the first frame that carries a flag is named: POT, then TACH, then ACT_STATUS (St_SensorFault = 8)
     double bits = 0.0;
-    if (have_pot_) bits += flag_bits(pot_.status);
-    if (have_tach_ && cfg_.use_tachometer) bits += flag_bits(tach_.status);
-    if (have_status_ && status_sensor_fault_) bits += 8.0;
-    set(PreRunCheck::kSensorFlags, bits == 0.0, StopReason::kPreRunSensorFault, bits, 0.0);
+    MessageId m = MessageId::kPotentiometer;
+    if (have_pot_) bits = flag_bits(pot_.status);
+    if (bits == 0.0 && have_tach_ && cfg_.use_tachometer && any_flag(tach_.status)) {
+      bits = flag_bits(tach_.status);
+      m = MessageId::kTachometer;
+    }
+    if (bits == 0.0 && have_status_ && status_sensor_fault_) {
+      bits = 8.0;
+      m = MessageId::kActuatorStatus;
+    }
+    set(PreRunCheck::kSensorFlags, bits == 0.0, StopReason::kPreRunSensorFault, bits, 0.0, m);
   }
   {
     bool ok = true;
     double value = 0.0, limit = 0.0;
+    MessageId m = MessageId::kPotentiometer;
     if (have_pot_) {
       value = pot_.angle_rad;
       if (pot_.angle_rad > cfg_.pot_range_max_rad + kPotRangeToleranceRad) {
@@ -626,8 +772,9 @@ PreRunReport SafetySupervisor::pre_run(std::int64_t now_ns) const noexcept {
       ok = false;
       value = tach_.speed_radps;
       limit = cfg_.tach_range_radps;
+      m = MessageId::kTachometer;
     }
-    set(PreRunCheck::kPlausible, ok, StopReason::kPreRunImplausible, value, limit);
+    set(PreRunCheck::kPlausible, ok, StopReason::kPreRunImplausible, value, limit, m);
   }
   {
     const bool out = have_pot_ && (pot_.angle_rad > cfg_.angle_max_rad || pot_.angle_rad < cfg_.angle_min_rad);
@@ -647,24 +794,18 @@ PreRunReport SafetySupervisor::pre_run(std::int64_t now_ns) const noexcept {
       }
     }
     set(PreRunCheck::kAmplifierDisabled, ok, why, static_cast<double>(state_),
-        static_cast<double>(ActuatorState::kDisabled));
+        static_cast<double>(ActuatorState::kDisabled), MessageId::kActuatorStatus);
+    r.fault_reset_pending = cfg_.fault_reset && have_status_ && state_ == ActuatorState::kFault;
   }
   set(PreRunCheck::kE2eClean, window_e2e_errors_ == 0, StopReason::kPreRunE2eErrors,
-      static_cast<double>(window_e2e_errors_), 0.0);
+      static_cast<double>(window_e2e_errors_), 0.0, MessageId::kPotentiometer);
 
   r.ok = true;
   for (std::size_t i = 0; i < kPreRunCheckCount; ++i) {
     const auto& c = r.checks[i];
     if (!c.passed) {
       r.ok = false;
-      MessageId m = MessageId::kPotentiometer;
-      switch (static_cast<PreRunCheck>(i)) {
-        case PreRunCheck::kHeartbeat: m = MessageId::kHeartbeatActuator; break;
-        case PreRunCheck::kStatus:
-        case PreRunCheck::kAmplifierDisabled: m = MessageId::kActuatorStatus; break;
-        default: break;
-      }
-      r.first_failure = StopEvent{c.failure, now_ns, c.value, c.limit, m};
+      r.first_failure = StopEvent{c.failure, now_ns, c.value, c.limit, c.message};
       break;
     }
   }
@@ -672,7 +813,16 @@ PreRunReport SafetySupervisor::pre_run(std::int64_t now_ns) const noexcept {
 }
 
 AmpOutput SafetySupervisor::command(std::int64_t now_ns, double u_c_request) noexcept {
-  if (phase_ == Phase::kPreRun) return {};
+  if (phase_ == Phase::kPreRun) {
+    // a Fault latched from an earlier run: Amp_Enable = 0 + Amp_FaultReset = 1 until it reports Disabled
+    AmpOutput o{};
+    o.fault_reset = cfg_.fault_reset && have_status_ && state_ == ActuatorState::kFault;
+    if (o.fault_reset) {
+      ++fault_resets_;
+      fault_seen_ = true;
+    }
+    return o;
+  }
   if (phase_ == Phase::kRunning) {
     if (!std::isfinite(u_c_request)) {
       trip(StopReason::kInternalError, now_ns, 0.0, 0.0, MessageId::kAmplifierCommand);

@@ -24,7 +24,7 @@ struct FakeActuator {
   double speed_radps = 0.0;  // motor speed
   ActuatorState state = ActuatorState::kDisabled;
   NmtState nmt = NmtState::kOperational;
-  SensorStatus pot_status{};
+  SensorStatus pot_status{}, tach_status{};
   bool send_pot = true, send_tach = true, send_status = true, send_hb = true;
   bool corrupt_crc = false;  // flip a payload bit after the CRC was computed
   ActuatorFaults faults{};
@@ -50,6 +50,7 @@ struct FakeActuator {
       TachometerFrame t;
       t.counter = tach_ctr.next();
       t.tick = tick;
+      t.status = tach_status;
       t.speed_radps = speed_radps;
       (void)encode(t, f);
       sink(f);
@@ -232,6 +233,7 @@ TEST(SafetySoftLimit, AngleBeyondLimitStopsAndDisablesWithinBound) {
   EXPECT_EQ(L.last.u_c_V, 2.0);
   // the fin drifts towards +28° and beyond, 0.05°/ms
   std::int64_t t_cross = -1;
+  L.act.speed_radps = 0.05 * kDeg / 1e-3 / L.cfg.gear_ratio;  // the tachometer agrees with the drift
   for (int i = 0; i < 1000 && !L.sup.tripped(); ++i) {
     L.act.angle_rad += 0.05 * kDeg;
     const double on_wire = std::round(L.act.angle_rad / 5e-5) * 5e-5;  // Pot_Angle resolution
@@ -275,6 +277,7 @@ TEST(SafetySoftLimit, CommandAwayFromTheLimitIsRampedDown) {
 TEST(SafetySoftLimit, DebounceNeedsConsecutiveSamples) {
   SafetyConfig cfg;
   cfg.limit_debounce_samples = 3;
+  cfg.pot_tach_disagree_rad = 0.0;  // POT jumps while TACH reads 0: only the debounce is under test
   Loop L(cfg);
   L.start();
   L.act.angle_rad = 29.0 * kDeg;
@@ -290,7 +293,9 @@ TEST(SafetySoftLimit, DebounceNeedsConsecutiveSamples) {
 }
 
 TEST(SafetySoftLimit, RateFromTachometer) {
-  Loop L;
+  SafetyConfig still_pot;  // TACH turns while POT stays: only the rate limit is under test
+  still_pot.stuck_pot_motion_rad = still_pot.pot_tach_disagree_rad = 0.0;
+  Loop L(still_pot);
   L.start();
   L.act.speed_radps = 300.0;  // fin 3 rad/s < 5.24 rad/s
   L.run_ms(20);
@@ -702,6 +707,159 @@ TEST(SafetyReasons, NamesRoundTripAndAreUnique) {
   const std::string s = format_stop(StopEvent{StopReason::kSoftLimitAngle, 1'500'000'000, 0.5, 0.4887, MessageId::kPotentiometer});
   EXPECT_NE(s.find("28.00 deg"), std::string::npos) << s;
   EXPECT_NE(s.find("t=1.500000 s"), std::string::npos) << s;
+}
+
+// -------------------------------------------------------------------------------------- sensor plausibility
+TEST(SafetyPlausibility, ConsistentPotAndTachDoNotTrip) {
+  Loop L;
+  L.start();
+  for (int i = 0; i < 1000; ++i) {  // 1 s of a 2 Hz sine, 5 deg at the fin: POT and TACH agree
+    const double t = static_cast<double>(i) * 1e-3, w = 2.0 * M_PI * 2.0;
+    L.act.angle_rad = 5.0 * kDeg * std::sin(w * t);
+    L.act.speed_radps = 5.0 * kDeg * w * std::cos(w * t) / L.cfg.gear_ratio;
+    L.tick_once();
+  }
+  EXPECT_FALSE(L.sup.tripped()) << format_stop(L.sup.event());
+}
+
+TEST(SafetyPlausibility, StuckPotWhileTachSaysTheFinMoves) {
+  Loop L;
+  L.start();
+  L.act.speed_radps = 100.0;  // motor: 1 rad/s at the fin; POT stays at 0
+  L.run_ms(40);
+  ASSERT_TRUE(L.sup.tripped());
+  EXPECT_EQ(L.sup.event().reason, StopReason::kSensorStuck);
+  EXPECT_EQ(L.sup.event().message, MessageId::kPotentiometer);
+  EXPECT_LE(L.sup.event().t_ns, 500 * kMs + 20 * kMs) << "1 deg of TACH motion takes 17.5 ms";
+  const std::string text = format_stop(L.sup.event());
+  EXPECT_NE(text.find("sensor_stuck"), std::string::npos) << text;
+  EXPECT_NE(text.find("POT within 1 LSB while TACH"), std::string::npos) << text;
+  L.run_ms(100);
+  ASSERT_GE(L.first_disabled_after_stop, 0);
+  EXPECT_LE(L.first_disabled_after_stop, L.bound_ns());
+}
+
+TEST(SafetyPlausibility, StuckPotUnderASaturatedCommandWithoutTach) {
+  SafetyConfig c;
+  c.use_tachometer = false;
+  Loop M(c);
+  M.act.send_tach = false;
+  M.start();
+  M.u_request = 2.0;  // a moderate command on a still pot is no evidence (the fin may be held by its load)
+  M.run_ms(1000);
+  EXPECT_FALSE(M.sup.tripped()) << format_stop(M.sup.event());
+  M.u_request = 10.0;
+  M.run_ms(199);
+  EXPECT_FALSE(M.sup.tripped());
+  M.run_ms(3);
+  ASSERT_TRUE(M.sup.tripped());
+  EXPECT_EQ(M.sup.event().reason, StopReason::kSensorStuck);
+  EXPECT_NE(format_stop(M.sup.event()).find("under a command"), std::string::npos);
+}
+
+TEST(SafetyPlausibility, PotTachDisagreementNamesTach) {
+  Loop L;
+  L.start();
+  for (int i = 0; i < 100 && !L.sup.tripped(); ++i) {
+    L.act.angle_rad += 2e-3;     // POT: 2 rad/s at the fin
+    L.act.speed_radps = 50.0;    // TACH × gear: 0.5 rad/s
+    L.tick_once();
+  }
+  ASSERT_TRUE(L.sup.tripped());
+  EXPECT_EQ(L.sup.event().reason, StopReason::kSensorDisagreement);
+  EXPECT_EQ(L.sup.event().message, MessageId::kTachometer);
+  // (2 − 0.5) rad/s · t exceeds the 0.035 rad bound after ~24 ms: the first sample beyond it trips
+  EXPECT_GT(L.sup.event().value, 0.035);
+  EXPECT_LT(L.sup.event().value, 0.035 + 1.6e-3);
+}
+
+TEST(SafetyPlausibility, EndStopFlagStops) {
+  Loop L;
+  L.start();
+  L.act.faults.end_stop_pos = true;
+  L.run_ms(11);
+  ASSERT_TRUE(L.sup.tripped());
+  EXPECT_EQ(L.sup.event().reason, StopReason::kEndStop);
+  EXPECT_NE(format_stop(L.sup.event()).find("ACT_STATUS St_EndStopPos"), std::string::npos);
+  SafetyConfig off;
+  off.end_stop_stops = false;
+  Loop M(off);
+  M.start();
+  M.act.faults.end_stop_neg = true;
+  M.run_ms(50);
+  EXPECT_FALSE(M.sup.tripped());
+}
+
+// -------------------------------------------------------------------------------------- frame names
+TEST(SafetyPreRunNames, TachProblemsNameTach) {
+  SafetyConfig c;
+  Loop L(c);
+  L.act.tach_status.clip_high = true;
+  L.run_ms(500);
+  PreRunReport r = L.sup.pre_run(L.now);
+  ASSERT_FALSE(r.ok);
+  EXPECT_EQ(r.first_failure.reason, StopReason::kPreRunSensorFault);
+  EXPECT_EQ(r.first_failure.message, MessageId::kTachometer);
+  EXPECT_NE(format_stop(r.first_failure).find("TACH flags 0x4"), std::string::npos) << format_stop(r.first_failure);
+
+  c.prerun_min_sensor_frames = 10;
+  Loop M(c);
+  M.act.send_tach = false;
+  M.run_ms(500);
+  r = M.sup.pre_run(M.now);
+  ASSERT_FALSE(r.ok);
+  EXPECT_EQ(r.first_failure.reason, StopReason::kPreRunNoSensor);
+  EXPECT_NE(format_stop(r.first_failure).find("0 usable TACH frames, need 10"), std::string::npos)
+      << format_stop(r.first_failure);
+}
+
+// -------------------------------------------------------------------------------------- fault reset
+TEST(SafetyFaultReset, LatchedFaultIsResetWhenTheProfileAllowsIt) {
+  for (const bool allowed : {false, true}) {
+    SafetyConfig c;
+    c.fault_reset = allowed;
+    Loop L(c);
+    L.act.state = ActuatorState::kFault;
+    std::uint32_t resets = 0;
+    for (int i = 0; i < 500; ++i) {
+      L.tick_once();
+      EXPECT_FALSE(L.last.enable);
+      if (L.last.fault_reset) {
+        ++resets;
+        L.act.state = ActuatorState::kDisabled;  // the actuator honours Amp_Enable = 0 + Amp_FaultReset = 1
+      }
+    }
+    const PreRunReport r = L.sup.pre_run(L.now);
+    EXPECT_EQ(r.ok, allowed) << format_stop(r.first_failure);
+    EXPECT_EQ(L.sup.fault_reset_done(), allowed);
+    EXPECT_EQ(resets > 0, allowed);
+    EXPECT_EQ(L.sup.fault_resets_sent(), resets);
+    if (!allowed) {
+      EXPECT_EQ(r.first_failure.reason, StopReason::kPreRunActuatorFault);
+    }
+  }
+}
+
+// -------------------------------------------------------------------------------------- calibration
+TEST(SafetyCalibration, CountsToSiFollowTheDeclaredAdc) {
+  SafetyConfig c;  // 12 bit over ±35°
+  EXPECT_NEAR(pot_counts_to_angle(c, 0), -35.0 * kDeg, 1e-12);
+  EXPECT_NEAR(pot_counts_to_angle(c, 4095), 35.0 * kDeg, 1e-12);
+  EXPECT_NEAR(pot_lsb_rad(c), 70.0 * kDeg / 4095.0, 1e-15);
+  c.pot_adc_bits = 14;
+  c.pot_offset_rad = -2.0 * kDeg;
+  EXPECT_NEAR(pot_counts_to_angle(c, 16383), 33.0 * kDeg, 1e-12);
+  EXPECT_NEAR(pot_counts_to_angle(c, 8192), (-35.0 + 70.0 * 8192.0 / 16383.0 - 2.0) * kDeg, 1e-12);
+  c.tach_adc_bits = 12;
+  c.tach_range_radps = 349.0;
+  c.tach_gain = 0.5;
+  EXPECT_NEAR(tach_counts_to_speed(c, -2047), -174.5, 1e-9);
+  SafetyConfig d;
+  ASSERT_EQ(parse_kv(to_kv(c), d), "");
+  EXPECT_EQ(to_kv(d), to_kv(c));
+  EXPECT_EQ(d.pot_adc_bits, 14U);
+  EXPECT_NE(parse_kv("pot_adc_bits=17", d).find("pot_adc_bits"), std::string::npos);
+  EXPECT_NE(parse_kv("pot_gain=0", d).find("pot_gain"), std::string::npos);
 }
 
 }  // namespace

@@ -54,6 +54,9 @@ enum class StopReason : std::uint8_t {
   kSensorStale,             ///< no usable POT (or TACH, when used) for sensor_timeout_s
   kStatusStale,             ///< no usable ACT_STATUS for status_timeout_s
   kActuatorFault,           ///< the actuator reports St_State = Fault / St_SafeState (its own protection)
+  kSensorStuck,             ///< POT within 1 LSB while TACH (or a saturated command) says the fin moves
+  kSensorDisagreement,      ///< POT's angle change and the integrated TACH × gear differ beyond the bound
+  kEndStop,                 ///< ACT_STATUS reports St_EndStopNeg/Pos (the fin is at a mechanical end stop)
   // ---- external requests
   kOperatorAbort,           ///< Ctrl-C / SIGTERM of the controller or the bench
   kBenchAbort,              ///< the bench sent STOP/ABORT
@@ -61,7 +64,7 @@ enum class StopReason : std::uint8_t {
   kLockstepTimeout,         ///< lockstep: no frame for the tick within the watchdog time
   kInternalError,           ///< the controller produced a non-finite command or another internal error
 };
-inline constexpr std::size_t kStopReasonCount = 25;
+inline constexpr std::size_t kStopReasonCount = 28;
 
 /// "soft_limit_angle", "e2e_burst", … ("none" for kNone).
 [[nodiscard]] const char* to_string(StopReason r) noexcept;
@@ -116,7 +119,32 @@ struct SafetyConfig {
   double prerun_window_s = 0.5;         ///< how long the bench/node observes the bus before deciding
   std::uint32_t prerun_min_sensor_frames = 1;   ///< usable POT (and TACH) frames needed in the window (profiles raise it)
   bool prerun_require_sensors = true;   ///< false: an actuator that streams only after START (lockstep)
+  /// Pre-run: an actuator that reports Fault (latched from an earlier run) is sent Amp_Enable = 0 +
+  /// Amp_FaultReset = 1 until it reports Disabled (within prerun_window_s); the report says so.
+  bool fault_reset = false;
+  // sensor calibration (counts → SI) of a declared actuator (docs/actuator-contract.md §10). The controller
+  // reads Pot_Angle/Tach_Speed unless pot_source_counts; the stuck-pot check uses the POT LSB.
+  bool pot_source_counts = false;       ///< true: the controller converts Pot_Counts/Tach_Counts itself
+  std::uint32_t pot_adc_bits = 12;      ///< unsigned, 0 … 2^bits − 1 over [pot_range_min_rad, pot_range_max_rad]
+  double pot_offset_rad = 0.0;          ///< θ_L = pot_gain · (range_min + counts/(2^bits − 1) · span) + offset
+  double pot_gain = 1.0;
+  std::uint32_t tach_adc_bits = 12;     ///< signed: ±(2^(bits−1) − 1) counts = ±tach_range_radps
+  double tach_offset_radps = 0.0;       ///< ω_m = tach_gain · counts/(2^(bits−1) − 1) · range + offset
+  double tach_gain = 1.0;
+  // sensor plausibility (running phase; ≤ 0 disables a check)
+  double stuck_pot_motion_rad = 0.0175;   ///< TACH × gear integrates to this fin motion, POT within 1 LSB → stuck
+  double stuck_pot_command_V = 9.5;       ///< without TACH: |u_c| ≥ this …
+  double stuck_pot_command_s = 0.2;       ///< … for this long with POT within 1 LSB → stuck
+  double pot_tach_disagree_rad = 0.035;   ///< |ΔPOT − ∫TACH × gear| over pot_tach_window_s beyond → disagreement
+  double pot_tach_window_s = 0.05;
+  bool end_stop_stops = true;             ///< St_EndStopNeg/Pos in ACT_STATUS stops the run (kEndStop)
 };
+/// θ_L [rad] of raw Pot_Counts under cfg's calibration (pot_adc_bits, range, gain, offset). Real-time.
+[[nodiscard]] double pot_counts_to_angle(const SafetyConfig& cfg, std::uint16_t counts) noexcept;
+/// ω_m [rad/s] of raw Tach_Counts under cfg's calibration. Real-time.
+[[nodiscard]] double tach_counts_to_speed(const SafetyConfig& cfg, std::int16_t counts) noexcept;
+/// One POT LSB at the fin [rad] (span · |gain| / (2^bits − 1)). Real-time.
+[[nodiscard]] double pot_lsb_rad(const SafetyConfig& cfg) noexcept;
 inline constexpr std::uint32_t kMaxBurstErrors = 64;
 
 /// Empty string if cfg is usable, else the first problem ("angle_min_rad (…) must be < angle_max_rad (…)").
@@ -140,6 +168,7 @@ struct RunSafetyInputs {
   double card_pot_rate_hz = 1000.0;
   bool card_tach_present = true;
   double card_tach_range_radps = 349.0;
+  std::uint32_t card_pot_bits = 12, card_tach_bits = 12;  ///< the card's ADC resolutions (stuck-pot LSB)
 };
 /// base (an actuator profile's limits) resolved for one run: gear ratio; the card's sensors when
 /// sensors_from_card; lockstep (Pot_Tick = control ticks, no frames before START: one frame of each suffices);
@@ -214,6 +243,7 @@ struct PreRunCheckResult {
   StopReason failure = StopReason::kNone;  ///< the reason if !passed
   double value = 0.0;                       ///< what was seen (frames, angle, state …)
   double limit = 0.0;
+  MessageId message = MessageId::kPotentiometer;  ///< the frame the check is about (POT, TACH, ACT_STATUS …)
 };
 
 struct PreRunReport {
@@ -226,6 +256,7 @@ struct PreRunReport {
   std::uint64_t heartbeats = 0;
   ActuatorState state = ActuatorState::kBoot;
   double angle_rad = 0.0;     ///< last usable fin angle
+  bool fault_reset_pending = false;  ///< fault_reset: the actuator reports Fault and is being reset
 };
 
 /// What to put into the next AMP_CMD.
@@ -233,6 +264,7 @@ struct AmpOutput {
   bool enable = false;
   double u_c_V = 0.0;
   bool stopping = false;  ///< a stop is latched (ramping or disabled)
+  bool fault_reset = false;  ///< Amp_FaultReset (pre-run only, with enable = false)
 };
 
 class SafetySupervisor {
@@ -274,6 +306,9 @@ class SafetySupervisor {
   [[nodiscard]] const SafetyConfig& config() const noexcept { return cfg_; }
   /// Last fin rate estimate [rad/s] (tachometer × gear, or POT difference quotient).
   [[nodiscard]] double fin_rate_radps() const noexcept { return rate_; }
+  /// AMP_CMD frames sent with Amp_FaultReset in the pre-run, and whether the actuator then reported Disabled.
+  [[nodiscard]] std::uint32_t fault_resets_sent() const noexcept { return fault_resets_; }
+  [[nodiscard]] bool fault_reset_done() const noexcept { return fault_reset_done_; }
 
  private:
   void trip(StopReason r, std::int64_t now_ns, double value, double limit, MessageId m) noexcept;
@@ -281,6 +316,8 @@ class SafetySupervisor {
   void on_tach(const TachometerFrame& t, std::int64_t now_ns) noexcept;
   void on_status(const ActuatorStatusFrame& s, std::int64_t now_ns) noexcept;
   void check_rate(std::int64_t now_ns) noexcept;
+  void check_plausibility(const PotentiometerFrame& p, std::int64_t now_ns) noexcept;
+  void integrate_tach(const TachometerFrame& t) noexcept;
 
   SafetyConfig cfg_;
   Phase phase_ = Phase::kPreRun;
@@ -305,10 +342,21 @@ class SafetySupervisor {
   double rate_ = 0.0;
   bool rate_from_tach_ = false;
   bool tach_valid_ = true;
+  // plausibility: TACH × gear integrated over ticks; the POT reference of the stuck check
+  double tach_angle_ = 0.0;
+  bool tach_int_ok_ = false;
+  std::uint16_t tach_int_tick_ = 0;
+  double stuck_ref_angle_ = 0.0, stuck_ref_tach_ = 0.0;
+  bool stuck_ref_ok_ = false;
+  std::int64_t stuck_cmd_since_ns_ = -1;
+  // pre-run fault reset
+  std::uint32_t fault_resets_ = 0;
+  bool fault_seen_ = false, fault_reset_done_ = false;
   // POT difference quotient history (tick, angle)
   static constexpr std::size_t kPotHistory = 64;
   std::array<std::uint16_t, kPotHistory> hist_tick_{};
   std::array<double, kPotHistory> hist_angle_{};
+  std::array<double, kPotHistory> hist_tach_{};  ///< tach_angle_ at that POT (NaN: no valid TACH integral)
   std::size_t hist_count_ = 0, hist_head_ = 0;
 };
 
