@@ -17,20 +17,22 @@ void Loader::load_file(const std::string& path, const std::vector<FieldMap>& def
   std::error_code ec;
   const fs::path canon = fs::weakly_canonical(path, ec);
   const std::string key = ec ? path : canon.string();
-  if (!fs::is_regular_file(path, ec)) {
-    if (from)
-      error(*from, "an existing, readable file (resolved to '" + path + "')");
-    else
-      error_at(path, 0, 0, "(file)", path, "an existing, readable suite file");
+  if (from && !check_reference(*from, path, "an included suite file")) return;
+  if (from && std::find(chain.begin(), chain.end(), key) != chain.end()) {
+    error(*from, "a file that does not include itself (include cycle: " + join(chain, " -> ") + " -> " + key + ")");
     return;
   }
-  if (std::find(chain.begin(), chain.end(), key) != chain.end()) {
-    error(*from, "a file that does not include itself (include cycle: " + join(chain, " -> ") + " -> " + key + ")");
+  ReadResult rr = read_regular_file(path, kMaxInputFileBytes);
+  if (!rr.ok) {
+    if (from)
+      error(*from, "an existing, readable file (resolved to '" + path + "': " + rr.problem + ")");
+    else
+      error_at(path, 0, 0, "(file)", path, "an existing, readable suite file (" + rr.problem + ")");
     return;
   }
   YAML::Node root;
   try {
-    root = YAML::LoadFile(path);
+    root = YAML::Load(rr.text);
   } catch (const YAML::ParserException& e) {
     error_at(path, e.mark.line + 1, e.mark.column + 1, "(syntax)", "", "valid YAML: " + e.msg);
     return;
@@ -39,6 +41,7 @@ void Loader::load_file(const std::string& path, const std::vector<FieldMap>& def
     return;
   }
   const std::string* file = intern(path);
+  if (!check_document(root, file, path)) return;
   chain.push_back(key);
   Field rootf{YAML::Node(), root, file, ""};
   FieldMap top_fields;
@@ -55,7 +58,12 @@ void Loader::load_file(const std::string& path, const std::vector<FieldMap>& def
     suite.path = path;
     suite.name = fs::path(path).stem().string();
     if (auto it = top_fields.find("suite"); it != top_fields.end()) {
-      if (auto s = string(it->second)) suite.name = *s;
+      if (auto s = string(it->second)) {
+        suite.name = *s;
+        if (const std::string why = name_problem(*s); !why.empty()) error(it->second, "a suite name: " + why);
+      }
+    } else if (const std::string why = name_problem(suite.name); !why.empty()) {
+      error_at(path, 1, 1, "suite", suite.name, "a 'suite:' name (the file name is not one: " + why + ")");
     }
     if (auto it = top_fields.find("description"); it != top_fields.end()) {
       if (auto s = string(it->second)) suite.description = *s;
@@ -171,11 +179,34 @@ std::uint64_t fnv1a64(const std::string& s) noexcept {
 }
 
 namespace {
-Suite load_one(Loader& L, const std::string& path) {
+// The number of runs a template expands into (saturating: a product of axis sizes can overflow).
+std::size_t runs_of(const Template& t) {
+  if (t.sweep.kind == SweepKind::kMonteCarlo) return t.sweep.samples;
+  if (t.sweep.kind == SweepKind::kNone) return 1;
+  std::size_t n = 1;
+  for (const auto& ax : t.sweep.axes) {
+    const std::size_t k = std::max<std::size_t>(1, ax.values.size());
+    n = n > SIZE_MAX / k ? SIZE_MAX : n * k;
+  }
+  return n;
+}
+
+Suite load_one(Loader& L, const std::string& path, std::size_t& runs_left) {
   Suite suite;
   std::vector<std::string> chain;
   L.templates().clear();
   L.load_file(path, {}, chain, nullptr, suite, true);
+  std::size_t total = 0;
+  for (const auto& t : L.templates())
+    if (t.valid) total = total > SIZE_MAX - runs_of(t) ? SIZE_MAX : total + runs_of(t);
+  if (total > runs_left) {  // checked before any run is expanded: no allocation for a million runs
+    L.error_at(path, 1, 1, "scenarios", std::to_string(total) + " runs",
+               "at most " + std::to_string(L.opts.max_runs) + " runs in total over the suites" +
+                   (runs_left < L.opts.max_runs ? " (" + std::to_string(runs_left) + " left after the earlier suites)" : "") +
+                   " (raise the cap with --max-runs N)");
+    return suite;
+  }
+  runs_left -= total;
   for (auto& t : L.templates()) {
     if (!t.valid) continue;
     L.expand(t, suite);
@@ -196,24 +227,40 @@ Suite load_one(Loader& L, const std::string& path) {
 }
 }  // namespace
 
-Suite load_suite(const std::string& path) {
-  Loader L;
-  Suite s = load_one(L, path);
-  if (!L.diags.empty()) throw ScenarioError(std::move(L.diags));
-  return s;
+Suite load_suite(const std::string& path, const LoadOptions& options) {
+  std::vector<Suite> s = load_suites({path}, options);
+  return std::move(s.front());
 }
 
-std::vector<Suite> load_suites(const std::vector<std::string>& paths) {
+std::vector<Suite> load_suites(const std::vector<std::string>& paths, const LoadOptions& options) {
   std::vector<Suite> out;
   std::vector<Diagnostic> all;
+  std::size_t runs_left = options.max_runs;  // the total-run cap spans every suite of this load
   for (const auto& p : paths) {
     Loader L;
-    Suite s = load_one(L, p);
+    L.opts = options;
+    L.roots = reference_roots(p, options.allow_outside);
+    Suite s = load_one(L, p, runs_left);
     all.insert(all.end(), L.diags.begin(), L.diags.end());
     out.push_back(std::move(s));
   }
   if (!all.empty()) throw ScenarioError(std::move(all));
   return out;
+}
+
+std::string name_problem(const std::string& n) {
+  if (n.empty()) return "empty";
+  if (n.size() > kMaxNameBytes)
+    return std::to_string(n.size()) + " bytes (at most " + std::to_string(kMaxNameBytes) + ")";
+  for (const char c : n) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) return "a control character (only letters, digits, '_', '-', '.')";
+    if (c == '/' || c == '\\') return "a path separator (only letters, digits, '_', '-', '.')";
+    if (!std::isalnum(u) && c != '_' && c != '-' && c != '.') return "only letters, digits, '_', '-', '.'";
+  }
+  if (n.find("..") != std::string::npos) return "'..' in it";
+  if (!std::isalnum(static_cast<unsigned char>(n[0]))) return "a first character that is a letter or digit";
+  return {};
 }
 
 }  // namespace finhil::bench

@@ -1,6 +1,14 @@
 // finhil::bench — the scenario loader's fields: helpers, key tables, file paths and layering (scenario_loader.hpp).
 #include "scenario_loader.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+
 #include "finhil/controller/design.hpp"  // the controller names
 #include "finhil/controller/plugin.hpp"  // controller name plugin
 
@@ -73,7 +81,8 @@ const std::vector<std::string> kMoreCriteria{"certified_bound_deg_max",   "entry
                                              "u_peak_V_max",              "can_errors_max",
                                              "watchdog_trips_max",        "lateness_p99_us_max",
                                              "lateness_max_us_max",       "bus_load_percent_max",
-                                             "observer_rms_error_deg_max", "observer_peak_error_deg_max"};
+                                             "observer_rms_error_deg_max", "observer_peak_error_deg_max",
+                                             "e2e_timeouts_max"};
 const std::vector<std::string> kCriteriaKeys = [] {
   std::vector<std::string> v{"rms_fin_error_deg_max", "peak_fin_error_deg_max", "margin_min",
                              "saturation_fraction_max", "deadline_misses_max", "e2e_errors_max",
@@ -94,6 +103,129 @@ std::string resolve(const std::string& file, const std::string& rel) {
   fs::path p(rel);
   if (p.is_absolute()) return p.lexically_normal().string();
   return (dir_of(file) / p).lexically_normal().string();
+}
+
+// ------------------------------------------------------------------------------------------------ file access
+ReadResult read_regular_file(const std::string& path, std::uintmax_t cap) {
+  ReadResult r;
+  // O_NONBLOCK: opening a FIFO must not wait for a writer (it is refused below as not a regular file).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) {
+    r.problem = std::string("cannot open: ") + std::strerror(errno);
+    return r;
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    r.problem = "not a regular file";
+    return r;
+  }
+  if (static_cast<std::uintmax_t>(st.st_size) > cap) {
+    ::close(fd);
+    r.problem = "larger than the " + std::to_string(cap >> 20) + " MiB limit (" + std::to_string(st.st_size) + " bytes)";
+    return r;
+  }
+  std::string text;
+  text.resize(static_cast<std::size_t>(st.st_size));
+  std::size_t have = 0;
+  while (have < text.size()) {
+    const ssize_t n = ::read(fd, text.data() + have, text.size() - have);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    have += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  text.resize(have);
+  r.ok = true;
+  r.text = std::move(text);
+  return r;
+}
+
+std::vector<fs::path> reference_roots(const std::string& top_file, const std::vector<std::string>& allow_outside) {
+  std::vector<fs::path> roots;
+  auto add = [&](const fs::path& p) {
+    std::error_code ec;
+    if (p.empty() || !fs::is_directory(p, ec)) return;
+    const fs::path c = fs::weakly_canonical(p, ec);
+    if (!ec) roots.push_back(c);
+  };
+  add(dir_of(top_file));
+  const char* env = std::getenv("FINHIL_CONFIG_DIR");
+  add(env != nullptr && *env != '\0' ? fs::path(env) : fs::path("config"));
+  // finhil's own tree: the nearest ancestor of the executable's directory (up to 3 levels) with config/plant/ and
+  // scenarios/ — the source tree of a build (build/bin/finhil) or an install prefix.
+  std::error_code ec, probe;
+  fs::path d = fs::read_symlink("/proc/self/exe", ec).parent_path();
+  for (int up = 0; !ec && up < 3 && !d.empty(); ++up, d = d.parent_path()) {
+    if (fs::is_directory(d / "config" / "plant", probe) && fs::is_directory(d / "scenarios", probe)) {
+      add(d);
+      break;
+    }
+  }
+  for (const auto& a : allow_outside) add(a);
+  return roots;
+}
+
+bool inside_roots(const std::vector<fs::path>& roots, const std::string& path) {
+  std::error_code ec;
+  const fs::path c = fs::weakly_canonical(path, ec);
+  if (ec) return false;
+  for (const auto& r : roots) {
+    auto a = r.begin(), b = c.begin();
+    for (; a != r.end() && b != c.end() && *a == *b; ++a, ++b) {
+    }
+    if (a == r.end() || (std::next(a) == r.end() && a->empty())) return true;
+  }
+  return false;
+}
+
+bool Loader::check_reference(const Field& f, const std::string& path, const std::string& what) {
+  if (!inside_roots(roots, path)) {
+    error(f, what + " inside the suite's directory tree, finhil's own tree or its config directory (resolved to '" + path +
+                 "'; --allow-outside DIR permits another tree)");
+    return false;
+  }
+  return true;
+}
+
+std::optional<std::string> Loader::read_reference(const Field& f, const std::string& path, const std::string& what) {
+  if (!check_reference(f, path, what)) return std::nullopt;
+  ReadResult rr = read_regular_file(path, kMaxInputFileBytes);
+  if (!rr.ok) {
+    error(f, "an existing, readable " + what + " (resolved to '" + path + "': " + rr.problem + ")");
+    return std::nullopt;
+  }
+  return std::move(rr.text);
+}
+
+bool Loader::check_document(const YAML::Node& root, const std::string* file, const std::string& path) {
+  std::size_t nodes = 0;
+  bool ok = true;
+  // Iterative walk (no recursion depth to exhaust); aliases count once per use, so an alias bomb ends at the cap.
+  std::vector<YAML::Node> todo{root};
+  while (!todo.empty() && ok) {
+    const YAML::Node n = todo.back();
+    todo.pop_back();
+    if (++nodes > kMaxYamlNodes) {
+      error_at(path, 1, 1, "(document)", std::to_string(kMaxYamlNodes) + "+ nodes",
+               "a document of at most " + std::to_string(kMaxYamlNodes) + " nodes (aliases expanded)");
+      return false;
+    }
+    if (n.IsScalar()) {
+      if (n.Scalar().find('\0') != std::string::npos) {
+        error_node(n, file, "(scalar)", "\\0", "a scalar without NUL bytes");
+        ok = false;
+      }
+    } else if (n.IsSequence()) {
+      for (std::size_t i = n.size(); i-- > 0;) todo.push_back(n[i]);
+    } else if (n.IsMap()) {
+      for (auto it = n.begin(); it != n.end(); ++it) {
+        todo.push_back(it->second);
+        todo.push_back(it->first);
+      }
+    }
+  }
+  return ok;
 }
 
 std::optional<Field> pick(const std::vector<FieldMap>& layers, const std::string& key) {

@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "finhil/bench/controller_profile.hpp"
 #include "finhil/bench/scenario.hpp"
 #include "finhil/plant/plant_params.hpp"
 
@@ -251,6 +252,14 @@ class Loader {
   }
 
   // ---- files and suites
+  LoadOptions opts;
+  std::vector<fs::path> roots;  ///< canonical trees file references may resolve into (reference_roots)
+  /// `path` lies in one of the roots; else an error at `f` naming `what` and the resolved path.
+  bool check_reference(const Field& f, const std::string& path, const std::string& what);
+  /// The text of a referenced file: inside the roots, a regular file, at most kMaxInputFileBytes.
+  std::optional<std::string> read_reference(const Field& f, const std::string& path, const std::string& what);
+  /// A loaded document has no NUL byte in any scalar and at most kMaxYamlNodes nodes.
+  bool check_document(const YAML::Node& root, const std::string* file, const std::string& path);
   void load_file(const std::string& path, const std::vector<FieldMap>& defaults, std::vector<std::string>& chain,
                  const Field* from, Suite& suite, bool top);
 
@@ -266,6 +275,17 @@ class Loader {
 
  private:
   // parsing parts of a scenario
+  struct ControllerParts {
+    std::optional<ControllerProfile> profile;  // `controller: {profile: FILE}` (docs/controller-contract.md)
+    std::optional<Field> profile_field;
+    std::optional<Field> plugin_no_certificate;  // controller name plugin whose library cannot declare one
+  };
+  std::string parse_name(const FieldMap& own, const Field& entry_l, const Field& entry, RunSpec& r);
+  void parse_timing(const std::vector<FieldMap>& layers, const Field& entry_l, RunSpec& r);
+  void check_can_uri(const Field& f, const std::string& uri);
+  void parse_controller(const Field& f, RunSpec& r, ControllerParts& out);
+  bool check_plugin(const Field& pf, const std::string& path, ControllerParts& out);
+  void parse_capabilities(const std::vector<FieldMap>& layers, RunSpec& r);
   void parse_plant(const std::vector<FieldMap>& layers, Template& t, const Field& entry);
   void parse_reference(const Field& f, Template& t);
   void parse_disturbance(const Field& f, Template& t);
@@ -273,10 +293,29 @@ class Loader {
   void parse_can_faults(const Field& f, Template& t);
   void parse_criteria(const std::vector<Field>& layers, Template& t);
   void parse_sweep(const Field& f, Template& t);
+  bool valid_sweep_key(const Field& kf, const std::string& key, const Template& t);
+  void parse_grid(const Field& g, Template& t);
+  void parse_monte_carlo(const Field& mc, Template& t);
+  void parse_mc_axis(const Field& kf, const std::string& key, SweepSpec& s);
   void check_time(const Field& f, double t, double duration, bool allow_end);
   bool check_reference_limit(const RunSpec& r, const PlantInfo& p, const Field& where);
   std::optional<std::vector<std::pair<double, double>>> read_csv(const Field& f, const std::string& path);
 };
+
+/// A file's text, read only when it is a regular file of at most `cap` bytes (a FIFO or device is refused
+/// without blocking). `problem` says why not.
+struct ReadResult {
+  bool ok = false;
+  std::string text;
+  std::string problem;
+};
+ReadResult read_regular_file(const std::string& path, std::uintmax_t cap);
+/// The canonical trees a suite's file references may resolve into: the top suite file's directory, finhil's
+/// config directory ($FINHIL_CONFIG_DIR or ./config), finhil's own tree (the source tree or install prefix of the
+/// running executable) and `allow_outside`.
+std::vector<fs::path> reference_roots(const std::string& top_file, const std::vector<std::string>& allow_outside);
+/// The canonical form of `path` (symlinks resolved) lies in one of `roots`.
+bool inside_roots(const std::vector<fs::path>& roots, const std::string& path);
 
 fs::path dir_of(const std::string& file);
 /// `rel` relative to the directory of `file` (absolute paths unchanged), normalised.

@@ -2,20 +2,18 @@
 // CAN faults, the pass criteria (scenario_loader.hpp).
 #include "scenario_loader.hpp"
 
-#include <fstream>
 #include <sstream>
 
+#include "finhil/plant/plan_limits.hpp"
 #include "finhil/plant/plant_card.hpp"
 
 namespace finhil::bench::detail {
 
 // ------------------------------------------------------------------------------------------------ reference
 std::optional<std::vector<std::pair<double, double>>> Loader::read_csv(const Field& f, const std::string& path) {
-  std::ifstream in(path);
-  if (!in) {
-    error(f, "an existing, readable CSV file (resolved to '" + path + "')");
-    return std::nullopt;
-  }
+  auto text = read_reference(f, path, "CSV file");
+  if (!text) return std::nullopt;
+  std::istringstream in(std::move(*text));
   std::vector<std::pair<double, double>> rows;
   std::string line;
   int lineno = 0;
@@ -415,7 +413,8 @@ void Loader::parse_can_faults(const Field& f, Template& t) {
     if (auto x = m.find("delay_s"); x != m.end()) {
       if (kind != "delay")
         error_node(x->second.key, x->second.file, x->second.path, "delay_s", "no 'delay_s' except for CAN fault 'delay'");
-      else if (auto v = positive(x->second))
+      else if (auto v = number_in(x->second, 0.0, true, plant::limits::kMaxCanDelay_s, false,
+                                  "a delay in (0, " + fmt_double(plant::limits::kMaxCanDelay_s) + "] s"))
         c.delay_s = *v;
     } else if (kind == "delay") {
       error(cf, "a 'delay_s:' > 0 for CAN fault 'delay'", "(missing delay_s)");
@@ -493,7 +492,7 @@ void Loader::parse_criteria(const std::vector<Field>& layers, Template& t) {
         if (auto v = boolean(f)) c.entered_certificate = *v;
       } else if (k == "certified_bound_deg_max") {  // the fin-angle bound the design's certificate must prove
         if (auto v = positive(f)) c.more[k] = *v;
-      } else if (k == "can_errors_max" || k == "watchdog_trips_max") {
+      } else if (k == "can_errors_max" || k == "watchdog_trips_max" || k == "e2e_timeouts_max") {
         if (auto v = unsigned_int(f)) c.more[k] = static_cast<double>(*v);
       } else {
         if (auto v = non_negative(f)) c.more[k] = *v;

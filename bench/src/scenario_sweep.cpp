@@ -7,173 +7,191 @@
 
 #include <nlohmann/json.hpp>
 
+#include "finhil/plant/plan_limits.hpp"
 #include "finhil/plant/plant_card.hpp"
 
 namespace finhil::bench::detail {
 
 // ------------------------------------------------------------------------------------------------ sweeps
+bool Loader::valid_sweep_key(const Field& kf, const std::string& key, const Template& t) {
+  if (std::find(kSweepFixedKeys.begin(), kSweepFixedKeys.end(), key) != kSweepFixedKeys.end()) {
+    if (key.size() == 2 && key[0] == 'd' && key[1] >= '3') {
+      bool any15 = false;
+      for (const auto& seg : t.base.plan.load) any15 = any15 || seg.model == LoadModelKind::kEq15;
+      if (!any15) {
+        error_node(kf.key, kf.file, kf.path, key, "d1 or d2 (load model eq14 has no " + key + ")");
+        return false;
+      }
+    }
+    return true;
+  }
+  if ((key.rfind("controller.", 0) == 0 && key.size() > 11) || (key.rfind("plant.", 0) == 0 && key.size() > 6))
+    return true;
+  std::vector<std::string> keys = kSweepFixedKeys;
+  keys.push_back("controller.<param>");
+  keys.push_back("plant.<card key>");
+  error_node(kf.key, kf.file, kf.path, key, "a sweep key: " + join(keys) + suggestion(key, kSweepFixedKeys));
+  return false;
+}
+
+namespace {
+bool is_box_key(const std::string& key) { return key == "U" || (key.size() == 2 && key[0] == 'd'); }
+bool non_negative_key(const std::string& key) { return key == "pot_noise" || key == "tach_noise" || key == "U"; }
+std::string key_text(const YAML::Node& k) { return k.IsScalar() ? k.Scalar() : node_text(k); }
+}  // namespace
+
+// grid: {key: [values...]}, the product of every axis (at most 10000 runs).
+void Loader::parse_grid(const Field& g, Template& t) {
+  SweepSpec& s = t.sweep;
+  s.kind = SweepKind::kGrid;
+  if (!g.value.IsMap() || g.value.size() == 0) {
+    error(g, "a non-empty mapping {key: [values...]}");
+    return;
+  }
+  std::size_t total = 1;
+  for (auto it = g.value.begin(); it != g.value.end(); ++it) {
+    const std::string key = key_text(it->first);
+    Field kf{it->first, it->second, g.file, g.path + "." + key};
+    if (!valid_sweep_key(kf, key, t)) continue;
+    for (const auto& a : s.axes)
+      if (a.key == key) error_node(it->first, kf.file, kf.path, key, "each sweep key once");
+    if (!it->second.IsSequence() || it->second.size() == 0) {
+      error(kf, "a non-empty list of values");
+      continue;
+    }
+    SweepAxis ax;
+    ax.key = key;
+    ax.where = kf;
+    for (std::size_t i = 0; i < it->second.size(); ++i) {
+      Field vf{YAML::Node(), it->second[i], kf.file, kf.path + "[" + std::to_string(i) + "]"};
+      if (vf.value.IsScalar() && (vf.value.Scalar() == "box_min" || vf.value.Scalar() == "box_max")) {
+        if (!is_box_key(key)) {
+          error(vf, "a number (box_min/box_max only for d1..d5 and U)");
+          continue;
+        }
+        ax.values.push_back(0.0);
+        ax.tokens.push_back(vf.value.Scalar());
+        continue;
+      }
+      if (auto v = number(vf)) {
+        if (non_negative_key(key) && *v < 0.0) {
+          error(vf, "a value >= 0 for sweep key '" + key + "'");
+          continue;
+        }
+        if (key == "frequency_hz" && *v <= 0.0) {
+          error(vf, "a frequency > 0");
+          continue;
+        }
+        ax.values.push_back(*v);
+        ax.tokens.emplace_back();
+      }
+    }
+    const std::size_t k = std::max<std::size_t>(1, ax.values.size());
+    total = total > SIZE_MAX / k ? SIZE_MAX : total * k;
+    s.axes.push_back(std::move(ax));
+  }
+  if (total > 10000) error(g, "a grid of at most 10000 runs", std::to_string(total) + " runs");
+}
+
+// One Monte Carlo axis: 'box' or {uniform: [lo, hi]}.
+void Loader::parse_mc_axis(const Field& kf, const std::string& key, SweepSpec& s) {
+  SweepAxis ax;
+  ax.key = key;
+  ax.where = kf;
+  if (kf.value.IsScalar() && kf.value.Scalar() == "box") {
+    if (!is_box_key(key)) {
+      error(kf, "{uniform: [lo, hi]} ('box' only for d1..d5 and U)");
+      return;
+    }
+    ax.box = true;
+    s.axes.push_back(std::move(ax));
+    return;
+  }
+  FieldMap dm;
+  if (!kf.value.IsMap()) {
+    error(kf, "a distribution {uniform: [lo, hi]} or 'box'");
+    return;
+  }
+  if (!collect(kf, {"uniform"}, dm)) return;
+  auto u = dm.find("uniform");
+  if (u == dm.end()) {
+    error(kf, "a distribution {uniform: [lo, hi]}");
+    return;
+  }
+  if (!u->second.value.IsSequence() || u->second.value.size() != 2) {
+    error(u->second, "[lo, hi]: two numbers");
+    return;
+  }
+  Field lo{YAML::Node(), u->second.value[0], kf.file, u->second.path + "[0]"};
+  Field hi{YAML::Node(), u->second.value[1], kf.file, u->second.path + "[1]"};
+  auto a = number(lo);
+  auto b = number(hi);
+  if (!a || !b) return;
+  if (!(*a <= *b)) {
+    error(u->second, "lo <= hi");
+    return;
+  }
+  if (non_negative_key(key) && *a < 0.0) {
+    error(lo, "a lower bound >= 0 for '" + key + "'");
+    return;
+  }
+  if (key == "frequency_hz" && *a <= 0.0) {
+    error(lo, "a lower bound > 0 for 'frequency_hz'");
+    return;
+  }
+  ax.lo = *a;
+  ax.hi = *b;
+  s.axes.push_back(std::move(ax));
+}
+
+// monte_carlo: {samples: 1..10000, seed, vary: {key: distribution}}.
+void Loader::parse_monte_carlo(const Field& mc, Template& t) {
+  SweepSpec& s = t.sweep;
+  s.kind = SweepKind::kMonteCarlo;
+  FieldMap mm;
+  if (!collect(mc, {"samples", "seed", "vary"}, mm)) return;
+  if (auto x = mm.find("samples"); x != mm.end()) {
+    if (auto v = unsigned_int(x->second, 10000)) {
+      if (*v == 0)
+        error(x->second, "a sample count >= 1");
+      else
+        s.samples = static_cast<std::size_t>(*v);
+    }
+  } else {
+    error(mc, "a 'samples:' count (1..10000)", "(missing samples)", true);
+  }
+  if (auto x = mm.find("seed"); x != mm.end()) {
+    if (auto v = unsigned_int(x->second)) {
+      s.seed = *v;
+      s.seed_given = true;
+    }
+  }
+  auto vary = mm.find("vary");
+  if (vary == mm.end()) {
+    error(mc, "a 'vary:' mapping {key: {uniform: [lo, hi]} | box}", "(missing vary)", true);
+    return;
+  }
+  if (!vary->second.value.IsMap() || vary->second.value.size() == 0) {
+    error(vary->second, "a non-empty mapping {key: {uniform: [lo, hi]} | box}");
+    return;
+  }
+  for (auto it = vary->second.value.begin(); it != vary->second.value.end(); ++it) {
+    const std::string key = key_text(it->first);
+    Field kf{it->first, it->second, vary->second.file, vary->second.path + "." + key};
+    if (valid_sweep_key(kf, key, t)) parse_mc_axis(kf, key, s);
+  }
+}
+
 void Loader::parse_sweep(const Field& f, Template& t) {
   FieldMap m;
   if (!collect(f, {"grid", "monte_carlo"}, m)) return;
-  SweepSpec& s = t.sweep;
   if (m.size() != 1) {
     error(f, "exactly one of 'grid' or 'monte_carlo'");
     return;
   }
-  auto valid_key = [&](const Field& kf, const std::string& key) -> bool {
-    if (std::find(kSweepFixedKeys.begin(), kSweepFixedKeys.end(), key) != kSweepFixedKeys.end()) {
-      if (key.size() == 2 && key[0] == 'd' && key[1] >= '3') {
-        bool any15 = false;
-        for (const auto& seg : t.base.plan.load) any15 = any15 || seg.model == LoadModelKind::kEq15;
-        if (!any15) {
-          error_node(kf.key, kf.file, kf.path, key, "d1 or d2 (load model eq14 has no " + key + ")");
-          return false;
-        }
-      }
-      return true;
-    }
-    if ((key.rfind("controller.", 0) == 0 && key.size() > 11) || (key.rfind("plant.", 0) == 0 && key.size() > 6))
-      return true;
-    std::vector<std::string> opts = kSweepFixedKeys;
-    opts.push_back("controller.<param>");
-    opts.push_back("plant.<card key>");
-    error_node(kf.key, kf.file, kf.path, key, "a sweep key: " + join(opts) + suggestion(key, kSweepFixedKeys));
-    return false;
-  };
-  auto is_box_key = [](const std::string& key) { return key == "U" || (key.size() == 2 && key[0] == 'd'); };
-  if (auto g = m.find("grid"); g != m.end()) {
-    s.kind = SweepKind::kGrid;
-    if (!g->second.value.IsMap() || g->second.value.size() == 0) {
-      error(g->second, "a non-empty mapping {key: [values...]}");
-      return;
-    }
-    std::size_t total = 1;
-    for (auto it = g->second.value.begin(); it != g->second.value.end(); ++it) {
-      const std::string key = it->first.Scalar();
-      Field kf{it->first, it->second, g->second.file, g->second.path + "." + key};
-      if (!valid_key(kf, key)) continue;
-      for (const auto& a : s.axes)
-        if (a.key == key) error_node(it->first, kf.file, kf.path, key, "each sweep key once");
-      if (!it->second.IsSequence() || it->second.size() == 0) {
-        error(kf, "a non-empty list of values");
-        continue;
-      }
-      SweepAxis ax;
-      ax.key = key;
-      ax.where = kf;
-      for (std::size_t i = 0; i < it->second.size(); ++i) {
-        Field vf{YAML::Node(), it->second[i], kf.file, kf.path + "[" + std::to_string(i) + "]"};
-        if (vf.value.IsScalar() && (vf.value.Scalar() == "box_min" || vf.value.Scalar() == "box_max")) {
-          if (!is_box_key(key)) {
-            error(vf, "a number (box_min/box_max only for d1..d5 and U)");
-            continue;
-          }
-          ax.values.push_back(0.0);
-          ax.tokens.push_back(vf.value.Scalar());
-          continue;
-        }
-        if (auto v = number(vf)) {
-          if ((key == "pot_noise" || key == "tach_noise" || key == "U") && *v < 0.0) {
-            error(vf, "a value >= 0 for sweep key '" + key + "'");
-            continue;
-          }
-          if (key == "frequency_hz" && *v <= 0.0) {
-            error(vf, "a frequency > 0");
-            continue;
-          }
-          ax.values.push_back(*v);
-          ax.tokens.emplace_back();
-        }
-      }
-      total *= std::max<std::size_t>(1, ax.values.size());
-      s.axes.push_back(std::move(ax));
-    }
-    if (total > 10000) error(g->second, "a grid of at most 10000 runs", std::to_string(total) + " runs");
-  }
-  if (auto mc = m.find("monte_carlo"); mc != m.end()) {
-    s.kind = SweepKind::kMonteCarlo;
-    FieldMap mm;
-    if (!collect(mc->second, {"samples", "seed", "vary"}, mm)) return;
-    if (auto x = mm.find("samples"); x != mm.end()) {
-      if (auto v = unsigned_int(x->second, 10000)) {
-        if (*v == 0)
-          error(x->second, "a sample count >= 1");
-        else
-          s.samples = static_cast<std::size_t>(*v);
-      }
-    } else {
-      error(mc->second, "a 'samples:' count (1..10000)", "(missing samples)", true);
-    }
-    if (auto x = mm.find("seed"); x != mm.end()) {
-      if (auto v = unsigned_int(x->second)) {
-        s.seed = *v;
-        s.seed_given = true;
-      }
-    }
-    auto vary = mm.find("vary");
-    if (vary == mm.end()) {
-      error(mc->second, "a 'vary:' mapping {key: {uniform: [lo, hi]} | box}", "(missing vary)", true);
-      return;
-    }
-    if (!vary->second.value.IsMap() || vary->second.value.size() == 0) {
-      error(vary->second, "a non-empty mapping {key: {uniform: [lo, hi]} | box}");
-      return;
-    }
-    for (auto it = vary->second.value.begin(); it != vary->second.value.end(); ++it) {
-      const std::string key = it->first.Scalar();
-      Field kf{it->first, it->second, vary->second.file, vary->second.path + "." + key};
-      if (!valid_key(kf, key)) continue;
-      SweepAxis ax;
-      ax.key = key;
-      ax.where = kf;
-      if (it->second.IsScalar() && it->second.Scalar() == "box") {
-        if (!is_box_key(key)) {
-          error(kf, "{uniform: [lo, hi]} ('box' only for d1..d5 and U)");
-          continue;
-        }
-        ax.box = true;
-        s.axes.push_back(std::move(ax));
-        continue;
-      }
-      FieldMap dm;
-      if (!it->second.IsMap()) {
-        error(kf, "a distribution {uniform: [lo, hi]} or 'box'");
-        continue;
-      }
-      if (!collect(kf, {"uniform"}, dm)) continue;
-      auto u = dm.find("uniform");
-      if (u == dm.end()) {
-        error(kf, "a distribution {uniform: [lo, hi]}");
-        continue;
-      }
-      if (!u->second.value.IsSequence() || u->second.value.size() != 2) {
-        error(u->second, "[lo, hi]: two numbers");
-        continue;
-      }
-      Field lo{YAML::Node(), u->second.value[0], kf.file, u->second.path + "[0]"};
-      Field hi{YAML::Node(), u->second.value[1], kf.file, u->second.path + "[1]"};
-      auto a = number(lo);
-      auto b = number(hi);
-      if (!a || !b) continue;
-      if (!(*a <= *b)) {
-        error(u->second, "lo <= hi");
-        continue;
-      }
-      if ((key == "pot_noise" || key == "tach_noise" || key == "U") && *a < 0.0) {
-        error(lo, "a lower bound >= 0 for '" + key + "'");
-        continue;
-      }
-      if (key == "frequency_hz" && *a <= 0.0) {
-        error(lo, "a lower bound > 0 for 'frequency_hz'");
-        continue;
-      }
-      ax.lo = *a;
-      ax.hi = *b;
-      s.axes.push_back(std::move(ax));
-    }
-  }
+  if (auto g = m.find("grid"); g != m.end()) parse_grid(g->second, t);
+  if (auto mc = m.find("monte_carlo"); mc != m.end()) parse_monte_carlo(mc->second, t);
 }
-
 
 double box_bound(const PlantInfo& p, const std::string& key, bool max) {
   if (key == "U") return max ? p.params.box.U_max : p.params.box.U_min;
@@ -291,6 +309,10 @@ void Loader::expand(Template& t, Suite& suite) {
         for (const auto& ax : s.axes)
           if (ax.key == "amplitude_deg" || ax.key == "offset_deg") where = ax.where;
         if (where.value.IsDefined()) check_reference_limit(r, pi, where);
+        if (!s.axes.empty())  // a swept plant step or sensor rate: the plant node's period rules per run
+          for (const auto& pr : plant::limits::card_problems(pp, r.plan.control_period_s))
+            error(s.axes.front().where, "a plan the plant node accepts: " + pr.field + ": " + pr.why,
+                  "run " + std::to_string(i));
         r.outside_box = box_violations(r.plan, pp);
         r.u_c_max_V = pp.u_c_max;
       }

@@ -23,6 +23,7 @@
 #include <finhil/controller/reference.hpp>
 #include <finhil/plant/disturbance_schedule.hpp>
 #include <finhil/plant/fin_actuator.hpp>
+#include <finhil/plant/plan_limits.hpp>
 #include <finhil/plant/plant_card.hpp>
 
 namespace finhil::plant_node {
@@ -45,9 +46,8 @@ struct SensorFaultDef {
 };
 
 long steps_per(double period, double dt, const std::string& what) {
-  const double r = period / dt;
-  const long n = std::lround(r);
-  if (n < 1 || std::abs(r - static_cast<double>(n)) > 1e-6 * std::max(1.0, r)) {
+  const long n = plant::limits::steps_per_period(period, dt);
+  if (n == 0) {
     std::ostringstream os;
     os << what << ": period " << period << " s is not a multiple of the plant step dt = " << dt << " s";
     throw std::invalid_argument(os.str());
@@ -131,8 +131,8 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
   } catch (const std::exception& e) {
     throw std::invalid_argument(e.what());
   }
-  if (r->pp.pot.adc_bits > 16) bad("plant_card_yaml", "pot.adc_bits > 16 does not fit the POT frame");
-  if (r->pp.tach.adc_bits > 16) bad("plant_card_yaml", "tach.adc_bits > 16 does not fit the TACH frame");
+  // the same limits `finhil scenario check` enforces first (plan_limits.hpp)
+  for (const auto& pr : plant::limits::card_problems(r->pp, r->T)) bad(pr.field, pr.why);
   r->dt = r->pp.dt;
   r->n_ctrl = steps_per(r->T, r->dt, "plan.control_period_s");
   r->n_pot = steps_per(1.0 / r->pp.pot.rate_hz, r->dt, "plan.plant_card_yaml pot.rate_hz");
@@ -173,7 +173,7 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
     const std::string n = "can_faults[" + std::to_string(i) + "]";
     if (f.kind() > msg::CF_BUS_OFF) bad(n + ".kind", "unknown");
     if (!(f.probability() >= 0.0 && f.probability() <= 1.0)) bad(n + ".probability", "must be in [0, 1]");
-    if (!(f.delay_s() >= 0.0 && f.delay_s() <= 10.0)) bad(n + ".delay_s", "must be in [0, 10] s");
+    if (!(f.delay_s() >= 0.0 && f.delay_s() <= plant::limits::kMaxCanDelay_s)) bad(n + ".delay_s", "must be in [0, 10] s");
     if (!(f.jitter_s() >= 0.0 && f.jitter_s() <= f.delay_s() + 1e-12) && f.kind() == msg::CF_DELAY)
       bad(n + ".jitter_s", "must be in [0, delay_s]");
     if (!std::isfinite(f.t_start_s()) || !std::isfinite(f.t_end_s())) bad(n + ".t_start_s/t_end_s", "not finite");
@@ -194,7 +194,7 @@ std::unique_ptr<PlantNode::Run> build_run(const msg::Plan& p, const dds::NodeCom
     if (rx) r->can_faults_rx.push_back(c);
   }
   r->watchdog_s = p.watchdog_s() > 0.0 ? p.watchdog_s() : opt.watchdog_s;
-  if (!std::isfinite(r->watchdog_s) || r->watchdog_s > 10.0) bad("watchdog_s", "must be in [0, 10] s");
+  if (!std::isfinite(r->watchdog_s) || r->watchdog_s > plant::limits::kMaxWatchdog_s) bad("watchdog_s", "must be in [0, 10] s");
   r->can_uri = basics.can_uri;
   try {
     const hil_io::BusUri bu = hil_io::parse_bus_uri(r->can_uri);

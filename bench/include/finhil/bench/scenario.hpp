@@ -206,12 +206,33 @@ class ScenarioError : public std::runtime_error {
 };
 
 // ---------------------------------------------------------------- API
+/// Input limits of the loader (docs/scenarios.md "Limits").
+inline constexpr std::size_t kMaxNameBytes = 100;              ///< suite and scenario names
+inline constexpr std::uintmax_t kMaxInputFileBytes = 64u << 20;  ///< every YAML and CSV file: 64 MiB
+inline constexpr std::size_t kDefaultMaxRuns = 100000;         ///< total runs of all suites of one load
+inline constexpr std::size_t kMaxYamlNodes = 1000000;          ///< nodes of one document, aliases expanded
+
+/// What the loader lets a suite reach beyond its own rules (the CLI's --allow-outside, --max-runs,
+/// --allow-network).
+struct LoadOptions {
+  /// File references (plant cards, CSV tables, includes, controller profiles, plugin libraries) must resolve
+  /// inside the top suite file's directory tree, finhil's config directory ($FINHIL_CONFIG_DIR, else ./config),
+  /// finhil's own tree (the source tree or install prefix of the running executable) or one of these trees.
+  std::vector<std::string> allow_outside;
+  std::size_t max_runs = kDefaultMaxRuns;  ///< the total over every suite loaded together
+  bool allow_network = false;              ///< a can_uri off loopback (udp iface not in 127.0.0.0/8)
+};
+
+/// A valid suite or scenario name: 1..100 bytes of letters, digits, '_', '-', '.', not "." or "..", no "..",
+/// so that it is one directory name under --out. Returns "" or what is wrong.
+[[nodiscard]] std::string name_problem(const std::string& name);
+
 /// Load, validate and expand a suite file. Relative paths inside (plant cards, CSV files, includes) are
 /// resolved against the directory of the file that names them. Throws ScenarioError (all problems).
-[[nodiscard]] Suite load_suite(const std::string& path);
+[[nodiscard]] Suite load_suite(const std::string& path, const LoadOptions& options = {});
 
 /// Load several suites; validation errors of all files are collected into one ScenarioError.
-[[nodiscard]] std::vector<Suite> load_suites(const std::vector<std::string>& paths);
+[[nodiscard]] std::vector<Suite> load_suites(const std::vector<std::string>& paths, const LoadOptions& options = {});
 
 /// The known controller names, capabilities and sweep keys (for docs, CLI help and tests).
 [[nodiscard]] const std::vector<std::string>& known_controllers();
