@@ -1,5 +1,6 @@
-# finhil::controller — the paper's four controllers, the design tool, the reference generator and the
-# in-process closed loop. Pure: no I/O, no threads.
+# finhil::controller — the paper's four controllers, the design tool (Lyapunov, ZOH, certificates) and the
+# reference generator. Pure: no I/O, no threads. It knows the actuator only through its description
+# (finhil::plant_model: card parameters, load formula, sensor calibration), never the emulator.
 finhil_library(NAME finhil_controller ALIAS finhil::controller
   SOURCES
     src/linalg.cpp
@@ -16,11 +17,12 @@ finhil_library(NAME finhil_controller ALIAS finhil::controller
     src/design_output.cpp
     src/design_observer.cpp
     src/design_report.cpp
-    src/controllers.cpp
-    src/closed_loop.cpp)
+    src/controllers.cpp)
 target_link_libraries(finhil_controller
-  PUBLIC finhil::plant Eigen3::Eigen
+  PUBLIC finhil::plant_model Eigen3::Eigen
   PRIVATE nlohmann_json::nlohmann_json)
+
+add_subdirectory(sim)    # finhil::sim: the in-process closed loop (emulator + controller)
 
 finhil_gtest(NAME finhil_controller_tests
   SOURCES
@@ -31,7 +33,7 @@ finhil_gtest(NAME finhil_controller_tests
     tests/test_controllers.cpp
     tests/test_closed_loop.cpp
     tests/test_saturation.cpp
-  LIBS finhil::controller finhil::test_alloc nlohmann_json::nlohmann_json
+  LIBS finhil::controller finhil::sim finhil::test_alloc nlohmann_json::nlohmann_json
   LABELS controller unit
   TIMEOUT 300)
 
@@ -44,7 +46,7 @@ finhil_gtest(NAME finhil_certificate_augmented_tests
 
 finhil_benchmark(NAME finhil_controller_bench
   SOURCES bench/bench_controller.cpp
-  LIBS finhil::controller)
+  LIBS finhil::sim)
 
 # ---------------------------------------------------------------------------------------------------------
 # Controller plugins (docs/controller-plugins.md). The C ABI header is its own header-only target
@@ -77,7 +79,7 @@ function(finhil_plugin_module)
 endfunction()
 
 # The four built-in controllers behind the plugin ABI (controller=NAME + its design parameters).
-finhil_plugin_module(NAME finhil_builtin_plugin SOURCES plugins/builtin_plugin.cpp LIBS finhil::controller finhil::plant)
+finhil_plugin_module(NAME finhil_builtin_plugin SOURCES plugins/builtin_plugin.cpp LIBS finhil::controller finhil::plant_model)
 # (installed with the CMake package: cmake/FinhilPackage.cmake)
 
 if(FINHIL_BUILD_TESTS)
@@ -92,7 +94,7 @@ if(FINHIL_BUILD_TESTS)
   endforeach()
   finhil_gtest(NAME finhil_controller_plugin_tests
     SOURCES tests/test_plugin.cpp
-    LIBS finhil::controller_plugin finhil::plant finhil::test_alloc nlohmann_json::nlohmann_json
+    LIBS finhil::controller_plugin finhil::sim finhil::test_alloc nlohmann_json::nlohmann_json
     LABELS controller plugin unit
     TIMEOUT 300)
   add_dependencies(finhil_controller_plugin_tests finhil_builtin_plugin finhil_example_pd_plugin)
@@ -125,4 +127,13 @@ if(FINHIL_BUILD_TESTS)
             --out ${CMAKE_BINARY_DIR}/test-out/paper --check
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_loop_paper_check PROPERTIES LABELS "controller;cli" TIMEOUT 120)
+endif()
+
+# The controller library knows the actuator only through finhil::plant_model: neither it nor the controller
+# node may link the emulator (no reference to FinActuator, Sensors or the disturbance schedule).
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_controller_no_emulator
+    COMMAND bash -c "! nm -C \"$1\" \"$2\" | grep -E 'finhil::plant::(FinActuator|Sensors|DisturbanceSchedule)'"
+            -- $<TARGET_FILE:finhil_controller> $<TARGET_FILE:finhil-controller>)
+  set_tests_properties(finhil_controller_no_emulator PROPERTIES LABELS "controller;structure")
 endif()

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "finhil/controller/closed_loop.hpp"
+#include "finhil/sim/closed_loop.hpp"
 #include "finhil/controller/plugin.hpp"
 #include "finhil/plant/plant_card.hpp"
 #include "finhil/plant/plant_card.hpp"
@@ -18,6 +18,7 @@
 
 namespace {
 namespace c = finhil::controller;
+namespace sim = finhil::sim;
 
 std::map<std::string, std::string> kv(const std::vector<std::string>& items, const char* what) {
   std::map<std::string, std::string> m;
@@ -40,7 +41,7 @@ void write_file(const std::filesystem::path& p, const std::string& text) {
   std::filesystem::rename(tmp, p);
 }
 
-std::string metrics_json(const std::vector<c::ScenarioRow>& rows) {
+std::string metrics_json(const std::vector<sim::ScenarioRow>& rows) {
   std::ostringstream os;
   os.precision(10);
   os << "[\n";
@@ -121,17 +122,17 @@ const finhil::cli::Registrar reg{
               const auto one = kv({s.substr(colon + 1)}, "--param");
               params[s.substr(0, colon)].insert(one.begin(), one.end());
             }
-            c::LoopConfig cfg;
+            sim::LoopConfig cfg;
             cfg.duration = po->duration;
             cfg.seed = po->seed;
-            const auto rows = c::run_paper_scenario(pp, cfg, po->period, params);
+            const auto rows = sim::run_paper_scenario(pp, cfg, po->period, params);
             std::filesystem::create_directories(po->out);
             for (const auto& r : rows) {
               const std::string stem = std::string(c::to_string(r.axis)) + "_" + r.controller;
-              write_file(std::filesystem::path(po->out) / (stem + ".csv"), c::loop_csv(r.result));
+              write_file(std::filesystem::path(po->out) / (stem + ".csv"), sim::loop_csv(r.result));
               write_file(std::filesystem::path(po->out) / (stem + ".design.json"), c::design_to_json(r.design) + "\n");
             }
-            const std::string table = c::scenario_table(rows);
+            const std::string table = sim::scenario_table(rows);
             write_file(std::filesystem::path(po->out) / "table.txt", table);
             write_file(std::filesystem::path(po->out) / "metrics.json", metrics_json(rows));
             std::cout << "paper scenario: 5 sin(2*pi*3 t) deg, " << po->duration << " s per run, metrics after 1 s, "
@@ -178,19 +179,19 @@ const finhil::cli::Registrar reg{
           else
             ctl = c::make_controller(c::make_design(ro->controller, pp, kv(ro->params, "--param"), ro->period, ref));
           const c::Design& d = ctl->design();
-          c::LoopConfig cfg;
+          sim::LoopConfig cfg;
           cfg.duration = ro->duration;
           cfg.seed = ro->seed;
           cfg.tach_absent = ro->tach_absent;
           cfg.metrics_after = std::min(1.0, 0.5 * ro->duration);
-          const c::LoopResult r = c::run_closed_loop(pp, *ctl, c::ReferenceGenerator(ref, pp.gear()), cfg);
-          if (!ro->out.empty()) write_file(ro->out, c::loop_csv(r));
-          c::ScenarioRow row;
+          const sim::LoopResult r = sim::run_closed_loop(pp, *ctl, c::ReferenceGenerator(ref, pp.gear()), cfg);
+          if (!ro->out.empty()) write_file(ro->out, sim::loop_csv(r));
+          sim::ScenarioRow row;
           row.controller = ro->controller;
           row.axis = ref.axis;
           row.metrics = r.metrics;
           row.design = d;
-          std::cout << c::scenario_table({row});
+          std::cout << sim::scenario_table({row});
           return 0;
         } catch (const std::exception& e) {
           std::cerr << "finhil loop: error: " << e.what() << "\n";

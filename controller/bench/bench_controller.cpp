@@ -4,11 +4,12 @@
 #include <cmath>
 
 #include "finhil/controller/certificate.hpp"
-#include "finhil/controller/closed_loop.hpp"
+#include "finhil/sim/closed_loop.hpp"
 #include "finhil/controller/design.hpp"
 #include "finhil/plant/plant_card.hpp"
 
 using namespace finhil::controller;
+using namespace finhil::sim;
 namespace plant = finhil::plant;
 
 namespace {

@@ -9,19 +9,7 @@
 #include <finhil/dds/node_host.hpp>
 #include <finhil/dds/reference_def.hpp>
 #include <finhil/hil_io/bus_uri.hpp>
-#if __has_include(<finhil/plant/sensor_calibration.hpp>)
-#include <finhil/plant/sensor_calibration.hpp>  // plant::pot_counts_to_angle, plant::tach_counts_to_omega
-#else
-#include <finhil/plant/fin_actuator.hpp>
-namespace finhil::plant {  // the calibration as plant::Sensors' static members
-inline double pot_counts_to_angle(const PotentiometerParams& pot, std::uint32_t counts) noexcept {
-  return Sensors::pot_counts_to_angle(pot, counts);
-}
-inline double tach_counts_to_omega(const TachometerParams& tach, std::int32_t counts) noexcept {
-  return Sensors::tach_counts_to_omega(tach, counts);
-}
-}  // namespace finhil::plant
-#endif
+#include <finhil/plant/sensor_calibration.hpp>
 #include <finhil/plant/plant_card.hpp>
 
 namespace finhil::controller_node {

@@ -24,7 +24,7 @@
 #include <finhil/hil_io/codec.hpp>
 #include <finhil/hil_io/e2e.hpp>
 #include <finhil/hil_io/rt/runtime.hpp>
-#include <finhil/plant/fin_actuator.hpp>
+#include <finhil/plant/sensor_calibration.hpp>
 #include <finhil/plant/plant_card.hpp>
 
 namespace finhil::controller_node {

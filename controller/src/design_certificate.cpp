@@ -9,7 +9,7 @@
 #include <optional>
 
 #include "finhil/controller/certificate_loops.hpp"
-#include "finhil/plant/fin_actuator.hpp"
+#include "finhil/plant/sensor_calibration.hpp"
 
 namespace finhil::controller::detail {
 
@@ -26,9 +26,9 @@ void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant
   Design::SampledCertificate& sc = d.sampled;
   const double T = d.control_period;
   const bool required = P.number("require_certificate", 1.0) != 0.0;
-  const double per_motor = plant.pot.shaft == plant::PotentiometerParams::Shaft::kFin ? 1.0 / d.gear : 1.0;
+  const double per_motor = plant::pot_to_motor(plant);
   // No tachometer in these loops: only the angle's error enters.
-  sc.quantisation << 0.5 * plant::Sensors::pot_lsb(plant.pot) * per_motor, 0.0;
+  sc.quantisation << 0.5 * plant::pot_lsb(plant.pot) * per_motor, 0.0;
   const double nb_pot = P.number("noise_bound_pot_rad", 0.0);
   if (!(nb_pot >= 0.0)) P.fail("noise_bound_pot_rad", num(nb_pot), "must be >= 0 (pot angle noise bound at its shaft)");
   sc.noise_bound << nb_pot * per_motor, 0.0;

@@ -7,7 +7,7 @@
 #include "design_internal.hpp"
 #include "finhil/controller/certificate_loops.hpp"
 #include "finhil/controller/linalg.hpp"
-#include "finhil/plant/fin_actuator.hpp"
+#include "finhil/plant/sensor_calibration.hpp"
 
 namespace finhil::controller::detail {
 
@@ -53,9 +53,9 @@ namespace {
 void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
   Design::SampledCertificate& sc = d.sampled;
   const double T = d.control_period;
-  const double per_motor = plant.pot.shaft == plant::PotentiometerParams::Shaft::kFin ? 1.0 / d.gear : 1.0;
-  sc.quantisation << 0.5 * plant::Sensors::pot_lsb(plant.pot) * per_motor,
-      plant.tach.present ? 0.5 * plant::Sensors::tach_lsb_omega(plant.tach) : 0.0;
+  const double per_motor = plant::pot_to_motor(plant);
+  sc.quantisation << 0.5 * plant::pot_lsb(plant.pot) * per_motor,
+      plant.tach.present ? 0.5 * plant::tach_lsb_omega(plant.tach) : 0.0;
   const double nb_pot = P.number("noise_bound_pot_rad", 0.0), nb_tach = P.number("noise_bound_tach_radps", 0.0);
   if (!(nb_pot >= 0.0)) P.fail("noise_bound_pot_rad", num(nb_pot), "must be >= 0 (pot angle noise bound at its shaft)");
   if (!(nb_tach >= 0.0)) P.fail("noise_bound_tach_radps", num(nb_tach), "must be >= 0 (motor speed noise bound)");

@@ -7,7 +7,7 @@
 #include "design_certificate.hpp"
 #include "design_internal.hpp"
 #include "finhil/controller/linalg.hpp"
-#include "finhil/plant/fin_actuator.hpp"
+#include "finhil/plant/sensor_calibration.hpp"
 
 namespace finhil::controller::detail {
 
@@ -85,8 +85,8 @@ void zero_and_filter(Params& P, Design& d, const plant::PlantParams& plant, Outp
   if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
   d.deriv_of_error = P.choice("derivative_of", "error", {"error", "angle"}) == "error";
   // Angle resolution δ (motor side): one pot LSB plus 2σ of its noise.
-  const double per_motor = plant.pot.shaft == plant::PotentiometerParams::Shaft::kFin ? 1.0 / d.gear : 1.0;
-  d.angle_resolution = (plant::Sensors::pot_lsb(plant.pot) + 2.0 * plant.pot.noise_sigma) * per_motor;
+  const double per_motor = plant::pot_to_motor(plant);
+  d.angle_resolution = (plant::pot_lsb(plant.pot) + 2.0 * plant.pot.noise_sigma) * per_motor;
   d.output_step = d.angle_resolution * (o.lam + (1.0 - std::exp(-o.T / d.deriv_tau)) / o.T);
 }
 

@@ -11,7 +11,7 @@
 #include <system_error>
 #include <vector>
 
-#include "finhil/plant/fin_actuator.hpp"
+#include "finhil/plant/sensor_calibration.hpp"
 
 namespace finhil::controller {
 
@@ -204,10 +204,10 @@ std::unique_ptr<PluginController> load_plugin(const ParamMap& params, const plan
   ps.c1 = plant.c1();
   ps.gear = plant.gear();
   ps.u_c_max = plant.u_c_max;
-  const double per_motor = plant.pot.shaft == plant::PotentiometerParams::Shaft::kFin ? 1.0 / plant.gear() : 1.0;
-  ps.pot_lsb_motor_rad = plant::Sensors::pot_lsb(plant.pot) * per_motor;
+  const double per_motor = plant::pot_to_motor(plant);
+  ps.pot_lsb_motor_rad = plant::pot_lsb(plant.pot) * per_motor;
   ps.has_tachometer = plant.tach.present ? 1 : 0;
-  ps.tach_lsb_radps = plant.tach.present ? plant::Sensors::tach_lsb_omega(plant.tach) : 0.0;
+  ps.tach_lsb_radps = plant.tach.present ? plant::tach_lsb_omega(plant.tach) : 0.0;
   ps.plant_card_yaml = plant_card_yaml.empty() ? nullptr : plant_card_yaml.c_str();
 
   std::vector<finhil_param> kv;

@@ -1,9 +1,10 @@
 #include <gtest/gtest.h>
 
-#include "finhil/controller/closed_loop.hpp"
+#include "finhil/sim/closed_loop.hpp"
 #include "finhil/plant/plant_card.hpp"
 
 using namespace finhil::controller;
+using namespace finhil::sim;
 namespace plant = finhil::plant;
 
 namespace {

@@ -8,11 +8,12 @@
 #include <sstream>
 
 #include "finhil/test/alloc_guard.hpp"
-#include "finhil/controller/closed_loop.hpp"
+#include "finhil/sim/closed_loop.hpp"
 #include "finhil/controller/plugin.hpp"
 #include "finhil/plant/plant_card.hpp"
 
 using namespace finhil::controller;
+using namespace finhil::sim;
 namespace plant = finhil::plant;
 
 namespace {

@@ -34,10 +34,11 @@
 #include <utility>
 #include <vector>
 
-#include "finhil/controller/closed_loop.hpp"
+#include "finhil/sim/closed_loop.hpp"
 #include "finhil/plant/plant_card.hpp"
 
 using namespace finhil::controller;
+using namespace finhil::sim;
 namespace plant = finhil::plant;
 
 namespace {

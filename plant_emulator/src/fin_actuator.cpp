@@ -7,18 +7,6 @@
 
 namespace finhil::plant {
 
-double load_torque(LoadModel model, const std::array<double, 5>& d, double theta_L, double theta_L_dot,
-                   double rho_f, double A_R, double U) noexcept {
-  double c_q = 0.0;
-  if (model == LoadModel::kEq14) {
-    c_q = d[0] * theta_L + d[1] * theta_L * theta_L * theta_L;                      // eq. (14)
-  } else {
-    c_q = d[0] * theta_L + d[1] * theta_L * theta_L + d[2] * theta_L_dot +            // eq. (15)
-          d[3] * theta_L_dot * theta_L_dot + d[4];
-  }
-  return c_q * (0.5 * rho_f * A_R * U * U);                                           // eq. (13)
-}
-
 namespace {
 
 // Integrated variables. Algebraic ones (i_a when L = 0, u_amp without lag, θ_L/ω_L without backlash) keep a
@@ -240,13 +228,7 @@ struct Model {
   };
 
   [[nodiscard]] double load(double th, double w) const noexcept {
-    double c_q = 0.0;
-    if (model == LoadModel::kEq14) {
-      c_q = th * (d[0] + d[1] * th * th);                                           // eq. (14)
-    } else {
-      c_q = d[0] * th + d[1] * th * th + d[2] * w + d[3] * w * w + d[4];            // eq. (15)
-    }
-    return c_q * qU2 + extra;                                                       // eq. (13) + step load
+    return load_coefficient(model, d, th, w) * qU2 + extra;                         // eq. (13) + step load
   }
 
   // dy = f(y); also returns auxiliaries. kEnergy: also the power quadratures (only when outputs are wanted).

@@ -4,9 +4,9 @@
 // (std::normal_distribution is implementation-defined). Only +, ×, sqrt (IEEE exact) and log are used.
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include "finhil/plant/fin_actuator.hpp"
+#include "finhil/plant/sensor_calibration.hpp"
 
 namespace finhil::plant {
 
@@ -67,38 +67,6 @@ double Sensors::next_gaussian() noexcept {
   cached_gaussian_ = v2 * f;
   has_cached_gaussian_ = true;
   return v1 * f;
-}
-
-std::uint32_t Sensors::pot_full_scale(const PotentiometerParams& pot) noexcept {
-  const int bits = std::clamp(pot.adc_bits, 1, 24);
-  return (std::uint32_t{1} << bits) - 1U;
-}
-
-std::int32_t Sensors::tach_max_counts(const TachometerParams& tach) noexcept {
-  const int bits = std::clamp(tach.adc_bits, 1, 24);
-  return (std::int32_t{1} << (bits - 1)) - 1;
-}
-
-double Sensors::pot_lsb(const PotentiometerParams& pot) noexcept {
-  return (pot.range_max - pot.range_min) / static_cast<double>(pot_full_scale(pot));
-}
-
-double Sensors::tach_volts_per_radps(const TachometerParams& tach) noexcept {
-  // V/krpm → V per rad/s: 1 rad/s = 60/(2π) rpm = 60/(2π·1000) krpm.
-  return tach.volts_per_krpm * 60.0 / (2.0 * std::numbers::pi * 1000.0);
-}
-
-double Sensors::tach_lsb_omega(const TachometerParams& tach) noexcept {
-  const double lsb_v = tach.v_range / static_cast<double>(tach_max_counts(tach) + 1);
-  return lsb_v / tach_volts_per_radps(tach);
-}
-
-double Sensors::pot_counts_to_angle(const PotentiometerParams& pot, std::uint32_t counts) noexcept {
-  return pot.range_min + static_cast<double>(counts) * pot_lsb(pot);
-}
-
-double Sensors::tach_counts_to_omega(const TachometerParams& tach, std::int32_t counts) noexcept {
-  return static_cast<double>(counts) * tach_lsb_omega(tach);
 }
 
 PotReading Sensors::sample_pot(const PlantState& x) noexcept {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "finhil/plant/fin_actuator.hpp"
+#include "finhil/plant/sensor_calibration.hpp"
 
 namespace fp = finhil::plant;
 
@@ -37,7 +38,7 @@ TEST(Sensors, GeneratorMatchesReferenceXoshiro256StarStar) {
 TEST(Sensors, PotQuantisesToHalfAnLsbWithoutNoise) {
   fp::PotentiometerParams pot;  // 12 bits over ±35°
   fp::Sensors s(pot, {}, 0.01, 1);
-  const double lsb = fp::Sensors::pot_lsb(pot);
+  const double lsb = fp::pot_lsb(pot);
   EXPECT_DOUBLE_EQ(lsb, (pot.range_max - pot.range_min) / 4095.0);
   int distinct = 0;
   std::uint32_t last = 0xFFFFFFFF;
@@ -73,7 +74,7 @@ TEST(Sensors, PotOffsetGainErrorAndMotorShaft) {
   pot.gain_error = 0.02;
   fp::Sensors s(pot, {}, 0.01, 1);
   const double th = 0.3;
-  EXPECT_NEAR(s.sample_pot(fin_at(th)).angle, th * 1.02 + 0.01, fp::Sensors::pot_lsb(pot));
+  EXPECT_NEAR(s.sample_pot(fin_at(th)).angle, th * 1.02 + 0.01, fp::pot_lsb(pot));
   // Motor-shaft pot: range in motor rad, fin_angle = angle · K1 K2.
   fp::PotentiometerParams pm;
   pm.shaft = fp::PotentiometerParams::Shaft::kMotor;
@@ -82,7 +83,7 @@ TEST(Sensors, PotOffsetGainErrorAndMotorShaft) {
   pm.adc_bits = 16;
   fp::Sensors sm(pm, {}, 0.01, 1);
   const fp::PotReading r = sm.sample_pot(fin_at(0.2));  // θ_m = 20 rad
-  EXPECT_NEAR(r.angle, 20.0, fp::Sensors::pot_lsb(pm));
+  EXPECT_NEAR(r.angle, 20.0, fp::pot_lsb(pm));
   EXPECT_DOUBLE_EQ(r.fin_angle, r.angle * 0.01);
 }
 
@@ -107,9 +108,9 @@ TEST(Sensors, PotNoiseStatistics) {
 TEST(Sensors, TachScaleQuantisationRangeAndNoise) {
   fp::TachometerParams tach;  // 3 V/krpm, ±10 V, 12 bits
   fp::Sensors s({}, tach, 0.01, 7);
-  const double kv = fp::Sensors::tach_volts_per_radps(tach);
+  const double kv = fp::tach_volts_per_radps(tach);
   EXPECT_NEAR(kv, 3.0 / (1000.0 * 2.0 * std::numbers::pi / 60.0), 1e-15);
-  const double lsb = fp::Sensors::tach_lsb_omega(tach);
+  const double lsb = fp::tach_lsb_omega(tach);
   EXPECT_NEAR(lsb, 10.0 / 2048.0 / kv, 1e-15);
   for (double w : {-300.0, -12.3, 0.0, 0.01, 55.5, 300.0}) {
     fp::PlantState x;
@@ -149,7 +150,7 @@ TEST(Sensors, TachRippleFollowsMotorAngle) {
   tach.ripple_amplitude = 0.05;
   tach.ripple_per_rev = 12.0;
   fp::Sensors s({}, tach, 0.01, 7);
-  const double kv = fp::Sensors::tach_volts_per_radps(tach);
+  const double kv = fp::tach_volts_per_radps(tach);
   double vmax = -1, vmin = 1;
   for (int i = 0; i < 1000; ++i) {
     fp::PlantState x;
@@ -211,7 +212,7 @@ TEST(Sensors, FaultHooksStuckBurstLossAndStreamContinuity) {
   faulty.set_faults(f);
   for (int i = 0; i < 10; ++i) {
     const fp::PotReading r = faulty.sample_pot(x);
-    EXPECT_NEAR(r.angle, -0.1, fp::Sensors::pot_lsb(pot));
+    EXPECT_NEAR(r.angle, -0.1, fp::pot_lsb(pot));
     const fp::TachReading t = faulty.sample_tach(x);
     EXPECT_FALSE(t.valid);
     EXPECT_EQ(t.counts, 0);
@@ -223,7 +224,7 @@ TEST(Sensors, FaultHooksStuckBurstLossAndStreamContinuity) {
   f.tach_stuck = true;
   f.tach_stuck_value = 12.0;
   faulty.set_faults(f);
-  EXPECT_NEAR(faulty.sample_tach(x).omega_m, 12.0, fp::Sensors::tach_lsb_omega(tach));
+  EXPECT_NEAR(faulty.sample_tach(x).omega_m, 12.0, fp::tach_lsb_omega(tach));
   (void)clean.sample_tach(x);
   // Noise bursts raise the spread.
   f = {};

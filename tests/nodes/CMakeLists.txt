@@ -4,7 +4,7 @@ if(NOT FINHIL_BUILD_TESTS)
   return()
 endif()
 add_executable(finhil_run_driver run_driver.cpp)
-target_link_libraries(finhil_run_driver PRIVATE finhil::controller finhil::plant finhil::hil_io finhil::dds)
+target_link_libraries(finhil_run_driver PRIVATE finhil::sim finhil::hil_io finhil::dds)
 finhil_warnings(finhil_run_driver)
 set_target_properties(finhil_run_driver PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 

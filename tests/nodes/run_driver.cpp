@@ -23,7 +23,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include <finhil/controller/closed_loop.hpp>
+#include <finhil/sim/closed_loop.hpp>
 #include <finhil/controller/controller.hpp>
 #include <finhil/controller/reference.hpp>
 #include <finhil/dds/dds.hpp>
@@ -533,13 +533,13 @@ int main(int argc, char** argv) {
       finhil::plant::apply_overrides(pp, dds::to_map(ov), "--set");
       const ctl::ReferenceGenerator gen(refdef, pp.gear());
       const ctl::Design d = ctl::make_design(controller, pp, pmap, period, refdef);
-      ctl::LoopConfig lc;
+      finhil::sim::LoopConfig lc;
       lc.duration = duration;
       lc.seed = seed;
       WireController wire(ctl::make_controller(d), gen);
-      const ctl::LoopResult wired = ctl::run_closed_loop(pp, wire, gen, lc);
+      const finhil::sim::LoopResult wired = finhil::sim::run_closed_loop(pp, wire, gen, lc);
       auto plain_ctl = ctl::make_controller(d);
-      const ctl::LoopResult plain = ctl::run_closed_loop(pp, *plain_ctl, gen, lc);
+      const finhil::sim::LoopResult plain = finhil::sim::run_closed_loop(pp, *plain_ctl, gen, lc);
       std::size_t identical = 0, n_cmp = std::min(tr.size(), wired.samples.size());
       double max_dev_wire = 0, max_dev_plain_theta_L = 0, max_dev_plain_u = 0;
       std::size_t first_diff = n_cmp;

@@ -179,19 +179,6 @@ class Sensors {
   /// Sample the tachometer from the true state. Real-time safe.
   [[nodiscard]] TachReading sample_tach(const PlantState& x) noexcept;
 
-  /// Convert raw counts back to physical values (used by the controller side too). The conversion is the
-  /// ideal calibration (it does not know the offset / gain error — those are what a real sensor has).
-  [[nodiscard]] static double pot_counts_to_angle(const PotentiometerParams& pot, std::uint32_t counts) noexcept;
-  [[nodiscard]] static double tach_counts_to_omega(const TachometerParams& tach, std::int32_t counts) noexcept;
-  /// Full-scale count of the pot (2^bits − 1) and the signed tach limits (2^(bits−1) − 1, −2^(bits−1)).
-  [[nodiscard]] static std::uint32_t pot_full_scale(const PotentiometerParams& pot) noexcept;
-  [[nodiscard]] static std::int32_t tach_max_counts(const TachometerParams& tach) noexcept;
-  /// One quantisation step: pot [rad of the measured shaft], tach [rad/s].
-  [[nodiscard]] static double pot_lsb(const PotentiometerParams& pot) noexcept;
-  [[nodiscard]] static double tach_lsb_omega(const TachometerParams& tach) noexcept;
-  /// Tach volts per rad/s: V_per_krpm · 60 / (2π · 1000).
-  [[nodiscard]] static double tach_volts_per_radps(const TachometerParams& tach) noexcept;
-
   /// Fault hooks. Real-time safe (plain assignments). Noise draws continue while a fault is active, so the
   /// noise stream after the fault clears is the same as in a run without the fault.
   void set_faults(const SensorFaults& f) noexcept { faults_ = f; }

@@ -114,6 +114,14 @@ struct PlantParams {
   [[nodiscard]] constexpr double c1() const noexcept { return -gear() / I_eq(); }
 };
 
+/// The hinge-moment coefficient C_Q(θ_L, θ̇_L) of eq. (14) or (15). Inline: the integrator's right-hand side
+/// evaluates it at every stage.
+[[nodiscard]] inline double load_coefficient(LoadModel model, const std::array<double, 5>& d, double th,
+                                             double w) noexcept {
+  if (model == LoadModel::kEq14) return th * (d[0] + d[1] * th * th);                // eq. (14)
+  return d[0] * th + d[1] * th * th + d[2] * w + d[3] * w * w + d[4];                 // eq. (15)
+}
+
 /// T_L = C_Q(θ_L, θ̇_L) · ½ ρ_f A_R U² for given coefficients, angle, rate and flow speed. Pure.
 [[nodiscard]] double load_torque(LoadModel model, const std::array<double, 5>& d, double theta_L,
                                  double theta_L_dot, double rho_f, double A_R, double U) noexcept;

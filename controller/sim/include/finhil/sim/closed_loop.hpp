@@ -1,7 +1,9 @@
 #pragma once
-// In-process closed loop: the plant (RK4 at its dt), the sensors sampled at their own rates (quantised and
-// noisy per the plant card, seeded), and a controller at its control period (ZOH command). Used by tests,
-// benchmarks and `finhil loop` until the distributed bench exists. Pure: no I/O, no threads.
+// finhil::sim — the in-process closed loop: the plant emulator (at its dt), the sensors sampled at their own
+// rates (quantised and noisy per the plant card, seeded), and a controller at its control period (ZOH
+// command); and the paper's scenario table on top of it. Used by tests, benchmarks and `finhil loop`. It is
+// the one library that links both the emulator (finhil::plant) and the controllers (finhil::controller).
+// Pure: no I/O, no threads.
 #include <cstdint>
 #include <map>
 #include <string>
@@ -11,7 +13,14 @@
 #include "finhil/controller/reference.hpp"
 #include "finhil/plant/fin_actuator.hpp"
 
-namespace finhil::controller {
+namespace finhil::sim {
+
+using controller::Command;
+using controller::Controller;
+using controller::Design;
+using controller::ParamMap;
+using controller::RefAxis;
+using controller::ReferenceGenerator;
 
 struct LoopConfig {
   double duration = 2.0;          ///< [s]
@@ -85,4 +94,4 @@ struct ScenarioRow {
 /// The metrics table (plain text) for the rows.
 [[nodiscard]] std::string scenario_table(const std::vector<ScenarioRow>& rows);
 
-}  // namespace finhil::controller
+}  // namespace finhil::sim

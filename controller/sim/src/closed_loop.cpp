@@ -1,4 +1,4 @@
-#include "finhil/controller/closed_loop.hpp"
+#include "finhil/sim/closed_loop.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,9 @@
 #include <numbers>
 #include <sstream>
 
-namespace finhil::controller {
+namespace finhil::sim {
+
+using namespace finhil::controller;
 
 namespace {
 constexpr double kRad2Deg = 180.0 / std::numbers::pi;
@@ -234,4 +236,4 @@ std::string scenario_table(const std::vector<ScenarioRow>& rows) {
   return os.str();
 }
 
-}  // namespace finhil::controller
+}  // namespace finhil::sim
