@@ -316,6 +316,43 @@ struct Model {
   }
 };
 
+// The integrator's vector from the state (the energy quadratures start at 0) and back. The algebraic
+// components are recomputed on the way back: u_amp without lag, i_a when L = 0, θ_L and ω_L without backlash.
+Vec pack(const PlantState& x) noexcept {
+  Vec y{};
+  y[kThM] = x.theta_m;
+  y[kWM] = x.omega_m;
+  y[kIA] = x.i_a;
+  y[kUA] = x.u_amp;
+  y[kThL] = x.theta_L;
+  y[kWL] = x.omega_L;
+  return y;
+}
+
+void unpack(const Vec& y, double u_target, const detail::PlantCoefficients& c, PlantState& x) noexcept {
+  x.theta_m = y[kThM];
+  x.omega_m = y[kWM];
+  x.u_amp = c.has_lag ? y[kUA] : u_target;
+  x.i_a = c.has_L ? y[kIA] : (x.u_amp - c.K_e * x.omega_m) / c.R_c;
+  if (c.has_backlash) {
+    x.theta_L = y[kThL];
+    x.omega_L = y[kWL];
+  } else {
+    x.theta_L = c.gear * x.theta_m;
+    x.omega_L = c.gear * x.omega_m;
+  }
+}
+
+// acc += one for the energy integrals of PlantOutputs.
+void add_energy(PlantOutputs& acc, const PlantOutputs& one) noexcept {
+  acc.e_electrical += one.e_electrical;
+  acc.e_copper += one.e_copper;
+  acc.e_friction += one.e_friction;
+  acc.e_load += one.e_load;
+  acc.e_stop += one.e_stop;
+  acc.e_backlash += one.e_backlash;
+}
+
 }  // namespace
 
 namespace {
@@ -542,17 +579,8 @@ void FinActuator::advance_steps(PlantState& x, long n, double u_c, const Disturb
     for (long k = 0; k < n; ++k) {
       PlantOutputs one{};
       step(x, u_c, dist, &one);
-      if (k == 0) {
-        *out = one;
-      } else {
-        one.e_electrical += out->e_electrical;
-        one.e_copper += out->e_copper;
-        one.e_friction += out->e_friction;
-        one.e_load += out->e_load;
-        one.e_stop += out->e_stop;
-        one.e_backlash += out->e_backlash;
-        *out = one;
-      }
+      if (k != 0) add_energy(one, *out);
+      *out = one;
     }
     return;
   }
@@ -562,13 +590,7 @@ void FinActuator::advance_steps(PlantState& x, long n, double u_c, const Disturb
     exp_steps(x, n, u_target, dist);
   } else {
     const Model m(c_, u_target, dist);
-    Vec y{};
-    y[kThM] = x.theta_m;
-    y[kWM] = x.omega_m;
-    y[kIA] = x.i_a;
-    y[kUA] = x.u_amp;
-    y[kThL] = x.theta_L;
-    y[kWL] = x.omega_L;
+    Vec y = pack(x);
     // The algebraic components are not read by the right-hand side (rhs uses u* without lag, computes i_a
     // when L = 0 and θ_L, ω_L without backlash), so looping here equals n calls of step_h bit for bit.
     if (has_backlash_) {
@@ -576,17 +598,7 @@ void FinActuator::advance_steps(PlantState& x, long n, double u_c, const Disturb
     } else {
       for (long k = 0; k < n; ++k) m.rk4<false, false>(y, p_.dt);
     }
-    x.theta_m = y[kThM];
-    x.omega_m = y[kWM];
-    x.u_amp = has_lag_ ? y[kUA] : u_target;
-    x.i_a = has_L_ ? y[kIA] : (x.u_amp - p_.K_e * x.omega_m) / p_.R_c;
-    if (has_backlash_) {
-      x.theta_L = y[kThL];
-      x.omega_L = y[kWL];
-    } else {
-      x.theta_L = gear_ * x.theta_m;
-      x.omega_L = gear_ * x.omega_m;
-    }
+    unpack(y, u_target, c_, x);
   }
   advance_time(x, t0, n);
 }
@@ -633,13 +645,7 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
   bool sat = false;
   const double u_target = amplifier_target(u_c, &sat);  // ZOH: held over the whole step
   const Model m(c_, u_target, dist);
-  Vec y{};
-  y[kThM] = x.theta_m;
-  y[kWM] = x.omega_m;
-  y[kIA] = x.i_a;
-  y[kUA] = x.u_amp;
-  y[kThL] = x.theta_L;
-  y[kWL] = x.omega_L;
+  Vec y = pack(x);
   if (has_backlash_) {
     if (out) {
       m.rk4<true, true>(y, h);
@@ -654,17 +660,7 @@ void FinActuator::step_h(PlantState& x, double u_c, const Disturbance& dist, dou
     }
   }
 
-  x.theta_m = y[kThM];
-  x.omega_m = y[kWM];
-  x.u_amp = has_lag_ ? y[kUA] : u_target;
-  x.i_a = has_L_ ? y[kIA] : (x.u_amp - p_.K_e * x.omega_m) / p_.R_c;
-  if (has_backlash_) {
-    x.theta_L = y[kThL];
-    x.omega_L = y[kWL];
-  } else {
-    x.theta_L = gear_ * x.theta_m;
-    x.omega_L = gear_ * x.omega_m;
-  }
+  unpack(y, u_target, c_, x);
   x.t += h;
 
   if (out) {
@@ -716,25 +712,11 @@ void FinActuator::advance(PlantState& x, double duration, double u_c, const Dist
   PlantOutputs one{};
   for (long long k = 0; k < n_full; ++k) {
     step_h(x, u_c, dist, p_.dt, out ? &one : nullptr);
-    if (out) {
-      acc.e_electrical += one.e_electrical;
-      acc.e_copper += one.e_copper;
-      acc.e_friction += one.e_friction;
-      acc.e_load += one.e_load;
-      acc.e_stop += one.e_stop;
-      acc.e_backlash += one.e_backlash;
-    }
+    if (out) add_energy(acc, one);
   }
   if (rest > 0.0) {
     step_h(x, u_c, dist, rest, out ? &one : nullptr);
-    if (out) {
-      acc.e_electrical += one.e_electrical;
-      acc.e_copper += one.e_copper;
-      acc.e_friction += one.e_friction;
-      acc.e_load += one.e_load;
-      acc.e_stop += one.e_stop;
-      acc.e_backlash += one.e_backlash;
-    }
+    if (out) add_energy(acc, one);
   }
   x.t = t_end;
   if (out) {
@@ -767,13 +749,7 @@ PlantOutputs FinActuator::evaluate(const PlantState& x, double u_c, const Distur
   bool sat = false;
   const double u_target = amplifier_target(u_c, &sat);
   const Model m(c_, u_target, dist);
-  Vec y{};
-  y[kThM] = x.theta_m;
-  y[kWM] = x.omega_m;
-  y[kIA] = x.i_a;
-  y[kUA] = x.u_amp;
-  y[kThL] = x.theta_L;
-  y[kWL] = x.omega_L;
+  Vec y = pack(x);
   Vec dy{};
   Model::Aux aux{};
   if (has_backlash_) {
