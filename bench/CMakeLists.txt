@@ -21,6 +21,7 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
     src/run_slot.cpp
     src/bus_telemetry.cpp
     src/orchestrator.cpp
+    src/shard.cpp
     src/run_mcap.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp)
 # run.mcap: the omgidl schema text of the DDS channels is finhil.idl itself, embedded here.
@@ -110,6 +111,16 @@ finhil_gtest(NAME finhil_bench_orch_test
   LABELS bench orchestrator)
 if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_bench_orch_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
+# Shards: every scheduler's variables, conflicts, content IDs and the shard plan (docs/scale-out.md).
+finhil_gtest(NAME finhil_bench_shard_test
+  SOURCES tests/shard_test.cpp
+  LIBS finhil::bench
+  LABELS bench unit
+  TIMEOUT 30)
+if(FINHIL_BUILD_TESTS)
+  target_compile_definitions(finhil_bench_shard_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # End to end: real finhil-plant / finhil-controller processes, DDS, udp CAN, lockstep (bench/tests/orch_e2e.sh).

@@ -35,6 +35,7 @@ finhil_library(NAME finhil_reports ALIAS finhil::reports
     ${CMAKE_CURRENT_SOURCE_DIR}/src/score_criteria.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/score_json.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/report.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/merge.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/html.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/diff.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/metadata.cpp
@@ -46,7 +47,12 @@ target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json finhil:
 
 # ---- tests ----
 finhil_gtest(NAME finhil_reports_tests
-  SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_reports.cpp
+  SOURCES
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_score.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_score_certificate.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_report_output.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_merge.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_diff.cpp
   LIBS finhil::reports finhil::controller finhil::plant
   LABELS reports unit
   TIMEOUT 60)

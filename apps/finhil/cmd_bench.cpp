@@ -36,8 +36,9 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("-j,--jobs", o->b.jobs, "Parallel slots (each its own DDS domain, CAN bus and nodes)")
           ->capture_default_str();
       run->add_option("--shard", o->shard,
-                      "Run shard I/N (1-based) of the expanded run list; default from CI_NODE_INDEX/CI_NODE_TOTAL "
-                      "or SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT");
+                      "Run shard I/N (1-based) of the expanded run list, or 'auto': from the scheduler's variables "
+                      "(GitLab, GitHub matrix, Kubernetes Indexed Job, Slurm array, Bazel; docs/scale-out.md). "
+                      "Without it: CI_NODE_INDEX/CI_NODE_TOTAL or a Slurm array when set");
       run->add_flag("--attach", o->b.attach, "Do not start nodes: use finhil-plant/finhil-controller already running "
                                              "(same domain/partition, e.g. on other hosts)");
       run->add_option("--actuator", o->actuator,
@@ -77,7 +78,8 @@ const finhil::cli::Registrar reg_bench{
         o->b.out = o->out;
         // an explicit --actuator other than the legacy 'external' is an actuator profile
         if (run->count("--actuator") > 0 && o->actuator != "external") o->b.actuator_profile = o->actuator;
-        if (!o->shard.empty()) o->b.shard = fb::parse_shard(o->shard);
+        if (o->shard == "auto") o->b.shard_auto = true;
+        else if (!o->shard.empty()) o->b.shard = fb::parse_shard(o->shard);
         o->b.external_actuator = o->actuator == "external";
         if (o->json_lines || o->progress == "json-lines") o->b.progress = fb::ProgressMode::kJsonLines;
         else if (o->quiet || o->progress == "quiet") o->b.progress = fb::ProgressMode::kQuiet;

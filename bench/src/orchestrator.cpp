@@ -39,92 +39,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace finhil::bench {
 
-// ---------------------------------------------------------------- sharding
-Shard parse_shard(const std::string& text) {
-  const auto slash = text.find('/');
-  auto bad = [&](const std::string& why) {
-    return std::invalid_argument("--shard '" + text + "': " + why + " (expected I/N with 1 <= I <= N, e.g. 2/4)");
-  };
-  if (slash == std::string::npos) throw bad("no '/'");
-  std::size_t i = 0, n = 0;
-  try {
-    std::size_t p1 = 0, p2 = 0;
-    const std::string a = text.substr(0, slash), b = text.substr(slash + 1);
-    i = std::stoul(a, &p1);
-    n = std::stoul(b, &p2);
-    if (p1 != a.size() || p2 != b.size() || a.empty() || b.empty() || a[0] == '-' || b[0] == '-') throw bad("not integers");
-  } catch (const std::invalid_argument&) {
-    throw bad("not integers");
-  } catch (const std::out_of_range&) {
-    throw bad("out of range");
-  }
-  if (n < 1 || i < 1 || i > n) throw bad("index out of range");
-  return Shard{i, n};
-}
-
-std::optional<Shard> shard_from_env(const std::function<const char*(const char*)>& getenv_fn) {
-  auto get = [&](const char* name) -> std::optional<std::string> {
-    const char* v = getenv_fn ? getenv_fn(name) : std::getenv(name);
-    if (!v || !*v) return std::nullopt;
-    return std::string(v);
-  };
-  auto num = [](const std::string& name, const std::string& v) -> long {
-    std::size_t p = 0;
-    long x = 0;
-    try {
-      x = std::stol(v, &p);
-    } catch (const std::exception&) {
-      p = 0;
-    }
-    if (p != v.size()) throw std::invalid_argument(name + "='" + v + "': not an integer");
-    return x;
-  };
-  if (auto idx = get("CI_NODE_INDEX"), tot = get("CI_NODE_TOTAL"); idx && tot) {
-    return parse_shard(std::to_string(num("CI_NODE_INDEX", *idx)) + "/" + std::to_string(num("CI_NODE_TOTAL", *tot)));
-  }
-  if (auto id = get("SLURM_ARRAY_TASK_ID"), cnt = get("SLURM_ARRAY_TASK_COUNT"); id && cnt) {
-    const long mn = get("SLURM_ARRAY_TASK_MIN") ? num("SLURM_ARRAY_TASK_MIN", *get("SLURM_ARRAY_TASK_MIN")) : 0;
-    const long i = num("SLURM_ARRAY_TASK_ID", *id) - mn + 1;
-    const long n = num("SLURM_ARRAY_TASK_COUNT", *cnt);
-    if (i < 1 || i > n)
-      throw std::invalid_argument("SLURM_ARRAY_TASK_ID=" + *id + " (min " + std::to_string(mn) + ") outside 1.." +
-                                  std::to_string(n) + " tasks (use a contiguous array, e.g. --array=0-" +
-                                  std::to_string(n - 1) + ")");
-    return Shard{static_cast<std::size_t>(i), static_cast<std::size_t>(n)};
-  }
-  return std::nullopt;
-}
-
-std::vector<RunRef> all_runs(const std::vector<Suite>& suites) {
-  std::vector<RunRef> r;
-  for (std::size_t s = 0; s < suites.size(); ++s)
-    for (std::size_t i = 0; i < suites[s].runs.size(); ++i) r.push_back({s, i});
-  return r;
-}
-
-std::vector<RunRef> select_shard(const std::vector<Suite>& suites, const std::vector<RunRef>& runs, Shard shard) {
-  if (shard.count <= 1) return runs;
-  constexpr double kPerRunCost = 0.5;  // [s] start-up and records per run, besides the simulated time
-  std::vector<std::size_t> order(runs.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  auto cost = [&](std::size_t i) {
-    const auto& p = suites[runs[i].suite].runs[runs[i].run].plan;
-    return p.duration_s + p.start_delay_s + kPerRunCost;
-  };
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cost(a) > cost(b); });
-  std::vector<double> load(shard.count, 0.0);
-  std::vector<std::size_t> owner(runs.size(), 0);
-  for (std::size_t i : order) {
-    const auto best = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
-    owner[i] = best;
-    load[best] += cost(i);
-  }
-  std::vector<RunRef> out;
-  for (std::size_t i = 0; i < runs.size(); ++i)
-    if (owner[i] == shard.index - 1) out.push_back(runs[i]);
-  return out;
-}
-
 std::string executable_dir() {
   std::error_code ec;
   const fs::path p = fs::read_symlink("/proc/self/exe", ec);
@@ -321,6 +235,7 @@ class Progress {
     event(json{{"event", "run_skipped"}, {"run_id", run_id}, {"reason", why}});
     std::lock_guard<std::mutex> lk(mu_);
     ++c_.skipped;
+    skipped_.emplace_back(run_id, why);
     if (mode_ == ProgressMode::kTty || mode_ == ProgressMode::kPlain) err_ << "skip " << run_id << ": " << why << "\n";
   }
   // Within a run: its simulated time and, from the rate so far, the ETA of the run (TTY line, JSON-lines event).
@@ -348,6 +263,10 @@ class Progress {
   Counts counts() {
     std::lock_guard<std::mutex> lk(mu_);
     return c_;
+  }
+  std::vector<std::pair<std::string, std::string>> skipped_runs() {
+    std::lock_guard<std::mutex> lk(mu_);
+    return skipped_;
   }
 
  private:
@@ -384,6 +303,7 @@ class Progress {
   std::ostream& err_;
   std::mutex mu_;
   Counts c_;
+  std::vector<std::pair<std::string, std::string>> skipped_;  // run_id, why
   std::map<int, std::string> running_, sim_;  // per slot: the run, its simulated time / ETA
   std::map<int, std::pair<double, double>> first_;  // per slot: (wall, simulated time) of the run's first sample
   bool drawn_ = false;
@@ -461,7 +381,17 @@ class BenchInvocation {
     shard_ = o_.shard;
     try {
       formats_ = reports::Formats::parse(o_.formats);
-      if (!shard_) shard_ = shard_from_env();
+      if (o_.shard_auto) {
+        shard_ = shard_from_env(nullptr, ShardEnv::kAuto);
+        if (!shard_)
+          throw std::invalid_argument(
+              "--shard auto: no scheduler variables set (CI_NODE_INDEX/CI_NODE_TOTAL, FINHIL_SHARD_INDEX/"
+              "FINHIL_SHARD_TOTAL, JOB_COMPLETION_INDEX + FINHIL_SHARD_TOTAL, SLURM_ARRAY_TASK_ID, "
+              "TEST_SHARD_INDEX/TEST_TOTAL_SHARDS; docs/scale-out.md)");
+      } else if (!shard_) {
+        shard_ = shard_from_env();
+      }
+      if (shard_) (void)acknowledge_shard(*shard_);
     } catch (const std::exception& e) {
       err_ << "finhil bench: " << e.what() << "\n";
       return 2;
@@ -500,6 +430,8 @@ class BenchInvocation {
     runs_ = all_runs(suites_);
     n_all_ = runs_.size();
     if (shard_) runs_ = select_shard(suites_, runs_, *shard_);
+    build_ = build_id();
+    plan_ = shard_plan(suites_, shard_ ? shard_->count : 1, build_);
     if (o_.actuator_profile.empty() && !o_.dry_run) return kContinue;
     try {
       profile_ = resolve_actuator_profile(o_.actuator_profile.empty() ? "emulator" : o_.actuator_profile);
@@ -588,7 +520,9 @@ class BenchInvocation {
     if (progress_->mode() == ProgressMode::kTty || progress_->mode() == ProgressMode::kPlain) {
       std::ostringstream m;
       m << "finhil bench: " << runs_.size() << " run(s)";
-      if (shard_) m << " (shard " << shard_->index << "/" << shard_->count << " of " << n_all_ << ")";
+      if (shard_)
+        m << " (shard " << shard_->index << "/" << shard_->count << " of " << n_all_
+          << (shard_->variables.empty() ? std::string() : ", from " + shard_->variables) << ")";
       m << " from " << suites_.size() << " suite(s), -j " << o_.jobs << ", "
         << (attach_ ? "attached nodes" : "local nodes from " + bin_dir_) << ", records in " << o_.out.string();
       err_ << m.str() << "\n";
@@ -730,6 +664,10 @@ class BenchInvocation {
       err_ << "finhil bench: no run completed" << (interrupted ? " (interrupted)" : "") << "\n";
       return 2;
     }
+    const ShardOutcome outcome = shard_outcome();
+    std::map<std::string, std::string> ids;  // suite/scenario/run_id → content ID
+    for (const auto& p : plan_) ids[p.suite + "/" + p.scenario + "/" + p.run_id] = p.content_id;
+    for (auto& r : done) r.content_id = ids[r.suite + "/" + r.scenario + "/" + r.run_id];
     reports::SuiteReport report = reports::build_report(std::move(done));
     report.meta.dds = {{"domains", json::array()}, {"partition", attach_ ? base_partition_ : base_partition_ + "-<pid>"},
                        {"profile", o_.dds_profile.empty() ? std::string("default (loopback)") : o_.dds_profile},
@@ -741,7 +679,12 @@ class BenchInvocation {
     }
     std::vector<fs::path> written;
     try {
-      written = reports::write_reports(report, o_.out, formats_);
+      // shard.json: the plan (every run, its content ID and owner) for `finhil report merge`; a shard's JUnit
+      // file has the shard in its name, so that collecting every shard's files into one place clashes nowhere.
+      const Shard sh = shard_.value_or(Shard{1, 1, "none", ""});
+      reports::write_file_atomic(o_.out / reports::kShardPlanFile, shard_json(plan_, sh, build_, outcome).dump(1) + "\n");
+      written = reports::write_reports(report, o_.out, formats_, junit_name(sh));
+      written.push_back(o_.out / reports::kShardPlanFile);
     } catch (const std::exception& e) {
       err_ << "finhil bench: cannot write reports: " << e.what() << "\n";
       return 2;
@@ -788,6 +731,22 @@ class BenchInvocation {
 
   const RunSpec& spec_of(const RunRef& r) const { return suites_[r.suite].runs[r.run]; }
 
+  // What this shard did with the runs it owns: ran (records scored), skipped (with the reason) or not run.
+  ShardOutcome shard_outcome() const {
+    ShardOutcome o;
+    for (std::size_t i = 0; i < todo_.size(); ++i) {
+      if (have_[i]) o.ran.push_back(spec_of(todo_[i]).plan.run_id);
+      else o.not_run.push_back(spec_of(todo_[i]).plan.run_id);
+    }
+    o.skipped = progress_->skipped_runs();
+    return o;
+  }
+
+  static std::string junit_name(const Shard& s) {
+    if (s.count <= 1) return reports::kJunitFile;
+    return "junit-shard-" + std::to_string(s.index) + "-of-" + std::to_string(s.count) + ".xml";
+  }
+
   struct LockFd {
     int fd = -1;
     ~LockFd() {
@@ -803,6 +762,8 @@ class BenchInvocation {
   std::vector<Suite> suites_;
   reports::Formats formats_;
   std::optional<Shard> shard_;
+  std::string build_;              // build_id(): part of every run's content ID
+  std::vector<PlannedRun> plan_;   // every run of every suite with its content ID and owner (shard.json)
   bool attach_ = false;
   int base_domain_ = 0;
   std::string base_partition_, bin_dir_, plant_exe_, controller_exe_;

@@ -95,55 +95,6 @@ SuiteReport report_from_run_dirs(const std::vector<fs::path>& roots, const Score
   return rep;
 }
 
-SuiteReport merge_reports(const std::vector<fs::path>& shard_dirs) {
-  std::map<std::tuple<std::string, std::string, std::string>, std::pair<ScoredRun, std::string>> all;
-  std::vector<std::string> sources;
-  for (const auto& dir : shard_dirs) {
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec)) throw RecordError(dir.string() + ": not a directory");
-    std::vector<ScoredRun> runs;
-    const fs::path rj = dir / kJsonFile;
-    if (fs::is_regular_file(rj, ec)) {
-      const json j = read_json(rj);
-      if (!j.is_object() || !j.contains("runs") || !j["runs"].is_array())
-        throw RecordError(rj.string() + ":1:1: not a finhil report (no 'runs' array)");
-      for (const auto& x : j["runs"]) {
-        try {
-          runs.push_back(scored_run_from_json(x));
-        } catch (const RecordError& e) {
-          throw RecordError(rj.string() + ": " + e.what());
-        }
-      }
-    } else {
-      const auto dirs = find_run_dirs({dir});
-      if (dirs.empty()) throw RecordError(dir.string() + ": no report.json and no run directories (run.json) under it");
-      for (const auto& d : dirs) runs.push_back(score_run(d));
-    }
-    for (auto& r : runs) {
-      auto key = std::make_tuple(r.suite, r.scenario, r.run_id);
-      const std::string dump = [&] {
-        json a = to_json(r);
-        a.erase("run_dir");
-        return a.dump();
-      }();
-      auto it = all.find(key);
-      if (it != all.end()) {
-        if (it->second.second != dump)
-          throw RecordError(dir.string() + ": run " + r.suite + "/" + r.scenario + "/" + r.run_id +
-                            " also in another shard with a different result");
-        continue;  // the same run twice (e.g. a re-run shard): keep one
-      }
-      all.emplace(key, std::make_pair(std::move(r), dump));
-    }
-    sources.push_back(dir.string());
-  }
-  std::vector<ScoredRun> runs;
-  for (auto& [k, v] : all) runs.push_back(std::move(v.first));
-  SuiteReport rep = build_report(std::move(runs));
-  rep.sources = sources;
-  return rep;
-}
-
 // ---------------------------------------------------------------- JSON
 json render_json(const SuiteReport& rep) {
   json j;
@@ -374,7 +325,7 @@ std::string render_markdown(const SuiteReport& rep) {
 }
 
 // ---------------------------------------------------------------- writing
-std::vector<fs::path> write_reports(const SuiteReport& rep, const fs::path& out, Formats f) {
+std::vector<fs::path> write_reports(const SuiteReport& rep, const fs::path& out, Formats f, const std::string& junit_name) {
   std::vector<fs::path> written;
   std::error_code ec;
   fs::create_directories(out, ec);
@@ -384,8 +335,8 @@ std::vector<fs::path> write_reports(const SuiteReport& rep, const fs::path& out,
     written.push_back(out / kJsonFile);
   }
   if (f.junit) {
-    write_file_atomic(out / kJunitFile, render_junit(rep));
-    written.push_back(out / kJunitFile);
+    write_file_atomic(out / junit_name, render_junit(rep));
+    written.push_back(out / junit_name);
   }
   if (f.html) {
     write_file_atomic(out / kHtmlFile, render_html(rep));

@@ -245,6 +245,7 @@ json to_json(const ScoredRun& r) {
   j["suite"] = r.suite;
   j["scenario"] = r.scenario;
   j["controller"] = r.controller;
+  if (!r.content_id.empty()) j["content_id"] = r.content_id;
   j["run_dir"] = r.run_dir.string();
   j["outcome"] = r.outcome;
   j["outcome_reason"] = r.outcome_reason;
@@ -292,6 +293,7 @@ ScoredRun scored_run_from_json(const json& j) {
     r.suite = j.value("suite", "");
     r.scenario = j.value("scenario", "");
     r.controller = j.value("controller", "");
+    r.content_id = j.value("content_id", "");
     r.run_dir = j.value("run_dir", "");
     r.outcome = j.value("outcome", "");
     r.outcome_reason = j.value("outcome_reason", "");

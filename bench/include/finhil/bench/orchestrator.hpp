@@ -4,40 +4,15 @@
 // score them with finhil::reports and write the suite reports.
 #include <cstddef>
 #include <filesystem>
-#include <functional>
 #include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
 
 #include "finhil/bench/scenario.hpp"
+#include "finhil/bench/shard.hpp"
 
 namespace finhil::bench {
-
-/// Shard I of N, 1-based (GitLab's CI_NODE_INDEX convention): runs are split deterministically.
-struct Shard {
-  std::size_t index = 1;
-  std::size_t count = 1;
-};
-/// "I/N" with 1 ≤ I ≤ N. Throws std::invalid_argument naming the text.
-[[nodiscard]] Shard parse_shard(const std::string& text);
-/// From CI variables: GitLab CI_NODE_INDEX/CI_NODE_TOTAL (1-based), Slurm SLURM_ARRAY_TASK_ID /
-/// SLURM_ARRAY_TASK_COUNT (index relative to SLURM_ARRAY_TASK_MIN, default 0). nullopt when none is set.
-/// `getenv` is injectable for tests. Throws std::invalid_argument on inconsistent values.
-[[nodiscard]] std::optional<Shard> shard_from_env(
-    const std::function<const char*(const char*)>& getenv_fn = nullptr);
-
-/// A run's place in the expanded list of every suite.
-struct RunRef {
-  std::size_t suite = 0;
-  std::size_t run = 0;
-};
-/// All runs of the suites in file order.
-[[nodiscard]] std::vector<RunRef> all_runs(const std::vector<Suite>& suites);
-/// The runs of shard I/N: greedy longest-processing-time assignment by simulated duration (+ a fixed
-/// per-run cost), ties by list order; deterministic, every run in exactly one shard. Result in list order.
-[[nodiscard]] std::vector<RunRef> select_shard(const std::vector<Suite>& suites, const std::vector<RunRef>& runs,
-                                               Shard shard);
 
 enum class ProgressMode { kAuto, kTty, kPlain, kQuiet, kJsonLines };
 
@@ -45,7 +20,8 @@ struct BenchOptions {
   std::vector<std::string> suites;
   std::filesystem::path out = "out";
   int jobs = 1;
-  std::optional<Shard> shard;     ///< nullopt: shard_from_env(), else everything
+  std::optional<Shard> shard;     ///< nullopt: shard_from_env(kImplicit), else everything
+  bool shard_auto = false;        ///< --shard auto: shard_from_env(kAuto), which must find a scheduler
   bool attach = false;
   bool external_actuator = false;  ///< --actuator external (implies attach; no truth)
   /// (docs/actuator-contract.md §10): --actuator NAME|FILE, an actuator profile. "" = the built-in

@@ -23,6 +23,8 @@ inline constexpr const char* kJunitFile = "junit.xml";
 inline constexpr const char* kJsonFile = "report.json";
 inline constexpr const char* kHtmlFile = "report.html";
 inline constexpr const char* kMarkdownFile = "summary.md";
+// The shard plan `finhil bench run` writes next to its reports (docs/scale-out.md); `report merge` reads it.
+inline constexpr const char* kShardPlanFile = "shard.json";
 
 struct Summary {
   std::size_t runs = 0, pass = 0, fail = 0, error = 0, outside_certificate = 0;
@@ -65,8 +67,10 @@ SuiteReport build_report(std::vector<ScoredRun> runs);
 SuiteReport report_from_run_dirs(const std::vector<std::filesystem::path>& roots,
                                  const ScoreOptions& options = {});
 
-// Combine shard outputs: each SHARD_DIR's report.json (or, when it has none, the run dirs under it).
-// The same run in two shards with different scores → RecordError. Missing/malformed → RecordError.
+// Combine shard outputs: each SHARD_DIR's report.json (or, when it has none, the run dirs under it). With the
+// shards' shard.json (the plan: every run, its content ID and owner) every run of the plan must be in exactly one
+// input: RecordError naming every duplicated run, every missing run (and its shard), runs outside the plan and
+// shards of different plans or builds. Without shard.json, a run in two inputs is an error too.
 SuiteReport merge_reports(const std::vector<std::filesystem::path>& shard_dirs);
 
 std::string render_junit(const SuiteReport& report);
@@ -74,10 +78,10 @@ nlohmann::json render_json(const SuiteReport& report);
 std::string render_html(const SuiteReport& report);
 std::string render_markdown(const SuiteReport& report);
 
-// Writes the selected formats into out_dir (created if needed), each file atomically.
-// Returns the paths written.
+// Writes the selected formats into out_dir (created if needed), each file atomically; the JUnit file under
+// `junit_name` (a shard's own name, e.g. junit-shard-2-of-4.xml). Returns the paths written.
 std::vector<std::filesystem::path> write_reports(const SuiteReport& report, const std::filesystem::path& out_dir,
-                                                 Formats formats = {});
+                                                 Formats formats = {}, const std::string& junit_name = kJunitFile);
 
 // CLI exit code of a report: 2 no runs or malformed records, 1 some run did not meet its expect, 0 all did.
 int exit_code(const SuiteReport& report);

@@ -164,6 +164,7 @@ struct PlotData {
 struct ScoredRun {
   std::filesystem::path run_dir;
   std::string run_id, suite, scenario, controller;
+  std::string content_id;                // the bench's content address (plan + build); "" when not known
   std::string outcome, outcome_reason;   // run.json
   std::string actuator;                  // emulator | external
   bool truth = false;
