@@ -23,6 +23,9 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
     src/orchestrator.cpp
     src/shard.cpp
     src/run_mcap.cpp
+    src/replay.cpp
+    src/replay_full.cpp
+    src/replay_records.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/finhil_idl_text.cpp)
 # run.mcap: the omgidl schema text of the DDS channels is finhil.idl itself, embedded here.
 file(READ ${PROJECT_SOURCE_DIR}/idl/finhil.idl FINHIL_IDL_TEXT)
@@ -39,7 +42,8 @@ target_link_libraries(finhil_bench
   PRIVATE
     finhil::controller_plugin   # controller name `plugin`: the scenario check opens the library
     finhil::reports
-    finhil::mcap)
+    finhil::mcap
+    finhil::controller_cycle)   # replay: the controller node's cycle
 target_compile_definitions(finhil_bench PRIVATE FINHIL_BENCH_CHECKS_PLUGINS=1)
 
 finhil_gtest(NAME finhil_bench_scenario_test

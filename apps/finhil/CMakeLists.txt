@@ -25,6 +25,7 @@ finhil_subcommand(cmd_bench.cpp finhil::bench finhil::dds finhil::hil_io finhil:
 finhil_subcommand(cmd_falsify.cpp finhil::bench finhil::dds finhil::hil_io finhil::reports finhil::falsify)
 finhil_subcommand(cmd_actuator.cpp finhil::bench finhil::hil_io)
 finhil_subcommand(cmd_controller.cpp finhil::bench finhil::hil_io)
+finhil_subcommand(cmd_replay.cpp finhil::bench)
 
 if(FINHIL_BUILD_TESTS)
   add_test(NAME finhil_cli_typos COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_typos_test.sh $<TARGET_FILE:finhil>

@@ -4,15 +4,17 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fcntl.h>
+#include <optional>
 #include <stdexcept>
 #include <system_error>
 
 #include "finhil/hil_io/bus.hpp"
 #include "finhil/hil_io/bus_emulation.hpp"
 #include "finhil/hil_io/candump_log.hpp"
-#include "finhil/hil_io/frames.hpp"
+#include "finhil/hil_io/codec.hpp"
 #include "finhil/hil_io/frames.hpp"
 
 namespace fs = std::filesystem;
@@ -67,6 +69,68 @@ BusStats bus_stats(const std::vector<FrameStamp>& frames, bool lockstep, double 
     s.load_percent_max = std::max(s.load_percent_max, 100.0 * static_cast<double>(bits) / (0.1 * bitrate_bps));
   }
   return s;
+}
+
+namespace {
+
+/// The tick a frame carries (SYNC: 32 bits; POT, TACH, ACT_STATUS, FIN_CMD, AMP_CMD: 16 bits, unwrapped
+/// against `last`), or nullopt for frames without one (heartbeats) or that do not decode.
+std::optional<std::int64_t> frame_tick(const hil_io::CanFrame& f, std::int64_t last) noexcept {
+  if (f.extended || f.error || f.remote) return std::nullopt;
+  const auto unwrap = [last](std::uint16_t t16) -> std::int64_t {
+    if (last < 0) return t16;
+    const auto d = static_cast<std::int16_t>(static_cast<std::uint16_t>(t16 - static_cast<std::uint16_t>(last & 0xFFFF)));
+    return last + d;
+  };
+  const auto tick16 = [&](auto frame) -> std::optional<std::int64_t> {
+    if (hil_io::decode(f, frame) != hil_io::DecodeStatus::kOk) return std::nullopt;
+    return unwrap(frame.tick);
+  };
+  switch (f.id) {
+    case hil_io::can_id::kSync: {
+      hil_io::SyncFrame s;
+      if (hil_io::decode(f, s) != hil_io::DecodeStatus::kOk) return std::nullopt;
+      return static_cast<std::int64_t>(s.tick);
+    }
+    case hil_io::can_id::kPotentiometer: return tick16(hil_io::PotentiometerFrame{});
+    case hil_io::can_id::kTachometer: return tick16(hil_io::TachometerFrame{});
+    case hil_io::can_id::kActuatorStatus: return tick16(hil_io::ActuatorStatusFrame{});
+    case hil_io::can_id::kFinCommand: return tick16(hil_io::FinCommandFrame{});
+    case hil_io::can_id::kAmplifierCommand: return tick16(hil_io::AmplifierCommand{});
+    default: return std::nullopt;
+  }
+}
+
+void fsync_file(const fs::path& p) noexcept {
+  if (const int fd = ::open(p.c_str(), O_RDONLY); fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+}
+
+}  // namespace
+
+std::uint64_t write_simulated_time_log(const fs::path& wall_log, const fs::path& out, double period_s) {
+  hil_io::CandumpLogReader in(wall_log.string());
+  std::unique_ptr<hil_io::CandumpLogWriter> w;
+  std::int64_t last_tick = -1, stamp_ns = 0;
+  std::uint64_t n = 0;
+  while (auto rec = in.next()) {
+    if (!w) w = std::make_unique<hil_io::CandumpLogWriter>(out.string(), rec->interface_name);
+    hil_io::CanFrame f = rec->frame;
+    if (const auto k = frame_tick(f, last_tick)) {
+      last_tick = std::max(last_tick, *k);
+      stamp_ns = std::max(stamp_ns, static_cast<std::int64_t>(std::llround(static_cast<double>(*k) * period_s * 1e9)));
+    }
+    f.timestamp_ns = stamp_ns;
+    if (!w->write(f)) throw std::runtime_error(out.string() + ": write failed");
+    ++n;
+  }
+  if (in.malformed_lines() > 0)
+    throw std::runtime_error(wall_log.string() + ": " + std::to_string(in.malformed_lines()) + " malformed line(s)");
+  if (!w) w = std::make_unique<hil_io::CandumpLogWriter>(out.string(), "vcan0");  // an empty log stays empty
+  w->flush();
+  return n;
 }
 
 CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
@@ -149,11 +213,23 @@ BusStats CanRecorder::finish(const fs::path& dest, bool lockstep, double duratio
   s.rx_dropped = dropped;
   log_->flush();
   log_.reset();  // closes the file
-  if (const int fd = ::open(tmp_.c_str(), O_RDONLY); fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
+  fsync_file(tmp_);
+  if (lockstep && period_s > 0.0) {
+    // Lockstep: can.log on simulated time (tick × period from 0, = t_s), the wall clock in can.wall.log.
+    const fs::path sim_tmp = tmp_.parent_path() / (".can.log.rec.sim." + std::to_string(::getpid()));
+    try {
+      (void)write_simulated_time_log(tmp_, sim_tmp, period_s);
+    } catch (...) {
+      std::error_code ec;
+      fs::remove(sim_tmp, ec);
+      throw;
+    }
+    fsync_file(sim_tmp);
+    fs::rename(tmp_, dest.parent_path() / "can.wall.log");
+    fs::rename(sim_tmp, dest);
+  } else {
+    fs::rename(tmp_, dest);
   }
-  fs::rename(tmp_, dest);
   bus_.reset();
   return s;
 }

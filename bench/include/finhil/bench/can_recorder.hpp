@@ -52,6 +52,14 @@ struct ControllerPresence {
   std::chrono::steady_clock::time_point last_enable{};
 };
 
+/// Rewrites a candump log on simulated time (lockstep): every frame gets the time tick × period_s of the
+/// newest tick carried so far (SYNC's 32-bit tick; the 16-bit tick of POT, TACH, ACT_STATUS, FIN_CMD and
+/// AMP_CMD, unwrapped), never decreasing; frames without a tick (heartbeats) get the time of the frame before.
+/// So tick k's frames are stamped k·T from 0, the `t_s` of timeseries.csv. Returns the lines written; throws
+/// std::runtime_error naming the file on a malformed line or an I/O error.
+std::uint64_t write_simulated_time_log(const std::filesystem::path& wall_log, const std::filesystem::path& out,
+                                       double period_s);
+
 class CanRecorder {
  public:
   /// Opens the bus `uri` as a listener (throws std::runtime_error naming the URI) and a temporary log file
@@ -61,7 +69,9 @@ class CanRecorder {
   CanRecorder(const CanRecorder&) = delete;
   CanRecorder& operator=(const CanRecorder&) = delete;
 
-  /// Stops listening, flushes and renames the log to `dest` (atomic). Returns the bus statistics.
+  /// Stops listening, flushes and renames the log to `dest` (atomic). Returns the bus statistics. Lockstep
+  /// (period_s > 0): `dest` is on simulated time (write_simulated_time_log) and the wall-clock log (the
+  /// listener's CLOCK_REALTIME receive stamps, same lines) goes to can.wall.log next to it.
   BusStats finish(const std::filesystem::path& dest, bool lockstep, double duration_s, double period_s);
   /// Stops listening and removes the temporary log (run abandoned).
   void discard() noexcept;

@@ -1,0 +1,277 @@
+// `finhil replay RUN_DIR --controller`: the recorded can.log frames into a fresh controller built by the
+// controller node's own code (controller_cycle.hpp), every AMP_CMD compared bit for bit (docs/records.md §Replay).
+#include "finhil/bench/replay.hpp"
+
+#include <cinttypes>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include <controller_cycle.hpp>
+#include <safety_gate.hpp>
+
+#include "finhil/bench/plan_msg.hpp"
+#include "finhil/bench/scenario.hpp"
+#include "finhil/dds/node_cli.hpp"
+#include "finhil/hil_io/bus.hpp"
+#include "finhil/hil_io/candump_log.hpp"
+#include "finhil/hil_io/codec.hpp"
+#include "replay_records.hpp"
+
+namespace fs = std::filesystem;
+
+namespace finhil::bench {
+
+namespace cn = finhil::controller_node;
+using hil_io::CanFrame;
+
+NodeArgs node_args_from_log(const fs::path& log) {
+  std::ifstream in(log);
+  if (!in) throw std::runtime_error(log.string() + ": cannot open (the node's log with its command line)");
+  std::string line;
+  std::getline(in, line);
+  const std::string prefix = "# finhil bench: started ";
+  if (line.rfind(prefix, 0) != 0)
+    throw std::runtime_error(log.string() + ":1: not the bench's '" + prefix + "EXE ARGS (pid N)' line");
+  std::istringstream words(line.substr(prefix.size()));
+  std::vector<std::string> w;
+  for (std::string s; words >> s;) w.push_back(s);
+  if (w.size() >= 2 && w[w.size() - 2] == "(pid") w.resize(w.size() - 2);
+  NodeArgs a;
+  const auto value = [&](std::size_t& i) -> const std::string& {
+    if (i + 1 >= w.size()) throw std::runtime_error(log.string() + ":1: option '" + w[i] + "' without a value");
+    return w[++i];
+  };
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    const std::string& o = w[i];
+    if (o == "--domain" || o == "--partition" || o == "--node-name" || o == "--dds-profile") {
+      (void)value(i);  // the slot's own
+      continue;
+    }
+    if (o == "--once") continue;
+    if (o == "--pot-source") {
+      const std::string& v = value(i);
+      if (v != "counts" && v != "angle")
+        throw std::runtime_error(log.string() + ":1: --pot-source '" + v + "': must be counts or angle");
+      a.pot_from_counts = v == "counts";
+      a.extra.insert(a.extra.end(), {o, v});
+    } else if (o == "--safety") {
+      a.safety_kv = value(i);
+      a.extra.insert(a.extra.end(), {o, a.safety_kv});
+    } else if (o == "--safety-sensors") {
+      const std::string& v = value(i);
+      a.safety_sensors_from_card = v != "declared";
+      a.extra.insert(a.extra.end(), {o, v});
+    } else if (o == "--config") {
+      const std::string& v = value(i);
+      try {
+        const dds::NodeConfigFile f(v);
+        if (auto p = f.text("controller.pot_source")) a.pot_from_counts = *p != "angle";
+      } catch (const std::exception& e) {
+        throw std::runtime_error(log.string() + ":1: --config: " + e.what());
+      }
+      a.extra.insert(a.extra.end(), {o, v});
+    } else {
+      a.extra.push_back(o);
+    }
+  }
+  return a;
+}
+
+namespace {
+
+/// The run's plan with the --param overrides, as the bench published it to the nodes.
+msg::Plan plan_for_replay(const RunRecord& rec, const ControllerReplayOptions& o) {
+  RunSpec spec = rec.spec;
+  auto& params = spec.plan.controller.params;
+  for (const auto& [k, v] : o.params) {
+    bool found = false;
+    for (auto& kv : params)
+      if (kv.key == k) {
+        kv.value = v;
+        found = true;
+      }
+    if (!found) params.push_back(KeyValue{k, v});
+  }
+  std::sort(params.begin(), params.end(), [](const KeyValue& a, const KeyValue& b) { return a.key < b.key; });
+  return to_msg(spec.plan);
+}
+
+/// Keys of design.json that describe how the design was computed this time, not the design: the proof's wall
+/// time and whether the process's proof cache already held it.
+bool volatile_design_key(const std::string& k) { return k == "compute_s" || k == "cache"; }
+
+/// The first JSON pointer where a and b differ (volatile keys skipped), "" when equal.
+std::string first_json_diff(const nlohmann::json& a, const nlohmann::json& b, const std::string& at) {
+  if (a.type() != b.type()) return at.empty() ? "/" : at;
+  if (a.is_object()) {
+    for (const auto& [k, v] : a.items()) {
+      if (volatile_design_key(k)) continue;
+      if (!b.contains(k)) return at + "/" + k;
+      if (auto d = first_json_diff(v, b[k], at + "/" + k); !d.empty()) return d;
+    }
+    for (const auto& [k, v] : b.items())
+      if (!volatile_design_key(k) && !a.contains(k)) return at + "/" + k;
+    return {};
+  }
+  if (a.is_array()) {
+    if (a.size() != b.size()) return at;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (auto d = first_json_diff(a[i], b[i], at + "/" + std::to_string(i)); !d.empty()) return d;
+    return {};
+  }
+  return a == b ? std::string() : (at.empty() ? "/" : at);
+}
+
+std::string design_diff(const std::string& rebuilt, const std::string& recorded) {
+  try {
+    return first_json_diff(nlohmann::json::parse(rebuilt), nlohmann::json::parse(recorded), "");
+  } catch (const std::exception&) {
+    return rebuilt == recorded ? std::string() : "/";
+  }
+}
+
+}  // namespace
+
+ControllerReplayResult replay_controller(const fs::path& run_dir, const ControllerReplayOptions& options) {
+  ControllerReplayResult res;
+  RunRecord rec;
+  if (auto err = load_run_record(run_dir, rec); !err.empty()) {
+    res.error = err;
+    return res;
+  }
+  res.controller = rec.spec.plan.controller.name;
+  if (auto err = replayable(rec, run_dir); !err.empty()) {
+    res.error = err;
+    return res;
+  }
+  NodeArgs args;
+  std::unique_ptr<cn::ControllerSetup> setup;
+  try {
+    args = node_args_from_log(run_dir / "logs" / "controller.log");
+    setup = std::make_unique<cn::ControllerSetup>(cn::build_setup(plan_for_replay(rec, options), rec.spec.plan.can_uri));
+  } catch (const std::exception& e) {
+    res.error = (run_dir / "plan.json").string() + ": the controller node would refuse this plan: " + e.what();
+    if (std::string(e.what()).find("controller.log") != std::string::npos) res.error = e.what();
+    return res;
+  }
+  res.design_diff = design_diff(setup->design_json, rec.design_json);
+  res.period_s = setup->T;
+  res.planned_ticks = setup->N;
+  std::unique_ptr<cn::SafetyGate> gate;
+  try {
+    gate = std::make_unique<cn::SafetyGate>(
+        cn::SafetyGate::resolve(args.safety_kv, args.safety_sensors_from_card, setup->card, setup->lockstep, setup->T,
+                                setup->controller->uses_tachometer()),
+        setup->lockstep, std::llround(setup->T * 1e9));
+  } catch (const std::exception& e) {
+    res.error = (run_dir / "logs" / "controller.log").string() + ": --safety: " + e.what();
+    return res;
+  }
+  cn::CycleInputs in(*setup, args.pot_from_counts);
+  in.gate = gate.get();
+  hil_io::AliveCounter amp_counter;
+  const std::vector<hil_io::IdFilter> filters = input_filters(*setup);
+
+  // The node's lockstep loop (rt::PeriodicLoop + SyncTickSource): a tick is SYNC(k); older ticks are stale;
+  // the run ends after tick N − 1 or N cycles.
+  std::optional<CanFrame> pending;  // the replayed answer waiting for its recorded AMP_CMD
+  std::uint64_t pending_tick = 0, cycles = 0, next_tick = 0;
+  bool started = false, done = false;
+  const auto settle = [&](const CanFrame* recorded) {
+    if (!pending) return;
+    ++res.ticks_compared;
+    if (recorded != nullptr && *recorded == *pending) {
+      ++res.identical;
+    } else if (!res.first_diff) {
+      AmpDiff d;
+      d.tick = pending_tick;
+      d.recorded_present = recorded != nullptr;
+      if (recorded != nullptr) d.recorded = *recorded;
+      d.replayed = *pending;
+      res.first_diff = d;
+    }
+    pending.reset();
+  };
+  try {
+    hil_io::CandumpLogReader log((run_dir / "can.log").string());
+    while (auto r = log.next()) {
+      ++res.can_log_frames;
+      const CanFrame& f = r->frame;
+      if (!f.extended && !f.error && f.id == hil_io::can_id::kAmplifierCommand) {
+        settle(&f);
+        continue;
+      }
+      if (done || !hil_io::filters_accept(filters, f)) continue;
+      in.on_frame(f, 0);
+      if (!in.sync_seen) continue;
+      in.sync_seen = false;
+      const std::uint64_t k = in.sync_tick;
+      if (started && k < next_tick) continue;  // stale tick
+      started = true;
+      next_tick = k + 1;
+      settle(nullptr);  // a tick before it went unanswered on the bus
+      pending = cn::control_cycle(in, *gate, amp_counter, k, static_cast<std::uint16_t>(k & 0xFFFFU)).frame;
+      pending_tick = k;
+      ++cycles;
+      done = k + 1 >= setup->N || cycles >= setup->N;
+    }
+    settle(nullptr);
+    if (log.malformed_lines() > 0) {
+      res.error = (run_dir / "can.log").string() + ": " + std::to_string(log.malformed_lines()) + " malformed line(s)";
+      return res;
+    }
+  } catch (const std::exception& e) {
+    res.error = e.what();
+    return res;
+  }
+  if (res.ticks_compared == 0) {
+    res.error = (run_dir / "can.log").string() + ": no SYNC frame the controller would answer";
+    return res;
+  }
+  res.exit = res.identical == res.ticks_compared ? ReplayExit::kIdentical : ReplayExit::kDiffers;
+  return res;
+}
+
+namespace {
+
+std::string describe(const CanFrame& f) {
+  char text[160];
+  (void)hil_io::format_can_frame(f, text, sizeof text);
+  hil_io::AmplifierCommand a;
+  char b[320];
+  if (hil_io::decode(f, a) == hil_io::DecodeStatus::kOk)
+    std::snprintf(b, sizeof b, "%s (u_c = %.3f V, enable %d, tick %u, counter %u)", text, a.u_c_V, a.enable ? 1 : 0,
+                  static_cast<unsigned>(a.tick), static_cast<unsigned>(a.counter));
+  else
+    std::snprintf(b, sizeof b, "%s (not a valid AMP_CMD)", text);
+  return b;
+}
+
+}  // namespace
+
+void print(const ControllerReplayResult& r, const fs::path& run_dir, std::ostream& out) {
+  if (r.exit == ReplayExit::kBadInput) {
+    out << "finhil replay: " << r.error << "\n";
+    return;
+  }
+  out << "finhil replay --controller " << run_dir.string() << ": controller " << r.controller << ", lockstep, T = "
+      << r.period_s << " s, " << r.planned_ticks << " ticks planned, " << r.can_log_frames << " can.log frames\n";
+  out << "  design: "
+      << (r.design_diff.empty() ? std::string("identical to design.json (compute_s, cache excepted)")
+                                : "differs from design.json at " + r.design_diff)
+      << "\n";
+  out << "  AMP_CMD: " << r.ticks_compared << " ticks compared, " << r.identical << " identical (bit for bit)\n";
+  if (r.first_diff) {
+    const AmpDiff& d = *r.first_diff;
+    out << "  first differing tick: " << d.tick << " (t = " << static_cast<double>(d.tick) * r.period_s << " s)\n";
+    out << "    recorded: " << (d.recorded_present ? describe(d.recorded) : std::string("(no AMP_CMD recorded)"))
+        << "\n    replayed: " << describe(d.replayed) << "\n";
+  }
+  out << (r.exit == ReplayExit::kIdentical ? "identical\n" : "DIFFERS\n");
+}
+
+}  // namespace finhil::bench
