@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "finhil/bench/actuator_probe.hpp"
 #include "finhil/bench/actuator_profile.hpp"
 #include "finhil/bench/scenario.hpp"
 #include "finhil/hil_io/bus.hpp"
@@ -89,25 +90,14 @@ int run_probe(const ProbeOpts& o) {
     return 2;
   }
   const double seconds = o.seconds > 0 ? o.seconds : p.prerun_window_s;
-  std::unique_ptr<hio::Bus> bus;
+  bench::CalibrationSeen seen;
+  hio::PreRunReport r;
   try {
-    bus = hio::open_bus(uri);
+    r = bench::probe_pre_run(uri, p.safety, seconds, &seen);
   } catch (const std::exception& e) {
     std::cerr << "finhil actuator probe: " << e.what() << "\n";
     return 2;
   }
-  const std::int64_t t0 = hio::monotonic_now_ns();
-  hio::ContractReceiver rx(t0);
-  hio::SafetySupervisor sup(p.safety, t0);
-  std::vector<hio::CanFrame> buf(256);
-  const auto deadline = t0 + static_cast<std::int64_t>(seconds * 1e9);
-  std::int64_t now = t0;
-  while ((now = hio::monotonic_now_ns()) < deadline) {
-    const std::size_t k = bus->poll(buf.data(), buf.size());
-    for (std::size_t i = 0; i < k; ++i) sup.on_frame(rx.on_frame(buf[i], now), rx, now);
-    if (k == 0) std::this_thread::sleep_for(std::chrono::microseconds(300));
-  }
-  const hio::PreRunReport r = sup.pre_run(now);
   if (o.json) {
     nlohmann::json j;
     j["profile"] = p.name;
@@ -129,6 +119,20 @@ int run_probe(const ProbeOpts& o) {
     }
     if (!r.ok) j["stop_reason"] = {{"reason", hio::to_string(r.first_failure.reason)},
                                    {"text", hio::format_stop(r.first_failure)}};
+    const hio::SafetyConfig& cal = p.safety;
+    j["calibration"] = {{"source", cal.pot_source_counts ? "counts" : "angle"},
+                        {"pot_adc_bits", cal.pot_adc_bits},
+                        {"pot_range_deg", {cal.pot_range_min_rad * 57.29577951308232, cal.pot_range_max_rad * 57.29577951308232}},
+                        {"pot_offset_deg", cal.pot_offset_rad * 57.29577951308232},
+                        {"pot_gain", cal.pot_gain},
+                        {"tach_adc_bits", cal.tach_adc_bits},
+                        {"tach_range_radps", cal.tach_range_radps},
+                        {"tach_offset_radps", cal.tach_offset_radps},
+                        {"tach_gain", cal.tach_gain},
+                        {"seen_pot_counts", {seen.pot_counts_min, seen.pot_counts_max}},
+                        {"seen_pot_angle_deg", seen.pot_angle_rad * 57.29577951308232},
+                        {"seen_pot_from_counts_deg", seen.pot_from_counts_rad * 57.29577951308232},
+                        {"pot_mismatch", seen.pot_mismatch(cal)}};
     std::cout << j.dump(1) << "\n";
   } else {
     std::cout << "probe " << uri << " for " << seconds << " s (actuator '" << p.name << "'): " << r.frames
@@ -142,6 +146,7 @@ int run_probe(const ProbeOpts& o) {
     }
     std::cout << (r.ok ? "pre-run checks passed (the amplifier was not enabled)\n"
                        : "pre-run checks FAILED: " + hio::format_stop(r.first_failure) + "\n");
+    if (!p.from_card) std::cout << bench::describe_calibration_seen(p.safety, p.tachometer, seen);
   }
   return r.ok ? 0 : 1;
 }

@@ -1,6 +1,7 @@
 // finhil::bench — passive pre-run probe and the --dry-run report (see actuator_probe.hpp).
 #include "finhil/bench/actuator_probe.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +13,56 @@
 
 namespace finhil::bench {
 
-hil_io::PreRunReport probe_pre_run(const std::string& uri, const hil_io::SafetyConfig& cfg, double seconds) {
+namespace {
+constexpr double kRadToDeg = 57.29577951308232;
+
+void note_calibration(const hil_io::FrameCheck& c, const hil_io::ContractReceiver& rx, const hil_io::SafetyConfig& cfg,
+                      CalibrationSeen& seen) noexcept {
+  if (c.message == nullptr || !hil_io::is_usable(c.status)) return;
+  if (c.message->message == hil_io::MessageId::kPotentiometer) {
+    const hil_io::PotentiometerFrame& p = rx.potentiometer();
+    ++seen.pot_frames;
+    seen.pot_counts_min = std::min(seen.pot_counts_min, p.counts);
+    seen.pot_counts_max = std::max(seen.pot_counts_max, p.counts);
+    seen.pot_angle_rad = p.angle_rad;
+    seen.pot_from_counts_rad = hil_io::pot_counts_to_angle(cfg, p.counts);
+  } else if (c.message->message == hil_io::MessageId::kTachometer) {
+    const hil_io::TachometerFrame& t = rx.tachometer();
+    ++seen.tach_frames;
+    seen.tach_speed_radps = t.speed_radps;
+    seen.tach_from_counts_radps = hil_io::tach_counts_to_speed(cfg, t.counts);
+  }
+}
+}  // namespace
+
+bool CalibrationSeen::pot_mismatch(const hil_io::SafetyConfig& cfg) const noexcept {
+  return pot_frames > 0 &&
+         std::fabs(pot_angle_rad - pot_from_counts_rad) > 2.0 * hil_io::pot_lsb_rad(cfg) + 0.05 / kRadToDeg;
+}
+
+std::string describe_calibration_seen(const hil_io::SafetyConfig& cfg, bool tachometer, const CalibrationSeen& s) {
+  std::string out = "  calibration declared: " + describe_calibration(cfg, tachometer) + "\n";
+  char b[320];
+  if (s.pot_frames == 0) return out + "  calibration seen: no usable POT frame\n";
+  std::snprintf(b, sizeof b,
+                "  calibration seen: Pot_Counts %u..%u, Pot_Angle %.3f deg, the profile's calibration of the counts "
+                "%.3f deg%s\n",
+                static_cast<unsigned>(s.pot_counts_min), static_cast<unsigned>(s.pot_counts_max),
+                s.pot_angle_rad * kRadToDeg, s.pot_from_counts_rad * kRadToDeg,
+                s.pot_mismatch(cfg) ? " (MISMATCH: check potentiometer.adc_bits/offset_deg/gain; the controller reads "
+                                      "Pot_Angle unless sensor_source is counts)"
+                                    : " (consistent)");
+  out += b;
+  if (tachometer && s.tach_frames > 0) {
+    std::snprintf(b, sizeof b, "  calibration seen: Tach_Speed %.3f rad/s, the profile's calibration of the counts %.3f rad/s\n",
+                  s.tach_speed_radps, s.tach_from_counts_radps);
+    out += b;
+  }
+  return out;
+}
+
+hil_io::PreRunReport probe_pre_run(const std::string& uri, const hil_io::SafetyConfig& cfg, double seconds,
+                                   CalibrationSeen* seen) {
   std::unique_ptr<hil_io::Bus> bus = hil_io::open_bus(uri);
   const std::int64_t t0 = hil_io::monotonic_now_ns();
   hil_io::ContractReceiver rx(t0);
@@ -22,7 +72,11 @@ hil_io::PreRunReport probe_pre_run(const std::string& uri, const hil_io::SafetyC
   std::int64_t now = t0;
   while ((now = hil_io::monotonic_now_ns()) < deadline) {
     const std::size_t k = bus->poll(buf.data(), buf.size());
-    for (std::size_t i = 0; i < k; ++i) sup.on_frame(rx.on_frame(buf[i], now), rx, now);
+    for (std::size_t i = 0; i < k; ++i) {
+      const hil_io::FrameCheck c = rx.on_frame(buf[i], now);
+      sup.on_frame(c, rx, now);
+      if (seen != nullptr) note_calibration(c, rx, cfg, *seen);
+    }
     if (k == 0) std::this_thread::sleep_for(std::chrono::microseconds(300));
   }
   bus->close();
@@ -82,8 +136,10 @@ int dry_run(const ActuatorProfile& p, const std::vector<const RunSpec*>& runs, s
   }
   out << "pre-run checks on " << p.bus << " for " << p.prerun_window_s << " s:\n";
   try {
-    const hil_io::PreRunReport pr = probe_pre_run(p.bus, p.safety, p.prerun_window_s);
+    CalibrationSeen seen;
+    const hil_io::PreRunReport pr = probe_pre_run(p.bus, p.safety, p.prerun_window_s, &seen);
     print_pre_run(pr, out);
+    out << describe_calibration_seen(p.safety, p.tachometer, seen);
     return pr.ok ? 0 : 1;
   } catch (const std::exception& e) {
     err << "finhil bench: --dry-run: bus " << p.bus << ": " << e.what() << "\n";

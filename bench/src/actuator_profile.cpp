@@ -34,6 +34,18 @@ std::string fmt(double v) {
 
 using Checker = detail::YamlChecker<ProfileError>;
 
+/// An integer key in [lo, hi]; false when absent or bad (reported).
+bool integer(Checker& C, const YAML::Node& n, const std::string& key, double lo, double hi, std::uint32_t& out) {
+  double v = 0.0;
+  if (!C.number(n, key, v, lo, hi)) return false;
+  if (v != std::floor(v)) {
+    C.error(n, key, n.Scalar(), "an integer");
+    return false;
+  }
+  out = static_cast<std::uint32_t>(v);
+  return true;
+}
+
 std::string stem_of(const std::string& origin) {
   const fs::path p(origin);
   return p.has_stem() ? p.stem().string() : origin;
@@ -77,22 +89,10 @@ ActuatorProfile default_emulator_profile() {
   return p;
 }
 
-ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::string& origin) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw ProfileError(origin + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
-                       ": YAML syntax error: " + e.msg);
-  }
-  Checker C(origin);
-  if (!root.IsMap()) {
-    C.error(root, "(document)", root.IsScalar() ? root.Scalar() : "", "a map of profile keys");
-    C.finish();
-  }
-  C.keys(root, "", {"schema", "name", "description", "kind", "bus", "node_id", "sensors", "capabilities", "load_rig",
-                    "potentiometer", "tachometer", "status_rate_hz", "heartbeat_rate_hz", "amplifier", "watchdog_s",
-                    "safety"});
+namespace {
+
+/// kind, name, description, bus, node_id, sensors (card | declared).
+ActuatorProfile parse_identity(Checker& C, const YAML::Node& root, const std::string& origin) {
   ActuatorProfile p;
   std::string schema;
   if (C.text(root["schema"], "schema", schema) && schema != "finhil.actuator/1")
@@ -150,7 +150,11 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
   }
   p.from_card = sensors == "card";
 
-  // capabilities
+  return p;
+}
+
+/// capabilities.* and load_rig.topic.
+void parse_capabilities(Checker& C, const YAML::Node& root, ActuatorProfile& p) {
   const YAML::Node caps = root["capabilities"];
   if (C.map(caps, "capabilities")) {
     C.keys(caps, "capabilities", {"tachometer", "load_rig", "lockstep", "sensor_faults", "ground_truth"});
@@ -183,14 +187,20 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
   if (p.load_rig && p.load_rig_topic.empty()) p.load_rig_topic = "finhil/load_command";
   if (!p.load_rig) p.load_rig_topic.clear();
 
-  // sensors and rates
+}
+
+/// potentiometer.*, tachometer.* (ranges, rates, ADC calibration), sensor_source, rates, amplifier, watchdog.
+void parse_sensors(Checker& C, const YAML::Node& root, ActuatorProfile& p) {
   const YAML::Node pot = root["potentiometer"], tach = root["tachometer"];
   if (p.from_card && (pot.IsDefined() || tach.IsDefined()))
     C.error(pot.IsDefined() ? pot : tach, pot.IsDefined() ? "potentiometer" : "tachometer", "(a map)",
             "no entry (with `sensors: card` the plant card describes the sensors)");
   if (C.map(pot, "potentiometer")) {
-    C.keys(pot, "potentiometer", {"range_min_deg", "range_max_deg", "rate_hz"});
+    C.keys(pot, "potentiometer", {"range_min_deg", "range_max_deg", "rate_hz", "adc_bits", "offset_deg", "gain"});
     double v = 0.0;
+    (void)integer(C, pot["adc_bits"], "potentiometer.adc_bits", 2, 16, p.safety.pot_adc_bits);
+    if (C.number(pot["offset_deg"], "potentiometer.offset_deg", v, -93.8, 93.8)) p.safety.pot_offset_rad = v * kDeg;
+    (void)C.number(pot["gain"], "potentiometer.gain", p.safety.pot_gain, 0.5, 2.0);
     if (C.number(pot["range_min_deg"], "potentiometer.range_min_deg", v, -93.8, 93.8)) p.pot_range_min_rad = v * kDeg;
     if (C.number(pot["range_max_deg"], "potentiometer.range_max_deg", v, -93.8, 93.8)) p.pot_range_max_rad = v * kDeg;
     (void)C.number(pot["rate_hz"], "potentiometer.rate_hz", p.pot_rate_hz, 1.0, 10000.0);
@@ -199,7 +209,10 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
               "range_min_deg < range_max_deg");
   }
   if (C.map(tach, "tachometer")) {
-    C.keys(tach, "tachometer", {"rate_hz", "range_radps"});
+    C.keys(tach, "tachometer", {"rate_hz", "range_radps", "adc_bits", "offset_radps", "gain"});
+    (void)integer(C, tach["adc_bits"], "tachometer.adc_bits", 2, 16, p.safety.tach_adc_bits);
+    (void)C.number(tach["offset_radps"], "tachometer.offset_radps", p.safety.tach_offset_radps, -655.34, 655.34);
+    (void)C.number(tach["gain"], "tachometer.gain", p.safety.tach_gain, 0.5, 2.0);
     (void)C.number(tach["rate_hz"], "tachometer.rate_hz", p.tach_rate_hz, 1.0, 10000.0);
     (void)C.number(tach["range_radps"], "tachometer.range_radps", p.tach_range_radps, 0.0, 655.34, true);
     if (!p.tachometer)
@@ -213,15 +226,27 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
     (void)C.number(amp["u_c_max_V"], "amplifier.u_c_max_V", p.u_c_max_V, 0.0, 32.767, true);
   }
   (void)C.number(root["watchdog_s"], "watchdog_s", p.watchdog_s, 0.0, 1.0, true);
+  // which signals the controller reads: the calibrated Pot_Angle/Tach_Speed (default) or the raw counts
+  // converted with the declared calibration above
+  std::string source = "angle";
+  if (C.text(root["sensor_source"], "sensor_source", source)) {
+    if (source != "angle" && source != "counts")
+      C.error(root["sensor_source"], "sensor_source", source, "angle (Pot_Angle/Tach_Speed) or counts");
+    if (p.from_card)
+      C.error(root["sensor_source"], "sensor_source", source, "no entry (the emulator's node option decides)");
+  }
+  p.safety.pot_source_counts = source == "counts";
+}
 
-  // safety
-  const YAML::Node s = root["safety"];
+/// safety.* (soft limits, timeouts, pre-run, plausibility, fault reset).
+void parse_safety(Checker& C, const YAML::Node& s, ActuatorProfile& p) {
   hil_io::SafetyConfig& sc = p.safety;
   if (C.map(s, "safety")) {
     C.keys(s, "safety", {"soft_limit_deg", "soft_limit_min_deg", "soft_limit_max_deg", "rate_limit_deg_s",
                          "limit_debounce_samples", "ramp_time_s", "e2e_burst_errors", "e2e_burst_window_s",
                          "heartbeat_timeout_s", "sensor_timeout_s", "status_timeout_s", "prerun_window_s",
-                         "prerun_min_sensor_frames"});
+                         "prerun_min_sensor_frames", "fault_reset", "stuck_pot_motion_deg", "stuck_pot_command_V",
+                         "stuck_pot_command_s", "pot_tach_disagree_deg", "pot_tach_window_s", "end_stop_stops"});
     double v = 0.0;
     if (C.number(s["soft_limit_deg"], "safety.soft_limit_deg", v, 0.0, 93.8, true)) {
       sc.angle_min_rad = -v * kDeg;
@@ -246,6 +271,15 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
       sc.prerun_window_s = p.prerun_window_s;
     if (C.number(s["prerun_min_sensor_frames"], "safety.prerun_min_sensor_frames", v, 0, 100000))
       sc.prerun_min_sensor_frames = static_cast<std::uint32_t>(v);
+    (void)C.boolean(s["fault_reset"], "safety.fault_reset", sc.fault_reset);
+    (void)C.boolean(s["end_stop_stops"], "safety.end_stop_stops", sc.end_stop_stops);
+    if (C.number(s["stuck_pot_motion_deg"], "safety.stuck_pot_motion_deg", v, 0.0, 90.0))
+      sc.stuck_pot_motion_rad = v * kDeg;
+    (void)C.number(s["stuck_pot_command_V"], "safety.stuck_pot_command_V", sc.stuck_pot_command_V, 0.0, 32.767);
+    (void)C.number(s["stuck_pot_command_s"], "safety.stuck_pot_command_s", sc.stuck_pot_command_s, 0.0, 10.0);
+    if (C.number(s["pot_tach_disagree_deg"], "safety.pot_tach_disagree_deg", v, 0.0, 90.0))
+      sc.pot_tach_disagree_rad = v * kDeg;
+    (void)C.number(s["pot_tach_window_s"], "safety.pot_tach_window_s", sc.pot_tach_window_s, 0.0, 0.06, true);
     for (const char* k : {"limit_debounce_samples", "e2e_burst_errors", "prerun_min_sensor_frames"}) {
       const YAML::Node n = s[k];
       if (n.IsDefined() && n.IsScalar()) {
@@ -257,6 +291,11 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
       }
     }
   }
+}
+
+/// Declared sensors into the safety limits; timeouts against the declared rates; hil_io::validate.
+void check_consistency(Checker& C, const YAML::Node& s, ActuatorProfile& p) {
+  hil_io::SafetyConfig& sc = p.safety;
   if (!p.from_card) {
     sc.pot_range_min_rad = p.pot_range_min_rad;
     sc.pot_range_max_rad = p.pot_range_max_rad;
@@ -284,6 +323,31 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
     }
     if (const std::string err = hil_io::validate(probe); !err.empty()) C.error(s, "safety", "", err);
   }
+}
+
+}  // namespace
+
+ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::string& origin) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ProfileError(origin + ":" + std::to_string(e.mark.line + 1) + ":" + std::to_string(e.mark.column + 1) +
+                       ": YAML syntax error: " + e.msg);
+  }
+  Checker C(origin);
+  if (!root.IsMap()) {
+    C.error(root, "(document)", root.IsScalar() ? root.Scalar() : "", "a map of profile keys");
+    C.finish();
+  }
+  C.keys(root, "", {"schema", "name", "description", "kind", "bus", "node_id", "sensors", "capabilities", "load_rig",
+                    "potentiometer", "tachometer", "sensor_source", "status_rate_hz", "heartbeat_rate_hz", "amplifier",
+                    "watchdog_s", "safety"});
+  ActuatorProfile p = parse_identity(C, root, origin);
+  parse_capabilities(C, root, p);
+  parse_sensors(C, root, p);
+  parse_safety(C, root["safety"], p);
+  check_consistency(C, root["safety"], p);
   C.finish();
   return p;
 }
@@ -416,6 +480,18 @@ Negotiation negotiate(const ActuatorProfile& p, const RunSpec& run) {
   return n;
 }
 
+std::string describe_calibration(const hil_io::SafetyConfig& s, bool tachometer) {
+  std::ostringstream o;
+  o << "controller reads " << (s.pot_source_counts ? "Pot_Counts/Tach_Counts" : "Pot_Angle/Tach_Speed") << "; POT "
+    << s.pot_adc_bits << "-bit over " << fmt(s.pot_range_min_rad / kDeg) << " .. " << fmt(s.pot_range_max_rad / kDeg)
+    << " deg, gain " << fmt(s.pot_gain) << ", offset " << fmt(s.pot_offset_rad / kDeg) << " deg (1 LSB "
+    << fmt(hil_io::pot_lsb_rad(s) / kDeg) << " deg)";
+  if (tachometer)
+    o << "; TACH " << s.tach_adc_bits << "-bit signed, ±" << fmt(s.tach_range_radps) << " rad/s, gain "
+      << fmt(s.tach_gain) << ", offset " << fmt(s.tach_offset_radps) << " rad/s";
+  return o.str();
+}
+
 std::string describe(const ActuatorProfile& p) {
   std::ostringstream o;
   o << "actuator profile '" << p.name << "' (" << to_string(p.kind) << ")";
@@ -439,6 +515,7 @@ std::string describe(const ActuatorProfile& p) {
       << " deg at " << fmt(p.pot_rate_hz) << " Hz";
     if (p.tachometer) o << "; tachometer ±" << fmt(p.tach_range_radps) << " rad/s at " << fmt(p.tach_rate_hz) << " Hz";
     o << "; status " << fmt(p.status_rate_hz) << " Hz; heartbeat " << fmt(p.heartbeat_rate_hz) << " Hz\n";
+    o << "  calibration: " << describe_calibration(p.safety, p.tachometer) << "\n";
   }
   const auto& s = p.safety;
   o << "  safety: soft limits " << fmt(s.angle_min_rad / kDeg) << " .. " << fmt(s.angle_max_rad / kDeg) << " deg, "

@@ -125,6 +125,15 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"TachSectionWithoutTach",
                 "kind: external\nbus: socketcan:can0\ncapabilities: {tachometer: false}\ntachometer: {rate_hz: 10}\n",
                 "capabilities.tachometer is false"},
+        BadCase{"AdcBitsOutOfRange", "kind: external\nbus: socketcan:can0\npotentiometer: {adc_bits: 20}\n",
+                "potentiometer.adc_bits"},
+        BadCase{"AdcBitsFractional", "kind: external\nbus: socketcan:can0\ntachometer: {adc_bits: 12.5}\n",
+                "an integer"},
+        BadCase{"UnknownSensorSource", "kind: external\nbus: socketcan:can0\nsensor_source: volts\n",
+                "angle (Pot_Angle/Tach_Speed) or counts"},
+        BadCase{"EmulatorSensorSource", "kind: emulator\nsensor_source: counts\n", "node option"},
+        BadCase{"PotGainZero", "kind: external\nbus: socketcan:can0\npotentiometer: {gain: 0}\n",
+                "potentiometer.gain"},
         BadCase{"WrongSchema", "schema: finhil.actuator/9\nkind: emulator\n", "finhil.actuator/1"}),
     [](const ::testing::TestParamInfo<BadCase>& i) { return std::string(i.param.name); });
 
@@ -269,6 +278,45 @@ TEST(ActuatorNegotiation, LockstepRunsGetLockstepSafetySettings) {
   hil_io::SafetyConfig back;
   ASSERT_EQ(hil_io::parse_kv(hil_io::to_kv(n.safety), back), "");
   EXPECT_EQ(hil_io::to_kv(back), hil_io::to_kv(n.safety));
+}
+
+// -------------------------------------------------------------------------------------- calibration
+TEST(ActuatorProfile, CalibrationKeysReachTheControllersSafetyConfig) {
+  const ActuatorProfile p = parse_actuator_profile(
+      "kind: external\nbus: socketcan:can0\nsensor_source: counts\n"
+      "potentiometer: {range_min_deg: -35, range_max_deg: 35, adc_bits: 14, offset_deg: -2, gain: 1.01}\n"
+      "tachometer: {range_radps: 349, adc_bits: 16, offset_radps: 0.5, gain: 0.98}\n"
+      "safety: {fault_reset: true, stuck_pot_motion_deg: 2, pot_tach_disagree_deg: 3, end_stop_stops: false}\n",
+      "cal.yaml");
+  const hil_io::SafetyConfig& s = p.safety;
+  EXPECT_TRUE(s.pot_source_counts);
+  EXPECT_EQ(s.pot_adc_bits, 14U);
+  EXPECT_NEAR(s.pot_offset_rad, -2 * kDeg, 1e-12);
+  EXPECT_EQ(s.pot_gain, 1.01);
+  EXPECT_EQ(s.tach_adc_bits, 16U);
+  EXPECT_EQ(s.tach_offset_radps, 0.5);
+  EXPECT_EQ(s.tach_gain, 0.98);
+  EXPECT_TRUE(s.fault_reset);
+  EXPECT_FALSE(s.end_stop_stops);
+  EXPECT_NEAR(s.stuck_pot_motion_rad, 2 * kDeg, 1e-12);
+  EXPECT_NEAR(s.pot_tach_disagree_rad, 3 * kDeg, 1e-12);
+  // what the bench hands the controller node (--safety KV) carries the calibration
+  hil_io::SafetyConfig back;
+  ASSERT_EQ(hil_io::parse_kv(hil_io::to_kv(s), back), "");
+  EXPECT_EQ(back.pot_adc_bits, 14U);
+  EXPECT_TRUE(back.pot_source_counts);
+  EXPECT_NEAR(hil_io::pot_counts_to_angle(back, 16383), 1.01 * 35 * kDeg - 2 * kDeg, 1e-12);
+  EXPECT_NE(describe(p).find("POT 14-bit"), std::string::npos) << describe(p);
+  EXPECT_NE(describe(p).find("controller reads Pot_Counts/Tach_Counts"), std::string::npos);
+
+  const ActuatorProfile d = load_actuator_profile(profile("standin"));
+  EXPECT_FALSE(d.safety.pot_source_counts) << "Pot_Angle is the default source";
+  EXPECT_EQ(d.safety.pot_adc_bits, 12U);
+  const Suite suite = suite_from("  - name: a\n");
+  const Negotiation n = negotiate(p, suite.runs.at(0));
+  ASSERT_EQ(n.decision, Decision::kRun) << n.reason;
+  EXPECT_EQ(n.safety.pot_adc_bits, 14U) << "declared sensors keep their calibration through negotiation";
+  EXPECT_TRUE(n.safety.pot_source_counts);
 }
 
 }  // namespace

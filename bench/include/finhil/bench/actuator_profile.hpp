@@ -105,5 +105,7 @@ struct Negotiation {
 
 /// Multi-line human summary (for `finhil actuator check` and `--dry-run`).
 [[nodiscard]] std::string describe(const ActuatorProfile& p);
+/// One line: the declared sensor calibration (source, ADC bits, range, gain, offset, LSB) in `s`.
+[[nodiscard]] std::string describe_calibration(const hil_io::SafetyConfig& s, bool tachometer);
 
 }  // namespace finhil::bench
