@@ -151,6 +151,8 @@ json node_status_json(const msg::NodeStatus& s) {
               {"can_rx", s.can_rx()},
               {"can_errors", s.can_errors()},
               {"e2e_errors", s.e2e_errors()},
+              {"e2e_timeouts", s.e2e_timeouts()},
+              {"realtime", s.realtime()},
               {"watchdog_trips", s.watchdog_trips()},
               {"rss_mib", num(s.rss_mib())}};
 }

@@ -44,6 +44,7 @@ const std::vector<CriterionDef>& criterion_defs() {
       {"lateness_max_us_max", "lateness_max_us", "us", false, [](const ScoredRun& r) { return r.metrics.lateness_max_us; }},
       {"can_errors_max", "can_errors", "count", false, [](const ScoredRun& r) { return r.metrics.can_errors; }},
       {"e2e_errors_max", "e2e_errors", "count", false, [](const ScoredRun& r) { return r.metrics.e2e_errors; }},
+      {"e2e_timeouts_max", "e2e_timeouts", "count", false, [](const ScoredRun& r) { return r.metrics.e2e_timeouts; }},
       {"watchdog_trips_max", "watchdog_trips", "count", false, [](const ScoredRun& r) { return r.metrics.watchdog_trips; }},
       {"bus_load_percent_max", "bus_load_percent", "%", false, [](const ScoredRun& r) { return r.metrics.bus_load_percent; }},
       {"observer_rms_error_deg_max", "observer_rms_error_deg", "deg", false, [](const ScoredRun& r) { return r.metrics.observer_rms_error_deg; }},

@@ -174,7 +174,7 @@ Assumption assumption2_from(const json& a) {
 #define FINHIL_METRICS(X)                                                                                              \
   X(rms_fin_error_deg) X(peak_fin_error_deg) X(rms_motor_error_deg) X(peak_motor_error_deg) X(u_rms_V) X(u_peak_V)     \
   X(saturation_fraction) X(deadline_misses) X(lateness_p99_us) X(lateness_max_us) X(can_errors) X(e2e_errors)          \
-  X(watchdog_trips) X(bus_load_percent) X(bus_load_percent_max) X(observer_rms_error_deg) X(observer_peak_error_deg)    \
+  X(e2e_timeouts) X(watchdog_trips) X(bus_load_percent) X(bus_load_percent_max) X(observer_rms_error_deg) X(observer_peak_error_deg)    \
   X(observer_rms_speed_error_radps) X(compute_ns_max)
 
 json metrics_json(const Metrics& m) {

@@ -196,6 +196,7 @@ void read_status_json(ScoredRun& r, Scoring& s) {
     mx("lateness_max_us", m.lateness_max_us);
     sum("can_errors", m.can_errors);
     sum("e2e_errors", m.e2e_errors);
+    sum("e2e_timeouts", m.e2e_timeouts);
     sum("watchdog_trips", m.watchdog_trips);
     if (s.status.contains("bus") && s.status["bus"].is_object()) {
       m.bus_load_percent = get_num(s.status["bus"], "load_percent", fs_, "bus.");

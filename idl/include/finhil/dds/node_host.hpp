@@ -94,6 +94,7 @@ void fill_counters(msg::NodeStatus& s, const Values& v) {
   s.can_rx(v.can_rx);
   s.can_errors(v.can_errors);
   s.e2e_errors(v.e2e_errors);
+  s.e2e_timeouts(v.e2e_timeouts);
   s.watchdog_trips(v.watchdog_trips);
   s.rss_mib(v.rss_mib);
 }

@@ -128,7 +128,8 @@ struct Metrics {
   double lateness_p99_us = kNaN;      // max over nodes
   double lateness_max_us = kNaN;
   double can_errors = kNaN;
-  double e2e_errors = kNaN;
+  double e2e_errors = kNaN;          // sum over nodes: E2E check failures (status.json)
+  double e2e_timeouts = kNaN;        // sum over nodes: E2E timeouts, stale episodes (status.json)
   double watchdog_trips = kNaN;
   double bus_load_percent = kNaN;     // status.json bus.load_percent (mean)
   double bus_load_percent_max = kNaN;
