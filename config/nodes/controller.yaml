@@ -11,10 +11,10 @@ realtime:
   fifo_priority: 0
   cpus: []
   lock_memory: false
+  defaults: true            # real-time runs request SCHED_FIFO 80 + mlockall (refusals: status.json); false = only the above
 controller:
   pot_source: counts        # counts: the card's ADC calibration (bit-exact with the in-process loop); angle: the frame's Pot_Angle
   lockstep_timeout_s: 5.0   # lockstep: no SYNC this long (wall clock) -> run error
-  rt_phase_s: 0.00005       # real time: the cycle runs this long after the plant's
-  rt_wait_s: 0.0003         # real time: spin this long for the period's pot frame before computing
+  rt_trigger_timeout_s: 0.0005  # real time: tick k's cycle starts on its sensor frames, at the latest this long after its deadline
   telemetry_batch: 100
   publish_period_s: 0.01

@@ -11,6 +11,7 @@ realtime:
   fifo_priority: 0          # 1..99: SCHED_FIFO for the cycle (warning + fallback when not permitted)
   cpus: []                  # pin the cycle thread, e.g. [1]
   lock_memory: false        # mlockall during real-time runs
+  defaults: true            # real-time runs request SCHED_FIFO 80 + mlockall (refusals: status.json); false = only the above
 safety:
   watchdog_s: 0.02          # no valid amplifier frame this long -> amplifier off + fault frame (plan's watchdog_s wins if > 0)
   over_current_A: 60.0      # |i_a| above this -> safe state (latched for the run)
@@ -19,3 +20,4 @@ plant:
   truth_batch: 100          # TruthSamples per TruthBatch
   publish_period_s: 0.01    # DDS hand-off drain period
   start_lead_s: 0.0         # real time: extra delay after the START time
+  rt_answer_window_s: 0.0008  # real time: wait this long after tick k's sensor frames for AMP_CMD(k), applied at its arrival

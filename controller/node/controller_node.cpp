@@ -35,8 +35,8 @@ using hil_io::CanFrame;
 
 const std::set<std::string>& controller_config_keys() {
   static const std::set<std::string> k{"controller.pot_source",     "controller.lockstep_timeout_s",
-                                       "controller.rt_phase_s",     "controller.rt_wait_s",
-                                       "controller.telemetry_batch", "controller.publish_period_s"};
+                                       "controller.rt_trigger_timeout_s", "controller.telemetry_batch",
+                                       "controller.publish_period_s", "realtime.defaults"};
   return k;
 }
 
@@ -48,8 +48,8 @@ ControllerNodeOptions controller_options_from(const dds::NodeConfigFile& f) {
     o.pot_from_counts = *v == "counts";
   }
   if (auto v = f.number("controller.lockstep_timeout_s", 0.01, 600.0)) o.lockstep_timeout_s = *v;
-  if (auto v = f.number("controller.rt_phase_s", 0.0, 0.05)) o.rt_phase_s = *v;
-  if (auto v = f.number("controller.rt_wait_s", 0.0, 0.05)) o.rt_wait_s = *v;
+  if (auto v = f.number("controller.rt_trigger_timeout_s", 0.0, 0.05)) o.rt_trigger_timeout_s = *v;
+  if (auto v = f.boolean("realtime.defaults")) o.realtime_defaults = *v;
   if (auto v = f.integer("controller.telemetry_batch", 1, 1000)) o.telemetry_batch = static_cast<std::size_t>(*v);
   if (auto v = f.number("controller.publish_period_s", 1e-3, 0.5)) o.publish_period_s = *v;
   return o;
@@ -130,6 +130,142 @@ class SyncTickSource final : public rt::TickSource {
   std::int64_t last_frame_ns_ = rt::monotonic_ns();
 };
 
+/// Real time: the cycle of tick k starts when tick k's sensor frames are in — POT(k), and TACH(k) for a
+/// controller that uses the tachometer — or on SYNC(k) from an actuator that sends one, like a CANopen
+/// SYNC-driven drive. It waits in epoll on the cycle thread (the bus runs on this thread's io_context), so the
+/// frame wakes the cycle directly; the loop's clock is the timeout.
+class FrameTrigger final : public rt::CycleTrigger {
+ public:
+  explicit FrameTrigger(Inputs& in) : in_(in) {}
+  rt::TriggerWait wait_trigger(std::uint64_t tick, std::int64_t until_ns) noexcept override {
+    for (;;) {
+      (void)in_.r.io->poll();
+      if (in_.r.io->stopped()) in_.r.io->restart();
+      // Frames one at a time, and none after tick k's trigger: a cycle that runs late (the next tick's frames
+      // already queued) still computes from tick k's frames, and the next cycle finds its own trigger queued.
+      const std::int64_t now = rt::monotonic_ns();
+      if (arrived(tick)) return rt::TriggerWait::kTriggered;
+      while (in_.r.bus->poll(&f_, 1) == 1) {
+        in_.on_frame(f_, now);
+        if (arrived(tick)) return rt::TriggerWait::kTriggered;
+      }
+      if (now >= until_ns) return rt::TriggerWait::kTimeout;
+      in_.r.io->run_one_for(std::chrono::nanoseconds(until_ns - now));
+      if (in_.r.io->stopped()) in_.r.io->restart();
+    }
+  }
+
+ private:
+  [[nodiscard]] bool arrived(std::uint64_t k) const noexcept {
+    if (in_.sync_seen && rt::unwrap_tick16(k, static_cast<std::uint16_t>(in_.sync_tick & 0xFFFFU)) >= k) return true;
+    if (!in_.pot_fresh || rt::unwrap_tick16(k, in_.rx.potentiometer().tick) < k) return false;
+    return !in_.use_tach || (in_.tach_fresh && rt::unwrap_tick16(k, in_.rx.tachometer().tick) >= k);
+  }
+  Inputs& in_;
+  CanFrame f_{};
+};
+
+/// The cycles of one run in either time mode: one control step, the counters the status thread reads, the
+/// lockstep loop (SYNC-driven) and the real-time loop (frame-triggered).
+struct RunCycles {
+  ControllerNode::Run& r;
+  Inputs& in;
+  SafetyGate& gate;
+  rt::NodeCounters& counters;
+  const ControllerNodeOptions& opt;
+  hil_io::AliveCounter amp_counter{};
+  std::uint64_t tx = 0, tx_fail = 0, k_done = 0, stale_ticks = 0, trigger_timeouts = 0;
+  bool timed_out = false;
+
+  void publish(const rt::PeriodicLoop& loop) noexcept {
+    counters.cycles.store(loop.stats().cycles, std::memory_order_relaxed);
+    counters.deadline_misses.store(loop.stats().deadline_misses, std::memory_order_relaxed);
+    counters.can_tx.store(tx, std::memory_order_relaxed);
+    counters.can_rx.store(in.rx_n, std::memory_order_relaxed);
+    counters.can_errors.store(tx_fail, std::memory_order_relaxed);
+    counters.e2e_errors.store(in.rx.monitor().total_errors(), std::memory_order_relaxed);
+    counters.e2e_timeouts.store(in.rx.monitor().total_timeouts(), std::memory_order_relaxed);
+  }
+  /// One control cycle for tick k (same code in both modes). `answer_tick`: tick echoed in the frame.
+  void control(std::uint64_t k, std::uint16_t answer_tick, bool block) {
+    const std::int64_t c0 = rt::monotonic_ns();
+    CycleOutput out = control_cycle(in, gate, amp_counter, k, answer_tick);
+    if (r.bus->send(out.frame) == hil_io::SendResult::kOk) ++tx;
+    else ++tx_fail;
+    out.row.compute_ns = static_cast<std::uint32_t>(std::min<std::int64_t>(rt::monotonic_ns() - c0, 0xFFFFFFFF));
+    if (!r.ring->push(out.row))
+      while (block && !r.ring->push(out.row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    in.sync_seen = false;
+  }
+
+  void run_lockstep(const dds::RunContext& ctx) {
+    SyncTickSource src(in, ctx.stop);
+    rt::LoopConfig lc;
+    lc.period_ns = std::llround(r.T * 1e9);
+    lc.max_cycles = r.N;
+    lc.lockstep_timeout_ns = std::llround(opt.lockstep_timeout_s * 1e9);
+    rt::PeriodicLoop loop(lc, src);
+    const auto res = loop.run([&](const rt::CycleInfo& ci) {
+      if (!in.pot_fresh || in.pot_tick != static_cast<std::uint16_t>(ci.tick & 0xFFFFU)) ++stale_ticks;
+      control(ci.tick, static_cast<std::uint16_t>(ci.tick & 0xFFFFU), true);
+      k_done = ci.tick + 1;
+      if ((ci.tick & 63U) == 0) publish(loop);
+      return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
+    });
+    timed_out = res == rt::RunResult::kTimeout;
+    publish(loop);
+    counters.push_summary(loop.summary());
+  }
+
+  void run_realtime(const dds::RunContext& ctx, std::int64_t start_monotonic_ns) {
+    rt::LoopConfig lc;
+    lc.period_ns = std::llround(r.T * 1e9);
+    lc.max_cycles = 0;  // ends after tick N − 1
+    lc.overrun = rt::OverrunPolicy::kCatchUp;  // one telemetry sample per tick: late ticks run back to back
+    lc.start_ns = start_monotonic_ns;
+    lc.trigger_timeout_ns = std::llround(opt.rt_trigger_timeout_s * 1e9);
+    in.rx.monitor().reset(start_monotonic_ns > 0 ? start_monotonic_ns : rt::monotonic_ns());  // timeouts from tick 0
+    rt::MonotonicClock clock;
+    FrameTrigger trigger(in);
+    rt::PeriodicLoop loop(lc, clock, trigger);
+    (void)loop.run([&](const rt::CycleInfo& ci) {
+      if (ci.tick < r.N && gate.stopping_for(ctx.stop.load(std::memory_order_relaxed), rt::monotonic_ns())) {
+        control(ci.tick, in.pot_tick, false);  // ramp down (then Amp_Enable = 0) before leaving on STOP/ABORT
+        k_done = ci.tick + 1;
+        return rt::CycleAction::kContinue;
+      }
+      if (ctx.stop.load(std::memory_order_relaxed) != 0 || ci.tick >= r.N) return rt::CycleAction::kStop;
+      control(ci.tick, in.pot_tick, false);
+      k_done = ci.tick + 1;
+      if ((ci.tick & 127U) == 0) {
+        publish(loop);
+        counters.push_summary(loop.summary());
+      }
+      return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
+    });
+    trigger_timeouts = loop.stats().trigger_timeouts;
+    publish(loop);
+    counters.push_summary(loop.summary());
+  }
+
+  void print_summary(const std::string& node_name) const {
+    const hil_io::BusCounters bc = r.bus->counters();
+    std::fprintf(stderr,
+                 "%s: run %s CAN summary: {\"rx\": %llu, \"tx\": %llu, \"filtered\": %llu, \"tach_frames_seen\": %llu, "
+                 "\"pot_updates\": %llu, \"tach_updates\": %llu, \"uses_tachometer\": %s, \"dropped\": %llu, "
+                 "\"stale_ticks\": %llu, \"trigger_timeouts\": %llu, \"e2e_errors\": %llu, \"e2e_timeouts\": %llu}\n",
+                 node_name.c_str(), r.plan.run_id().c_str(), static_cast<unsigned long long>(bc.rx),
+                 static_cast<unsigned long long>(bc.tx), static_cast<unsigned long long>(bc.filtered),
+                 static_cast<unsigned long long>(in.tach_seen),
+                 static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kPotentiometer)),
+                 static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kTachometer)),
+                 in.use_tach ? "true" : "false", static_cast<unsigned long long>(bc.dropped),
+                 static_cast<unsigned long long>(stale_ticks), static_cast<unsigned long long>(trigger_timeouts),
+                 static_cast<unsigned long long>(in.rx.monitor().total_errors()),
+                 static_cast<unsigned long long>(in.rx.monitor().total_timeouts()));
+  }
+};
+
 }  // namespace
 
 ControllerNode::ControllerNode(dds::Participant& participant, const dds::NodeCommonOptions& common,
@@ -153,11 +289,10 @@ std::string ControllerNode::validate(const msg::Plan& plan) {
 void ControllerNode::arm(const msg::Plan& plan) {
   disarm();
   auto r = build_run(plan, common_);
+  // Both time modes drive the bus on the cycle thread (real time: a sensor frame wakes the cycle in epoll).
   hil_io::BusOptions bo;
-  if (r->lockstep) {
-    r->io = std::make_unique<boost::asio::io_context>(1);
-    bo.io = r->io.get();
-  }
+  r->io = std::make_unique<boost::asio::io_context>(1);
+  bo.io = r->io.get();
   r->bus = hil_io::make_bus(r->can_uri, bo);
   r->bus->set_filters(input_filters(*r));  // only the frames this controller may use reach it
   r->bus->open();
@@ -214,114 +349,29 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   in.gate = &gate;
   if (!opt_.safety_sensors_from_card) in.declared = &gate.supervisor().config();
   if (!r.lockstep) {  // frames queued since ARM are old: the pre-run window starts now, at START
-    while (r.bus->poll(in.buf.data(), in.buf.size()) > 0) {
-    }
+    do {
+      (void)r.io->poll();
+      if (r.io->stopped()) r.io->restart();
+    } while (r.bus->poll(in.buf.data(), in.buf.size()) > 0);
   }
-  hil_io::AliveCounter amp_counter;
-  std::uint64_t tx = 0, tx_fail = 0;
   counters_.cycles = 0;
   counters_.deadline_misses = 0;
-  const std::int64_t T_ns = std::llround(r.T * 1e9);
-  const auto publish_counters = [&](const rt::PeriodicLoop& loop) {
-    counters_.cycles.store(loop.stats().cycles, std::memory_order_relaxed);
-    counters_.deadline_misses.store(loop.stats().deadline_misses, std::memory_order_relaxed);
-    counters_.can_tx.store(tx, std::memory_order_relaxed);
-    counters_.can_rx.store(in.rx_n, std::memory_order_relaxed);
-    counters_.can_errors.store(tx_fail, std::memory_order_relaxed);
-    counters_.e2e_errors.store(in.rx.monitor().total_errors(), std::memory_order_relaxed);
-  };
-  /// One control cycle for tick k (same code in both modes). `answer_tick`: tick echoed in the frame.
-  const auto control = [&](std::uint64_t k, std::uint16_t answer_tick, bool block) {
-    const std::int64_t c0 = rt::monotonic_ns();
-    CycleOutput out = control_cycle(in, gate, amp_counter, k, answer_tick);
-    if (r.bus->send(out.frame) == hil_io::SendResult::kOk) ++tx;
-    else ++tx_fail;
-    out.row.compute_ns = static_cast<std::uint32_t>(std::min<std::int64_t>(rt::monotonic_ns() - c0, 0xFFFFFFFF));
-    if (!r.ring->push(out.row))
-      while (block && !r.ring->push(out.row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
-  };
-
+  RunCycles cy{r, in, gate, counters_, opt_};
   dds::RunReport rep;
   r.pub->start();
-  std::uint64_t k_done = 0;
-  bool timed_out = false;
-  std::uint64_t stale_ticks = 0;
   if (r.lockstep) {
-    SyncTickSource src(in, ctx.stop);
-    rt::LoopConfig lc;
-    lc.period_ns = T_ns;
-    lc.max_cycles = r.N;
-    lc.lockstep_timeout_ns = std::llround(opt_.lockstep_timeout_s * 1e9);
-    rt::PeriodicLoop loop(lc, src);
-    const auto res = loop.run([&](const rt::CycleInfo& ci) {
-      if (!in.pot_fresh || in.pot_tick != static_cast<std::uint16_t>(ci.tick & 0xFFFFU)) ++stale_ticks;
-      control(ci.tick, static_cast<std::uint16_t>(ci.tick & 0xFFFFU), true);
-      k_done = ci.tick + 1;
-      if ((ci.tick & 63U) == 0) publish_counters(loop);
-      return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
-    });
-    timed_out = res == rt::RunResult::kTimeout;
-    publish_counters(loop);
-    counters_.push_summary(loop.summary());
+    cy.run_lockstep(ctx);
   } else {
-    if (!realtime_configured_) {
-      rt::RealtimeOptions ro;
-      ro.fifo_priority = common_.fifo_priority;
-      ro.cpus = common_.cpus;
-      ro.lock_memory = common_.lock_memory;
-      ro.prefault_stack_bytes = common_.lock_memory ? (256U << 10) : 0;
-      ro.timer_slack_ns = 1;
-      const rt::RealtimeReport rr = rt::configure_realtime(ro);
-      std::fprintf(stderr, "%s: realtime setup: %s", common_.host.node_name.c_str(), rr.to_string().c_str());
-      realtime_configured_ = true;
-    }
+    configure_realtime_once();
     const std::int64_t start_rt = ctx.start_time_ns + std::llround(r.plan.start_delay_s() * 1e9);
-    rt::LoopConfig lc;
-    lc.period_ns = T_ns;
-    lc.max_cycles = 0;  // ends after tick N − 1
-    lc.overrun = rt::OverrunPolicy::kCatchUp;  // one telemetry sample per tick: late ticks run back to back
-    lc.start_ns = start_rt > 0 ? rt::realtime_to_monotonic_ns(start_rt) + std::llround(opt_.rt_phase_s * 1e9) : 0;
-    rt::MonotonicClock clock;
-    rt::PeriodicLoop loop(lc, clock);
-    const std::int64_t wait_ns = std::llround(opt_.rt_wait_s * 1e9);
-    const auto res = loop.run([&](const rt::CycleInfo& ci) {
-      if (ci.tick < r.N && gate.stopping_for(ctx.stop.load(std::memory_order_relaxed), rt::monotonic_ns())) {
-        in.drain(ci.wake_ns);  // ramp down (then Amp_Enable = 0) before leaving on STOP/ABORT/signal
-        control(ci.tick, in.pot_tick, false);
-        k_done = ci.tick + 1;
-        return rt::CycleAction::kContinue;
-      }
-      if (ctx.stop.load(std::memory_order_relaxed) != 0 || ci.tick >= r.N) return rt::CycleAction::kStop;
-      in.drain(ci.wake_ns);
-      // React to the period's sensor frame: spin (non-blocking polls) a bounded time for it.
-      const std::int64_t until = ci.wake_ns + wait_ns;
-      while (!in.pot_fresh && rt::monotonic_ns() < until) in.drain(rt::monotonic_ns());
-      control(ci.tick, in.pot_tick, false);
-      k_done = ci.tick + 1;
-      if ((ci.tick & 127U) == 0) {
-        publish_counters(loop);
-        counters_.push_summary(loop.summary());
-      }
-      return k_done >= r.N ? rt::CycleAction::kStop : rt::CycleAction::kContinue;
-    });
-    (void)res;
-    publish_counters(loop);
-    counters_.push_summary(loop.summary());
+    cy.run_realtime(ctx, start_rt > 0 ? rt::realtime_to_monotonic_ns(start_rt) : 0);
   }
   r.pub->stop();
-  gate.send_disable(*r.bus, amp_counter, in.pot_tick);  // leave the actuator Disabled
+  gate.send_disable(*r.bus, cy.amp_counter, in.pot_tick);  // leave the actuator Disabled
   telemetry_writer_->wait_for_acknowledgments(std::chrono::milliseconds(3000));
-  const hil_io::BusCounters bc = r.bus->counters();
-  std::fprintf(stderr,
-               "%s: run %s CAN summary: {\"rx\": %llu, \"tx\": %llu, \"filtered\": %llu, \"tach_frames_seen\": %llu, "
-               "\"pot_updates\": %llu, \"tach_updates\": %llu, \"uses_tachometer\": %s, \"dropped\": %llu, \"stale_ticks\": %llu}\n",
-               common_.host.node_name.c_str(), r.plan.run_id().c_str(), static_cast<unsigned long long>(bc.rx),
-               static_cast<unsigned long long>(bc.tx), static_cast<unsigned long long>(bc.filtered),
-               static_cast<unsigned long long>(in.tach_seen),
-               static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kPotentiometer)),
-               static_cast<unsigned long long>(in.rx.updates(hil_io::MessageId::kTachometer)),
-               in.use_tach ? "true" : "false", static_cast<unsigned long long>(bc.dropped),
-               static_cast<unsigned long long>(stale_ticks));
+  cy.print_summary(common_.host.node_name);
+  const std::uint64_t k_done = cy.k_done;
+  const bool timed_out = cy.timed_out;
   rep.t_end_s = static_cast<double>(k_done) * r.T;
   const int s = ctx.stop.load();
   if (timed_out) {
@@ -350,8 +400,20 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
   return rep;
 }
 
+void ControllerNode::configure_realtime_once() {
+  if (realtime_configured_) return;  // SCHED_FIFO 80 + mlockall by default; refusals reach NodeStatus.realtime
+  const rt::RealtimeReport rr = rt::configure_realtime(
+      rt::node_realtime_options(common_.fifo_priority, common_.cpus, common_.lock_memory, opt_.realtime_defaults));
+  std::fprintf(stderr, "%s: realtime setup: %s", common_.host.node_name.c_str(), rr.to_string().c_str());
+  const std::lock_guard<std::mutex> lk(realtime_mu_);
+  realtime_refused_ = rr.refused();
+  realtime_configured_ = true;
+}
+
 void ControllerNode::fill_status(msg::NodeStatus& s) {
   dds::fill_counters(s, counters_.read());
+  const std::lock_guard<std::mutex> lk(realtime_mu_);
+  s.realtime(realtime_refused_);
 }
 
 }  // namespace finhil::controller_node

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <string>
 
@@ -17,8 +18,10 @@ namespace finhil::controller_node {
 struct ControllerNodeOptions {
   bool pot_from_counts = true;        ///< controller.pot_source: counts (card calibration) | angle (frame's)
   double lockstep_timeout_s = 5.0;    ///< controller.lockstep_timeout_s: wall time without SYNC → run error
-  double rt_phase_s = 5e-5;           ///< controller.rt_phase_s: real-time cycle offset after the start time
-  double rt_wait_s = 3e-4;            ///< controller.rt_wait_s: spin this long for the period's pot frame
+  /// controller.rt_trigger_timeout_s: real time, tick k's cycle starts on its sensor frames (or SYNC), at the
+  /// latest this long after its deadline (then on the clock, with the previous sample; counted)
+  double rt_trigger_timeout_s = 5e-4;
+  bool realtime_defaults = true;      ///< realtime.defaults / --no-realtime-defaults: SCHED_FIFO 80 + mlockall
   std::size_t telemetry_batch = 100;  ///< controller.telemetry_batch
   double publish_period_s = 0.01;     ///< controller.publish_period_s
   // safety interlocks (docs/actuator-contract.md §9; the bench passes the actuator profile's limits)
@@ -51,6 +54,9 @@ class ControllerNode final : public dds::NodeBehaviour {
   std::unique_ptr<dds::DesignWriter> design_writer_;
   std::unique_ptr<Run> run_;
   bool realtime_configured_ = false;
+  std::mutex realtime_mu_;        // realtime_refused_: written at the first real-time run, read by fill_status
+  std::string realtime_refused_;  // the real-time setup steps refused (NodeStatus.realtime)
+  void configure_realtime_once();  // on the cycle thread, before the first real-time run
 
   hil_io::rt::NodeCounters counters_;  // written by the cycle, read by the status thread
 };

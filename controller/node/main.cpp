@@ -20,6 +20,9 @@ int main(int argc, char** argv) {
   std::string safety_kv, safety_sensors = "card";
   app.add_option("--safety", safety_kv, "safety interlock limits, key=value,... (hil_io::to_kv; docs/actuator-contract.md)");
   app.add_option("--safety-sensors", safety_sensors, "card (sensor ranges from the plant card, default) or declared (from --safety)");
+  bool no_rt_defaults = false;
+  app.add_flag("--no-realtime-defaults", no_rt_defaults,
+               "real-time runs: do not request SCHED_FIFO 80 + mlockall by default (--realtime-fifo/--mlock still apply)");
   const std::atomic<bool>& stop = finhil::hil_io::rt::install_stop_signal_handlers();
   return dds::node_main(
       app, common, argc, argv, finhil::msg::ROLE_CONTROLLER, "controller", cn::controller_config_keys(), stop,
@@ -37,6 +40,7 @@ int main(int argc, char** argv) {
           throw dds::ConfigError("--safety: " + err);
         o.safety_kv = safety_kv;
         o.safety_sensors_from_card = safety_sensors == "card";
+        if (no_rt_defaults) o.realtime_defaults = false;
         return std::make_unique<cn::ControllerNode>(p, c, o);
       });
 }

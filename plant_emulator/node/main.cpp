@@ -16,6 +16,9 @@ int main(int argc, char** argv) {
   pn::PlantNodeOptions flags;
   app.add_option("--watchdog-s", flags.watchdog_s, "amplifier watchdog [s] when the plan's watchdog_s is 0 (0.02)");
   app.add_option("--over-current-a", flags.over_current_A, "over-current limit [A] (60)");
+  bool no_rt_defaults = false;
+  app.add_flag("--no-realtime-defaults", no_rt_defaults,
+               "real-time runs: do not request SCHED_FIFO 80 + mlockall by default (--realtime-fifo/--mlock still apply)");
   const std::atomic<bool>& stop = finhil::hil_io::rt::install_stop_signal_handlers();
   return dds::node_main(
       app, common, argc, argv, finhil::msg::ROLE_PLANT, "plant", pn::plant_config_keys(), stop,
@@ -31,6 +34,7 @@ int main(int argc, char** argv) {
             throw dds::ConfigError("--over-current-a: value out of range (0, 1000]");
           o.over_current_A = flags.over_current_A;
         }
+        if (no_rt_defaults) o.realtime_defaults = false;
         return std::make_unique<pn::PlantNode>(p, c, o);
       });
 }

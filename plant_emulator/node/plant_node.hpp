@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include <finhil/dds/node_cli.hpp>
@@ -20,6 +21,11 @@ struct PlantNodeOptions {
   std::size_t truth_batch = 100;       ///< plant.truth_batch: TruthSamples per TruthBatch
   double publish_period_s = 0.01;      ///< plant.publish_period_s: DDS hand-off drain period
   double start_lead_s = 0.0;           ///< real time: extra delay added to the START time (0)
+  /// plant.rt_answer_window_s: real time, how long after tick k's sensor frames the cycle waits for the
+  /// amplifier frame answering them (applied at its arrival); never past the next tick's deadline − 100 µs.
+  double rt_answer_window_s = 8e-4;
+  /// realtime.defaults / --no-realtime-defaults: real-time runs request SCHED_FIFO 80 + mlockall (true).
+  bool realtime_defaults = true;
 };
 
 /// Config-file keys of finhil-plant beyond the common ones.
@@ -47,6 +53,8 @@ class PlantNode final : public dds::NodeBehaviour {
   std::unique_ptr<dds::TruthWriter> truth_writer_;
   std::unique_ptr<Run> run_;
   bool realtime_configured_ = false;
+  std::mutex realtime_mu_;        // realtime_refused_: written at the first real-time run, read by fill_status
+  std::string realtime_refused_;  // the real-time setup steps refused (NodeStatus.realtime)
 
   hil_io::rt::NodeCounters counters_;  // written by the cycle, read by the status thread
 };
