@@ -92,4 +92,10 @@ if(FINHIL_BUILD_TESTS)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_cli.py --finhil $<TARGET_FILE:finhil>
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(reports_cli PROPERTIES LABELS "reports;integration" TIMEOUT 60)
+  # Shards end to end: 4 `finhil bench run` processes, each through another scheduler's variables, merged into the
+  # unsharded report; a missing and a duplicated shard named run by run (DDS domains 105-109, CAN ports 45820-45839).
+  add_test(NAME reports_shards_e2e
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/check_shards_e2e.py --finhil $<TARGET_FILE:finhil>
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(reports_shards_e2e PROPERTIES LABELS "reports;e2e" TIMEOUT 60 SKIP_RETURN_CODE 77)
 endif()
