@@ -17,6 +17,7 @@ PACKAGES=(
   can-utils python3 python3-can python3-canmatrix python3-msgpack python3-numpy python3-yaml python3-jsonschema
   # network namespaces, captures, report rendering
   iproute2 tcpdump chromium
+  libjs-dygraphs  # interactive plots inlined into report.html (reports/src/html.cpp)
   # run.mcap: zstd chunks (finhil::mcap) and the independent reader in the tests (tools/mcap-check/, npm below)
   libzstd-dev nodejs
 )
