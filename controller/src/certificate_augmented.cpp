@@ -459,185 +459,193 @@ AugmentedCheck check_augmented(const AugmentedLoop& L, const MatrixXd& M, double
   return check_with(Lp, s.U, s.Uinv, prep, s.res, c, std::max(rho_cells, 1));
 }
 
-AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limit, const Eigen::MatrixXd* warm) {
-  AugmentedCertificate out;
-  out.state_names = L.state_names;
-  // 1. Stability of the loop at every gain the law can take (g ∈ [0, g_max]).
-  const double gmax = g_top(L);
-  double g_at = 0.0;
-  const double worst = augmented_spectral_radius(L, &g_at);
-  out.spectral_radius = worst;
-  if (!(worst < 1.0)) {
-    out.reason = "the sampled loop is unstable at robust gain g = " + num(g_at) + " (of at most " + num(gmax) +
-                 " at rho_max = " + num(L.rho_max) + " V): spectral radius " + num(worst) + " >= 1 at T = " + num(L.T) + " s";
-    return out;
+namespace {
+
+// The shape search of certify_augmented in normalised coordinates (D = diag(√(M0⁻¹)_ii), M = D⁻¹ Lf Lfᵀ D⁻¹):
+// the candidate M = Lf Lfᵀ is scored by its worst contraction over the two gain vertices, perturbed by a seeded
+// random search over its Cholesky factor, and (stage 2) by the angle projection of its smallest passing level.
+class ShapeSearch {
+ public:
+  ShapeSearch(const AugmentedLoop& L, const std::vector<ChannelPrep>& prep_coarse, const MatrixXd& A_lo,
+              const MatrixXd& A_hi, const MatrixXd& M0, double angle_limit, AugmentedCertificate& out)
+      : L_(L), prep_(prep_coarse), n_(L.A.rows()), angle_limit_(angle_limit), out_(out) {
+    const VectorXd dsc = M0.inverse().diagonal().cwiseSqrt();
+    Dm_ = dsc.asDiagonal();
+    Dinv_ = dsc.cwiseInverse().asDiagonal();
+    Ah_lo_ = Dinv_ * A_lo * Dm_;
+    Ah_hi_ = Dinv_ * A_hi * Dm_;
+    Lf_ = Eigen::LLT<MatrixXd>(Dm_ * M0 * Dm_).matrixL();
   }
-  // 2. Shape search. Start: M = X⁻¹, X the α-scaled response of the loop at g* = t g_max to the generators
-  // (noise columns, disturbance channels). Stage 1: make M contract both gain vertices (max_g ‖U A(g) U⁻¹‖ < 1, the
-  // condition as c → ∞) by a deterministic random search over the Cholesky factor in normalised coordinates.
-  // Stage 2: the same search minimising the angle projection of the smallest level passing the coarse check.
-  // The quadrature of the residual: its closure is O(h ‖A_p‖), so the fast electrical pole of the 3-state plant
-  // needs finer steps.
-  const double stiff = Eigen::JacobiSVD<MatrixXd>(L.A_p).singularValues()(0) * L.T;
-  const int q_coarse = static_cast<int>(std::clamp(std::ceil(stiff / 0.1), 64.0, 8192.0));
-  const auto prep_coarse = prepare(L, q_coarse);
+
+  // Stage 1: make M contract both gain vertices (max_g ‖U A(g) U⁻¹‖ < 1, the condition as c → ∞). Returns the
+  // best max-norm reached.
+  double contract() {
+    double jc = contraction(Lf_);
+    double step = 0.3;
+    for (int it = 0; it < 3000 && jc > 0.995 && step > 1e-4; ++it) {
+      const MatrixXd Lc = perturb(Lf_, step);
+      const double j = contraction(Lc);
+      ++out_.shapes_tried;
+      if (j < jc) {
+        jc = j;
+        Lf_ = Lc;
+        step = std::min(0.5, step * 1.5);
+      } else {
+        step *= 0.97;
+      }
+    }
+    return jc;
+  }
+
+  // Stage 2: the smallest angle projection of a passing level, from the current factor and the warm start.
+  // Returns the projection (∞ when no shape passes); level() and shape() give the best one.
+  double minimise_angle(const Eigen::MatrixXd* warm) {
+    best_ = eval(Lf_, c_best_, M_best_);
+    if (warm && warm->rows() == n_ && warm->cols() == n_) {
+      const Eigen::LLT<MatrixXd> lw(Dm_ * (*warm) * Dm_);
+      if (lw.info() == Eigen::Success) (void)try_shape(MatrixXd(lw.matrixL()));
+    }
+    double step = 0.2;
+    for (int it = 0; it < 250 && step > 2e-3; ++it) {
+      if (try_shape(perturb(Lf_, step))) step = std::min(0.4, step * 1.3);
+      else step *= 0.95;
+    }
+    return best_;
+  }
+  [[nodiscard]] double level() const { return c_best_; }
+  [[nodiscard]] const MatrixXd& shape() const { return M_best_; }
+
+  // The largest singular value of U A(g) U⁻¹ at both gain vertices, U = Lfᵀ.
+  [[nodiscard]] double contraction(const MatrixXd& Lf) const {
+    const MatrixXd Ut = Lf.transpose();
+    const MatrixXd Ui = Ut.triangularView<Eigen::Upper>().solve(MatrixXd::Identity(n_, n_));
+    return std::max(Eigen::JacobiSVD<MatrixXd>(Ut * Ah_lo_ * Ui).singularValues()(0),
+                    Eigen::JacobiSVD<MatrixXd>(Ut * Ah_hi_ * Ui).singularValues()(0));
+  }
+
+ private:
+  const AugmentedLoop& L_;
+  const std::vector<ChannelPrep>& prep_;
+  const Eigen::Index n_;
+  const double angle_limit_;
+  AugmentedCertificate& out_;
+  MatrixXd Dm_, Dinv_, Ah_lo_, Ah_hi_, Lf_;
+  std::mt19937_64 rng_{12345};
+  std::normal_distribution<double> nd_{0.0, 1.0};
+  double best_ = std::numeric_limits<double>::infinity(), c_best_ = 0.0;
+  MatrixXd M_best_;
+
+  MatrixXd perturb(const MatrixXd& Lb, double step) {
+    MatrixXd Lc = Lb;
+    for (Eigen::Index i = 0; i < n_; ++i)
+      for (Eigen::Index j = 0; j <= i; ++j)
+        Lc(i, j) += step * nd_(rng_) * (i == j ? std::abs(Lb(i, i)) : std::sqrt(std::abs(Lb(i, i) * Lb(j, j))));
+    for (Eigen::Index i = 0; i < n_; ++i) Lc(i, i) = std::max(Lc(i, i), 1e-6 * std::abs(Lb(i, i)));
+    return Lc;
+  }
+
+  double eval(const MatrixXd& Lc, double& c_out, MatrixXd& M_out) {
+    constexpr int kCellsCoarse = 4;
+    ++out_.shapes_tried;
+    if (!(contraction(Lc) < 1.0)) return std::numeric_limits<double>::infinity();
+    const MatrixXd M = Dinv_ * Lc * Lc.transpose() * Dinv_;
+    const Shape s = make_shape(M, prep_);
+    const MatrixXd Minv = s.M.inverse();
+    const double c_hi = angle_limit_ * angle_limit_ / Minv(L_.angle, L_.angle);
+    const double c = smallest(L_, s, prep_, c_hi, kCellsCoarse);
+    if (!std::isfinite(c)) return std::numeric_limits<double>::infinity();
+    c_out = c;
+    M_out = s.M;
+    return angle_of(L_, Minv, c);
+  }
+
+  // A shape replaces the best one when its smallest passing level projects to a smaller angle.
+  bool try_shape(const MatrixXd& Lc) {
+    double c = 0.0;
+    MatrixXd M;
+    const double v = eval(Lc, c, M);
+    if (!(v < best_)) return false;
+    best_ = v;
+    c_best_ = c;
+    M_best_ = M;
+    Lf_ = Lc;
+    return true;
+  }
+};
+
+// The start of the shape search: M = X⁻¹, X the α-scaled response of the loop at g* = t g_max to the generators
+// (noise columns, disturbance channels); the candidate that contracts the gain vertices best. Empty: none.
+MatrixXd initial_shape(const AugmentedLoop& L, const std::vector<ChannelPrep>& prep, const MatrixXd& A_lo,
+                       const MatrixXd& A_hi, AugmentedCertificate& out) {
   const auto nw = static_cast<Eigen::Index>(L.noise.size() + static_cast<Eigen::Index>(L.channels.size()));
-  const int cells_coarse = 4;
-  const auto n = L.A.rows();
+  const Eigen::Index n = L.A.rows();
   MatrixXd M0;
   double j_best = std::numeric_limits<double>::infinity();
-  const MatrixXd A_lo = closed(L, L.gain == AugmentedLoop::Gain::kConstant ? L.g_const : 0.0), A_hi = closed(L, gmax);
-  auto contraction = [&](const MatrixXd& Lf, const MatrixXd& Ah_lo, const MatrixXd& Ah_hi) {
-    const MatrixXd Ut = Lf.transpose();
-    const MatrixXd Ui = Ut.triangularView<Eigen::Upper>().solve(MatrixXd::Identity(n, n));
-    return std::max(Eigen::JacobiSVD<MatrixXd>(Ut * Ah_lo * Ui).singularValues()(0),
-                    Eigen::JacobiSVD<MatrixXd>(Ut * Ah_hi * Ui).singularValues()(0));
-  };
   for (double t : {0.0, 0.25, 0.5, 0.75, 1.0})
     for (double a : {-2.0, 0.0, 2.0}) {
       MatrixXd M;
-      if (!shape_from(L, prep_coarse, t, a, VectorXd::Zero(nw), M)) continue;
+      if (!shape_from(L, prep, t, a, VectorXd::Zero(nw), M)) continue;
       const Eigen::LLT<MatrixXd> llt(M);
       if (llt.info() != Eigen::Success) continue;
-      const double j = contraction(MatrixXd(llt.matrixL()), A_lo, A_hi);
+      const MatrixXd Lf = llt.matrixL();
+      const MatrixXd Ut = Lf.transpose();
+      const MatrixXd Ui = Ut.triangularView<Eigen::Upper>().solve(MatrixXd::Identity(n, n));
+      const double j = std::max(Eigen::JacobiSVD<MatrixXd>(Ut * A_lo * Ui).singularValues()(0),
+                                Eigen::JacobiSVD<MatrixXd>(Ut * A_hi * Ui).singularValues()(0));
       ++out.shapes_tried;
       if (j < j_best) {
         j_best = j;
         M0 = M;
       }
     }
-  if (M0.size() == 0) {
-    out.reason = "no candidate ellipsoid shape (the loop's response to its disturbances is degenerate)";
-    return out;
-  }
-  // Normalised coordinates: D = diag(√(M0⁻¹)_ii), M = D⁻¹ Lf Lfᵀ D⁻¹.
-  const VectorXd dsc = M0.inverse().diagonal().cwiseSqrt();
-  const MatrixXd Dm = dsc.asDiagonal(), Dinv = dsc.cwiseInverse().asDiagonal();
-  const MatrixXd Ah_lo = Dinv * A_lo * Dm, Ah_hi = Dinv * A_hi * Dm;
-  MatrixXd Lf = Eigen::LLT<MatrixXd>(Dm * M0 * Dm).matrixL();
-  std::mt19937_64 rng(12345);
-  std::normal_distribution<double> nd(0.0, 1.0);
-  auto perturb = [&](const MatrixXd& Lb, double step) {
-    MatrixXd Lc = Lb;
-    for (Eigen::Index i = 0; i < n; ++i)
-      for (Eigen::Index j = 0; j <= i; ++j) Lc(i, j) += step * nd(rng) * (i == j ? std::abs(Lb(i, i)) : std::sqrt(std::abs(Lb(i, i) * Lb(j, j))));
-    for (Eigen::Index i = 0; i < n; ++i) Lc(i, i) = std::max(Lc(i, i), 1e-6 * std::abs(Lb(i, i)));
-    return Lc;
-  };
-  double jc = contraction(Lf, Ah_lo, Ah_hi);
-  {
-    double step = 0.3;
-    for (int it = 0; it < 3000 && jc > 0.995 && step > 1e-4; ++it) {
-      const MatrixXd Lc = perturb(Lf, step);
-      const double j = contraction(Lc, Ah_lo, Ah_hi);
-      ++out.shapes_tried;
-      if (j < jc) {
-        jc = j;
-        Lf = Lc;
-        step = std::min(0.5, step * 1.5);
-      } else {
-        step *= 0.97;
-      }
+  return M0;
+}
+
+// No common quadratic Lyapunov function was found: the discrete circle criterion for the rank-one gain family
+// A(g) = A(0) − g G_v (S C_m), g ∈ [0, g_max] (the KYP condition for one) says whether none exists:
+// Re(1 + g_max H(e^{jw})) > 0 for all w.
+void circle_criterion(const AugmentedLoop& L, double gmax, AugmentedCertificate& out) {
+  const Eigen::Index n = L.A.rows();
+  const Eigen::MatrixXcd A0 = closed(L, 0.0).cast<std::complex<double>>();
+  const Eigen::VectorXcd b = L.G_v.cast<std::complex<double>>();
+  const Eigen::RowVectorXcd cr = (L.S * L.C_m).cast<std::complex<double>>();
+  double worst_re = std::numeric_limits<double>::infinity(), w_at = 0.0;
+  for (int i = 0; i <= 2000; ++i) {
+    const double w = 3.14159265358979323846 * i / 2000.0;
+    const Eigen::MatrixXcd Z = std::polar(1.0, w) * Eigen::MatrixXcd::Identity(n, n) - A0;
+    const std::complex<double> H = (cr * Z.partialPivLu().solve(b))(0);
+    if (H.real() < worst_re) {
+      worst_re = H.real();
+      w_at = w;
     }
   }
-  if (!(jc < 1.0)) {
-    out.reason = "no common quadratic Lyapunov function found for the loop's gain range [0, " + num(gmax) +
-                 "] (best max-norm " + num(jc) + " >= 1): no invariant ellipsoid";
-    // The discrete circle criterion for the rank-one gain family A(g) = A(0) − g G_v (S C_m), g ∈ [0, g_max]
-    // (the KYP condition for a common quadratic Lyapunov function): Re(1 + g_max H(e^{jw})) > 0 for all w.
-    if (L.gain != AugmentedLoop::Gain::kConstant && gmax > 0.0) {
-      const Eigen::MatrixXcd A0 = closed(L, 0.0).cast<std::complex<double>>();
-      const Eigen::VectorXcd b = L.G_v.cast<std::complex<double>>();
-      const Eigen::RowVectorXcd cr = (L.S * L.C_m).cast<std::complex<double>>();
-      double worst_re = std::numeric_limits<double>::infinity(), w_at = 0.0;
-      for (int i = 0; i <= 2000; ++i) {
-        const double w = 3.14159265358979323846 * i / 2000.0;
-        const Eigen::MatrixXcd Z = std::polar(1.0, w) * Eigen::MatrixXcd::Identity(n, n) - A0;
-        const std::complex<double> H = (cr * Z.partialPivLu().solve(b))(0);
-        if (H.real() < worst_re) {
-          worst_re = H.real();
-          w_at = w;
-        }
-      }
-      out.circle_margin = 1.0 + gmax * worst_re;
-      out.circle_gain_limit = worst_re < 0.0 ? -1.0 / worst_re : std::numeric_limits<double>::infinity();
-      if (out.circle_margin <= 0.0)
-        out.reason = "no invariant ellipsoid exists for rho_k free in [0, rho_max]: the robust gain g in [0, " + num(gmax) +
-                     "] violates the discrete circle criterion, min Re(1 + g_max H(e^jw)) = " + num(out.circle_margin) +
-                     " at w = " + num(w_at) + " rad/sample (no common quadratic Lyapunov function); the gain swing " +
-                     "would have to stay below " + num(out.circle_gain_limit);
-    }
-    return out;
-  }
-  auto eval = [&](const MatrixXd& Lc, double& c_out, MatrixXd& M_out) {
-    ++out.shapes_tried;
-    if (!(contraction(Lc, Ah_lo, Ah_hi) < 1.0)) return std::numeric_limits<double>::infinity();
-    const MatrixXd M = Dinv * Lc * Lc.transpose() * Dinv;
-    const Shape s = make_shape(M, prep_coarse);
-    const MatrixXd Minv = s.M.inverse();
-    const double c_hi = angle_limit * angle_limit / Minv(L.angle, L.angle);
-    const double c = smallest(L, s, prep_coarse, c_hi, cells_coarse);
-    if (!std::isfinite(c)) return std::numeric_limits<double>::infinity();
-    c_out = c;
-    M_out = s.M;
-    return angle_of(L, Minv, c);
-  };
-  double bc = 0.0;
-  MatrixXd bM;
-  double best = eval(Lf, bc, bM);
-  // A shape replaces the best one when its smallest passing level projects to a smaller angle.
-  auto try_shape = [&](const MatrixXd& Lc) {
-    double c = 0.0;
-    MatrixXd M;
-    const double v = eval(Lc, c, M);
-    if (!(v < best)) return false;
-    best = v;
-    bc = c;
-    bM = M;
-    Lf = Lc;
-    return true;
-  };
-  // Warm start (a fixed point's previous round, a nearby loop): its shape competes with the candidate's.
-  if (warm && warm->rows() == n && warm->cols() == n) {
-    const Eigen::LLT<MatrixXd> lw(Dm * (*warm) * Dm);
-    if (lw.info() == Eigen::Success) (void)try_shape(MatrixXd(lw.matrixL()));
-  }
-  {
-    double step = 0.2;
-    for (int it = 0; it < 250 && step > 2e-3; ++it) {
-      if (try_shape(perturb(Lf, step))) step = std::min(0.4, step * 1.3);
-      else step *= 0.95;
-    }
-  }
-  if (!std::isfinite(best)) {
-    out.reason = "no invariant ellipsoid with an angle projection inside the mechanical range was found (" +
-                 std::to_string(out.shapes_tried) + " shapes)";
-    return out;
-  }
-  out.c_grid = bc;
-  // 3. The proof: fine ρ cells and quadrature; grow c until proved, then bisect down.
-  out.rho_cells = 64;
-  out.quadrature = std::min(16384, 8 * q_coarse);
-  if (q_coarse > 64) out.quadrature = std::min(16384, 2 * q_coarse);
-  const AugmentedLoop Lp = proof_loop(L);
-  const auto prep = prepare(Lp, out.quadrature);
-  const Shape s = make_shape(bM, prep);
-  double c = bc, c_fail = 0.0;
-  AugmentedCheck ck;
+  out.circle_margin = 1.0 + gmax * worst_re;
+  out.circle_gain_limit = worst_re < 0.0 ? -1.0 / worst_re : std::numeric_limits<double>::infinity();
+  if (out.circle_margin <= 0.0)
+    out.reason = "no invariant ellipsoid exists for rho_k free in [0, rho_max]: the robust gain g in [0, " +
+                 num(gmax) + "] violates the discrete circle criterion, min Re(1 + g_max H(e^jw)) = " +
+                 num(out.circle_margin) + " at w = " + num(w_at) +
+                 " rad/sample (no common quadratic Lyapunov function); the gain swing would have to stay below " +
+                 num(out.circle_gain_limit);
+}
+
+// The proof on the fine grid: grow c from the coarse level until proved, then bisect down (geometric).
+// Returns false when it does not close.
+bool prove_level(const AugmentedLoop& Lp, const std::vector<ChannelPrep>& prep, const Shape& s, double c0,
+                 int rho_cells, double& c, AugmentedCheck& ck) {
+  c = c0;
+  double c_fail = 0.0;
   for (int it = 0; it < 40; ++it) {
-    ck = check_with(Lp, s.U, s.Uinv, prep, s.res, c, out.rho_cells);
+    ck = check_with(Lp, s.U, s.Uinv, prep, s.res, c, rho_cells);
     if (ck.proved) break;
     c_fail = c;
     c *= 1.05;
   }
-  if (!ck.proved) {
-    out.reason = "the invariance check does not close on the fine grid (ratio " + num(ck.ratio) + " > 1)";
-    return out;
-  }
+  if (!ck.proved) return false;
   double lo = c_fail > 0.0 ? c_fail : c * 0.5;
   for (int it = 0; it < 12; ++it) {
     const double mid = std::sqrt(lo * c);
-    const AugmentedCheck k2 = check_with(Lp, s.U, s.Uinv, prep, s.res, mid, out.rho_cells);
+    const AugmentedCheck k2 = check_with(Lp, s.U, s.Uinv, prep, s.res, mid, rho_cells);
     if (k2.proved) {
       c = mid;
       ck = k2;
@@ -646,7 +654,27 @@ AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limi
     }
     if (c / lo < 1.002) break;
   }
-  out.check = ck;
+  return true;
+}
+
+// Largest |v| over E: linear in g for every (z, n), so at the gain interval's ends; the boundary layer's
+// robust part is also ≤ ρ_max.
+double command_peak(const AugmentedLoop& L, const Shape& s, double c, double gmax) {
+  const double sc = std::sqrt(c);
+  auto lin = [&](double g) {
+    const Eigen::RowVectorXd kz = ((L.K + g * L.S) * L.C_m) * s.Uinv, kn = (L.K + g * L.S) * L.D_m;
+    double v = sc * kz.norm();
+    for (Eigen::Index i = 0; i < kn.size(); ++i) v += std::abs(kn(i)) * L.noise(i);
+    return v;
+  };
+  double vp = std::max(lin(0.0), lin(gmax));
+  if (L.gain == AugmentedLoop::Gain::kConstant) vp = lin(L.g_const);
+  if (L.gain == AugmentedLoop::Gain::kBoundaryLayer) vp = std::min(vp, lin(0.0) + L.rho_max);
+  return vp;
+}
+
+// The proved set's extents, its projection on (angle, velocity) and the command peak.
+void fill_extents(const AugmentedLoop& L, const Shape& s, double c, double gmax, AugmentedCertificate& out) {
   out.M = s.M;
   out.c = c;
   const MatrixXd Minv = s.M.inverse();
@@ -657,32 +685,78 @@ AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limi
   P2 << Minv(L.angle, L.angle), Minv(L.angle, L.velocity), Minv(L.velocity, L.angle), Minv(L.velocity, L.velocity);
   out.M2 = P2.inverse();
   out.M2 = 0.5 * (out.M2 + out.M2.transpose().eval());
-  // Largest |v| over E: linear in g for every (z, n), so at the gain interval's ends; the boundary layer's
-  // robust part is also ≤ ρ_max.
-  {
-    const double sc = std::sqrt(c);
-    auto lin = [&](double g) {
-      const Eigen::RowVectorXd kz = ((L.K + g * L.S) * L.C_m) * s.Uinv, kn = (L.K + g * L.S) * L.D_m;
-      double v = sc * kz.norm();
-      for (Eigen::Index i = 0; i < kn.size(); ++i) v += std::abs(kn(i)) * L.noise(i);
-      return v;
-    };
-    double vp = std::max(lin(0.0), lin(gmax));
-    if (L.gain == AugmentedLoop::Gain::kConstant) vp = lin(L.g_const);
-    if (L.gain == AugmentedLoop::Gain::kBoundaryLayer) vp = std::min(vp, lin(0.0) + L.rho_max);
-    out.v_peak = vp;
+  out.v_peak = command_peak(L, s, c, gmax);
+}
+
+}  // namespace
+
+AugmentedCertificate certify_augmented(const AugmentedLoop& L, double angle_limit, const Eigen::MatrixXd* warm) {
+  AugmentedCertificate out;
+  out.state_names = L.state_names;
+  // 1. Stability of the loop at every gain the law can take (g ∈ [0, g_max]).
+  const double gmax = g_top(L);
+  double g_at = 0.0;
+  const double worst = augmented_spectral_radius(L, &g_at);
+  out.spectral_radius = worst;
+  if (!(worst < 1.0)) {
+    out.reason = "the sampled loop is unstable at robust gain g = " + num(g_at) + " (of at most " + num(gmax) +
+                 " at rho_max = " + num(L.rho_max) + " V): spectral radius " + num(worst) + " >= 1 at T = " +
+                 num(L.T) + " s";
+    return out;
   }
+  // 2. Shape search: a contracting shape (stage 1), then the smallest angle projection (stage 2). The
+  // quadrature of the residual: its closure is O(h ‖A_p‖), so the fast electrical pole of the 3-state plant
+  // needs finer steps.
+  const double stiff = Eigen::JacobiSVD<MatrixXd>(L.A_p).singularValues()(0) * L.T;
+  const int q_coarse = static_cast<int>(std::clamp(std::ceil(stiff / 0.1), 64.0, 8192.0));
+  const auto prep_coarse = prepare(L, q_coarse);
+  const MatrixXd A_lo = closed(L, L.gain == AugmentedLoop::Gain::kConstant ? L.g_const : 0.0), A_hi = closed(L, gmax);
+  const MatrixXd M0 = initial_shape(L, prep_coarse, A_lo, A_hi, out);
+  if (M0.size() == 0) {
+    out.reason = "no candidate ellipsoid shape (the loop's response to its disturbances is degenerate)";
+    return out;
+  }
+  ShapeSearch search(L, prep_coarse, A_lo, A_hi, M0, angle_limit, out);
+  const double jc = search.contract();
+  if (!(jc < 1.0)) {
+    out.reason = "no common quadratic Lyapunov function found for the loop's gain range [0, " + num(gmax) +
+                 "] (best max-norm " + num(jc) + " >= 1): no invariant ellipsoid";
+    if (L.gain != AugmentedLoop::Gain::kConstant && gmax > 0.0) circle_criterion(L, gmax, out);
+    return out;
+  }
+  if (!std::isfinite(search.minimise_angle(warm))) {
+    out.reason = "no invariant ellipsoid with an angle projection inside the mechanical range was found (" +
+                 std::to_string(out.shapes_tried) + " shapes)";
+    return out;
+  }
+  out.c_grid = search.level();
+  // 3. The proof: fine ρ cells and quadrature.
+  out.rho_cells = 64;
+  out.quadrature = std::min(16384, 8 * q_coarse);
+  if (q_coarse > 64) out.quadrature = std::min(16384, 2 * q_coarse);
+  const AugmentedLoop Lp = proof_loop(L);
+  const auto prep = prepare(Lp, out.quadrature);
+  const Shape s = make_shape(search.shape(), prep);
+  double c = 0.0;
+  AugmentedCheck ck;
+  if (!prove_level(Lp, prep, s, out.c_grid, out.rho_cells, c, ck)) {
+    out.reason = "the invariance check does not close on the fine grid (ratio " + num(ck.ratio) + " > 1)";
+    return out;
+  }
+  out.check = ck;
+  fill_extents(L, s, c, gmax, out);
   if (out.bound_motor_rad > angle_limit) {
     out.reason = "the smallest proved invariant ellipsoid projects to " + num(out.bound_motor_rad) +
                  " rad of motor angle, beyond the mechanical range " + num(angle_limit) + " rad";
     return out;
   }
+  const auto nw = static_cast<std::size_t>(L.noise.size()) + L.channels.size();
   out.exists = true;
   out.reason = "proved (norm/LDI bound) on " + std::to_string(out.rho_cells) + " rho cells x 2 gain vertices x " +
-               std::to_string(1u << (std::max<std::size_t>(1, static_cast<std::size_t>(nw)) - 1)) +
+               std::to_string(1u << (std::max<std::size_t>(1, nw) - 1)) +
                " disturbance/noise vertices, exact worst state per vertex (trust-region dual), within-step residual " +
-               num(ck.residual) + " (" + std::to_string(out.quadrature) + "-point quadrature with closure): max sqrt(V+/c) <= " +
-               num(ck.ratio) + " <= 1";
+               num(ck.residual) + " (" + std::to_string(out.quadrature) +
+               "-point quadrature with closure): max sqrt(V+/c) <= " + num(ck.ratio) + " <= 1";
   return out;
 }
 
