@@ -173,6 +173,23 @@ if(FINHIL_BUILD_TESTS)
       LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
   endforeach()
 endif()
+# The bench's reaction to the stand-in's sensor misbehaviours (stuck pot, a clipped TACH's name, a latched fault
+# and its reset, 14-bit / 2-deg-offset potentiometer calibration): DDS domains 120-123, udp CAN ports 45880-45883.
+if(FINHIL_BUILD_TESTS)
+  set(_sensor_case_index 0)
+  foreach(case names stuck fault_reset calibration)
+    math(EXPR _domain "120 + ${_sensor_case_index}")
+    math(EXPR _port "45880 + ${_sensor_case_index}")
+    math(EXPR _sensor_case_index "${_sensor_case_index} + 1")
+    add_test(NAME finhil_actuator_sensor_${case}
+      COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+              bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/sensor_test.sh $<TARGET_FILE:finhil> ${case}
+                   ${_domain} ${_port}
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_actuator_sensor_${case} PROPERTIES
+      LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
+  endforeach()
+endif()
 # ---------------------------------------------------------------------------------------------------------
 
 # Worst-case search (`finhil bench falsify`, docs/falsify.md): search algorithms + the in-process

@@ -636,6 +636,8 @@ struct RunSlot::Impl {
       if (a.ok() && o->first != msg::OUTCOME_COMPLETED) {
         a.res.outcome = finhil::dds::to_string(o->first);
         a.res.reason = role + ": " + o->second;
+      } else if (a.ok() && !o->second.empty() && a.res.reason.empty()) {
+        a.res.reason = role + ": " + o->second;  // a completed run's note (e.g. the pre-run fault reset)
       }
     }
     if (!a.ok()) return;

@@ -11,13 +11,20 @@ capabilities:
   load_rig: false         # set true when a dynamometer driver subscribes to finhil/load_command
 load_rig:
   topic: finhil/load_command
+sensor_source: angle      # the controller reads Pot_Angle/Tach_Speed (your ECU's calibration); counts: the keys below
 potentiometer:
   range_min_deg: -35
   range_max_deg: 35
   rate_hz: 1000
+  adc_bits: 12            # calibration of Pot_Counts (used with sensor_source: counts and by `actuator probe`)
+  offset_deg: 0
+  gain: 1
 tachometer:
   rate_hz: 1000
   range_radps: 349
+  adc_bits: 12            # signed: +-2047 counts = +-range_radps
+  offset_radps: 0
+  gain: 1
 status_rate_hz: 100
 heartbeat_rate_hz: 10
 amplifier:
@@ -35,3 +42,4 @@ safety:
   status_timeout_s: 0.1
   prerun_window_s: 0.5
   prerun_min_sensor_frames: 10
+  fault_reset: false      # true: the pre-run check resets a Fault latched by an earlier run (Amp_FaultReset)

@@ -608,11 +608,16 @@ TEST(SafetyContractVectors, DocumentedFramesMatchTheCodec) {
   ASSERT_EQ(encode(p, f), EncodeStatus::kOk);
   EXPECT_EQ(hex(f), "10 00 01 00 00 08 D0 07");
   TachometerFrame t;
+  // −100 rad/s of the motor through the shipped tachometer (3 V/krpm, ±10 V, 12 bit signed) is −586 counts
   t.tick = 1;
-  t.counts = -205;
+  t.counts = -586;
   t.speed_radps = -100.0;
+  EXPECT_NEAR(tach_counts_to_speed(SafetyConfig{}, t.counts), t.speed_radps, 0.5 * 349.0 / 2047.0);
   ASSERT_EQ(encode(t, f), EncodeStatus::kOk);
-  EXPECT_EQ(hex(f), "BD 00 01 00 33 FF 78 EC");
+  EXPECT_EQ(hex(f), "58 00 01 00 B6 FD 78 EC");
+  t.tick = 0x1234;
+  ASSERT_EQ(encode(t, f), EncodeStatus::kOk);
+  EXPECT_EQ(hex(f), "1D 00 34 12 B6 FD 78 EC");
   ActuatorStatusFrame st;
   st.counter = 5;
   st.state = ActuatorState::kFault;

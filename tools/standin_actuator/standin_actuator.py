@@ -20,6 +20,12 @@ Misbehaviour switches for the safety tests (T = seconds after the first AMP_CMD 
   bad-crc@T               corrupt the E2E CRC of every POT/TACH/ACT_STATUS frame
   no-heartbeat[@T]        stop the heartbeat (default from the start)
   enabled-at-start        report St_State = Enabled before any AMP_CMD (a broken ECU; pre-run must refuse)
+  stuck-pot@T             freeze Pot_Counts/Pot_Angle at their value at T while the fin moves on
+  clipped-tach@T          set Tach_ClipHigh on every TACH frame (a tach at its rail)
+  latched-fault           boot into Fault with St_WatchdogTripped (a fault left over from an earlier run);
+                          Amp_Enable = 0 + Amp_FaultReset = 1 leaves it, as the contract says
+Sensor calibration parameters (--param): pot_bits (ADC bits, default 12), pot_mount_offset_deg (the pot is
+mounted this far off: Pot_Counts read theta_L + offset, Pot_Angle is corrected by the ECU's calibration).
 The summary JSON (--summary) records when each misbehaviour started and when the amplifier was disabled
 (by an AMP_CMD with Amp_Enable = 0 or by this actuator's own watchdog), so a test can check the bound.
 """
@@ -169,7 +175,7 @@ DEFAULT_PARAMS = dict(
     # sensors: pot 12 bit over +-35 deg at the fin, tach 3 V/krpm +-10 V 12 bit signed
     pot_min=math.radians(-35.0), pot_max=math.radians(35.0), pot_bits=12, pot_noise=5e-5,
     tach_v_per_krpm=3.0, tach_range_v=10.0, tach_bits=12, tach_noise_v=0.002,
-    theta_L0=0.0,
+    theta_L0=0.0, pot_mount_offset_deg=0.0,
 )
 
 
@@ -191,7 +197,7 @@ class Plant:
             i = (u - p["Ke"] * w) / p["R"]
             i = -p["i_max"] if i < -p["i_max"] else (p["i_max"] if i > p["i_max"] else i)
         else:
-            i = 0.0  # amplifier off: open circuit, no electrical torque
+            i = -p["Ke"] * w / p["R"]  # amplifier off = braking (0 V across the motor, contract §6)
         thL, wL = gear * th, gear * w
         T_L = (p["d1"] * thL + p["d2"] * thL * thL * thL) * self.q
         lim = p["theta_L_stop"]
@@ -229,11 +235,12 @@ class Plant:
     def pot(self, noise):
         """(counts, calibrated fin angle, clip_low, clip_high) of a 12-bit potentiometer on the fin."""
         p = self.p
-        thL = p["gear"] * self.th + noise
-        full = (1 << p["pot_bits"]) - 1
+        off = math.radians(p["pot_mount_offset_deg"])
+        thL = p["gear"] * self.th + noise + off  # the wiper reads the mounting offset too
+        full = (1 << int(p["pot_bits"])) - 1
         x = (thL - p["pot_min"]) / (p["pot_max"] - p["pot_min"]) * full
         counts = int(min(max(round(x), 0), full))
-        angle = p["pot_min"] + counts / full * (p["pot_max"] - p["pot_min"])
+        angle = p["pot_min"] + counts / full * (p["pot_max"] - p["pot_min"]) - off  # the ECU's calibration
         return counts, angle, counts == 0, counts == full
 
     def tach(self, noise_v):
@@ -255,11 +262,12 @@ def parse_misbehave(items):
                 continue
             kind, _, rest = part.partition("@")
             when, _, value = rest.partition("=")
-            if kind not in ("stop-sending", "out-of-range-angle", "bad-crc", "no-heartbeat", "enabled-at-start"):
+            if kind not in ("stop-sending", "out-of-range-angle", "bad-crc", "no-heartbeat", "enabled-at-start",
+                            "stuck-pot", "clipped-tach", "latched-fault"):
                 raise SystemExit(f"standin: unknown misbehaviour '{kind}'")
             absolute = when.startswith("+") or when == "start"
             t = 0.0 if when in ("", "start") else float(when.lstrip("+"))
-            if kind in ("no-heartbeat", "enabled-at-start") and when == "":
+            if kind in ("no-heartbeat", "enabled-at-start", "latched-fault") and when == "":
                 absolute = True
             out.append(dict(kind=kind, t=t, absolute=absolute, value=float(value) if value else None,
                             active=False, t_start=None))
@@ -284,7 +292,9 @@ class Actuator:
         self.t_first_enable = None
         self.events = []
         self.summary = dict(amp_frames=0, amp_enable_frames=0, enabled_time_s=0.0, max_abs_fin_angle_rad=0.0,
-                            watchdog_trips=0, frames_sent=0)
+                            watchdog_trips=0, frames_sent=0, fault_resets=0)
+        self.true_angle_sum, self.true_angle_sq, self.true_angle_n = 0.0, 0.0, 0
+        self.stuck_pot = None  # (counts, angle) frozen by stuck-pot
         self.last_enable1_t = None
         self.first_disable_after_mis = None
         self.last_status = None
@@ -354,6 +364,7 @@ class Actuator:
             self.last_enable1_t = t
         if self.state == ST_FAULT:
             if reset and not enable:
+                self.summary["fault_resets"] += 1
                 self.set_state(t, ST_DISABLED, "fault reset")
                 self.watchdog_tripped = False
             return
@@ -424,7 +435,11 @@ class Actuator:
             self.update_misbehaviour(t)
             self.receive(t)
             if self.state == ST_BOOT and t >= boot_s:
-                self.set_state(t, ST_DISABLED, "boot complete")
+                if self.active("latched-fault"):
+                    self.set_state(t, ST_FAULT, "latched fault from an earlier run")
+                    self.watchdog_tripped = True
+                else:
+                    self.set_state(t, ST_DISABLED, "boot complete")
                 if a.ready_file:
                     with open(a.ready_file + ".tmp", "w") as fh:
                         fh.write(f"{t:.6f}\n")
@@ -439,6 +454,10 @@ class Actuator:
             self.plant.step(self.u_c, enabled, min(dt, 0.01))
             if enabled:
                 self.summary["enabled_time_s"] += dt
+                thL_true = p["gear"] * self.plant.th
+                self.true_angle_sum += thL_true
+                self.true_angle_sq += thL_true * thL_true
+                self.true_angle_n += 1
             thL = p["gear"] * self.plant.th
             self.summary["max_abs_fin_angle_rad"] = max(self.summary["max_abs_fin_angle_rad"], abs(thL))
             if self.state != ST_BOOT:
@@ -447,11 +466,16 @@ class Actuator:
                 for m in self.mis:
                     if m["active"] and m["kind"] == "out-of-range-angle":
                         angle = math.radians(m["value"] if m["value"] is not None else 60.0)
+                if self.active("stuck-pot"):
+                    if self.stuck_pot is None:
+                        self.stuck_pot = (counts, angle)
+                    counts, angle = self.stuck_pot
                 self.send_e2e("POT", {"Pot_Fault": 0.0, "Pot_ClipLow": float(clo), "Pot_ClipHigh": float(chi),
                                       "Pot_Emulated": 0.0, "Pot_Tick": float(kk), "Pot_Counts": float(counts),
                                       "Pot_Angle": angle})
                 if not a.no_tach:
                     tc, sp, tlo, thi = self.plant.tach(self.noise_tach[k & 0xFFFF] if self.noise_tach is not None else 0.0)
+                    thi = thi or self.active("clipped-tach")
                     self.send_e2e("TACH", {"Tach_Fault": 0.0, "Tach_ClipLow": float(tlo), "Tach_ClipHigh": float(thi),
                                            "Tach_Emulated": 0.0, "Tach_Tick": float(kk), "Tach_Counts": float(tc),
                                            "Tach_Speed": sp})
@@ -487,6 +511,10 @@ class Actuator:
         if first is not None and self.first_disable_after_mis is not None:
             s["disable_latency_s"] = self.first_disable_after_mis["t_s"] - first
         s["final_state"] = ["Boot", "Disabled", "Enabled", "Fault"][self.state]
+        if self.true_angle_n > 0:  # the true fin angle while enabled (the bench has no ground truth here)
+            mean = self.true_angle_sum / self.true_angle_n
+            s["true_fin_angle_mean_deg"] = math.degrees(mean)
+            s["true_fin_angle_rms_deg"] = math.degrees(math.sqrt(self.true_angle_sq / self.true_angle_n))
         s["amp_e2e_errors"] = self.amp_rx.errors
         s["events"] = self.events
         s["params"] = {k: v for k, v in self.p.items()}
