@@ -127,6 +127,20 @@ if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_bench_shard_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+# finhil replay (bench/replay.hpp) on runs it records through the bench: real nodes, DDS domains 100-101, udp
+# CAN ports 45800-45801.
+finhil_gtest(NAME finhil_bench_replay_test
+  SOURCES tests/replay_test.cpp
+  LIBS finhil::bench finhil::hil_io nlohmann_json::nlohmann_json
+  LABELS bench replay e2e
+  TIMEOUT 60)
+if(FINHIL_BUILD_TESTS)
+  target_compile_definitions(finhil_bench_replay_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FINHIL_BIN_DIR="$<TARGET_FILE_DIR:finhil-plant>" FINHIL_EXE="$<TARGET_FILE:finhil>"
+    FINHIL_REPLAY_RECORDS="${CMAKE_BINARY_DIR}/replay-e2e")
+  add_dependencies(finhil_bench_replay_test finhil finhil-plant finhil-controller)
+endif()
+
 # End to end: real finhil-plant / finhil-controller processes, DDS, udp CAN, lockstep (bench/tests/orch_e2e.sh).
 if(FINHIL_BUILD_TESTS)
   foreach(case paper bad_suite error_classes kill9_resume shard j2_equivalence html)

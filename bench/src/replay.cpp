@@ -30,17 +30,18 @@ using hil_io::CanFrame;
 
 NodeArgs node_args_from_log(const fs::path& log) {
   std::ifstream in(log);
-  if (!in) throw std::runtime_error(log.string() + ": cannot open (the node's log with its command line)");
+  if (!in) return NodeArgs{};  // no node log kept with the records: the node's defaults
   std::string line;
   std::getline(in, line);
   const std::string prefix = "# finhil bench: started ";
-  if (line.rfind(prefix, 0) != 0)
-    throw std::runtime_error(log.string() + ":1: not the bench's '" + prefix + "EXE ARGS (pid N)' line");
+  NodeArgs a;
+  // A long-lived node serves several runs: only the log of the run it was started for has its command line.
+  if (line.rfind(prefix, 0) != 0) return a;
+  a.from_log = true;
   std::istringstream words(line.substr(prefix.size()));
   std::vector<std::string> w;
   for (std::string s; words >> s;) w.push_back(s);
   if (w.size() >= 2 && w[w.size() - 2] == "(pid") w.resize(w.size() - 2);
-  NodeArgs a;
   const auto value = [&](std::size_t& i) -> const std::string& {
     if (i + 1 >= w.size()) throw std::runtime_error(log.string() + ":1: option '" + w[i] + "' without a value");
     return w[++i];
@@ -159,6 +160,7 @@ ControllerReplayResult replay_controller(const fs::path& run_dir, const Controll
     return res;
   }
   res.design_diff = design_diff(setup->design_json, rec.design_json);
+  res.node_options_from_log = args.from_log;
   res.period_s = setup->T;
   res.planned_ticks = setup->N;
   std::unique_ptr<cn::SafetyGate> gate;
@@ -260,7 +262,11 @@ void print(const ControllerReplayResult& r, const fs::path& run_dir, std::ostrea
   }
   out << "finhil replay --controller " << run_dir.string() << ": controller " << r.controller << ", lockstep, T = "
       << r.period_s << " s, " << r.planned_ticks << " ticks planned, " << r.can_log_frames << " can.log frames\n";
-  out << "  design: "
+  out << "  node options: "
+      << (r.node_options_from_log ? "as in logs/controller.log's command line"
+                                  : "the node's defaults (logs/controller.log of this run has no command line: the "
+                                    "node was started for an earlier run)")
+      << "\n  design: "
       << (r.design_diff.empty() ? std::string("identical to design.json (compute_s, cache excepted)")
                                 : "differs from design.json at " + r.design_diff)
       << "\n";

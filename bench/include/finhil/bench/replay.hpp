@@ -29,15 +29,19 @@ struct ReplayInputError {
 };
 
 /// The node options a run's controller had, from the first line of logs/controller.log (the bench writes the
-/// node's command line there): --pot-source, --safety, --safety-sensors, --config (controller.pot_source).
+/// node's command line there when it starts the node): --pot-source, --safety, --safety-sensors, --config
+/// (controller.pot_source). A long-lived node serves later runs without a new command line in their logs: then
+/// the node's defaults (from_log = false).
 struct NodeArgs {
+  bool from_log = false;
   bool pot_from_counts = true;
   std::string safety_kv;
   bool safety_sensors_from_card = true;
   std::vector<std::string> extra;  ///< the node's arguments except the slot's (--domain, --partition, --node-name,
                                    ///< --dds-profile, --once)
 };
-/// Parses `# finhil bench: started EXE ARGS… (pid N)`. Throws std::runtime_error naming the file on a bad line.
+/// Parses `# finhil bench: started EXE ARGS… (pid N)` (a missing log: the defaults). Throws
+/// std::runtime_error naming the file when an option is malformed.
 [[nodiscard]] NodeArgs node_args_from_log(const std::filesystem::path& log);
 
 struct ControllerReplayOptions {
@@ -63,6 +67,7 @@ struct ControllerReplayResult {
   /// "" when the rebuilt design equals design.json as JSON values (the proof's compute_s and cache excepted),
   /// else the JSON pointer of the first difference.
   std::string design_diff;
+  bool node_options_from_log = false;  ///< the node's options came from logs/controller.log (else its defaults)
   std::uint64_t can_log_frames = 0;
 };
 
