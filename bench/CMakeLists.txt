@@ -21,6 +21,7 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
     src/run_slot.cpp
     src/bus_telemetry.cpp
     src/orchestrator.cpp
+    src/out_dir.cpp
     src/shard.cpp
     src/run_mcap.cpp
     src/replay.cpp
@@ -56,6 +57,15 @@ finhil_gtest(NAME finhil_bench_scenario_test
 if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_bench_scenario_test PRIVATE
     FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
+# Bad input that once escaped --out, hung, crashed or killed (docs/reliability.md).
+finhil_gtest(NAME finhil_bench_hardening_test
+  SOURCES tests/hardening_test.cpp
+  LIBS finhil::bench finhil::reports nlohmann_json::nlohmann_json
+  LABELS bench bad_inputs)
+if(FINHIL_BUILD_TESTS)
+  target_compile_definitions(finhil_bench_hardening_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # Controller profiles (docs/controller-contract.md): load/validate (file:line:col), apply to runs.

@@ -70,6 +70,13 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("--plant-arg", o->b.plant_args, "Extra argument for the plant node (repeatable)")->allow_extra_args(false);
       run->add_option("--controller-arg", o->b.controller_args, "Extra argument for the controller node (repeatable)")
           ->allow_extra_args(false);
+      run->add_option("--allow-outside", o->b.load.allow_outside,
+                      "A directory tree the suites' file references may resolve into besides the suite's own, "
+                      "finhil's tree and config/ (repeatable)");
+      run->add_option("--max-runs", o->b.load.max_runs, "Cap on the total runs of all suites")->capture_default_str();
+      run->add_flag("--allow-network", o->b.load.allow_network,
+                    "Accept a suite can_uri off loopback (a udp bus on a network interface)");
+      run->add_flag("--private", o->b.private_records, "Records and reports readable by the owner only (0700/0600)");
       run->add_option("--format", o->b.formats, "Report formats: junit,json,html,md (any subset)")->capture_default_str();
       CLI::App* falsify = nullptr;  // `finhil bench falsify` (cmd_falsify.cpp)
       const finhil::cli::RunFn falsify_fn = finhil::cli::add_bench_falsify(app, falsify);

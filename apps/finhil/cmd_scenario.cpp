@@ -18,6 +18,7 @@ namespace fb = finhil::bench;
 
 struct Options {
   std::vector<std::string> suites;
+  fb::LoadOptions load;
   bool json = false;
   bool quiet = false;
 };
@@ -31,7 +32,7 @@ std::string sweep_text(const fb::RunSpec& r) {
 
 int load(const Options& o, std::vector<fb::Suite>& out) {
   try {
-    out = fb::load_suites(o.suites);
+    out = fb::load_suites(o.suites, o.load);
     return 0;
   } catch (const fb::ScenarioError& e) {
     for (const auto& d : e.diagnostics()) std::cerr << d.message() << "\n";
@@ -50,9 +51,17 @@ const finhil::cli::Registrar reg{
       CLI::App* check = app.add_subcommand("check", "Validate suites: every error with file:line:col (exit 2 if any)");
       check->add_option("suites", opts->suites, "Suite files (YAML)")->required();
       check->add_flag("-q,--quiet", opts->quiet, "Print nothing when valid");
+
       CLI::App* expand = app.add_subcommand("expand", "Print every run of the suites (a table, or plan JSON)");
       expand->add_option("suites", opts->suites, "Suite files (YAML)")->required();
       expand->add_flag("--json", opts->json, "Print a JSON array of the resolved plans (plan.json of each run)");
+      for (CLI::App* c : {check, expand}) {  // the loader's limits (docs/scenarios.md "Limits")
+        c->add_option("--allow-outside", opts->load.allow_outside,
+                      "A directory tree file references may resolve into besides the suite's own, finhil's tree "
+                      "and config/ (repeatable)");
+        c->add_option("--max-runs", opts->load.max_runs, "Cap on the total runs of all suites")->capture_default_str();
+        c->add_flag("--allow-network", opts->load.allow_network, "Accept a can_uri off loopback");
+      }
       return [opts, check, expand]() -> int {
         std::vector<fb::Suite> suites;
         if (const int rc = load(*opts, suites); rc != 0) return rc;

@@ -103,6 +103,8 @@ std::string NodeProcess::exit_description() const {
 }
 
 void NodeProcess::stop(std::chrono::milliseconds grace) {
+  // Signals go only to our own child, and only while it is not reaped: until waitpid() returns it, the pid
+  // cannot be reused by another process, so the process signalled is the one this bench started.
   if (pid_ < 0 || !running()) return;
   ::kill(pid_, SIGTERM);
   const auto deadline = std::chrono::steady_clock::now() + grace;

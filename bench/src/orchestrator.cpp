@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -25,6 +26,7 @@
 #include "finhil/bench/actuator_probe.hpp"
 #include "finhil/bench/actuator_profile.hpp"
 #include "finhil/bench/controller_profile.hpp"
+#include "finhil/bench/out_dir.hpp"
 #include "finhil/bench/run_slot.hpp"
 #include "finhil/dds/participant.hpp"
 #include "finhil/hil_io/rt/process.hpp"
@@ -43,117 +45,6 @@ std::string executable_dir() {
   std::error_code ec;
   const fs::path p = fs::read_symlink("/proc/self/exe", ec);
   return ec ? std::string(".") : p.parent_path().string();
-}
-
-// ---------------------------------------------------------------- output directory state
-namespace {
-
-bool is_temp_name(const std::string& n) {
-  return (n.size() > 1 && n[0] == '.' && n.find(".tmp.") != std::string::npos) || n.rfind(".can.log.rec.", 0) == 0;
-}
-
-// /proc/<pid>/stat field 22 (start time in clock ticks since boot); 0 when the process does not exist.
-unsigned long long process_start_time(pid_t pid) {
-  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  const auto rp = s.rfind(')');
-  if (rp == std::string::npos) return 0;
-  std::istringstream rest(s.substr(rp + 2));
-  std::string field;
-  for (int i = 3; i <= 22 && rest >> field; ++i)
-    if (i == 22) return std::stoull(field);
-  return 0;
-}
-
-// Node processes the bench started, in OUT/.finhil-bench.nodes, so that a bench killed with -9 leaves
-// nothing behind for long: the next bench on the same OUT stops them.
-class NodeRegistry {
- public:
-  explicit NodeRegistry(fs::path file) : file_(std::move(file)) {}
-  void add(pid_t pid, const std::string& exe) {
-    std::lock_guard<std::mutex> lk(mu_);
-    nodes_[pid] = {exe, process_start_time(pid)};
-    save_locked();
-  }
-  void remove(pid_t pid) {
-    std::lock_guard<std::mutex> lk(mu_);
-    nodes_.erase(pid);
-    save_locked();
-  }
-  void clear() {
-    std::lock_guard<std::mutex> lk(mu_);
-    nodes_.clear();
-    std::error_code ec;
-    fs::remove(file_, ec);
-  }
-  // Kills the processes a previous bench left (same executable, same start time). Returns how many.
-  static int kill_leftovers(const fs::path& file, std::ostream& err) {
-    std::error_code ec;
-    if (!fs::exists(file, ec)) return -1;
-    int killed = 0;
-    try {
-      const json j = reports::read_json(file);
-      for (const auto& n : j.at("nodes")) {
-        const auto pid = n.at("pid").get<pid_t>();
-        const auto start = n.at("start").get<unsigned long long>();
-        if (pid <= 1 || process_start_time(pid) != start || start == 0) continue;
-        const fs::path exe = fs::read_symlink("/proc/" + std::to_string(pid) + "/exe", ec);
-        if (ec || exe.filename() != fs::path(n.at("exe").get<std::string>()).filename()) continue;
-        ::kill(pid, SIGKILL);
-        ++killed;
-        err << "finhil bench: stopped node pid " << pid << " (" << exe.filename().string()
-            << ") left by a previous bench\n";
-      }
-    } catch (const std::exception& e) {
-      err << "finhil bench: ignoring unreadable " << file.string() << ": " << e.what() << "\n";
-    }
-    fs::remove(file, ec);
-    return killed;
-  }
-
- private:
-  void save_locked() {
-    json a = json::array();
-    for (const auto& [pid, n] : nodes_) a.push_back(json{{"pid", pid}, {"exe", n.first}, {"start", n.second}});
-    try {
-      reports::write_file_atomic(file_, json{{"bench_pid", ::getpid()}, {"nodes", a}}.dump() + "\n");
-    } catch (const std::exception&) {
-    }
-  }
-  fs::path file_;
-  std::mutex mu_;
-  std::map<pid_t, std::pair<std::string, unsigned long long>> nodes_;
-};
-
-}  // namespace
-
-std::vector<fs::path> clean_stale(const fs::path& out, const std::vector<std::string>& suite_names) {
-  std::vector<fs::path> removed;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(out, ec))
-    if (e.is_regular_file(ec) && is_temp_name(e.path().filename().string())) {
-      fs::remove(e.path(), ec);
-      removed.push_back(e.path());
-    }
-  for (const auto& suite : std::set<std::string>(suite_names.begin(), suite_names.end())) {
-    const fs::path sdir = out / suite;
-    if (!fs::is_directory(sdir, ec)) continue;
-    for (const auto& scen : fs::directory_iterator(sdir, ec)) {
-      if (!scen.is_directory(ec)) continue;
-      for (const auto& run : fs::directory_iterator(scen.path(), ec)) {
-        if (!run.is_directory(ec)) continue;
-        if (!fs::exists(run.path() / "run.json", ec)) {
-          fs::remove_all(run.path(), ec);
-          removed.push_back(run.path());
-          continue;
-        }
-        for (const auto& f : fs::recursive_directory_iterator(run.path(), ec))
-          if (f.is_regular_file(ec) && is_temp_name(f.path().filename().string())) removed.push_back(f.path());
-      }
-    }
-  }
-  for (const auto& p : removed) fs::remove(p, ec);
-  return removed;
 }
 
 // ---------------------------------------------------------------- progress
@@ -340,6 +231,9 @@ class BenchInvocation {
   BenchInvocation(const BenchOptions& o, std::ostream& out, std::ostream& err) : o_(o), out_(out), err_(err) {}
 
   int run() {
+    if (o_.private_records) ::umask(077);  // records 0700/0600: directories, files and the reports
+    // The nodes this bench starts inherit the token: a later bench stops a listed pid only when it carries it.
+    ::setenv(kBenchTokenEnv, token_.c_str(), 1);
     for (int (BenchInvocation::*phase)() : {&BenchInvocation::prepare, &BenchInvocation::select,
                                            &BenchInvocation::open_output, &BenchInvocation::run_slots}) {
       if (const int rc = (this->*phase)(); rc != kContinue) return rc;
@@ -350,8 +244,12 @@ class BenchInvocation {
  private:
   // 1. suites (a bad suite runs nothing), the controller profile for every run, options, node executables
   int prepare() {
+    if (const std::string why = option_problem(); !why.empty()) {
+      err_ << "finhil bench: " << why << "\n";
+      return 2;
+    }
     try {
-      suites_ = load_suites(o_.suites);
+      suites_ = load_suites(o_.suites, o_.load);
     } catch (const ScenarioError& e) {
       for (const auto& d : e.diagnostics()) err_ << d.message() << "\n";
       err_ << "finhil bench: " << e.diagnostics().size() << " error(s) in the suites; nothing run\n";
@@ -417,6 +315,20 @@ class BenchInvocation {
       const char* p = std::getenv("FINHIL_DDS_PARTITION");
       base_partition_ = p && *p ? p : "finhil";
     }
+    if (!o_.dry_run) {
+      // The DDS profile is loaded (and refused) before OUT exists: a participant on the bench's first domain.
+      try {
+        dds::ParticipantOptions po;
+        po.domain_id = base_domain_;
+        po.profile_file = o_.dds_profile;
+        po.name = "finhil-bench-probe";
+        po.partition = base_partition_ + "-probe-" + std::to_string(::getpid());
+        (void)dds::Participant(po);
+      } catch (const std::exception& e) {
+        err_ << "finhil bench: --dds-profile: " << e.what() << " (nothing run)\n";
+        return 2;
+      }
+    }
     bin_dir_ = o_.bin_dir.empty() ? executable_dir() : o_.bin_dir;
     plant_exe_ = !o_.plant_exe.empty() ? o_.plant_exe : (fs::path(bin_dir_) / "finhil-plant").string();
     controller_exe_ =
@@ -465,13 +377,17 @@ class BenchInvocation {
   // progress reporter and the runs the actuator can do
   int open_output() {
     std::error_code ec;
+    if (const std::string why = out_dir_problem(o_.out); !why.empty()) {
+      err_ << "finhil bench: --out " << o_.out.string() << ": " << why << " (nothing run)\n";
+      return 2;
+    }
     fs::create_directories(o_.out, ec);
     if (ec) {
       err_ << "finhil bench: cannot create " << o_.out.string() << ": " << ec.message() << "\n";
       return 2;
     }
     const fs::path lock_path = o_.out / ".finhil-bench.lock";
-    const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    const int lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
     if (lock_fd < 0 || ::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
       err_ << "finhil bench: " << o_.out.string() << " is in use by another finhil bench (lock "
            << lock_path.string() << ")\n";
@@ -485,10 +401,8 @@ class BenchInvocation {
       if (std::system("fastdds shm clean >/dev/null 2>&1") != 0)
         err_ << "finhil bench: note: 'fastdds shm clean' failed (fastdds-tools missing?)\n";
     }
-    std::vector<std::string> names;
-    for (const auto& s : suites_) names.push_back(s.name);
-    for (const auto& p : clean_stale(o_.out, names)) err_ << "finhil bench: removed stale " << p.string() << "\n";
-    registry_ = std::make_unique<NodeRegistry>(nodes_file);
+    for (const auto& p : clean_stale(o_.out)) err_ << "finhil bench: removed stale " << p.string() << "\n";
+    registry_ = std::make_unique<NodeRegistry>(nodes_file, token_);
 
     progress_ = std::make_unique<Progress>(o_.progress, runs_.size(), out_, err_);
     announce();
@@ -636,6 +550,13 @@ class BenchInvocation {
         resumed = true;
         sr.outcome = "completed";
       } else {
+        try {  // listed before it exists: a later bench's cleanup removes only directories listed there
+          record_run_dir(o_.out, dir);
+        } catch (const std::exception& e) {
+          infra_ = true;
+          progress_->message(std::string("finhil bench: ") + e.what());
+          break;
+        }
         progress_->started(spec.plan.run_id, slot);
         current = spec.plan.run_id;
         current_t0 = Clock::now();
@@ -731,6 +652,23 @@ class BenchInvocation {
 
   const RunSpec& spec_of(const RunRef& r) const { return suites_[r.suite].runs[r.run]; }
 
+  // The numeric options: finite and in range, each error naming its flag.
+  std::string option_problem() const {
+    auto fmt = [](double v) {
+      std::ostringstream s;
+      s << v;
+      return s.str();
+    };
+    if (!std::isfinite(o_.timeout_s) || o_.timeout_s < 0.0 || o_.timeout_s > kMaxRunTimeout_s)
+      return "--timeout " + fmt(o_.timeout_s) + ": expected seconds in [0, " + fmt(kMaxRunTimeout_s) + "] (0: automatic)";
+    if (!std::isfinite(o_.startup_timeout_s) || !(o_.startup_timeout_s > 0.0) || o_.startup_timeout_s > kMaxStartupTimeout_s)
+      return "--startup-timeout " + fmt(o_.startup_timeout_s) + ": expected seconds in (0, " + fmt(kMaxStartupTimeout_s) + "]";
+    if (o_.can_port < 1 || o_.can_port > 65535 || o_.can_port + std::max(o_.jobs, 1) - 1 > 65535)
+      return "--can-port " + std::to_string(o_.can_port) + ": expected a UDP port in [1, 65535] (slot i uses port + i, -j " +
+             std::to_string(o_.jobs) + ")";
+    return {};
+  }
+
   // What this shard did with the runs it owns: ran (records scored), skipped (with the reason) or not run.
   ShardOutcome shard_outcome() const {
     ShardOutcome o;
@@ -757,6 +695,7 @@ class BenchInvocation {
   const BenchOptions& o_;
   std::ostream& out_;
   std::ostream& err_;
+  const std::string token_ = new_bench_token();
   const Clock::time_point t_start_ = Clock::now();
   // prepare
   std::vector<Suite> suites_;

@@ -264,29 +264,6 @@ TEST(OrchShard, SplitIsAPartitionDeterministicAndBalanced) {
   }
 }
 
-// ---------------------------------------------------------------- stale state
-TEST(OrchOutDir, CleanStaleRemovesIncompleteRunsAndTempFilesOnly) {
-  const fs::path out = temp_dir("stale");
-  const fs::path complete = out / "paper" / "scen" / "run-complete";
-  const fs::path incomplete = out / "paper" / "scen" / "run-incomplete";
-  const fs::path other_suite = out / "other" / "scen" / "run-x";
-  for (const auto& d : {complete, incomplete, other_suite}) fs::create_directories(d);
-  std::ofstream(complete / "run.json") << "{}";
-  std::ofstream(complete / "plan.json") << "{}";
-  std::ofstream(complete / ".status.json.tmp.123.0") << "partial";
-  std::ofstream(incomplete / "plan.json") << "{}";
-  std::ofstream(other_suite / "plan.json") << "{}";
-  std::ofstream(out / ".report.html.tmp.77.1") << "x";
-  const auto removed = fb::clean_stale(out, {"paper"});
-  EXPECT_TRUE(fs::exists(complete / "run.json"));
-  EXPECT_TRUE(fs::exists(complete / "plan.json"));
-  EXPECT_FALSE(fs::exists(complete / ".status.json.tmp.123.0"));
-  EXPECT_FALSE(fs::exists(incomplete));
-  EXPECT_TRUE(fs::exists(other_suite));  // another suite's directory is not touched
-  EXPECT_FALSE(fs::exists(out / ".report.html.tmp.77.1"));
-  EXPECT_EQ(removed.size(), 3u);
-}
-
 // ---------------------------------------------------------------- node processes
 TEST(OrchProcess, OutputExitCodeAndSignal) {
   {

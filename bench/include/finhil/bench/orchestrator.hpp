@@ -46,7 +46,13 @@ struct BenchOptions {
   std::vector<std::string> plant_args, controller_args;
   std::string formats = "junit,json,html,md";
   double startup_timeout_s = 20.0;
+  LoadOptions load;             ///< --allow-outside, --max-runs, --allow-network (scenario.hpp)
+  bool private_records = false;  ///< --private: umask 077, records 0700/0600
 };
+
+/// Option limits the bench checks before it reads anything (docs/bench.md).
+inline constexpr double kMaxRunTimeout_s = 7.0 * 86400.0;   ///< --timeout (0: automatic)
+inline constexpr double kMaxStartupTimeout_s = 3600.0;      ///< --startup-timeout
 
 /// Runs the bench. Exit code: 0 every run met its expect, 1 some run did not, 2 bad input (nothing run) or an
 /// infrastructure error. Progress/diagnostics go to `err` (progress line on a TTY), JSON lines to `out`.
@@ -54,11 +60,5 @@ int run_bench(const BenchOptions& options, std::ostream& out, std::ostream& err)
 
 /// The directory of the running executable (/proc/self/exe), for the default bin_dir.
 [[nodiscard]] std::string executable_dir();
-
-/// Stale-state cleanup of an output directory (exposed for tests): removes temp files of atomic writes and
-/// incomplete run directories (no run.json) under OUT/<suite>/ for the given suite names. Returns the paths
-/// removed.
-std::vector<std::filesystem::path> clean_stale(const std::filesystem::path& out,
-                                               const std::vector<std::string>& suite_names);
 
 }  // namespace finhil::bench
