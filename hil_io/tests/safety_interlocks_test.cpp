@@ -612,7 +612,9 @@ TEST(SafetyContractVectors, DocumentedFramesMatchTheCodec) {
   t.tick = 1;
   t.counts = -586;
   t.speed_radps = -100.0;
-  EXPECT_NEAR(tach_counts_to_speed(SafetyConfig{}, t.counts), t.speed_radps, 0.5 * 349.0 / 2047.0);
+  SafetyConfig tach_cal;
+  tach_cal.tach_range_radps = 10.0 / 3.0 * 1000.0 * 2.0 * M_PI / 60.0;  // 3 V/krpm at ±10 V
+  EXPECT_NEAR(tach_counts_to_speed(tach_cal, t.counts), t.speed_radps, 0.5 * tach_cal.tach_range_radps / 2047.0);
   ASSERT_EQ(encode(t, f), EncodeStatus::kOk);
   EXPECT_EQ(hex(f), "58 00 01 00 B6 FD 78 EC");
   t.tick = 0x1234;
