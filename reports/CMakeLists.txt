@@ -37,6 +37,7 @@ finhil_library(NAME finhil_reports ALIAS finhil::reports
     ${CMAKE_CURRENT_SOURCE_DIR}/src/report.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/merge.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/html.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/html_interactive.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/diff.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/src/metadata.cpp
     ${FINHIL_BUILD_INFO_CPP}

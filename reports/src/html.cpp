@@ -7,8 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "finhil/reports/diff.hpp"
 #include "finhil/reports/report.hpp"
 #include "finhil_report_assets.hpp"  // generated: kReportCss, kReportJs
+#include "html_plot.hpp"
 
 namespace finhil::reports {
 
@@ -37,30 +39,9 @@ std::string f4(double v, int prec = 4) {
 
 constexpr double kBandZoom = 4.0;  // a band wider than this × the error's extent does not set the scale
 
-struct Trace {
-  std::string label, color;
-  const std::vector<double>* x;
-  const std::vector<double>* y;
-  bool dashed = false;
-};
-struct HLine {
-  double y;
-  std::string label, color;
-};
-struct PlotSpec {
-  std::string title, xlabel, ylabel;
-  std::vector<Trace> traces;
-  std::vector<HLine> hlines;
-  bool band = false;
-  double band_lo = 0, band_hi = 0;
-  std::string band_label;
-  // false: the y range follows the traces; the band is included only when it is within kBandZoom× their extent,
-  // else it is clipped and its off-scale edges are annotated (so a tiny error under a wide bound stays visible).
-  bool band_extends_range = true;
-  double vline = std::nan("");
-  std::string vline_label;
-  bool logy = false;
-};
+using detail::HLine;
+using detail::PlotSpec;
+using detail::Trace;
 
 double nice_step(double range, int target) {
   if (!(range > 0)) return 1.0;
@@ -149,18 +130,69 @@ int& plot_counter() {
   return n;
 }
 
+// Whether this report carries interactive plots (dygraphs found at render time): each plot then also gets its
+// JSON data block.
+bool& interactive() {
+  static thread_local bool on = false;
+  return on;
+}
+
+// One legend entry: a line sample and its label, or (no colour) a note such as an off-scale bound.
+struct LegendItem {
+  std::string label, color;
+  bool dashed = false;
+  double x = 0, y = 0;  // placed by layout_legend
+};
+
+// The legend sits in its own rows between the title and the plot area (it never covers a trace): entries left
+// to right, wrapped at the plot's width. Returns the number of rows.
+int layout_legend(std::vector<LegendItem>& items, double left, double width, double first_y) {
+  double lx = left, ly = first_y;
+  int rows = items.empty() ? 0 : 1;
+  for (auto& it : items) {
+    const double w = (it.color.empty() ? 8 : 30) + 6.2 * static_cast<double>(it.label.size());
+    if (lx + w > left + width && lx > left) {
+      lx = left;
+      ly += 14;
+      ++rows;
+    }
+    it.x = lx;
+    it.y = ly;
+    lx += w;
+  }
+  return rows;
+}
+
 std::string svg_plot(const PlotSpec& p) {
-  const double W = 720, H = 270, L = 72, R = 16, T = 30, B = 44;
-  const double pw = W - L - R, ph = H - T - B;
+  const double W = 720, L = 72, R = 16, B = 44, ph = 196;
+  const double pw = W - L - R;
   const Range rg = plot_range(p);
   const double x0 = rg.x0, x1 = rg.x1, y0 = rg.y0, y1 = rg.y1;
   auto ty = [&](double v) { return log_or_linear(p, v); };
   const bool band_ok = p.band && std::isfinite(p.band_lo) && std::isfinite(p.band_hi);
+  std::vector<LegendItem> legend;
+  for (const auto& tr : p.traces) legend.push_back({tr.label, tr.color, tr.dashed});
+  for (const auto& h : p.hlines) legend.push_back({h.label, h.color, true});
+  if (p.band) legend.push_back({p.band_label, "#2da44e", true});
+  if (std::isfinite(p.vline) && !p.vline_label.empty()) legend.push_back({p.vline_label, "#8250df", true});
+  if (band_ok) {  // off-scale edges of the band: say where they are
+    const double extent = std::max(std::fabs(y0), std::fabs(y1));
+    auto note = [&](double yb, const char* arrow) {
+      legend.push_back({std::string(arrow) + " bound " + f4(yb) + " off scale (" + f4(std::fabs(yb) / extent, 3) +
+                        "x the plotted range)", "", false});
+    };
+    if (p.band_hi > y1) note(p.band_hi, "\u2191");
+    if (p.band_lo < y0) note(p.band_lo, "\u2193");
+  }
+  const int legend_rows = layout_legend(legend, L, pw, 36);
+  const double T = 30 + 14.0 * legend_rows + (legend_rows ? 4 : 0), H = T + ph + B;
   auto X = [&](double v) { return L + (v - x0) / (x1 - x0) * pw; };
   auto Y = [&](double v) { return T + (y1 - v) / (y1 - y0) * ph; };
   std::ostringstream o;
   const int id = ++plot_counter();
-  o << "<figure class=\"plot\" data-title=\"" << esc(p.title) << "\"><svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 "
+  o << "<figure class=\"plot\" data-title=\"" << esc(p.title) << "\">";
+  if (interactive()) o << "<script type=\"application/json\" class=\"plot-data\">" << detail::plot_data_json(p) << "</script>";
+  o << "<svg class=\"static\" xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 "
     << W << " " << H << "\" role=\"img\"><title>" << esc(p.title) << "</title>\n";
   o << "<defs><clipPath id=\"clip" << id << "\"><rect x=\"" << L << "\" y=\"" << T << "\" width=\"" << pw << "\" height=\"" << ph
     << "\"/></clipPath></defs>\n";
@@ -229,38 +261,29 @@ std::string svg_plot(const PlotSpec& p) {
       << "\"><title>" << esc(tr.label) << "</title></path>\n";
   }
   o << "</g>\n";
-  // Legend.
-  double lx = L + 8, ly = T + 10;
-  auto legend = [&](const std::string& label, const std::string& color, bool dashed) {
-    const double w = 30 + 6.5 * static_cast<double>(label.size());
-    if (lx + w > L + pw && lx > L + 8) {  // wrap to the next legend row
-      lx = L + 8;
-      ly += 14;
-    }
-    o << "<rect x=\"" << lx - 2 << "\" y=\"" << ly - 7 << "\" width=\"" << w - 4 << "\" height=\"13\" fill=\"#ffffff\" fill-opacity=\"0.75\"/>";
-    o << "<line x1=\"" << lx << "\" x2=\"" << lx + 18 << "\" y1=\"" << ly << "\" y2=\"" << ly << "\" stroke=\"" << color
-      << "\" stroke-width=\"2\"" << (dashed ? " stroke-dasharray=\"5 3\"" : "") << "/>";
-    o << "<text class=\"legend\" x=\"" << lx + 22 << "\" y=\"" << ly + 4 << "\">" << esc(label) << "</text>\n";
-    lx += w;
-  };
-  for (const auto& tr : p.traces) legend(tr.label, tr.color, tr.dashed);
-  for (const auto& h : p.hlines) legend(h.label, h.color, true);
-  if (p.band) legend(p.band_label, "#2da44e", true);
-  if (band_ok) {  // off-scale edges of the band: say where they are
-    const double extent = std::max(std::fabs(y0), std::fabs(y1));
-    auto note = [&](double yb, double ytext, const char* arrow) {
-      o << "<text class=\"legend offscale\" text-anchor=\"end\" x=\"" << L + pw - 6 << "\" y=\"" << num1(ytext) << "\">" << arrow
-        << " bound " << esc(f4(yb)) << " off scale (" << esc(f4(std::fabs(yb) / extent, 3)) << "x the plotted range)</text>\n";
-    };
-    if (p.band_hi > y1) note(p.band_hi, T + 12, "\u2191");
-    if (p.band_lo < y0) note(p.band_lo, T + ph - 5, "\u2193");
+  for (const auto& it : legend) {
+    if (!it.color.empty())
+      o << "<line x1=\"" << it.x << "\" x2=\"" << it.x + 18 << "\" y1=\"" << it.y << "\" y2=\"" << it.y << "\" stroke=\""
+        << it.color << "\" stroke-width=\"2\"" << (it.dashed ? " stroke-dasharray=\"5 3\"" : "") << "/>";
+    o << "<text class=\"legend" << (it.color.empty() ? " offscale" : "") << "\" x=\"" << it.x + (it.color.empty() ? 0 : 22)
+      << "\" y=\"" << it.y + 4 << "\">" << esc(it.label) << "</text>\n";
   }
-  if (std::isfinite(p.vline) && !p.vline_label.empty()) legend(p.vline_label, "#8250df", true);
   o << "</svg></figure>\n";
   return o.str();
 }
 
 const char* kPalette[] = {"#0969da", "#cf222e", "#1a7f37", "#8250df", "#bf8700", "#1b7c83", "#953800", "#57606a"};
+
+// A summary-table cell's text: as is up to kFoldChars, else its start in a <details> fold with the whole text
+// inside (the table fits 1400 px without rows hundreds of pixels tall).
+constexpr std::size_t kFoldChars = 80;
+std::string fold(const std::string& text) {
+  if (text.size() <= kFoldChars) return esc(text);
+  std::size_t cut = text.rfind(' ', kFoldChars - 8);
+  if (cut == std::string::npos || cut < kFoldChars / 2) cut = kFoldChars - 8;
+  while (cut > 0 && (static_cast<unsigned char>(text[cut]) & 0xC0) == 0x80) --cut;  // not inside a UTF-8 character
+  return "<details><summary>" + esc(text.substr(0, cut)) + " …</summary>" + esc(text) + "</details>";
+}
 
 std::string badge(Verdict v) { return std::string("<span class=\"badge v-") + to_string(v) + "\">" + to_string(v) + "</span>"; }
 
@@ -508,10 +531,12 @@ void run_section(std::ostringstream& o, const ScoredRun& r, std::size_t i) {
 
 std::string render_html(const SuiteReport& rep) {
   plot_counter() = 0;
+  const detail::DygraphsAssets dyg = detail::load_dygraphs();
+  interactive() = !dyg.js.empty();
   std::ostringstream o;
   const Summary& s = rep.summary;
   o << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>finhil report</title>\n<style>\n"
-    << kReportCss << "\n</style></head>\n<body>\n";
+    << kReportCss << "\n" << dyg.css << "\n</style></head>\n<body>\n";
   o << "<h1>finhil report</h1>\n<p>" << (rep.all_met_expect() ? "<span class=\"met-yes\">All runs met their expect.</span>"
                                                             : "<span class=\"met-no\">Some runs did not meet their expect.</span>")
     << " " << s.runs << " runs: " << s.pass << " PASS, " << s.fail << " FAIL, " << s.outside_certificate
@@ -525,6 +550,12 @@ std::string render_html(const SuiteReport& rep) {
       << (m.dds.empty() ? std::string() : "<br>DDS " + esc(m.dds.dump())) << (can.empty() ? std::string() : "<br>CAN " + esc(can))
       << "</p>\n";
   }
+  if (interactive())
+    o << "<p class=\"small noprint\">Plots: drag to zoom (double-click resets), hover for values, a checkbox per "
+         "series; printed, the static plots.</p>\n";
+  else
+    o << "<p class=\"small\">Static plots only: the interactive plots need Debian's libjs-dygraphs (" << esc(dyg.missing)
+      << " not found when this report was written).</p>\n";
   o << "<h2 id=\"summary\">Suite summary</h2>\n<table class=\"summary\"><tr><th>run</th><th>controller</th><th>verdict</th><th>expect</th>"
        "<th>met</th><th>margin</th><th>entry time [s]</th><th>fin bound [deg]</th><th>rms fin err [deg]</th><th>peak fin err [deg]</th>"
        "<th>u_rms [V]</th><th>sat.</th><th>assumptions</th><th>state</th><th>reason</th></tr>\n";
@@ -532,15 +563,16 @@ std::string render_html(const SuiteReport& rep) {
     const auto& r = rep.runs[i];
     std::string reason;
     for (const auto& x : r.reasons) reason += (reason.empty() ? "" : "; ") + x;
-    o << "<tr><td><a href=\"#" << run_anchor(i) << "\">" << esc(r.suite + "/" + r.scenario + "/" + r.run_id) << "</a></td><td>"
+    o << "<tr><td class=\"run\"><a href=\"#" << run_anchor(i) << "\" title=\"" << esc(r.suite + "/" + r.scenario + "/" + r.run_id)
+      << "\">" << esc(test_name(r)) << "</a> <span class=\"small\">" << esc(r.suite) << "</span></td><td>"
       << esc(r.controller) << "</td><td>" << badge(r.verdict) << "</td><td>" << to_string(r.expect) << "</td><td class=\""
       << (r.met_expect ? "met-yes\">yes" : "met-no\">NO") << "</td><td class=\"num\">" << f4(r.stability.margin)
       << "</td><td class=\"num\">" << f4(r.stability.entry_time_s) << "</td><td class=\"num\">"
-      << f4(r.certificate.bound_fin_deg) << (r.certificate.declared() ? " (declared, not derived)" : "")
+      << f4(r.certificate.bound_fin_deg) << (r.certificate.declared() ? " <span title=\"declared, not derived\">(declared)</span>" : "")
       << "</td><td class=\"num\">" << f4(r.metrics.rms_fin_error_deg)
       << "</td><td class=\"num\">" << f4(r.metrics.peak_fin_error_deg) << "</td><td class=\"num\">" << f4(r.metrics.u_rms_V)
-      << "</td><td class=\"num\">" << f4(r.metrics.saturation_fraction, 3) << "</td><td>" << esc(assumptions_summary(r))
-      << "</td><td>" << esc(r.state_note) << "</td><td class=\"small\">" << esc(reason) << "</td></tr>\n";
+      << "</td><td class=\"num\">" << f4(r.metrics.saturation_fraction, 3) << "</td><td>" << fold(assumptions_summary(r))
+      << "</td><td>" << esc(r.state_note) << "</td><td class=\"small reason\">" << fold(reason) << "</td></tr>\n";
   }
   o << "</table>\n";
 
@@ -586,8 +618,10 @@ std::string render_html(const SuiteReport& rep) {
 
   o << "<h2 id=\"runs\">Runs</h2>\n";
   for (std::size_t i = 0; i < rep.runs.size(); ++i) run_section(o, rep.runs[i], i);
-  o << "<p class=\"small\">Generated by finhil report from run records alone (docs/reports.md).</p>\n<script>\n" << kReportJs
-    << "\n</script>\n</body></html>\n";
+  o << "<p class=\"small\">Generated by finhil report from run records alone (docs/reports.md).</p>\n";
+  if (interactive()) o << "<script>\n" << dyg.js << "\n</script>\n";  // dygraphs (MIT), inlined: works offline
+  o << "<script>\n" << kReportJs << "\n</script>\n</body></html>\n";
+  interactive() = false;
   return o.str();
 }
 

@@ -110,6 +110,9 @@ def main():
         if re.search(r"""(src|href)\s*=\s*["']?(https?:|//)""", src):
             print("FAIL: the report references the network")
             return 1
+        if src.count("http") != src.count("http://www.w3.org/2000/svg"):  # the SVG namespace name, nothing fetched
+            print("FAIL: the report names a URL other than the SVG namespace")
+            return 1
         png = os.path.join(tmp, "shot.png")
         # One browser start for both: the screenshot and the DOM after the page's script ran.
         d = run_chromium(["--hide-scrollbars", "--window-size=1400,2400", "--screenshot=" + png, "--dump-dom",
@@ -141,7 +144,17 @@ def main():
             print(dom[:2000])
             return 1
         n_total, n_ok = int(m_total.group(1)), int(m_ok.group(1))
-        print("plots: %d figures, %d rendered" % (n_total, n_ok))
+        m_int = re.search(r'data-plots-interactive="(\d+)"', dom)
+        n_int = int(m_int.group(1)) if m_int else -1
+        print("plots: %d figures, %d rendered, %d interactive" % (n_total, n_ok, n_int))
+        # With Debian's libjs-dygraphs every plot is an interactive chart (a checkbox per series), else static SVG.
+        if os.path.isfile("/usr/share/javascript/dygraphs/dygraph.min.js"):
+            if n_int != n_total or 'data-interactive-error="' in dom:
+                print("FAIL: not every plot became an interactive chart")
+                ok = False
+            if len(re.findall(r'<input type="checkbox"[^>]*data-series=', dom)) < n_total:
+                print("FAIL: fewer series checkboxes than plots")
+                ok = False
         # 4 runs with series × (3 or 4 plots) + 3 comparison plots.
         if n_total < 15 or n_ok != n_total:
             print("FAIL: not every plot rendered")

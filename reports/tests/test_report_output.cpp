@@ -1,5 +1,7 @@
 // finhil::reports output: JSON round trip, JUnit (one testcase per run, the common XSD), atomic writes, run
 // discovery, the HTML plots.
+#include <cstdlib>
+
 #include "test_reports_util.hpp"
 
 using namespace finhil_reports_test;  // and finhil::reports, fs, json (test_reports_util.hpp)
@@ -143,4 +145,132 @@ TEST(Report, JunitFollowsTheCommonXsd) {
   EXPECT_NE(x.find("<system-out>controller: robust_full_state"), std::string::npos);
   EXPECT_NE(x.find("<failure type=\"FAIL\""), std::string::npos);
   EXPECT_LT(x.find("<failure"), x.find("<system-out>"));
+}
+
+// ---------------------------------------------------------------- interactive plots, legends, summary table
+namespace {
+
+// Sets FINHIL_DYGRAPHS_DIR for one scope (the library's directory render_html reads).
+struct DygraphsDir {
+  explicit DygraphsDir(const fs::path& d) { ::setenv("FINHIL_DYGRAPHS_DIR", d.c_str(), 1); }
+  ~DygraphsDir() { ::unsetenv("FINHIL_DYGRAPHS_DIR"); }
+};
+
+std::size_t count(const std::string& s, const std::string& needle) {
+  std::size_t n = 0;
+  for (auto p = s.find(needle); p != std::string::npos; p = s.find(needle, p + 1)) ++n;
+  return n;
+}
+
+// A stand-in for Debian's dygraph.min.js / .css with the parts inline_ready must handle.
+fs::path fake_dygraphs(const std::string& tag) {
+  const fs::path d = tmpdir("dygraphs_" + tag);
+  write(d / "dygraph.min.js",
+        "/*! @license https://github.com/danvk/dygraphs/blob/v2.2.1/LICENSE.txt (MIT) */\n"
+        "!function(){window.Dygraph=function FAKE_DYGRAPH_LIB(){};var s='</script>';}();\n"
+        "//# sourceMappingURL=dygraph.min.js.map\n");
+  write(d / "dygraph.min.css", ".dygraph-legend{position:absolute}\n/*# sourceMappingURL=dygraph.min.css.map */\n");
+  return d;
+}
+
+SuiteReport two_runs() {
+  Synth A = decay_run(0.5, 0.1, 0.05);
+  Synth C = decay_run(0.5, 0.1, 0.05);
+  C.run["run_id"] = "r3";
+  C.design = {{"controller", "pid"}, {"plant", {{"gear_ratio", kGear}}}, {"certificate", {{"kind", "none"}}}};
+  const fs::path root = tmpdir("html_interactive");
+  A.write_to(root / "a");
+  C.write_to(root / "c");
+  return report_from_run_dirs({root});
+}
+
+}  // namespace
+
+TEST(ReportHtml, DygraphsInlinedWithOneDataBlockPerPlotAndNoExternalReference) {
+  const DygraphsDir env(fake_dygraphs("present"));
+  const std::string h = render_html(two_runs());
+  EXPECT_NE(h.find("FAKE_DYGRAPH_LIB"), std::string::npos);           // the library, inlined
+  EXPECT_NE(h.find(".dygraph-legend{position:absolute}"), std::string::npos);
+  EXPECT_EQ(h.find("<script src"), std::string::npos);
+  EXPECT_EQ(h.find("<link"), std::string::npos);
+  EXPECT_EQ(h.find("sourceMappingURL"), std::string::npos);
+  EXPECT_EQ(count(h, "</script>"), count(h, "<script"));  // the library's "</script" text does not end its element
+  const std::size_t figures = count(h, "<figure class=\"plot\"");
+  ASSERT_GE(figures, 6u);
+  EXPECT_EQ(count(h, "<script type=\"application/json\" class=\"plot-data\">"), figures);
+  EXPECT_EQ(count(h, "<svg class=\"static\""), figures);  // the print fallback stays
+  // Every "http" in the report is the SVG namespace name, none a resource.
+  EXPECT_EQ(count(h, "http"), count(h, "http://www.w3.org/2000/svg"));
+  EXPECT_EQ(count(h, "http://www.w3.org/2000/svg"), figures);
+  // A data block: labels (x + one per series), colours, the band of a certified run, rows of x + series values.
+  const std::string open = "class=\"plot-data\">";
+  const auto b = h.find(open) + open.size();
+  const json block = json::parse(h.substr(b, h.find("</script>", b) - b));
+  ASSERT_EQ(block["labels"].size(), block["colors"].size() + 1);
+  EXPECT_EQ(block["labels"][0], "t [s]");
+  ASSERT_FALSE(block["data"].empty());
+  EXPECT_EQ(block["data"][0].size(), block["labels"].size());
+  EXPECT_NE(h.find("\"band\":{"), std::string::npos);
+}
+
+TEST(ReportHtml, WithoutTheLibraryTheReportIsStaticAndSaysSo) {
+  const DygraphsDir env(test_root() / "no-dygraphs-here");
+  const std::string h = render_html(two_runs());
+  EXPECT_EQ(h.find("class=\"plot-data\""), std::string::npos);
+  EXPECT_NE(h.find("Static plots only: the interactive plots need Debian's libjs-dygraphs"), std::string::npos);
+  EXPECT_NE(h.find("no-dygraphs-here/dygraph.min.js not found"), std::string::npos);
+  EXPECT_GE(count(h, "<svg class=\"static\""), 6u);
+}
+
+TEST(ReportHtml, LegendsSitAboveThePlotAreaNotOverTheTraces) {
+  const std::string h = render_html(two_runs());
+  std::size_t plots = 0;
+  for (auto f = h.find("<svg class=\"static\""); f != std::string::npos; f = h.find("<svg class=\"static\"", f + 1)) {
+    const std::string svg = h.substr(f, h.find("</svg>", f) - f);
+    const std::string ax = "<rect class=\"axis\" x=\"72\" y=\"";
+    const auto a = svg.find(ax);
+    ASSERT_NE(a, std::string::npos);
+    const double top = std::stod(svg.substr(a + ax.size()));
+    std::size_t items = 0;
+    for (auto t = svg.find("<text class=\"legend"); t != std::string::npos; t = svg.find("<text class=\"legend", t + 1)) {
+      const auto y = svg.find(" y=\"", t);
+      EXPECT_LT(std::stod(svg.substr(y + 4)), top) << "a legend entry inside the plot area";
+      ++items;
+    }
+    EXPECT_GE(items, 1u);
+    ++plots;
+  }
+  EXPECT_GE(plots, 6u);
+}
+
+TEST(ReportHtml, SummaryCellsAreShortLongReasonsFoldIntoDetails) {
+  SuiteReport rep = two_runs();
+  const std::string long_reason(400, 'x');
+  rep.runs[0].reasons = {"criterion rms_fin_error_deg_max: " + long_reason, "second reason"};
+  const std::string h = render_html(rep);
+  const auto t0 = h.find("<table class=\"summary\">"), t1 = h.find("</table>", t0);
+  ASSERT_NE(t0, std::string::npos);
+  const std::string table = h.substr(t0, t1 - t0);
+  EXPECT_NE(table.find("<details><summary>criterion rms_fin_error_deg_max:"), std::string::npos);
+  EXPECT_NE(table.find(long_reason), std::string::npos);  // the whole reason is still there, folded
+  // Each cell's visible text (tags and folded <details> bodies removed) stays short.
+  std::size_t cells = 0;
+  for (auto c = table.find("<td"); c != std::string::npos; c = table.find("<td", c + 1)) {
+    std::string cell = table.substr(c, table.find("</td>", c) - c);
+    for (auto d = cell.find("</summary>"); d != std::string::npos; d = cell.find("</summary>"))
+      cell.erase(d, cell.find("</details>", d) - d);
+    std::string text;
+    bool tag = false;
+    for (char ch : cell) {
+      if (ch == '<') tag = true;
+      else if (ch == '>') tag = false;
+      else if (!tag) text += ch;
+    }
+    EXPECT_LE(text.size(), 90u) << text;
+    ++cells;
+  }
+  EXPECT_EQ(cells, 2u * 15u);
+  // the run cell names the test, the whole run in its title
+  EXPECT_NE(table.find("title=\"" + rep.runs[0].suite + "/" + rep.runs[0].scenario + "/" + rep.runs[0].run_id + "\""),
+            std::string::npos);
 }
