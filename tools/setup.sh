@@ -13,6 +13,7 @@ PACKAGES=(
   # DDS
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
   cyclonedds-dev cyclonedds-tools
+  rt-tests  # cyclictest: tools/rt-compare.sh
   # CAN tooling and Python side (tests use Debian's /usr/bin/python3)
   can-utils python3 python3-can python3-canmatrix python3-msgpack python3-numpy python3-yaml python3-jsonschema
   # network namespaces, captures, report rendering
