@@ -33,24 +33,6 @@ fp::PlantParams plant_of(const fb::RunSpec& r) {
   return pp;
 }
 
-fc::Reference reference_of(const fb::Reference& b) {
-  fc::Reference o;
-  o.kind = static_cast<fc::RefKind>(static_cast<int>(b.kind));
-  o.axis = b.axis == fb::RefAxis::kFin ? fc::RefAxis::kFin : fc::RefAxis::kMotor;
-  o.amplitude_rad = b.amplitude_rad;
-  o.offset_rad = b.offset_rad;
-  o.frequency_hz = b.frequency_hz;
-  o.frequency_end_hz = b.frequency_end_hz;
-  o.phase_rad = b.phase_rad;
-  o.t_start_s = b.t_start_s;
-  o.ramp_s = b.ramp_s;
-  o.hold_s = b.hold_s;
-  o.sweep_s = b.sweep_s;
-  o.table_t_s = b.table_t_s;
-  o.table_value_rad = b.table_value_rad;
-  return o;
-}
-
 fc::ParamMap params_of(const fb::RunSpec& r) {
   fc::ParamMap m;
   for (const auto& kv : r.plan.controller.params) m[kv.key] = kv.value;
@@ -127,8 +109,8 @@ std::shared_ptr<const Evaluator::Prepared> Evaluator::prepare(const fb::RunSpec&
     if (auto it = cache_.find(key); it != cache_.end()) return it->second;
   }
   fp::PlantParams pp = plant_of(run);
-  fc::Design d = plugins_ ? plugins_->design(run, key, params_of(run), reference_of(run.plan.reference)) : fc::make_design(run.plan.controller.name, pp, params_of(run), run.plan.control_period_s,
-                                 reference_of(run.plan.reference));
+  fc::Design d = plugins_ ? plugins_->design(run, key, params_of(run), run.plan.reference) : fc::make_design(run.plan.controller.name, pp, params_of(run), run.plan.control_period_s,
+                                 run.plan.reference);
   auto prep = std::make_shared<const Prepared>(std::move(pp), std::move(d));
   std::lock_guard<std::mutex> lk(mu_);
   return cache_.emplace(key, std::move(prep)).first->second;
@@ -139,152 +121,190 @@ std::shared_ptr<const fc::Design> Evaluator::design_for(const fb::RunSpec& run) 
   return {p, &p->design};
 }
 
-Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
-  if (bench_) return bench_->evaluate(run);  // an external controller: a bench run
-  Evaluation E;
-  std::shared_ptr<const Prepared> prep;
-  try {
-    prep = prepare(run);
-  } catch (const std::exception& ex) {
-    E.ok = false;
-    E.error = ex.what();
-    return E;
-  }
-  const fc::Design& d = prep->design;
-  const fp::PlantParams& pp = prep->params;
-  const fp::FinActuator& plant = prep->plant;
-  const ControllerLease ctl = plugins_ ? plugins_->acquire(design_key(run)) : ControllerLease(fc::make_controller(d));
-  fp::Sensors sensors(pp.pot, pp.tach, pp.gear(), run.plan.seed);
-  std::vector<fp::LoadSegment> load;
-  for (const auto& s : run.plan.load)
-    load.push_back({s.t_start_s, s.model == fb::LoadModelKind::kEq14 ? fp::LoadModel::kEq14 : fp::LoadModel::kEq15, s.d,
-                    s.extra_torque_nm});
-  std::vector<fp::FlowSegment> flow;
-  for (const auto& s : run.plan.flow) flow.push_back({s.t_start_s, s.u_mps, s.ramp_s});
-  std::vector<double> load_starts;
-  for (const auto& s : load) load_starts.push_back(s.t_start);
-  const fp::DisturbanceSchedule sched(pp.load, std::move(load), std::move(flow));
-  const fc::ReferenceGenerator ref(reference_of(run.plan.reference), pp.gear());
+namespace {
 
-  const double dt = pp.dt;
-  auto steps = [&](double period) { return std::max(1L, std::lround(period / dt)); };
-  const long n_ctrl = steps(run.plan.control_period_s), n_pot = steps(1.0 / pp.pot.rate_hz),
-             n_tach = steps(1.0 / pp.tach.rate_hz);
-  const long n_total = std::lround(run.plan.duration_s / dt);
-  const double settle = run.plan.settle_time_s;
-  const bool cert = d.certificate == fc::CertificateKind::kSampledEllipsoid && d.sampled.ellipse.c > 0.0;
-  const Eigen::Matrix2d& M = d.sampled.ellipse.M;
-  const double c = d.sampled.ellipse.c;
-  const double q_pot = d.sampled.quantisation(0) + d.sampled.noise_bound(0) + 1e-9;
-  const double q_tach = d.sampled.quantisation(1) + d.sampled.noise_bound(1) + 1e-9;
-  const bool check_tach = d.uses_tachometer;
-  const double gear = pp.gear();
-
-  // The disturbance of each step of a chunk when it changes within the chunk (a U(t) ramp): sized once here, so
-  // the loop below allocates nothing.
-  std::vector<fp::Disturbance> dist(static_cast<std::size_t>(std::min(std::min(n_pot, n_tach), n_ctrl)));
-  fp::PlantState x = plant.initial_state(0.0);
-  fc::Measurement meas;
-  double u_c = 0.0, se2 = 0.0, se2m = 0.0, su2 = 0.0, qmax = -1.0;
-  long n_err = 0, n_sat = 0, cycles = 0;
+// What the in-process loop accumulates over a run (the metrics' sums, the certificate's sup V/c and the
+// assumptions' observations).
+struct LoopStats {
+  double se2 = 0.0, se2m = 0.0, su2 = 0.0, qmax = -1.0, noise_excess = 0.0;
+  long n_err = 0, n_sat = 0, cycles = 0, n_total = 0;
   bool noise_out = false, sat_any = false;
-  double noise_excess = 0.0;
-  long c_pot = 0, c_tach = 0, c_ctrl = 0;
-  for (long s = 0; s < n_total;) {
-    const bool ev_pot = c_pot == 0, ev_tach = c_tach == 0, ev_ctrl = c_ctrl == 0;
-    c_pot = (ev_pot ? n_pot : c_pot) - 1;
-    c_tach = (ev_tach ? n_tach : c_tach) - 1;
-    c_ctrl = (ev_ctrl ? n_ctrl : c_ctrl) - 1;
-    const double t = static_cast<double>(s) * dt;
-    if (ev_pot) {
-      const fp::PotReading pr = sensors.sample_pot(x);
-      meas.theta_m = pr.fin_angle / gear;
-      meas.theta_m_valid = !pr.out_of_range;
-      const double err = std::abs(meas.theta_m - x.theta_m);
-      if (cert && err > q_pot) {
-        noise_out = true;
-        noise_excess = std::max(noise_excess, err / q_pot);
-      }
+};
+
+// The in-process closed loop of one run: the plant at its step, the sensors and the controller at their own
+// periods (as the plant and controller nodes step them in lockstep), the command quantised like AMP_CMD.
+class InProcessLoop {
+ public:
+  InProcessLoop(const fp::PlantParams& pp, const fp::FinActuator& plant, const fc::Design& d,
+                const fb::RunSpec& run, fc::Controller& ctl)
+      : pp_(pp), plant_(plant), d_(d), run_(run), ctl_(ctl), sensors_(pp.pot, pp.tach, pp.gear(), run.plan.seed),
+        sched_(schedule(pp, run)), ref_(run.plan.reference, pp.gear()), dt_(pp.dt), gear_(pp.gear()),
+        cert_(d.certificate == fc::CertificateKind::kSampledEllipsoid && d.sampled.ellipse.c > 0.0),
+        q_pot_(d.sampled.quantisation(0) + d.sampled.noise_bound(0) + 1e-9),
+        q_tach_(d.sampled.quantisation(1) + d.sampled.noise_bound(1) + 1e-9) {
+    for (const auto& s : run.plan.load) load_starts_.push_back(s.t_start_s);
+  }
+
+  [[nodiscard]] bool certified() const noexcept { return cert_; }
+
+  LoopStats run(Evaluation& E) {
+    auto steps = [&](double period) { return std::max(1L, std::lround(period / dt_)); };
+    const long n_ctrl = steps(run_.plan.control_period_s), n_pot = steps(1.0 / pp_.pot.rate_hz),
+               n_tach = steps(1.0 / pp_.tach.rate_hz);
+    LoopStats st;
+    st.n_total = std::lround(run_.plan.duration_s / dt_);
+    // The disturbance of each step of a chunk when it changes within the chunk (a U(t) ramp): sized once here,
+    // so the loop below allocates nothing.
+    dist_.resize(static_cast<std::size_t>(std::min(std::min(n_pot, n_tach), n_ctrl)));
+    x_ = plant_.initial_state(0.0);
+    long c_pot = 0, c_tach = 0, c_ctrl = 0;
+    for (long s = 0; s < st.n_total;) {
+      const bool ev_pot = c_pot == 0, ev_tach = c_tach == 0, ev_ctrl = c_ctrl == 0;
+      c_pot = (ev_pot ? n_pot : c_pot) - 1;
+      c_tach = (ev_tach ? n_tach : c_tach) - 1;
+      c_ctrl = (ev_ctrl ? n_ctrl : c_ctrl) - 1;
+      const double t = static_cast<double>(s) * dt_;
+      if (ev_pot) sample_pot(st);
+      if (ev_tach) sample_tach(st);
+      if (s == 0) ctl_.reset(meas_.theta_m, 0.0);
+      if (ev_ctrl) control(t, st, E);
+      const long n_adv = std::min(std::min(c_pot, c_tach), c_ctrl) + 1;
+      const long n_run = std::min(n_adv, st.n_total - s);
+      advance(s, n_run);
+      c_pot -= n_run - 1;
+      c_tach -= n_run - 1;
+      c_ctrl -= n_run - 1;
+      s += n_run;
     }
-    if (ev_tach) {
-      const fp::TachReading tr = sensors.sample_tach(x);
-      meas.omega_m = pp.tach.present ? tr.omega_m : 0.0;
-      meas.omega_m_valid = pp.tach.present && tr.valid && !tr.out_of_range;
-      if (cert && check_tach && meas.omega_m_valid && std::abs(meas.omega_m - x.omega_m) > q_tach) {
-        noise_out = true;
-        noise_excess = std::max(noise_excess, std::abs(meas.omega_m - x.omega_m) / q_tach);
-      }
+    return st;
+  }
+
+ private:
+  const fp::PlantParams& pp_;
+  const fp::FinActuator& plant_;
+  const fc::Design& d_;
+  const fb::RunSpec& run_;
+  fc::Controller& ctl_;
+  fp::Sensors sensors_;
+  const fp::DisturbanceSchedule sched_;
+  const fc::ReferenceGenerator ref_;
+  const double dt_, gear_;
+  const bool cert_;
+  const double q_pot_, q_tach_;
+  std::vector<double> load_starts_;
+  std::vector<fp::Disturbance> dist_;
+  fp::PlantState x_{};
+  fc::Measurement meas_{};
+  double u_c_ = 0.0;
+
+  static fp::DisturbanceSchedule schedule(const fp::PlantParams& pp, const fb::RunSpec& run) {
+    std::vector<fp::LoadSegment> load;
+    for (const auto& s : run.plan.load)
+      load.push_back({s.t_start_s, s.model == fb::LoadModelKind::kEq14 ? fp::LoadModel::kEq14 : fp::LoadModel::kEq15,
+                      s.d, s.extra_torque_nm});
+    std::vector<fp::FlowSegment> flow;
+    for (const auto& s : run.plan.flow) flow.push_back({s.t_start_s, s.u_mps, s.ramp_s});
+    return fp::DisturbanceSchedule(pp.load, std::move(load), std::move(flow));
+  }
+
+  void sample_pot(LoopStats& st) {
+    const fp::PotReading pr = sensors_.sample_pot(x_);
+    meas_.theta_m = pr.fin_angle / gear_;
+    meas_.theta_m_valid = !pr.out_of_range;
+    const double err = std::abs(meas_.theta_m - x_.theta_m);
+    if (cert_ && err > q_pot_) {
+      st.noise_out = true;
+      st.noise_excess = std::max(st.noise_excess, err / q_pot_);
     }
-    if (s == 0) ctl->reset(meas.theta_m, 0.0);
-    if (ev_ctrl) {
-      meas.t = t;
-      const fc::RefSample r = ref.motor(t);
-      const fc::Command cmd = ctl->update(meas, r);
-      // The command as the plant node receives it: AMP_CMD's Amp_Uc is a 16-bit signal of 1 mV
-      // (hil_io/fin_actuator.dbc; hil_io::physical_to_raw rounds to nearest and clamps).
-      u_c = static_cast<double>(std::clamp<long long>(std::llround(cmd.u_c / kAmpUcLsb), -32768, 32767)) * kAmpUcLsb;
-      ++cycles;
-      const bool sat = cmd.result == fc::ControlResult::kSaturated;
-      n_sat += sat ? 1 : 0;
-      sat_any = sat_any || sat;
-      E.u_peak_V = std::max(E.u_peak_V, std::abs(u_c));
-      su2 += u_c * u_c;
-      const double e1 = x.theta_m - r.x1, e2 = x.omega_m - r.x2;
-      if (t >= settle - 1e-12) {
-        if (cert) qmax = std::max(qmax, (M(0, 0) * e1 * e1 + 2.0 * 0.5 * (M(0, 1) + M(1, 0)) * e1 * e2 + M(1, 1) * e2 * e2) / c);
-        const double ef = x.theta_L - gear * r.x1;
-        se2 += ef * ef;
-        se2m += e1 * e1;
-        E.peak_fin_error_deg = std::max(E.peak_fin_error_deg, std::abs(ef) * kR2D);
-        E.peak_motor_error_deg = std::max(E.peak_motor_error_deg, std::abs(e1) * kR2D);
-        ++n_err;
-      }
+  }
+
+  void sample_tach(LoopStats& st) {
+    const fp::TachReading tr = sensors_.sample_tach(x_);
+    meas_.omega_m = pp_.tach.present ? tr.omega_m : 0.0;
+    meas_.omega_m_valid = pp_.tach.present && tr.valid && !tr.out_of_range;
+    const double err = std::abs(meas_.omega_m - x_.omega_m);
+    if (cert_ && d_.uses_tachometer && meas_.omega_m_valid && err > q_tach_) {
+      st.noise_out = true;
+      st.noise_excess = std::max(st.noise_excess, err / q_tach_);
     }
-    const long n_adv = std::min(std::min(c_pot, c_tach), c_ctrl) + 1;
-    const long n_run = std::min(n_adv, n_total - s);
-    // Disturbance constant over the chunk: one advance_steps (the plant's fast path); otherwise the schedule at
-    // each step's start (as the plant node steps it), advanced in one call (bitwise the same as step by step).
-    const fp::Disturbance da = sched.at(t), db = sched.at(static_cast<double>(s + n_run - 1) * dt);
-    const double t_end = static_cast<double>(s + n_run - 1) * dt;
+  }
+
+  void control(double t, LoopStats& st, Evaluation& E) {
+    meas_.t = t;
+    const fc::RefSample r = ref_.motor(t);
+    const fc::Command cmd = ctl_.update(meas_, r);
+    // The command as the plant node receives it: AMP_CMD's Amp_Uc is a 16-bit signal of 1 mV
+    // (hil_io/fin_actuator.dbc; hil_io::physical_to_raw rounds to nearest and clamps).
+    u_c_ = static_cast<double>(std::clamp<long long>(std::llround(cmd.u_c / kAmpUcLsb), -32768, 32767)) * kAmpUcLsb;
+    ++st.cycles;
+    const bool sat = cmd.result == fc::ControlResult::kSaturated;
+    st.n_sat += sat ? 1 : 0;
+    st.sat_any = st.sat_any || sat;
+    E.u_peak_V = std::max(E.u_peak_V, std::abs(u_c_));
+    st.su2 += u_c_ * u_c_;
+    const double e1 = x_.theta_m - r.x1, e2 = x_.omega_m - r.x2;
+    if (t < run_.plan.settle_time_s - 1e-12) return;
+    if (cert_) {
+      const Eigen::Matrix2d& M = d_.sampled.ellipse.M;
+      st.qmax = std::max(st.qmax, (M(0, 0) * e1 * e1 + 2.0 * 0.5 * (M(0, 1) + M(1, 0)) * e1 * e2 + M(1, 1) * e2 * e2) /
+                                      d_.sampled.ellipse.c);
+    }
+    const double ef = x_.theta_L - gear_ * r.x1;
+    st.se2 += ef * ef;
+    st.se2m += e1 * e1;
+    E.peak_fin_error_deg = std::max(E.peak_fin_error_deg, std::abs(ef) * kR2D);
+    E.peak_motor_error_deg = std::max(E.peak_motor_error_deg, std::abs(e1) * kR2D);
+    ++st.n_err;
+  }
+
+  // Disturbance constant over the chunk: one advance_steps (the plant's fast path); otherwise the schedule at
+  // each step's start (as the plant node steps it), advanced in one call (bitwise the same as step by step).
+  void advance(long s, long n_run) {
+    const double t = static_cast<double>(s) * dt_;
+    const double t_end = static_cast<double>(s + n_run - 1) * dt_;
+    const fp::Disturbance da = sched_.at(t), db = sched_.at(t_end);
     bool constant = same(da, db);
-    for (const double ts : load_starts) constant = constant && !(ts > t && ts <= t_end);
+    for (const double ts : load_starts_) constant = constant && !(ts > t && ts <= t_end);
     if (constant) {
-      plant.advance_steps(x, n_run, u_c, da, nullptr);
-    } else {
-      for (long j = 0; j < n_run; ++j) dist[static_cast<std::size_t>(j)] = sched.at(static_cast<double>(s + j) * dt);
-      plant.advance_steps_varying(x, n_run, u_c, dist.data());
+      plant_.advance_steps(x_, n_run, u_c_, da, nullptr);
+      return;
     }
-    c_pot -= n_run - 1;
-    c_tach -= n_run - 1;
-    c_ctrl -= n_run - 1;
-    s += n_run;
+    for (long j = 0; j < n_run; ++j) dist_[static_cast<std::size_t>(j)] = sched_.at(static_cast<double>(s + j) * dt_);
+    plant_.advance_steps_varying(x_, n_run, u_c_, dist_.data());
   }
-  E.simulated_s = static_cast<double>(n_total) * dt;
-  if (n_err > 0) {
-    E.rms_fin_error_deg = std::sqrt(se2 / static_cast<double>(n_err)) * kR2D;
-    E.rms_motor_error_deg = std::sqrt(se2m / static_cast<double>(n_err)) * kR2D;
+};
+
+void finish_metrics(Evaluation& E, const LoopStats& st, double dt, bool cert) {
+  E.simulated_s = static_cast<double>(st.n_total) * dt;
+  if (st.n_err > 0) {
+    E.rms_fin_error_deg = std::sqrt(st.se2 / static_cast<double>(st.n_err)) * kR2D;
+    E.rms_motor_error_deg = std::sqrt(st.se2m / static_cast<double>(st.n_err)) * kR2D;
   }
-  if (cycles > 0) {
-    E.saturation_fraction = static_cast<double>(n_sat) / static_cast<double>(cycles);
-    E.u_rms_V = std::sqrt(su2 / static_cast<double>(cycles));
+  if (st.cycles > 0) {
+    E.saturation_fraction = static_cast<double>(st.n_sat) / static_cast<double>(st.cycles);
+    E.u_rms_V = std::sqrt(st.su2 / static_cast<double>(st.cycles));
   }
-  if (cert && qmax >= 0.0) {
-    E.sup_ratio = std::sqrt(std::max(0.0, qmax));
+  if (cert && st.qmax >= 0.0) {
+    E.sup_ratio = std::sqrt(std::max(0.0, st.qmax));
     E.cert_margin = 1.0 - E.sup_ratio;
   }
-  // Certificate assumptions (reports/src/score_assumptions.cpp): noise within the declared bound, no
-  // saturation, the load inside the card's model and box (an extra torque step is outside the load model).
+}
+
+// Certificate assumptions (reports/src/score_assumptions.cpp): noise within the declared bound, no saturation,
+// the load inside the card's model and box (an extra torque step is outside the load model).
+void check_assumptions(Evaluation& E, const LoopStats& st, const fb::RunSpec& run, const fc::Design& d, bool cert,
+                       bool declared) {
   std::vector<std::string> why;
-  if (noise_out) {
+  if (st.noise_out) {
     std::ostringstream os;
     os.precision(3);
-    os << "measurement noise beyond quantisation + the design's declared noise bound (x" << noise_excess << ")";
+    os << "measurement noise beyond quantisation + the design's declared noise bound (x" << st.noise_excess << ")";
     why.push_back(os.str());
   }
-  // A declared certificate is outside only when it assumes no saturation (the reporter checks saturation_free only
-  // then; a plugin's export states it, a profile's block leaves it assumed).
-  if (cert && sat_any && !d.sampled.saturation_free && !declared_) why.push_back("the command saturated");
-  if (cert && sat_any && d.sampled.saturation_free) why.push_back("the command saturated (the proof assumes it does not)");
+  // A declared certificate is outside only when it assumes no saturation (the reporter checks saturation_free
+  // only then; a plugin's export states it, a profile's block leaves it assumed).
+  if (cert && st.sat_any && !d.sampled.saturation_free && !declared) why.push_back("the command saturated");
+  if (cert && st.sat_any && d.sampled.saturation_free) why.push_back("the command saturated (the proof assumes it does not)");
   for (const auto& s : run.plan.load)
     if (s.extra_torque_nm != 0.0) {
       why.push_back("an extra load torque step (outside the card's load model the certificate covers)");
@@ -295,8 +315,10 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
   for (const auto& s : run.outside_box) why.push_back("outside the box: " + s);
   E.outside_assumptions = !why.empty();
   for (const auto& w : why) E.outside_why += (E.outside_why.empty() ? "" : "; ") + w;
+}
 
-  // Criteria (docs/reports.md): margin normalised by |limit|; > 0 holds.
+// Criteria (docs/reports.md): margin normalised by |limit|; > 0 holds.
+void score_criteria(Evaluation& E, const fb::RunSpec& run, const fc::Design& d, bool cert) {
   const fb::Criteria& C = run.criteria;
   if (C.rms_fin_error_deg_max) criterion(E, "rms_fin_error_deg_max", norm_max(*C.rms_fin_error_deg_max, E.rms_fin_error_deg));
   if (C.peak_fin_error_deg_max) criterion(E, "peak_fin_error_deg_max", norm_max(*C.peak_fin_error_deg_max, E.peak_fin_error_deg));
@@ -325,6 +347,28 @@ Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
   }
   if (C.deadline_misses_max) E.not_evaluated.push_back("deadline_misses_max");
   if (C.e2e_errors_max) E.not_evaluated.push_back("e2e_errors_max");
+}
+
+}  // namespace
+
+Evaluation Evaluator::evaluate(const fb::RunSpec& run) const {
+  if (bench_) return bench_->evaluate(run);  // an external controller: a bench run
+  Evaluation E;
+  std::shared_ptr<const Prepared> prep;
+  try {
+    prep = prepare(run);
+  } catch (const std::exception& ex) {
+    E.ok = false;
+    E.error = ex.what();
+    return E;
+  }
+  const ControllerLease ctl =
+      plugins_ ? plugins_->acquire(design_key(run)) : ControllerLease(fc::make_controller(prep->design));
+  InProcessLoop loop(prep->params, prep->plant, prep->design, run, *ctl.operator->());
+  const LoopStats st = loop.run(E);
+  finish_metrics(E, st, prep->params.dt, loop.certified());
+  check_assumptions(E, st, run, prep->design, loop.certified(), declared_);
+  score_criteria(E, run, prep->design, loop.certified());
   return E;
 }
 
