@@ -37,10 +37,10 @@ json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 const std::vector<std::string>& timeseries_columns() {
   static const std::vector<std::string> c{
       "t_s", "theta_d_m_rad", "omega_d_m_radps", "alpha_d_m_radps2", "u_c_V", "y_theta_m_rad",
-      "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu", "p", "rho", "compute_ns", "flags",
+      "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu_au", "p_V", "rho_V", "compute_ns", "flags",
       // ground truth
       "theta_m_rad", "omega_m_radps", "i_a_A", "theta_L_rad", "omega_L_radps", "T_L_Nm", "u_V",
-      "u_c_applied_V", "U_mps", "e_true", "saturated", "at_end_stop", "safe_state"};
+      "u_c_applied_V", "U_mps", "e_true_V", "saturated", "at_end_stop", "safe_state"};
   return c;
 }
 

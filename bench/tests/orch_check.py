@@ -20,7 +20,7 @@ import sys
 
 CANDUMP = re.compile(r"^\(\d+\.\d{6}\) \S+ [0-9A-F]{3,8}#([0-9A-F]{2})*$")
 TRUTH = ["theta_m_rad", "omega_m_radps", "i_a_A", "theta_L_rad", "omega_L_radps", "T_L_Nm", "u_V", "u_c_applied_V",
-         "U_mps", "e_true", "saturated", "at_end_stop", "safe_state"]
+         "U_mps", "e_true_V", "saturated", "at_end_stop", "safe_state"]
 
 
 def run_dirs(out):

@@ -126,7 +126,7 @@ TEST(OrchRecords, TimeseriesMergesTruthAndTelemetryByTick) {
   EXPECT_DOUBLE_EQ((*t.find("theta_m_rad"))[1], 0.1);
   EXPECT_TRUE(std::isnan((*t.find("y_omega_m_radps"))[0]));  // NaN → empty cell
   EXPECT_TRUE(std::isnan((*t.find("u_c_V"))[2]));            // no telemetry for tick 2
-  EXPECT_DOUBLE_EQ((*t.find("e_true"))[0], 0.3);
+  EXPECT_DOUBLE_EQ((*t.find("e_true_V"))[0], 0.3);
   EXPECT_DOUBLE_EQ((*t.find("compute_ns"))[1], 1234.0);
   EXPECT_EQ(fb::distinct_ticks(tr, 1e-3, 3), 3u);
   EXPECT_EQ(fb::distinct_ticks(te, 1e-3, 3), 2u);

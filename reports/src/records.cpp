@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 #include <system_error>
+#include <utility>
 
 namespace finhil::reports {
 
@@ -64,6 +65,15 @@ bool parse_number(std::string_view s, double& out) {
 
 }  // namespace
 
+std::string current_column_name(std::string_view name) {
+  // Records before the controller internals and the true uncertainty carried their units (docs/records.md).
+  static constexpr std::pair<std::string_view, std::string_view> kRenamed[] = {
+      {"mu", "mu_au"}, {"p", "p_V"}, {"rho", "rho_V"}, {"e_true", "e_true_V"}};
+  for (const auto& [old_name, now] : kRenamed)
+    if (name == old_name) return std::string(now);
+  return std::string(name);
+}
+
 Table parse_csv(std::string_view text, const std::string& file_label) {
   Table t;
   std::size_t line_no = 0;
@@ -93,7 +103,7 @@ Table parse_csv(std::string_view text, const std::string& file_label) {
       if (!line.empty() && line.front() == '#') continue;  // comment lines before the header
       std::set<std::string> seen;
       for (auto& [f, col] : fields) {
-        std::string name(trim(f));
+        std::string name = current_column_name(trim(f));
         if (name.empty()) throw RecordError(where(file_label, line_no, col) + "empty column name in header");
         if (!seen.insert(name).second)
           throw RecordError(where(file_label, line_no, col) + "duplicate column '" + name + "' in header");

@@ -73,7 +73,7 @@ void bounding_function_check(ScoredRun& r, Scoring& s, std::vector<double>& e_ab
   const auto& om_d = *T.find("omega_d_m_radps");
   const auto al_d = T.get_or_nan("alpha_d_m_radps2");
   const auto TL = T.get_or_nan("T_L_Nm");
-  const auto e_true = T.get_or_nan("e_true");
+  const auto e_true = T.get_or_nan("e_true_V");
   const double b1 = pp.b1(), c1 = pp.c1(), gr = pp.gear();
   std::vector<double> rho_t(T.rows, kNaN);
   e_abs.assign(T.rows, kNaN);
@@ -110,7 +110,7 @@ void bounding_function_check(ScoredRun& r, Scoring& s, std::vector<double>& e_ab
 void check_assumption2(ScoredRun& r, Scoring& s, std::vector<double>& e_abs) {
   const Table& T = s.ts;
   Assumption& a = r.assumption;
-  const bool has_e = T.available("e_true"), has_rho_tel = T.available("rho"), has_TL = T.available("T_L_Nm");
+  const bool has_e = T.available("e_true_V"), has_rho_tel = T.available("rho_V"), has_TL = T.available("T_L_Nm");
   const bool have_bf = !s.card_yaml.empty() && !s.rho_lumping.empty() && finite(s.rho_margin) && finite(s.rho_extra);
   if (r.certificate.kind == CertificateKind::kNone) {
     a.status = AssumptionStatus::not_applicable;
@@ -129,15 +129,15 @@ void check_assumption2(ScoredRun& r, Scoring& s, std::vector<double>& e_abs) {
     a.detail = "assumption check unavailable: no bounding function (plan.json plant_card_yaml / design.json rho) and column rho not recorded";
   } else if (!has_e) {
     a.status = AssumptionStatus::unavailable;
-    a.detail = "assumption check unavailable: column e_true not recorded";
+    a.detail = "assumption check unavailable: column e_true_V not recorded";
   } else {
     // Records without the plant card or design rho: the telemetry column is all there is.
     a.method = "telemetry rho (records give no plant card / design rho: controller-state rho, approximate)";
-    const auto& e = *T.find("e_true");
+    const auto& e = *T.find("e_true_V");
     std::vector<double> ea(T.rows);
     for (std::size_t k = 0; k < T.rows; ++k) ea[k] = std::fabs(e[k]);
     std::vector<double> scratch(T.rows, kNaN);
-    judge(a, s.t, ea, *T.find("rho"), "telemetry rho vs e_true", scratch);
+    judge(a, s.t, ea, *T.find("rho_V"), "telemetry rho vs e_true", scratch);
   }
 }
 
@@ -167,14 +167,14 @@ AssumptionCheck e_within_rho(ScoredRun& r, Scoring& s, const std::vector<double>
     c.detail = "unavailable: no ground truth (measured, not true state)";
     return c;
   }
-  if (!T.available("rho") || (!T.available("e_true") && e_full.empty())) {
-    c.detail = "unavailable: columns rho / e_true not recorded";
+  if (!T.available("rho_V") || (!T.available("e_true_V") && e_full.empty())) {
+    c.detail = "unavailable: columns rho_V / e_true_V not recorded";
     return c;
   }
   const double d_rho = finite(r.certificate.assumptions.delta_rho) ? r.certificate.assumptions.delta_rho : 0.0;
-  auto rho = T.get_or_nan("rho");
+  auto rho = T.get_or_nan("rho_V");
   for (double& v : rho) v += d_rho;
-  const auto e_true = T.get_or_nan("e_true");
+  const auto e_true = T.get_or_nan("e_true_V");
   const bool full = !e_full.empty();
   Assumption& a = r.assumption;
   double mr = 0.0, first = kNaN;

@@ -14,9 +14,9 @@ import numpy as np
 
 GEAR = 0.01
 COLS = ["t_s", "theta_d_m_rad", "omega_d_m_radps", "alpha_d_m_radps2", "u_c_V", "y_theta_m_rad",
-        "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu", "p", "rho", "compute_ns", "theta_m_rad",
+        "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu_au", "p_V", "rho_V", "compute_ns", "theta_m_rad",
         "omega_m_radps", "i_a_A", "theta_L_rad", "omega_L_radps", "T_L_Nm", "u_V", "u_c_applied_V",
-        "U_mps", "e_true", "saturated", "at_end_stop", "safe_state", "flags"]
+        "U_mps", "e_true_V", "saturated", "at_end_stop", "safe_state", "flags"]
 
 
 def lyap(Abar, Q):
@@ -87,13 +87,13 @@ def make_run(run_dir, *, run_id="r1", suite="synth", scenario="sine", controller
                  y_theta_m_rad=y[i], y_omega_m_radps=yw[i] if tach else float("nan"), compute_ns=1500.0 + i % 13,
                  flags=0.0)
         if controller != "pid":
-            r.update(rho=rho, mu=0.0, p=0.0)
+            r.update(rho_V=rho, mu_au=0.0, p_V=0.0)
         if controller == "robust_observer":
             r.update(xhat1_rad=theta[i] + 1e-4 * math.sin(7 * t[i]), xhat2_radps=omega[i])
         if truth:
             r.update(theta_m_rad=theta[i], omega_m_radps=omega[i], theta_L_rad=GEAR * theta[i],
                      omega_L_radps=GEAR * omega[i], u_V=2.4 * u[i], u_c_applied_V=u[i], U_mps=15.0,
-                     e_true=e[i], saturated=1.0 if abs(u[i]) >= 10 else 0.0, at_end_stop=0.0, safe_state=0.0)
+                     e_true_V=e[i], saturated=1.0 if abs(u[i]) >= 10 else 0.0, at_end_stop=0.0, safe_state=0.0)
         rows.append(r)
     lines = [",".join(COLS)] + [",".join(fmt(r[c]) for c in COLS) for r in rows]
     _write(os.path.join(run_dir, "timeseries.csv"), "\n".join(lines) + "\n")

@@ -64,9 +64,9 @@ inline std::string g17(double v) {
 }
 
 inline const char* kCols[] = {"t_s", "theta_d_m_rad", "omega_d_m_radps", "alpha_d_m_radps2", "u_c_V", "y_theta_m_rad",
-                       "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu", "p", "rho", "compute_ns", "theta_m_rad",
+                       "y_omega_m_radps", "xhat1_rad", "xhat2_radps", "mu_au", "p_V", "rho_V", "compute_ns", "theta_m_rad",
                        "omega_m_radps", "i_a_A", "theta_L_rad", "omega_L_radps", "T_L_Nm", "u_V", "u_c_applied_V",
-                       "U_mps", "e_true", "saturated", "at_end_stop", "safe_state", "flags"};
+                       "U_mps", "e_true_V", "saturated", "at_end_stop", "safe_state", "flags"};
 constexpr std::size_t kNCols = sizeof(kCols) / sizeof(kCols[0]);
 
 struct Row {
@@ -170,8 +170,8 @@ inline Synth decay_run(double s0, double tau, double c, double tb = -1, double h
     r["theta_L_rad"] = kGear * r["theta_m_rad"];
     r["y_theta_m_rad"] = r["theta_m_rad"];
     r["y_omega_m_radps"] = r["omega_m_radps"];
-    r["rho"] = 2.0;
-    r["e_true"] = 1.0 * std::cos(t);
+    r["rho_V"] = 2.0;
+    r["e_true_V"] = 1.0 * std::cos(t);
     r["saturated"] = 0;
     r["flags"] = 0;
     r["xhat1_rad"] = r["theta_m_rad"] + 0.001;
@@ -207,9 +207,9 @@ inline Synth card_run(double d1_true, double tel_scale, const char* lumping = "f
     const double thL = g * row["theta_m_rad"];
     const double TL = (d1_true * thL + pp.load.d[1] * thL * thL * thL) * q * U * U;
     row["T_L_Nm"] = TL;
-    row["e_true"] = std::fabs(pp.c1() / pp.b1() * TL);
+    row["e_true_V"] = std::fabs(pp.c1() / pp.b1() * TL);
     const finhil::controller::RefSample ref{row["theta_d_m_rad"], row["omega_d_m_radps"], row["alpha_d_m_radps2"]};
-    row["rho"] = tel_scale * bf(row["theta_m_rad"], row["omega_m_radps"], ref);
+    row["rho_V"] = tel_scale * bf(row["theta_m_rad"], row["omega_m_radps"], ref);
   }
   return S;
 }

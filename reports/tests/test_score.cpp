@@ -158,7 +158,7 @@ TEST(Score, NoTruthScoresFromMeasuredDataWithDerivative) {
     r["omega_d_m_radps"] = 0;
     r["y_theta_m_rad"] = 0.01 + slope * t;
     r["y_omega_m_radps"] = std::nan("");
-    for (const char* c : {"theta_m_rad", "omega_m_radps", "theta_L_rad", "e_true", "saturated", "xhat1_rad"}) r[c] = std::nan("");
+    for (const char* c : {"theta_m_rad", "omega_m_radps", "theta_L_rad", "e_true_V", "saturated", "xhat1_rad"}) r[c] = std::nan("");
   }
   S.plan["criteria"] = {{"observer_rms_error_deg_max", 1.0}};
   S.design["uses_tachometer"] = false;  // no tachometer readings: a design that needs none
@@ -279,7 +279,7 @@ TEST(Score, CriteriaFailureGivesPerCriterionMargin) {
 TEST(Score, OutsideCertificateIsNotAControllerFailure) {
   Synth S = decay_run(0.5, 0.1, 0.05);
   for (auto& row : S.rows)
-    if (row["t_s"] > 0.5 && row["t_s"] < 0.6) row["e_true"] = 3.0;  // ρ = 2
+    if (row["t_s"] > 0.5 && row["t_s"] < 0.6) row["e_true_V"] = 3.0;  // ρ = 2
   S.plan["expect"] = "outside_certificate";
   const fs::path d = tmpdir("outside");
   S.write_to(d);
@@ -309,7 +309,7 @@ TEST(Score, OutsideCertificateIsNotAControllerFailure) {
 TEST(Score, PidWithoutCertificateScoredByCriteriaOnly) {
   Synth S = decay_run(0.5, 0.1, 0.05);
   S.design = {{"controller", "pid"}, {"plant", {{"gear_ratio", kGear}}}, {"certificate", {{"kind", "none"}}}};
-  for (auto& row : S.rows) row["rho"] = std::nan("");
+  for (auto& row : S.rows) row["rho_V"] = std::nan("");
   S.plan["criteria"] = {{"margin_min", 0.0}, {"peak_fin_error_deg_max", 1.0}};
   const fs::path d = tmpdir("pid");
   S.write_to(d);
@@ -379,4 +379,38 @@ TEST(Score, EnteredCertificateTrueAndFalse) {
   const ScoredRun r = score_run(d);
   EXPECT_EQ(r.verdict, Verdict::error);
   EXPECT_NE(r.reasons.front().find("criteria.entered_certificate"), std::string::npos);
+}
+
+// ---- timeseries column names: units in every name; records from before keep scoring the same ----
+TEST(Score, OldColumnNamesWithoutUnitsScoreLikeTheNewOnes) {
+  EXPECT_EQ(current_column_name("rho"), "rho_V");
+  EXPECT_EQ(current_column_name("e_true"), "e_true_V");
+  EXPECT_EQ(current_column_name("mu"), "mu_au");
+  EXPECT_EQ(current_column_name("p"), "p_V");
+  EXPECT_EQ(current_column_name("u_c_V"), "u_c_V");
+  const fs::path root = tmpdir("old_columns");
+  Synth S = card_run(0.0756, 1.0);
+  S.write_to(root / "new");
+  S.write_to(root / "old");
+  std::string csv = read_text(root / "old" / "timeseries.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  std::string old_header = header;
+  for (const auto& [now, was] : {std::pair<std::string, std::string>{"mu_au", "mu"}, {"p_V", "p"}, {"rho_V", "rho"},
+                                 {"e_true_V", "e_true"}}) {
+    const auto at = old_header.find("," + now + ",");
+    ASSERT_NE(at, std::string::npos) << now;
+    old_header.replace(at + 1, now.size(), was);
+  }
+  write(root / "old" / "timeseries.csv", old_header + csv.substr(csv.find('\n')));
+  const ScoredRun a = score_run(root / "new"), b = score_run(root / "old");
+  ASSERT_EQ(a.assumptions.size(), b.assumptions.size());
+  bool e_within_rho_checked = false;
+  for (std::size_t i = 0; i < a.assumptions.size(); ++i) {
+    EXPECT_EQ(a.assumptions[i].held, b.assumptions[i].held) << a.assumptions[i].name;
+    EXPECT_EQ(a.assumptions[i].detail, b.assumptions[i].detail);
+    e_within_rho_checked = e_within_rho_checked || (a.assumptions[i].name == "e_within_rho" && a.assumptions[i].held);
+  }
+  EXPECT_TRUE(e_within_rho_checked);  // the renamed columns were found, not merely absent in both
+  EXPECT_EQ(a.verdict, b.verdict);
+  EXPECT_EQ(a.assumption.detail, b.assumption.detail);
 }

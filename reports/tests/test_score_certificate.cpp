@@ -219,13 +219,13 @@ TEST(Score, EachViolatedAssumptionGivesOutsideCertificate) {
   const std::vector<Case> cases = {
       {"sample_period", [](Synth& S) { S.design["certificate"]["assumptions"]["T_s"] = 2e-3; }},
       {"uncertainty_in_box", [](Synth& S) { S = card_run(0.25, 100.0, "feedforward", 1.5, 0.3); }},
-      {"e_within_rho", [](Synth& S) { S.rows[1200]["e_true"] = 2.5; }},
+      {"e_within_rho", [](Synth& S) { S.rows[1200]["e_true_V"] = 2.5; }},
       {"noise_theta_m", [](Synth& S) { S.rows[700]["y_theta_m_rad"] += 1.5e-4; }},  // quantisation 1e-4, noise 0
       {"noise_omega_m", [](Synth& S) { S.rows[700]["y_omega_m_radps"] -= 2e-3; }},
       {"no_can_loss", [](Synth& S) { S.status["nodes"][1]["can_errors"] = 1; }},
       {"no_stale_samples", [](Synth& S) { S.rows[900]["flags"] = 1; }},
       {"no_stale_samples", [](Synth& S) {  // a tick without a controller sample inside the run
-         for (const char* c : {"u_c_V", "y_theta_m_rad", "y_omega_m_radps", "flags", "rho"}) S.rows[900][c] = std::nan("");
+         for (const char* c : {"u_c_V", "y_theta_m_rad", "y_omega_m_radps", "flags", "rho_V"}) S.rows[900][c] = std::nan("");
        }},
       {"no_stale_samples", [](Synth& S) { S.rows[900]["y_omega_m_radps"] = std::nan(""); }},  // tach lost
       {"saturation_free", [](Synth& S) { S.rows[300]["saturated"] = 1; }},
@@ -362,7 +362,7 @@ TEST(Score, EWithinRhoAllowsTheCertificatesDeltaRho) {
   };
   for (const Case k : {Case{2.005, true, true}, Case{2.02, true, false}, Case{2.005, false, false}}) {
     Synth S = decay_run(0.5, 0.1, 0.05);
-    S.rows[1200]["e_true"] = k.e;
+    S.rows[1200]["e_true_V"] = k.e;
     if (!k.with_delta) S.design["certificate"]["assumptions"].erase("delta_rho");
     const fs::path d = tmpdir("delta_rho");
     S.write_to(d);

@@ -36,6 +36,10 @@ struct Table {
   std::vector<double> get_or_nan(std::string_view name) const;
 };
 
+// A timeseries column's current name: the names of older records without units (mu, p, rho, e_true) map to
+// mu_au, p_V, rho_V, e_true_V; every other name is itself. parse_csv applies it to the header.
+std::string current_column_name(std::string_view name);
+
 // Parse CSV text (comma-separated, first row = header, numbers as printed by %.17g, empty cell = NaN,
 // `nan`/`inf` accepted). `file_label` names the file in errors. Throws RecordError.
 Table parse_csv(std::string_view text, const std::string& file_label);
