@@ -68,6 +68,17 @@ if(FINHIL_BUILD_TESTS)
   target_compile_definitions(finhil_bench_hardening_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
+# The bad-input corpus (tests/bad_inputs/, 200+ cases: suites, plant cards, actuator and DDS profiles, flags,
+# environment) through every command that reads each: exit 2, the key/flag named, no --out, no node started,
+# within 2 s CPU / 200 MB each (docs/reliability.md). DDS domain 110, CAN port 45840 (nothing is started).
+if(FINHIL_BUILD_TESTS)
+  add_test(NAME finhil_bad_inputs
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/bad_inputs/run_cases.py $<TARGET_FILE:finhil>
+            ${CMAKE_BINARY_DIR}/bad-inputs --domain 110 --can-port 45840
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_bad_inputs PROPERTIES LABELS "bad_inputs;bench" TIMEOUT 120)
+endif()
+
 # Controller profiles (docs/controller-contract.md): load/validate (file:line:col), apply to runs.
 finhil_gtest(NAME finhil_bench_controller_profile_test
   SOURCES

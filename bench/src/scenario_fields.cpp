@@ -161,6 +161,10 @@ std::vector<fs::path> reference_roots(const std::string& top_file, const std::ve
       add(d);
       break;
     }
+    if (fs::is_directory(d / "share" / "finhil" / "config" / "plant", probe)) {  // cmake --install's layout
+      add(d / "share" / "finhil");
+      break;
+    }
   }
   for (const auto& a : allow_outside) add(a);
   return roots;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <numbers>
@@ -355,7 +356,11 @@ void flatten(const YAML::Node& root, const std::string& origin, std::map<std::st
   for (auto it = root.begin(); it != root.end(); ++it) {
     const std::string key = it->first.as<std::string>();
     const YAML::Mark km = it->first.Mark();
-    if (key == "description") continue;  // free text, optional
+    if (key == "description") {  // free text, optional
+      if (it->second.IsScalar() && it->second.Scalar().find('\0') != std::string::npos)
+        fail(origin, it->second.Mark(), "key 'description': expected a text without NUL bytes");
+      continue;
+    }
     const bool is_section = std::find(sections().begin(), sections().end(), key) != sections().end();
     if (is_section) {
       if (!it->second.IsMap()) fail(origin, km, "key '" + key + "': expected a map (section)");
@@ -404,6 +409,12 @@ PlantParams parse_plant_card(const std::string& yaml_text, const std::string& or
 }
 
 PlantParams load_plant_card(const std::string& path) {
+  // Only a regular file of at most 64 MiB is read (a FIFO would block, a device never end).
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw PlantCardError(path + ": cannot open the plant card (" + (std::filesystem::exists(path, ec) ? "not a regular file" : "no such file") + ")");
+  if (std::filesystem::file_size(path, ec) > (64u << 20))
+    throw PlantCardError(path + ": the plant card is larger than 64 MiB");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw PlantCardError(path + ": cannot open the plant card");
   std::stringstream ss;
