@@ -1,5 +1,6 @@
 // `finhil report RUN_DIR… [--out DIR] [--format junit,json,html,md]` — regenerate reports from run records alone.
-// `finhil report merge SHARD_DIR… --out DIR [--format …]` — combine shard results into one report.
+// `finhil report merge SHARD_DIR… --out DIR [--format …]` — combine shard results into one report (checked against
+// the shards' plan: every missing and duplicated run named, exit 2).
 // `finhil report diff BASE CANDIDATE [--tol NAME=ABS[,REL%]] [--tolerances FILE] [--out DIR]` — baseline comparison.
 // Exit: 0 every run met its expect, 1 some did not, 2 bad input (no runs, malformed records, bad options).
 // diff: 0 nothing worse, 1 a verdict worsened, a metric regressed beyond its tolerance or a base run is missing.
@@ -95,7 +96,10 @@ const finhil::cli::Registrar reg{
       sub.add_option("--out,-o", o->out, "output directory (default: the RUN_DIR when exactly one is given, else ./finhil-report)");
       sub.add_option("--format,-f", o->formats, "comma-separated: junit,json,html,md (or all)")->capture_default_str();
       sub.add_flag("--quiet,-q", o->quiet, "print nothing but errors");
-      CLI::App* merge = sub.add_subcommand("merge", "Combine shard outputs (their report.json, else their run dirs) into one report");
+      CLI::App* merge = sub.add_subcommand(
+          "merge", "Combine shard outputs (their report.json, else their run dirs) into one report; with the shards' "
+                   "shard.json every planned run must be in exactly one input: exit 2 naming every missing and every "
+                   "duplicated run (docs/scale-out.md)");
       merge->add_option("SHARD_DIR", m->inputs, "shard output directories")->required();
       merge->add_option("--out,-o", m->out, "output directory")->required();
       merge->add_option("--format,-f", m->formats, "comma-separated: junit,json,html,md (or all)")->capture_default_str();
