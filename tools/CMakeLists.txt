@@ -40,3 +40,10 @@ if(FINHIL_BUILD_TESTS)
   set_tests_properties(finhil_standin_conformance PROPERTIES
     LABELS "safety;standin" SKIP_RETURN_CODE 77 TIMEOUT 60 RESOURCE_LOCK finhil_udp_43113)
 endif()
+
+# ---------------------------------------------------------------------------------------------------------
+# finhil_udp_rtt: the raw UDP multicast round trip on 127.0.0.1 between two processes, the floor
+# tools/rt-compare.sh compares the nodes' lockstep tick with (docs/realtime.md "Timing near the machine's floor").
+add_executable(finhil_udp_rtt rt_compare/udp_rtt.cpp)
+finhil_warnings(finhil_udp_rtt)
+set_target_properties(finhil_udp_rtt PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -15,6 +15,6 @@ realtime:
 controller:
   pot_source: counts        # counts: the card's ADC calibration (bit-exact with the in-process loop); angle: the frame's Pot_Angle
   lockstep_timeout_s: 5.0   # lockstep: no SYNC this long (wall clock) -> run error
-  rt_trigger_timeout_s: 0.0005  # real time: tick k's cycle starts on its sensor frames, at the latest this long after its deadline
+  rt_trigger_timeout_s: 0.005  # real time: tick k's cycle starts on its sensor frames, at the latest this long after its deadline
   telemetry_batch: 100
   publish_period_s: 0.01

@@ -133,7 +133,8 @@ class SyncTickSource final : public rt::TickSource {
 /// Real time: the cycle of tick k starts when tick k's sensor frames are in — POT(k), and TACH(k) for a
 /// controller that uses the tachometer — or on SYNC(k) from an actuator that sends one, like a CANopen
 /// SYNC-driven drive. It waits in epoll on the cycle thread (the bus runs on this thread's io_context), so the
-/// frame wakes the cycle directly; the loop's clock is the timeout.
+/// frame wakes the cycle directly; the loop's clock is the timeout. A sensor frame of a later tick ends the wait
+/// at once without a trigger (tick k's frame was lost or is late) and is kept for the cycle of its own tick.
 class FrameTrigger final : public rt::CycleTrigger {
  public:
   explicit FrameTrigger(Inputs& in) : in_(in) {}
@@ -145,7 +146,12 @@ class FrameTrigger final : public rt::CycleTrigger {
       // already queued) still computes from tick k's frames, and the next cycle finds its own trigger queued.
       const std::int64_t now = rt::monotonic_ns();
       if (arrived(tick)) return rt::TriggerWait::kTriggered;
-      while (in_.r.bus->poll(&f_, 1) == 1) {
+      while (have_pending_ || in_.r.bus->poll(&f_, 1) == 1) {
+        if (later_tick(f_, tick)) {
+          have_pending_ = true;
+          return rt::TriggerWait::kTimeout;
+        }
+        have_pending_ = false;
         in_.on_frame(f_, now);
         if (arrived(tick)) return rt::TriggerWait::kTriggered;
       }
@@ -156,13 +162,21 @@ class FrameTrigger final : public rt::CycleTrigger {
   }
 
  private:
+  // A POT or TACH frame whose tick (Pot_Tick / Tach_Tick: bytes 2-3) is later than k.
+  [[nodiscard]] static bool later_tick(const CanFrame& f, std::uint64_t k) noexcept {
+    if (f.extended || f.dlc < 4) return false;
+    if (f.id != hil_io::can_id::kPotentiometer && f.id != hil_io::can_id::kTachometer) return false;
+    const auto t16 = static_cast<std::uint16_t>(f.data[2] | (f.data[3] << 8U));
+    return rt::unwrap_tick16(k, t16) > k;
+  }
   [[nodiscard]] bool arrived(std::uint64_t k) const noexcept {
     if (in_.sync_seen && rt::unwrap_tick16(k, static_cast<std::uint16_t>(in_.sync_tick & 0xFFFFU)) >= k) return true;
-    if (!in_.pot_fresh || rt::unwrap_tick16(k, in_.rx.potentiometer().tick) < k) return false;
-    return !in_.use_tach || (in_.tach_fresh && rt::unwrap_tick16(k, in_.rx.tachometer().tick) >= k);
+    if (!in_.pot_fresh || rt::unwrap_tick16(k, in_.rx.potentiometer().tick) != k) return false;
+    return !in_.use_tach || (in_.tach_fresh && rt::unwrap_tick16(k, in_.rx.tachometer().tick) == k);
   }
   Inputs& in_;
   CanFrame f_{};
+  bool have_pending_ = false;  // f_ is a later tick's frame, not fed yet
 };
 
 /// The cycles of one run in either time mode: one control step, the counters the status thread reads, the
@@ -196,6 +210,18 @@ struct RunCycles {
     if (!r.ring->push(out.row))
       while (block && !r.ring->push(out.row)) std::this_thread::sleep_for(std::chrono::microseconds(200));
     in.sync_seen = false;
+  }
+
+  /// Real time: a sample of an earlier tick (it came after that tick's cycle had run on the clock) is not tick
+  /// k's sample: tick k has no fresh measurement (as a lost frame in lockstep), counted in stale_ticks.
+  void drop_older_samples(std::uint64_t k) noexcept {
+    bool stale = !in.pot_fresh;
+    if (in.pot_fresh && rt::unwrap_tick16(k, in.rx.potentiometer().tick) < k) {
+      in.pot_fresh = false;
+      stale = true;
+    }
+    if (in.tach_fresh && rt::unwrap_tick16(k, in.rx.tachometer().tick) < k) in.tach_fresh = false;
+    if (stale) ++stale_ticks;
   }
 
   void run_lockstep(const dds::RunContext& ctx) {
@@ -235,6 +261,7 @@ struct RunCycles {
         return rt::CycleAction::kContinue;
       }
       if (ctx.stop.load(std::memory_order_relaxed) != 0 || ci.tick >= r.N) return rt::CycleAction::kStop;
+      drop_older_samples(ci.tick);
       control(ci.tick, in.pot_tick, false);
       k_done = ci.tick + 1;
       if ((ci.tick & 127U) == 0) {

@@ -19,8 +19,9 @@ struct ControllerNodeOptions {
   bool pot_from_counts = true;        ///< controller.pot_source: counts (card calibration) | angle (frame's)
   double lockstep_timeout_s = 5.0;    ///< controller.lockstep_timeout_s: wall time without SYNC → run error
   /// controller.rt_trigger_timeout_s: real time, tick k's cycle starts on its sensor frames (or SYNC), at the
-  /// latest this long after its deadline (then on the clock, with the previous sample; counted)
-  double rt_trigger_timeout_s = 5e-4;
+  /// latest this long after its deadline or when a later tick's frame arrives (then without a fresh sample;
+  /// counted). Longer than a period: a late sample (a stalled actuator) is still waited for.
+  double rt_trigger_timeout_s = 5e-3;
   bool realtime_defaults = true;      ///< realtime.defaults / --no-realtime-defaults: SCHED_FIFO 80 + mlockall
   std::size_t telemetry_batch = 100;  ///< controller.telemetry_batch
   double publish_period_s = 0.01;     ///< controller.publish_period_s

@@ -83,7 +83,6 @@ StepResult PeriodicLoop::begin_cycle(CycleInfo& info) noexcept {
       if (w == TriggerWait::kTriggered) {
         ++stats_.triggered;
       } else {
-        clock_->sleep_until_ns(deadline + trigger_timeout_);  // a trigger source may return a little early
         ++stats_.trigger_timeouts;
       }
     }

@@ -46,6 +46,8 @@ class RealtimeCycle {
     if (r.udp != nullptr && r.udp->flush() != hil_io::SendResult::kOk) ++cy.tx_fail;
     const std::int64_t sample_ns = rt::monotonic_ns();
     n_switches_ = 0;
+    // Never past the next tick's deadline: after a stall the node catches up at once (its late ticks' answers
+    // apply from the next tick), instead of waiting for answers the controller, on its clock, no longer sends.
     if (!cy.safe) wait_for_answer(k, sample_ns, std::min(sample_ns + window_ns_, ci.deadline_ns + l_.T_ns - kWaitMarginNs));
     l_.push_row(cy.integrate_tick(k, t_ns, true, std::span<const CommandSwitch>(switches_.data(), n_switches_)), false);
     l_.k_done = k + 1;

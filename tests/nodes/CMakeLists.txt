@@ -17,6 +17,14 @@ foreach(case lockstep_identity lockstep_repeat serve_many tach_filtered late_joi
     RESOURCE_LOCK finhil_nodes_cpu)
 endforeach()
 
+# The paper suite in real time on the emulator (finhil bench run; SCHED_FIFO 80 + mlockall where permitted):
+# every run meets its expect, no E2E error or timeout. Alone (RUN_SERIAL): real time on a loaded 2-core box.
+# DDS domain 116, CAN udp port 45861.
+add_test(NAME nodes_realtime_paper
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/realtime_paper_test.sh $<TARGET_FILE:finhil> ${CMAKE_BINARY_DIR}/nodes-realtime-paper
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(nodes_realtime_paper PROPERTIES LABELS "nodes;process;realtime" TIMEOUT 120 RUN_SERIAL TRUE)
+
 # Multi-host: bench, plant and controller in three network namespaces on a bridge (lan profile, udp CAN
 # across the bridge). Skips (77) where namespaces cannot be created.
 add_test(NAME nodes_multihost

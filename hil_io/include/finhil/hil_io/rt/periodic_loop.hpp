@@ -114,7 +114,8 @@ class FreeRunningTickSource final : public TickSource {
 /// Result of one wait for a cycle trigger.
 enum class TriggerWait : std::uint8_t {
   kTriggered,  ///< the trigger of the awaited tick (or of a later one) has arrived
-  kTimeout,    ///< the clock reached the timeout first: the cycle runs on the clock
+  kTimeout,    ///< no trigger: the clock reached the timeout, or the source knows it will not come (a later
+               ///< tick's trigger arrived); the cycle runs now
   kStop,       ///< the trigger source ended (the run is over)
 };
 
