@@ -1,4 +1,0 @@
-schema: finhil.actuator/9
-name: bad
-description: a bad actuator profile
-kind: emulator

@@ -1,4 +1,0 @@
-suite: x
-defaults: [1]
-scenarios:
-  - name: a

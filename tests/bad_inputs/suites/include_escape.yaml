@@ -1,2 +1,0 @@
-suite: x
-include: ../../../../../../etc/hostname

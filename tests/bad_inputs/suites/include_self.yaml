@@ -1,2 +1,0 @@
-suite: x
-include: include_self.yaml

@@ -1,2 +1,0 @@
-suite: x
-scenarios: {a: 1}

@@ -1,2 +1,0 @@
-suite: x
-scenarioz: []
