@@ -30,9 +30,14 @@ BusStats bus_stats(const std::vector<FrameStamp>& frames, bool lockstep, double 
     s.bits += f.bits;
     if (f.sync) ++s.sync_frames;
   }
-  if (duration_s > 0.0) {
-    s.load_percent = 100.0 * static_cast<double>(s.bits) / (duration_s * bitrate_bps);
-    s.frames_per_s = static_cast<double>(s.frames) / duration_s;
+  // The mean over the time the traffic was recorded: in real time the listener also records the pre-run window
+  // (ARM → START → tick 0), so the span of the frames' timestamps, if longer than the run, is the denominator.
+  double span_s = duration_s;
+  if (!lockstep && frames.size() >= 2)
+    span_s = std::max(span_s, static_cast<double>(frames.back().t_ns - frames.front().t_ns) * 1e-9);
+  if (span_s > 0.0) {
+    s.load_percent = 100.0 * static_cast<double>(s.bits) / (span_s * bitrate_bps);
+    s.frames_per_s = static_cast<double>(s.frames) / span_s;
   }
   // Windows of 100 ms of bus time.
   if (lockstep && period_s > 0.0) {
@@ -113,16 +118,20 @@ void fsync_file(const fs::path& p) noexcept {
 std::uint64_t write_simulated_time_log(const fs::path& wall_log, const fs::path& out, double period_s) {
   hil_io::CandumpLogReader in(wall_log.string());
   std::unique_ptr<hil_io::CandumpLogWriter> w;
-  std::int64_t last_tick = -1, stamp_ns = 0;
+  std::int64_t last_tick = -1, sim_ns = 0, epoch_ns = 0;
   std::uint64_t n = 0;
   while (auto rec = in.next()) {
-    if (!w) w = std::make_unique<hil_io::CandumpLogWriter>(out.string(), rec->interface_name);
     hil_io::CanFrame f = rec->frame;
+    if (!w) {
+      w = std::make_unique<hil_io::CandumpLogWriter>(out.string(), rec->interface_name);
+      constexpr std::int64_t kSecond = 1'000'000'000;
+      epoch_ns = f.timestamp_ns > 0 ? f.timestamp_ns / kSecond * kSecond : 0;  // the run's start, whole seconds
+    }
     if (const auto k = frame_tick(f, last_tick)) {
       last_tick = std::max(last_tick, *k);
-      stamp_ns = std::max(stamp_ns, static_cast<std::int64_t>(std::llround(static_cast<double>(*k) * period_s * 1e9)));
+      sim_ns = std::max(sim_ns, static_cast<std::int64_t>(std::llround(static_cast<double>(*k) * period_s * 1e9)));
     }
-    f.timestamp_ns = stamp_ns;
+    f.timestamp_ns = epoch_ns + sim_ns;
     if (!w->write(f)) throw std::runtime_error(out.string() + ": write failed");
     ++n;
   }
@@ -215,7 +224,7 @@ BusStats CanRecorder::finish(const fs::path& dest, bool lockstep, double duratio
   log_.reset();  // closes the file
   fsync_file(tmp_);
   if (lockstep && period_s > 0.0) {
-    // Lockstep: can.log on simulated time (tick × period from 0, = t_s), the wall clock in can.wall.log.
+    // Lockstep: can.log on simulated time (start second + tick × period), the wall clock in can.wall.log.
     const fs::path sim_tmp = tmp_.parent_path() / (".can.log.rec.sim." + std::to_string(::getpid()));
     try {
       (void)write_simulated_time_log(tmp_, sim_tmp, period_s);

@@ -175,6 +175,7 @@ ControllerReplayResult replay_controller(const fs::path& run_dir, const Controll
   }
   cn::CycleInputs in(*setup, args.pot_from_counts);
   in.gate = gate.get();
+  if (!args.safety_sensors_from_card) in.declared = &gate->supervisor().config();  // as the node: declared sensors
   hil_io::AliveCounter amp_counter;
   const std::vector<hil_io::IdFilter> filters = input_filters(*setup);
 

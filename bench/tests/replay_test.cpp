@@ -48,13 +48,17 @@ std::string read(const fs::path& p) {
   return s.str();
 }
 
+int g_lock = -1;  // shared lock on the records while this process reads them
+
 /// The recorded runs, shared by the test processes (CTest runs each test as its own process, maybe in
-/// parallel): recorded once per build of the nodes under a file lock, in FINHIL_REPLAY_RECORDS.
+/// parallel): recorded once per build of the nodes under an exclusive file lock, in FINHIL_REPLAY_RECORDS, then
+/// read under a shared one (a process that must record again waits for the readers).
 void record_runs() {
   const fs::path records = FINHIL_REPLAY_RECORDS;
   fs::create_directories(records);
   const int lock = ::open((records / ".lock").c_str(), O_CREAT | O_RDWR, 0644);
   ASSERT_GE(lock, 0);
+  g_lock = lock;
   ASSERT_EQ(::flock(lock, LOCK_EX), 0);
   std::ostringstream build;  // the nodes the records were made with
   for (const char* exe : {"finhil-plant", "finhil-controller", "finhil"})
@@ -95,7 +99,7 @@ void record_runs() {
     const auto plan = nlohmann::json::parse(read(e.path()));
     g_runs[plan["controller"]["name"].get<std::string>()] = e.path().parent_path();
   }
-  ::close(lock);
+  ASSERT_EQ(::flock(lock, LOCK_SH), 0);
 }
 
 class Replay : public ::testing::Test {
@@ -109,6 +113,7 @@ class Replay : public ::testing::Test {
   static void TearDownTestSuite() {
     std::error_code ec;
     fs::remove_all(g_root, ec);
+    if (g_lock >= 0) ::close(g_lock);
   }
   void SetUp() override {
     if (g_runs.size() != 4) GTEST_FAIL() << "the bench recorded " << g_runs.size() << " of 4 runs";
@@ -255,7 +260,8 @@ TEST_F(Replay, LockstepCanLogIsOnSimulatedTimeAndTheWallClockIsKept) {
     }
     EXPECT_FALSE(wall.next().has_value()) << c;
     EXPECT_EQ(sim.malformed_lines(), 0u);
-    EXPECT_EQ(first, 0) << c;
+    EXPECT_EQ(first % 1'000'000'000LL, 0) << c;  // the run's start epoch, a whole second
+    EXPECT_GT(first, 1'000'000'000LL * 1'000'000'000LL) << c;
     const double span = static_cast<double>(last - first) * 1e-9;
     EXPECT_LE(std::fabs(span - kDuration), kPeriod + 1e-9) << c << ": span " << span << " s";
     EXPECT_GT(n, 4 * kTicks) << c;
@@ -263,7 +269,7 @@ TEST_F(Replay, LockstepCanLogIsOnSimulatedTimeAndTheWallClockIsKept) {
   // python-can (the readers of the ecosystem) reads it with these stamps.
   const fs::path log = run_of("pid") / "can.log";
   const std::string py = "/usr/bin/python3 -c \"import can,sys; m=list(can.LogReader(sys.argv[1])); "
-                         "sys.exit(0 if len(m) > 2000 and m[0].timestamp == 0.0 and abs(m[-1].timestamp - 0.499) < 1e-9 "
+                         "sys.exit(0 if len(m) > 2000 and m[0].timestamp % 1 == 0 and abs(m[-1].timestamp - m[0].timestamp - 0.499) < 1e-6 "
                          "else 1)\" " + log.string();
   const int st = std::system(py.c_str());
   ASSERT_TRUE(WIFEXITED(st));

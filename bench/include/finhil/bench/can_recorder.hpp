@@ -33,7 +33,8 @@ struct BusStats {
 };
 
 /// Bus load of a frame list. `lockstep`: windows of `window_ticks` SYNC frames of `period_s` each; else
-/// windows of 100 ms of frame timestamps. `duration_s` normalises the mean.
+/// windows of 100 ms of frame timestamps. The mean is normalised by `duration_s`, or in real time by the span of
+/// the frames' timestamps when that is longer (the pre-run traffic is recorded too).
 struct FrameStamp {
   std::int64_t t_ns = 0;
   std::uint32_t bits = 0;
@@ -52,11 +53,14 @@ struct ControllerPresence {
   std::chrono::steady_clock::time_point last_enable{};
 };
 
-/// Rewrites a candump log on simulated time (lockstep): every frame gets the time tick × period_s of the
-/// newest tick carried so far (SYNC's 32-bit tick; the 16-bit tick of POT, TACH, ACT_STATUS, FIN_CMD and
-/// AMP_CMD, unwrapped), never decreasing; frames without a tick (heartbeats) get the time of the frame before.
-/// So tick k's frames are stamped k·T from 0, the `t_s` of timeseries.csv. Returns the lines written; throws
-/// std::runtime_error naming the file on a malformed line or an I/O error.
+/// Rewrites a candump log on simulated time (lockstep): every frame gets the time E + k × period_s, k the newest
+/// tick carried so far (SYNC's 32-bit tick; the 16-bit tick of POT, TACH, ACT_STATUS, FIN_CMD and AMP_CMD,
+/// unwrapped), never decreasing; frames without a tick (heartbeats) get the time of the frame before. E, the
+/// run's start epoch, is the first frame's wall-clock stamp rounded down to a whole second, so tick k's frames are
+/// stamped E + k·T and stamp − E (the fraction, for runs under a second) is the `t_s` of timeseries.csv.
+/// (A zero epoch would do for python-can but not for can-utils' log2asc, which takes second 0 as "no start
+/// time yet".) Returns the lines written; throws std::runtime_error naming the file on a malformed line or an
+/// I/O error.
 std::uint64_t write_simulated_time_log(const std::filesystem::path& wall_log, const std::filesystem::path& out,
                                        double period_s);
 
