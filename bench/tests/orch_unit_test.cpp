@@ -213,6 +213,19 @@ TEST(OrchRecords, BusStatsLockstepWindowsBySync) {
   EXPECT_NEAR(s.frames_per_s, 2000.0, 1e-9);
 }
 
+TEST(OrchBusStats, RealTimeMeanCountsTheRecordedSpanNotOnlyTheRun) {
+  // 0.5 s of pre-run traffic before a 1 s run, 1 frame of 100 bits per ms throughout: 10 % load, not 15 %
+  std::vector<fb::FrameStamp> f;
+  for (std::int64_t k = 0; k < 1500; ++k) f.push_back({k * 1'000'000, 100, false});
+  const auto s = fb::bus_stats(f, false, 1.0, 1e-3);
+  EXPECT_NEAR(s.load_percent, 100.0 * 1500 * 100 / (1.499 * 1e6), 1e-9);
+  EXPECT_NEAR(s.frames_per_s, 1500 / 1.499, 1e-9);
+  EXPECT_NEAR(s.load_percent_max, 100.0 * 100 * 100 / (0.1 * 1e6), 1e-9);
+  // traffic that stopped early is still averaged over the run
+  f.resize(200);
+  EXPECT_NEAR(fb::bus_stats(f, false, 1.0, 1e-3).load_percent, 100.0 * 200 * 100 / 1e6, 1e-9);
+}
+
 // ---------------------------------------------------------------- sharding
 TEST(OrchShard, ParseAndEnvironment) {
   EXPECT_EQ(fb::parse_shard("2/4").index, 2u);
