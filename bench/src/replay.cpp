@@ -103,6 +103,21 @@ msg::Plan plan_for_replay(const RunRecord& rec, const ControllerReplayOptions& o
 
 /// Keys of design.json that describe how the design was computed this time, not the design: the proof's wall
 /// time and whether the process's proof cache already held it.
+/// A bus that keeps what is sent: the node's closing frames (SafetyGate::send_disable) without a socket.
+class CaptureBus final : public hil_io::Bus {
+ public:
+  CaptureBus() : Bus("capture://replay") { sent.reserve(8); }
+  void open() override {}
+  void close() noexcept override {}
+  [[nodiscard]] bool is_open() const noexcept override { return true; }
+  hil_io::SendResult send(const CanFrame& f) noexcept override {
+    if (sent.size() == sent.capacity()) return hil_io::SendResult::kError;  // no allocation in a noexcept path
+    sent.push_back(f);
+    return hil_io::SendResult::kOk;
+  }
+  std::vector<CanFrame> sent;
+};
+
 bool volatile_design_key(const std::string& k) { return k == "compute_s" || k == "cache"; }
 
 /// The first JSON pointer where a and b differ (volatile keys skipped), "" when equal.
@@ -201,10 +216,12 @@ ControllerReplayResult replay_controller(const fs::path& run_dir, const Controll
   };
   try {
     hil_io::CandumpLogReader log((run_dir / "can.log").string());
+    std::vector<CanFrame> closing_recorded;  // AMP_CMDs after the last tick's answer
     while (auto r = log.next()) {
       ++res.can_log_frames;
       const CanFrame& f = r->frame;
       if (!f.extended && !f.error && f.id == hil_io::can_id::kAmplifierCommand) {
+        if (done && !pending) closing_recorded.push_back(f);
         settle(&f);
         continue;
       }
@@ -223,6 +240,23 @@ ControllerReplayResult replay_controller(const fs::path& run_dir, const Controll
       done = k + 1 >= setup->N || cycles >= setup->N;
     }
     settle(nullptr);
+    if (done) {  // the run's end: the node leaves the actuator Disabled with a few Amp_Enable = 0 frames
+      CaptureBus closing;
+      gate->send_disable(closing, amp_counter, in.pot_tick);
+      res.closing_compared = closing.sent.size();
+      for (std::size_t i = 0; i < closing.sent.size(); ++i) {
+        if (i < closing_recorded.size() && closing_recorded[i] == closing.sent[i]) {
+          ++res.closing_identical;
+        } else if (!res.closing_diff) {
+          AmpDiff d;
+          d.tick = in.pot_tick;
+          d.recorded_present = i < closing_recorded.size();
+          if (d.recorded_present) d.recorded = closing_recorded[i];
+          d.replayed = closing.sent[i];
+          res.closing_diff = d;
+        }
+      }
+    }
     if (log.malformed_lines() > 0) {
       res.error = (run_dir / "can.log").string() + ": " + std::to_string(log.malformed_lines()) + " malformed line(s)";
       return res;
@@ -235,7 +269,9 @@ ControllerReplayResult replay_controller(const fs::path& run_dir, const Controll
     res.error = (run_dir / "can.log").string() + ": no SYNC frame the controller would answer";
     return res;
   }
-  res.exit = res.identical == res.ticks_compared ? ReplayExit::kIdentical : ReplayExit::kDiffers;
+  res.exit = res.identical == res.ticks_compared && res.closing_identical == res.closing_compared
+                 ? ReplayExit::kIdentical
+                 : ReplayExit::kDiffers;
   return res;
 }
 
@@ -276,6 +312,14 @@ void print(const ControllerReplayResult& r, const fs::path& run_dir, std::ostrea
     const AmpDiff& d = *r.first_diff;
     out << "  first differing tick: " << d.tick << " (t = " << static_cast<double>(d.tick) * r.period_s << " s)\n";
     out << "    recorded: " << (d.recorded_present ? describe(d.recorded) : std::string("(no AMP_CMD recorded)"))
+        << "\n    replayed: " << describe(d.replayed) << "\n";
+  }
+  out << "  closing Amp_Enable = 0 frames: " << r.closing_compared << " compared, " << r.closing_identical
+      << " identical\n";
+  if (r.closing_diff) {
+    const AmpDiff& d = *r.closing_diff;
+    out << "  first differing closing frame:\n    recorded: "
+        << (d.recorded_present ? describe(d.recorded) : std::string("(no AMP_CMD recorded)"))
         << "\n    replayed: " << describe(d.replayed) << "\n";
   }
   out << (r.exit == ReplayExit::kIdentical ? "identical\n" : "DIFFERS\n");

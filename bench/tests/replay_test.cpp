@@ -145,6 +145,8 @@ TEST_F(Replay, ControllerReplayOfEachBuiltinIsIdenticalBitForBit) {
     EXPECT_FALSE(r.first_diff.has_value()) << c << " tick " << r.first_diff->tick;
     EXPECT_EQ(r.design_diff, "") << c;
     EXPECT_EQ(r.controller, c);
+    EXPECT_EQ(r.closing_compared, 3u) << c;
+    EXPECT_EQ(r.closing_identical, 3u) << c;
   }
 }
 
@@ -317,4 +319,29 @@ TEST_F(Replay, BadInputExitsTwoNamingTheFile) {
   EXPECT_EQ(finhil_cli("replay " + run_of("pid").string()), 2);  // neither --controller nor --full
   EXPECT_EQ(finhil_cli("replay " + run_of("pid").string() + " --controller"), 0);
   EXPECT_EQ(finhil_cli("replay " + run_of("robust_full_state").string() + " --controller --param bandwidth=160"), 1);
+}
+
+TEST(ReplayNodeArgs, TheNodeOptionsOfTheBenchsStartLine) {
+  const fs::path d = fs::temp_directory_path() / ("finhil_replay_args_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  std::ofstream(d / "started.log")
+      << "# finhil bench: started /b/finhil-controller --domain 7 --partition p --node-name controller --dds-profile "
+         "x.xml --once --safety i_max_A=3,watchdog_s=0.1 --safety-sensors declared --pot-source angle (pid 42)\n"
+      << "controller: ready\n";
+  const fb::NodeArgs a = fb::node_args_from_log(d / "started.log");
+  EXPECT_TRUE(a.from_log);
+  EXPECT_FALSE(a.pot_from_counts);
+  EXPECT_FALSE(a.safety_sensors_from_card);
+  EXPECT_EQ(a.safety_kv, "i_max_A=3,watchdog_s=0.1");
+  const std::vector<std::string> extra{"--safety", "i_max_A=3,watchdog_s=0.1", "--safety-sensors", "declared",
+                                       "--pot-source", "angle"};
+  EXPECT_EQ(a.extra, extra);  // the slot's own options (domain, partition, name, profile, --once) are not kept
+  std::ofstream(d / "later.log") << "controller: command ARM run r-000\n";
+  const fb::NodeArgs b = fb::node_args_from_log(d / "later.log");  // a long-lived node's later run
+  EXPECT_FALSE(b.from_log);
+  EXPECT_TRUE(b.pot_from_counts);
+  EXPECT_TRUE(b.safety_kv.empty());
+  std::ofstream(d / "bad.log") << "# finhil bench: started /b/finhil-controller --pot-source sideways (pid 1)\n";
+  EXPECT_THROW((void)fb::node_args_from_log(d / "bad.log"), std::runtime_error);
+  fs::remove_all(d);
 }

@@ -64,6 +64,10 @@ struct ControllerReplayResult {
   std::uint64_t ticks_compared = 0;  ///< SYNC ticks the replayed controller answered
   std::uint64_t identical = 0;       ///< of which the recorded AMP_CMD is the same bytes
   std::optional<AmpDiff> first_diff;
+  /// The node's closing Amp_Enable = 0 frames after the last tick (SafetyGate::send_disable), replayed and
+  /// compared with the AMP_CMDs recorded after the last answer.
+  std::uint64_t closing_compared = 0, closing_identical = 0;
+  std::optional<AmpDiff> closing_diff;
   /// "" when the rebuilt design equals design.json as JSON values (the proof's compute_s and cache excepted),
   /// else the JSON pointer of the first difference.
   std::string design_diff;
