@@ -429,7 +429,11 @@ class BenchInvocation {
   void announce() {
     json start{{"event", "start"}, {"runs", runs_.size()}, {"runs_all_shards", n_all_}, {"jobs", o_.jobs},
                {"out", o_.out.string()}, {"domain", base_domain_}};
-    if (shard_) start["shard"] = std::to_string(shard_->index) + "/" + std::to_string(shard_->count);
+    if (shard_) {
+      start["shard"] = std::to_string(shard_->index) + "/" + std::to_string(shard_->count);
+      start["shard_source"] = shard_->source;
+    }
+    start["plan_id"] = plan_id(plan_, shard_ ? shard_->count : 1, build_);
     progress_->event(start);
     if (progress_->mode() == ProgressMode::kTty || progress_->mode() == ProgressMode::kPlain) {
       std::ostringstream m;

@@ -517,6 +517,7 @@ void run_section(std::ostringstream& o, const ScoredRun& r, std::size_t i) {
   o << "<table>\n";
   kv(o, "state", r.state_note + (r.velocity_source.empty() ? "" : " — velocity: " + r.velocity_source));
   kv(o, "outcome", r.outcome + (r.outcome_reason.empty() ? "" : ": " + r.outcome_reason));
+  if (!r.content_id.empty()) kv(o, "content ID (plan + build)", r.content_id);
   certificate_rows(o, r);
   if (r.certificate.kind != CertificateKind::kNone) kv(o, "certificate assumptions", assumptions_summary(r));
   metric_rows(o, r);

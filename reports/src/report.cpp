@@ -230,6 +230,7 @@ std::string render_junit(const SuiteReport& rep) {
       std::string props;
       auto prop = [&](const char* n, const std::string& v) { props += std::string(n) + ": " + v + "\n"; };
       prop("controller", r->controller);
+      if (!r->content_id.empty()) prop("content_id", r->content_id);
       prop("verdict", to_string(r->verdict));
       prop("expect", to_string(r->expect));
       prop("state_source", r->state_note);
