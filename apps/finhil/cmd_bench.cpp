@@ -70,6 +70,11 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("--plant-arg", o->b.plant_args, "Extra argument for the plant node (repeatable)")->allow_extra_args(false);
       run->add_option("--controller-arg", o->b.controller_args, "Extra argument for the controller node (repeatable)")
           ->allow_extra_args(false);
+      // Defined after --plant-arg/--controller-arg: CLI11 runs the callbacks in definition order, so this appends.
+      run->add_flag_callback("--no-realtime-defaults", [o] {
+        o->b.plant_args.emplace_back("--no-realtime-defaults");
+        o->b.controller_args.emplace_back("--no-realtime-defaults");
+      }, "Real-time runs: the nodes do not request SCHED_FIFO 80 + mlockall (docs/realtime.md)");
       run->add_option("--allow-outside", o->b.load.allow_outside,
                       "A directory tree the suites' file references may resolve into besides the suite's own, "
                       "finhil's tree and config/ (repeatable)");
