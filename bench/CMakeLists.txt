@@ -230,3 +230,29 @@ endif()
 # Worst-case search (`finhil bench falsify`, docs/falsify.md): search algorithms + the in-process
 # evaluator (bench/falsify/).
 add_subdirectory(falsify)
+
+# ---------------------------------------------------------------------------------------------------------
+# libFuzzer on the three loaders (scenario suites, plant cards, actuator profiles): built by clang++ inside the
+# test from the loader sources (coverage there) + this build's static libraries, 30 s each, seeded from
+# scenarios/, config/ and tests/bad_inputs/ (bench/fuzz/run_loader_fuzz.sh → hil_io/fuzz/run_fuzz.sh); skip (77)
+# without clang++/libFuzzer.
+if(FINHIL_BUILD_TESTS)
+  foreach(loader scenario plant_card actuator_profile)
+    add_test(NAME finhil_fuzz_${loader}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_loader_fuzz.sh ${loader} 30 ${CMAKE_BINARY_DIR}
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_fuzz_${loader} PROPERTIES LABELS "bench;fuzz;bad_inputs" TIMEOUT 400
+                         SKIP_RETURN_CODE 77 ENVIRONMENT "FINHIL_FUZZ_DIR=${CMAKE_BINARY_DIR}/fuzz")
+  endforeach()
+endif()
+# In-tree libFuzzer targets (the fuzz preset: clang, -DFINHIL_BUILD_FUZZERS=ON).
+if(FINHIL_BUILD_FUZZERS AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  foreach(fz IN ITEMS bench/fuzz/fuzz_scenario bench/fuzz/fuzz_actuator_profile plant_emulator/fuzz/fuzz_plant_card)
+    get_filename_component(fz_name ${fz} NAME)
+    add_executable(finhil_${fz_name} ${PROJECT_SOURCE_DIR}/${fz}.cpp)
+    target_link_libraries(finhil_${fz_name} PRIVATE finhil::bench)
+    target_compile_options(finhil_${fz_name} PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+    target_link_options(finhil_${fz_name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    finhil_warnings(finhil_${fz_name})
+  endforeach()
+endif()

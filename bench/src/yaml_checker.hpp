@@ -52,7 +52,11 @@ class YamlChecker {
   void keys(const YAML::Node& n, const std::string& path, const std::vector<std::string>& allowed) {
     if (!n.IsMap()) return;
     for (const auto& kv : n) {
-      const auto k = kv.first.as<std::string>();
+      if (!kv.first.IsScalar()) {  // a mapping or list as a key ({[a]: 1}): never a known key
+        error(kv.first, path.empty() ? "(key)" : path + ".(key)", "(not a scalar)", "a key name");
+        continue;
+      }
+      const std::string& k = kv.first.Scalar();
       if (std::find(allowed.begin(), allowed.end(), k) == allowed.end()) {
         std::string list;
         for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
@@ -98,6 +102,10 @@ class YamlChecker {
     if (!n.IsDefined() || n.IsNull()) return false;
     if (!n.IsScalar()) {
       error(n, key, "(not a scalar)", "a string");
+      return false;
+    }
+    if (n.Scalar().find('\0') != std::string::npos) {
+      error(n, key, "\\0", "a string without NUL bytes");
       return false;
     }
     out = n.Scalar();

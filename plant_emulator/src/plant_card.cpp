@@ -354,7 +354,8 @@ void flatten(const YAML::Node& root, const std::string& origin, std::map<std::st
              MarkMap& marks) {
   if (!root.IsMap()) fail(origin, root.Mark(), "a plant card must be a YAML map of keys");
   for (auto it = root.begin(); it != root.end(); ++it) {
-    const std::string key = it->first.as<std::string>();
+    if (!it->first.IsScalar()) fail(origin, it->first.Mark(), "a key must be a name, not a list or map");
+    const std::string key = it->first.Scalar();
     const YAML::Mark km = it->first.Mark();
     if (key == "description") {  // free text, optional
       if (it->second.IsScalar() && it->second.Scalar().find('\0') != std::string::npos)
@@ -365,7 +366,8 @@ void flatten(const YAML::Node& root, const std::string& origin, std::map<std::st
     if (is_section) {
       if (!it->second.IsMap()) fail(origin, km, "key '" + key + "': expected a map (section)");
       for (auto jt = it->second.begin(); jt != it->second.end(); ++jt) {
-        const std::string sub = key + "." + jt->first.as<std::string>();
+        if (!jt->first.IsScalar()) fail(origin, jt->first.Mark(), "key '" + key + "': a key must be a name");
+        const std::string sub = key + "." + jt->first.Scalar();
         const YAML::Mark sm = jt->first.Mark();
         if (!find_field(sub)) fail(origin, sm, "unknown key '" + sub + "'" + suggestion(sub));
         if (leaves.count(sub)) fail(origin, sm, "duplicate key '" + sub + "'");
