@@ -342,7 +342,10 @@ class BenchInvocation {
     runs_ = all_runs(suites_);
     n_all_ = runs_.size();
     if (shard_) runs_ = select_shard(suites_, runs_, *shard_);
-    build_ = build_id();
+    // the build and the target the runs go to (the same plan on another actuator is another experiment); the plan
+    // is the suites' before the actuator's negotiation, which each shard does for its own runs only
+    build_ = build_id() + " actuator=" +
+             (!o_.actuator_profile.empty() ? o_.actuator_profile : (o_.external_actuator ? "external" : "emulator"));
     plan_ = shard_plan(suites_, shard_ ? shard_->count : 1, build_);
     if (o_.actuator_profile.empty() && !o_.dry_run) return kContinue;
     try {
