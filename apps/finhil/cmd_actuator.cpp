@@ -61,6 +61,8 @@ int run_check(const CheckOpts& o) {
       const bench::Negotiation n = bench::negotiate(p, r);
       std::cout << bench::to_string(n.decision) << "  " << r.plan.run_id;
       if (!n.reason.empty()) std::cout << ": " << n.reason;
+      if (n.decision == bench::Decision::kRun)
+        std::cout << " [" << bench::to_string(n.time_mode) << (r.time_mode_pinned ? "" : ", follows the target") << "]";
       std::cout << "\n";
       if (n.decision == bench::Decision::kError) ++errors;
       if (n.decision == bench::Decision::kRun) ++runs;

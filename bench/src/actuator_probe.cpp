@@ -113,7 +113,7 @@ int dry_run(const ActuatorProfile& p, const std::vector<const RunSpec*>& runs, s
       char b[240];
       std::snprintf(b, sizeof b,
                     " [%s %.3g s, %s, soft limits %.1f..%.1f deg, rate %.0f deg/s, ramp %.0f ms, %s]",
-                    to_string(r->plan.time_mode), r->plan.duration_s, r->plan.controller.name.c_str(),
+                    to_string(n.time_mode), r->plan.duration_s, r->plan.controller.name.c_str(),
                     n.safety.angle_min_rad * 57.29577951308232, n.safety.angle_max_rad * 57.29577951308232,
                     n.safety.rate_max_radps * 57.29577951308232, n.safety.ramp_time_s * 1e3,
                     n.truth ? "ground truth" : "measured, not true state");

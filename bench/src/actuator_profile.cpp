@@ -396,8 +396,14 @@ std::vector<std::string> provided_capabilities(const ActuatorProfile& p, const R
   return {caps.begin(), caps.end()};
 }
 
+TimeMode effective_time_mode(const ActuatorProfile& p, const RunSpec& run) noexcept {
+  if (run.time_mode_pinned) return run.plan.time_mode;
+  return p.lockstep ? TimeMode::kLockstep : TimeMode::kRealtime;
+}
+
 Negotiation negotiate(const ActuatorProfile& p, const RunSpec& run) {
   Negotiation n;
+  n.time_mode = effective_time_mode(p, run);
   n.start_plant = p.kind == ActuatorKind::kEmulator;
   n.truth = p.kind == ActuatorKind::kEmulator;
   n.can_uri = p.kind == ActuatorKind::kExternal ? p.bus : run.plan.can_uri;
@@ -423,7 +429,7 @@ Negotiation negotiate(const ActuatorProfile& p, const RunSpec& run) {
 
   hil_io::RunSafetyInputs in;
   in.gear_ratio = card.gear();
-  in.lockstep = run.plan.time_mode == TimeMode::kLockstep;
+  in.lockstep = n.time_mode == TimeMode::kLockstep;
   in.control_period_s = run.plan.control_period_s;
   in.controller_uses_tachometer = true;  // the controller node refines it with its design (uses_tachometer)
   in.sensors_from_card = p.from_card;
@@ -470,7 +476,7 @@ Negotiation negotiate(const ActuatorProfile& p, const RunSpec& run) {
     return n;
   }
   const double pot_rate = p.from_card ? card.pot.rate_hz : p.pot_rate_hz;
-  if (run.plan.time_mode == TimeMode::kRealtime && pot_rate < control_rate * (1.0 - 1e-9)) {
+  if (n.time_mode == TimeMode::kRealtime && pot_rate < control_rate * (1.0 - 1e-9)) {
     n.decision = Decision::kSkip;
     n.missing.push_back("pot_rate");
     n.reason = who + " streams POT at " + fmt(pot_rate) + " Hz, slower than the control rate " + fmt(control_rate) +

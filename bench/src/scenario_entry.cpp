@@ -62,6 +62,7 @@ void Loader::parse_timing(const std::vector<FieldMap>& layers, const Field& entr
   r.plan.duration_s = duration;
   if (auto f = get("time_mode")) {
     if (auto e = enumeration(*f, {"lockstep", "realtime"})) r.plan.time_mode = static_cast<TimeMode>(*e);
+    r.time_mode_pinned = true;
   }
   if (auto f = get("control_period_s")) {
     if (auto v = number_in(*f, 0.0, true, lim::kMaxControlPeriod_s, false,
@@ -200,7 +201,7 @@ void Loader::parse_capabilities(const std::vector<FieldMap>& layers, RunSpec& r)
   } catch (const std::exception& e) {
     if (auto f = get("controller")) error(*f, std::string("controller params its design accepts: ") + e.what());
   }
-  if (r.plan.time_mode == TimeMode::kLockstep) caps.insert("lockstep");
+  if (r.time_mode_pinned && r.plan.time_mode == TimeMode::kLockstep) caps.insert("lockstep");
   if (!r.plan.sensor_faults.empty()) caps.insert("sensor_faults");
   for (const auto& sf : r.plan.sensor_faults)
     if (sf.kind == SensorFaultKind::kTachLoss || sf.kind == SensorFaultKind::kTachStuck ||

@@ -2,6 +2,7 @@
 // negotiation against real suites (scenarios/*.yaml) and small inline ones.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -317,6 +318,39 @@ TEST(ActuatorProfile, CalibrationKeysReachTheControllersSafetyConfig) {
   ASSERT_EQ(n.decision, Decision::kRun) << n.reason;
   EXPECT_EQ(n.safety.pot_adc_bits, 14U) << "declared sensors keep their calibration through negotiation";
   EXPECT_TRUE(n.safety.pot_source_counts);
+}
+
+// -------------------------------------------------------------------------------------- time mode
+TEST(ActuatorNegotiation, UnpinnedTimeModeFollowsTheTarget) {
+  const fs::path dir = fs::temp_directory_path() / ("finhil_actuator_tm_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path f = dir / "s.yaml";
+  std::ofstream(f) << "suite: t\ndefaults:\n  plant: {card: " << kSrc << "/config/plant/reference_fin.yaml}\n"
+                   << "  duration_s: 1.0\n  controller: {name: robust_observer}\n"
+                   << "  reference: {kind: sine, axis: fin, amplitude_deg: 4, frequency_hz: 1}\n"
+                   << "scenarios:\n  - name: follows\n  - name: pinned\n    time_mode: lockstep\n";
+  const Suite s = load_suite(f.string());
+  ASSERT_EQ(s.runs.size(), 2U);
+  const RunSpec& follows = s.runs[0];
+  const RunSpec& pinned = s.runs[1];
+  EXPECT_FALSE(follows.time_mode_pinned);
+  EXPECT_TRUE(pinned.time_mode_pinned);
+  EXPECT_EQ(std::count(follows.requires_caps.begin(), follows.requires_caps.end(), "lockstep"), 0)
+      << "an unpinned run does not require lockstep";
+  const ActuatorProfile emu = load_actuator_profile(profile("emulator"));
+  const ActuatorProfile st = load_actuator_profile(profile("standin"));
+  EXPECT_EQ(effective_time_mode(emu, follows), TimeMode::kLockstep);
+  EXPECT_EQ(effective_time_mode(st, follows), TimeMode::kRealtime);
+  const Negotiation ne = negotiate(emu, follows), ns = negotiate(st, follows), np = negotiate(st, pinned);
+  EXPECT_EQ(ne.decision, Decision::kRun);
+  EXPECT_EQ(ne.time_mode, TimeMode::kLockstep);
+  EXPECT_FALSE(ne.safety.prerun_require_sensors) << "lockstep safety settings on the emulator";
+  ASSERT_EQ(ns.decision, Decision::kRun) << ns.reason;
+  EXPECT_EQ(ns.time_mode, TimeMode::kRealtime);
+  EXPECT_TRUE(ns.safety.prerun_require_sensors) << "real-time safety settings on the stand-in";
+  EXPECT_EQ(np.decision, Decision::kSkip) << "a pinned lockstep run stays emulator-only";
+  EXPECT_NE(np.reason.find("lacks lockstep"), std::string::npos) << np.reason;
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -95,7 +95,12 @@ struct Negotiation {
   std::string can_uri;                ///< the bus to use ("" = the bench's slot bus)
   hil_io::SafetyConfig safety;        ///< for the controller node (gear ratio, pot range, tach use resolved)
   double prerun_window_s = 0.5;
+  TimeMode time_mode = TimeMode::kLockstep;  ///< the run's time mode on this target (effective_time_mode)
 };
+
+/// The run's time mode on `profile`: the scenario's when it pins `time_mode:`, else the target's — lockstep on
+/// an actuator that can be a SYNC time master (the emulator), real time on an external actuator.
+[[nodiscard]] TimeMode effective_time_mode(const ActuatorProfile& profile, const RunSpec& run) noexcept;
 
 /// Decide whether `run` can run on `profile`. Never throws (a card that does not parse is a kError).
 [[nodiscard]] Negotiation negotiate(const ActuatorProfile& profile, const RunSpec& run);

@@ -156,6 +156,10 @@ struct RunSpec {
   Criteria criteria;
   Expect expect = Expect::kPass;
   std::vector<std::string> requires_caps;  ///< sorted, unique: explicit `requires:` ∪ implied (docs)
+  /// `time_mode:` was given (scenario or defaults). Otherwise the run's time mode follows the target
+  /// (bench::negotiate: lockstep on the emulator, real time on an external actuator; plan.time_mode = lockstep
+  /// until then) and lockstep is not a required capability.
+  bool time_mode_pinned = false;
   std::string description;
   std::string plant_card_path;  ///< resolved path of the plant card file
   std::string source_file;      ///< suite file that defined the scenario
