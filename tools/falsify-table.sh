@@ -1,5 +1,5 @@
 #!/bin/sh
-# The table of issue 10 (docs/falsify.md): median over 10 seeds of `finhil bench falsify` on
+# The falsification table (docs/falsify.md): median over 10 seeds of `finhil bench falsify` on
 # bench/falsify/tests/data/falsify_test.yaml, the bound / worst-peak ratio per robust controller, the in-process
 # speed at -j 1 / -j 2 and the accuracy of the plant step against RK4 at 10 us.
 # Usage: tools/falsify-table.sh [FINHIL] [WORKDIR]   (default build/bin/finhil, /tmp/finhil-falsify-table)
@@ -40,7 +40,7 @@ def first_violation(j):
     return first_at_or_below(j, -1e-300) if j["falsified"] else None
 
 med = statistics.median
-print(f"# finhil bench falsify table (issue 10); load average {os.getloadavg()}")
+print(f"# finhil bench falsify table; load average {os.getloadavg()}")
 
 SEC = os.environ.get("FALSIFY_TABLE_SECTIONS", "12345")
 # 1. cmaes vs random, default full-state design, certificate margin, box + 4-point U(t).

@@ -1,4 +1,4 @@
-# finhil::falsify — worst-case search (issue 10, docs/falsify.md): one ask/tell interface, one file per
+# finhil::falsify — worst-case search (docs/falsify.md): one ask/tell interface, one file per
 # algorithm, the in-process evaluator (plant + sensors + controller, scored like the reporter) and the output
 # builders. No I/O (the CLI writes the files). NLopt (Debian libnlopt-cxx-dev, tools/setup.sh) is required:
 # `--search nlopt:ALG`.
@@ -55,7 +55,7 @@ if(FINHIL_BUILD_TESTS)
   set_tests_properties(finhil_falsify_can_loss PROPERTIES LABELS "falsify;e2e" TIMEOUT 120)
 endif()
 
-# Controllers the bench did not design (issue 15 §4): plugins in process (the example PD plugin, the built-in
+# Controllers the bench did not design: plugins in process (the example PD plugin, the built-in
 # controllers' plugin), declared certificates; and the external (bench) path's pieces that need no bus.
 if(TARGET finhil_example_pd_plugin AND TARGET finhil_builtin_plugin)
   finhil_gtest(NAME finhil_falsify_plugin_test

@@ -1,4 +1,4 @@
-// In-process speed of `finhil bench falsify` (issue 10): one 2 s paper-scenario evaluation (reference fin card,
+// In-process speed of `finhil bench falsify`: one 2 s paper-scenario evaluation (reference fin card,
 // robust_full_state, 5 deg 3 Hz sine on the fin, 1 kHz control, a 4-point U(t) ramp through the box) per plant
 // step choice (counter sim_s_per_cpu_s: simulated seconds per CPU second of the thread; the issue asks >= 1000
 // per core), and whole random searches at -j 1 / -j 2 (sim_s_per_wall_s, wall time: -j 2 >= 1.8x -j 1 on a

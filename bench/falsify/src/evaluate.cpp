@@ -1,4 +1,4 @@
-// The in-process evaluator of `finhil bench falsify` (issue 10): plant + sensors + controller, scored like the
+// The in-process evaluator of `finhil bench falsify`: plant + sensors + controller, scored like the
 // reporter (reports/src/score_certificate.cpp, score_criteria.cpp).
 #include "finhil/falsify/evaluate.hpp"
 

@@ -1,4 +1,4 @@
-// External controllers through the bench (issue 15 §4): every evaluation is a real bench run, scored by the
+// External controllers through the bench: every evaluation is a real bench run, scored by the
 // reporter. See evaluate_bench.hpp.
 #include "finhil/falsify/evaluate_bench.hpp"
 

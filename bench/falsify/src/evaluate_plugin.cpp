@@ -1,4 +1,4 @@
-// Controllers the bench did not design, in process (issue 15 §4): the plugin pool and declared certificates.
+// Controllers the bench did not design, in process: the plugin pool and declared certificates.
 #include "evaluate_plugin.hpp"
 
 #include <cmath>

@@ -1,5 +1,5 @@
 #pragma once
-// finhil::falsify — controllers the bench did not design (issue 15 §4, docs/falsify.md "Controllers the bench did
+// finhil::falsify — controllers the bench did not design (docs/falsify.md "Controllers the bench did
 // not design"). Private to the library.
 //  * Plugins in process: a pool of PluginController instances per design key. create() calls are serialised under
 //    the pool's mutex (setup, never in the cycle); an evaluation leases one instance for its whole run, so two

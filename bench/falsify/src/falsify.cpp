@@ -1,4 +1,4 @@
-// The search driver of `finhil bench falsify` (issue 10).
+// The search driver of `finhil bench falsify`.
 #include "finhil/falsify/falsify.hpp"
 
 #include <algorithm>

@@ -142,7 +142,7 @@ std::string worst_yaml(const fb::RunSpec& r, const std::string& name, bool falsi
                        const std::string& csv_name, std::string* csv_out) {
   const fb::Plan& p = r.plan;
   std::ostringstream y;
-  y << "# finhil bench falsify: the worst case found (issue 10). Replay: finhil bench run THIS_FILE\n";
+  y << "# finhil bench falsify: the worst case found. Replay: finhil bench run THIS_FILE\n";
   if (!note.empty()) y << "# " << note << "\n";
   y << "suite: " << quoted(p.suite.empty() ? "falsify" : p.suite + "_worst") << "\n";
   y << "scenarios:\n";

@@ -1,5 +1,5 @@
 #!/bin/sh
-# `finhil bench falsify` exit codes, outputs and rejected inputs (issue 10). Usage: cli_falsify_test.sh FINHIL [confirm]
+# `finhil bench falsify` exit codes, outputs and rejected inputs. Usage: cli_falsify_test.sh FINHIL [confirm]
 # With `confirm`: also re-run the worst case on the bench (real processes, lockstep; DDS domain 161, udp port 45610).
 set -u
 FINHIL=$1

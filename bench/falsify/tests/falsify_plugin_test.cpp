@@ -1,4 +1,4 @@
-// finhil bench falsify on controllers the bench did not design (issue 15 §4, docs/falsify.md "Controllers the
+// finhil bench falsify on controllers the bench did not design (docs/falsify.md "Controllers the
 // bench did not design"): plugins in process (the example PD plugin with a declared fin-error bound, the built-in
 // controllers' plugin), declared certificates as the objective, determinism at -j 1 / -j 2, and the pieces of the
 // external (bench) path that need no bus: the concrete suite of an external run and the report's scoring.

@@ -1,4 +1,4 @@
-// finhil bench falsify (issue 10): the search block's validation, the algorithms, the evaluator and replay.
+// finhil bench falsify: the search block's validation, the algorithms, the evaluator and replay.
 #include <gtest/gtest.h>
 
 #include <cmath>

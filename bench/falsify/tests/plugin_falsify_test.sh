@@ -1,5 +1,5 @@
 #!/bin/sh
-# `finhil bench falsify` on controllers the bench did not design (issue 15 §4; docs/falsify.md "Controllers the bench
+# `finhil bench falsify` on controllers the bench did not design (docs/falsify.md "Controllers the bench
 # did not design"). Usage:
 #   plugin_falsify_test.sh FINHIL PD_PLUGIN BUILTIN_PLUGIN plugin    in process, no bus: exit codes 1 / 0 / 2, the
 #        "declared, not derived" marks (console, falsify.json, falsify.html), worst.yaml replayable (absolute library),

@@ -1,4 +1,4 @@
-# `finhil bench falsify` on an EXTERNAL controller (issue 15 §4; docs/falsify.md "Controllers the bench did not
+# `finhil bench falsify` on an EXTERNAL controller (docs/falsify.md "Controllers the bench did not
 # design"): the Python SDK's example PD (tools/controller_sdk/examples/pd.py) on the bus, its profile declaring a
 # certificate it does not keep (0.013 deg of fin; it reaches ~0.055 deg). Every evaluation is a bench run, so the
 # budget is small. Test: bench/falsify/tests/plugin_falsify_test.sh external (inside tools/netns/confine.sh).

@@ -1,4 +1,4 @@
-# Scenarios of the falsify tests (bench/falsify/tests/falsify_test.cpp) and tools/falsify-table.sh (issue 10).
+# Scenarios of the falsify tests (bench/falsify/tests/falsify_test.cpp) and tools/falsify-table.sh.
 suite: falsify_test
 defaults:
   plant: {card: ../../../../config/plant/reference_fin.yaml}

@@ -1,5 +1,5 @@
 #pragma once
-// finhil::falsify — external controllers through the bench (issue 15 §4, docs/falsify.md "Controllers the bench did
+// finhil::falsify — external controllers through the bench (docs/falsify.md "Controllers the bench did
 // not design"): the in-process loop cannot run a controller that is whatever answers on the bus, so every
 // evaluation becomes a real bench run. The point is written as a concrete one-run suite (the code that writes
 // worst.yaml), run with the bench machinery `--confirm` uses (finhil::bench::run_bench: lockstep, real processes,

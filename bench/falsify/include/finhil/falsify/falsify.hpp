@@ -1,5 +1,5 @@
 #pragma once
-// finhil::falsify — the worst-case search driver (issue 10, docs/falsify.md): ask a batch from the algorithm,
+// finhil::falsify — the worst-case search driver (docs/falsify.md): ask a batch from the algorithm,
 // evaluate it in process on `jobs` threads, tell the values back in order, until the budget is spent. The batch
 // size is the algorithm's own (never -j), every evaluation uses the scenario's seed, so a seeded search gives the
 // same evaluations at any -j. Output builders (falsify.json, worst.yaml, the HTML page) are pure string builders.

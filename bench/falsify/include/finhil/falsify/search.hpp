@@ -1,5 +1,5 @@
 #pragma once
-// finhil::falsify — search algorithms behind one ask/tell interface (issue 10). Pure: no I/O; no threads except
+// finhil::falsify — search algorithms behind one ask/tell interface. Pure: no I/O; no threads except
 // nlopt:ALG's optimiser thread (NLopt drives its objective by callback).
 // Every algorithm works on the unit cube [0, 1]^n (the driver maps it onto the search box); it is seeded and
 // deterministic: the same seed and the same told values give the same points, whatever evaluates them.
