@@ -342,7 +342,10 @@ class BenchInvocation {
     runs_ = all_runs(suites_);
     n_all_ = runs_.size();
     if (shard_) runs_ = select_shard(suites_, runs_, *shard_);
-    build_ = build_id();
+    // the build and the target the runs go to (the same plan on another actuator is another experiment); the plan
+    // is the suites' before the actuator's negotiation, which each shard does for its own runs only
+    build_ = build_id() + " actuator=" +
+             (!o_.actuator_profile.empty() ? o_.actuator_profile : (o_.external_actuator ? "external" : "emulator"));
     plan_ = shard_plan(suites_, shard_ ? shard_->count : 1, build_);
     if (o_.actuator_profile.empty() && !o_.dry_run) return kContinue;
     try {
@@ -431,7 +434,11 @@ class BenchInvocation {
   void announce() {
     json start{{"event", "start"}, {"runs", runs_.size()}, {"runs_all_shards", n_all_}, {"jobs", o_.jobs},
                {"out", o_.out.string()}, {"domain", base_domain_}};
-    if (shard_) start["shard"] = std::to_string(shard_->index) + "/" + std::to_string(shard_->count);
+    if (shard_) {
+      start["shard"] = std::to_string(shard_->index) + "/" + std::to_string(shard_->count);
+      start["shard_source"] = shard_->source;
+    }
+    start["plan_id"] = plan_id(plan_, shard_ ? shard_->count : 1, build_);
     progress_->event(start);
     if (progress_->mode() == ProgressMode::kTty || progress_->mode() == ProgressMode::kPlain) {
       std::ostringstream m;
