@@ -1,0 +1,4 @@
+schema: finhil.actuator/1
+name: bad
+description: a bad actuator profile
+kind: teleporter

@@ -1,0 +1,4 @@
+suite: x
+defaults: [1]
+scenarios:
+  - name: a

@@ -1,0 +1,2 @@
+suite: x
+include: nowhere.yaml

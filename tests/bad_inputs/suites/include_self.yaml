@@ -1,0 +1,2 @@
+suite: x
+include: include_self.yaml
