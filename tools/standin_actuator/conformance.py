@@ -10,7 +10,8 @@ udp_multicast for the stand-in). Independent of finhil's C++ code.
 
 Checks (section numbers of docs/actuator-contract.md §Conformance): C1 heartbeat, C2 status while disabled,
 C3 sensor frames and rates, C4 no SYNC/foreign ids, C5 E2E-invalid commands rejected, C6 enable, C7 sign and
-response, C8 disable, C9 watchdog → Fault, C10 Fault latched / reset. Exit 0 all passed, 1 a check failed,
+response, C8 disable, C9 watchdog → Fault, C10 Fault latched / reset, C11 POT/TACH agreement during the C7
+motion (catches a stuck pot), C12 Pot_Counts vs Pot_Angle under the declared calibration. Exit 0 all passed, 1 a check failed,
 2 bad arguments, 77 python-can/numpy/canmatrix missing.
 """
 import argparse
@@ -178,7 +179,7 @@ class Tester:
 
         # C7 sign convention and response: +u_c moves the fin positive
         th0 = self.last_pot["Pot_Angle"] if self.last_pot else 0.0
-        self.pump(a.response_s, amp=(True, a.response_uc))
+        moving = self.pump(a.response_s, amp=(True, a.response_uc))
         th1 = self.last_pot["Pot_Angle"] if self.last_pot else 0.0
         w1 = self.last_tach["Tach_Speed"] if (self.last_tach and a.tach) else None
         self.pump(a.response_s, amp=(True, -a.response_uc))
@@ -186,6 +187,8 @@ class Tester:
         self.check("C7", f"u_c = +{a.response_uc:g} V for {a.response_s:g} s raises θ_L (and ω_m > 0); −u_c lowers it",
                    th1 > th0 + 1e-3 and th2 < th1 - 1e-3 and (w1 is None or w1 > 0.0),
                    f"θ_L {th0:.4f} → {th1:.4f} → {th2:.4f} rad" + ("" if w1 is None else f", ω_m {w1:.1f} rad/s"))
+
+        self.check_plausibility(moving)
 
         # C8 disable
         t_dis = self.time_to(lambda: self.state() == 1, amp=(False, 0.0), limit=0.2)
@@ -216,6 +219,44 @@ class Tester:
                 json.dump(dict(results=self.results, passed=not failed), f, indent=1)
         return 0 if not failed else 1
 
+    def check_plausibility(self, frames):
+        """C11: during C7's +u_c motion POT and TACH agree (TACH × gear integrated over the sample ticks vs the
+        POT's change: a stuck pot or a wrong tachometer fails). C12: Pot_Counts under the declared calibration
+        (--pot-bits, --pot-min/max-deg, --pot-offset-deg) gives Pot_Angle within 2 LSB + 0.05°."""
+        a = self.a
+        pots = [d for (_t, cid, _n, _b, d) in frames if cid == ID_POT and d is not None]
+        tachs = [d for (_t, cid, _n, _b, d) in frames if cid == ID_TACH and d is not None]
+        lsb = math.radians(a.pot_max_deg - a.pot_min_deg) / ((1 << a.pot_bits) - 1)
+        if a.tach and len(pots) >= 2 and len(tachs) >= 2:
+            integral, last = 0.0, None
+            for d in tachs:
+                tick = int(d["Tach_Tick"])
+                if last is not None:
+                    dt = ((tick - last) % 65536) / a.tach_rate_hz
+                    if dt <= 0.02:
+                        integral += d["Tach_Speed"] * a.gear * dt
+                last = tick
+            dpot = pots[-1]["Pot_Angle"] - pots[0]["Pot_Angle"]
+            bound = max(math.radians(2.0), 0.2 * abs(integral))
+            stuck = abs(integral) > math.radians(1.0) and abs(dpot) <= lsb
+            self.check("C11", "POT and TACH agree during the C7 motion (ΔPot_Angle vs ∫Tach_Speed·gear dt; a stuck POT fails)",
+                       not stuck and abs(dpot - integral) <= bound,
+                       f"ΔPot_Angle {math.degrees(dpot):.2f}°, TACH × gear {math.degrees(integral):.2f}° (bound "
+                       f"{math.degrees(bound):.2f}°){', POT stuck within 1 LSB' if stuck else ''}")
+        elif not a.tach:
+            self.check("C11", "POT/TACH agreement", True, "no tachometer: not applicable")
+        else:
+            self.check("C11", "POT and TACH agree during the C7 motion", False, f"{len(pots)} POT, {len(tachs)} TACH frames")
+        worst = 0.0
+        for d in pots:
+            x = int(d["Pot_Counts"]) / ((1 << a.pot_bits) - 1)
+            ang = math.radians(a.pot_min_deg + x * (a.pot_max_deg - a.pot_min_deg) + a.pot_offset_deg)
+            worst = max(worst, abs(ang - d["Pot_Angle"]))
+        bound = 2 * lsb + math.radians(0.05)
+        self.check("C12", f"Pot_Counts under the declared calibration ({a.pot_bits} bit, offset {a.pot_offset_deg:g}°) "
+                   "gives Pot_Angle", bool(pots) and worst <= bound,
+                   f"worst difference {math.degrees(worst):.3f}° (bound {math.degrees(bound):.3f}°), {len(pots)} frames")
+
     def time_to(self, cond, amp, limit):
         t0 = time.monotonic()
         if cond():
@@ -236,6 +277,9 @@ def main():
     ap.add_argument("--no-tach", dest="tach", action="store_false", help="the actuator has no tachometer")
     ap.add_argument("--pot-min-deg", type=float, default=-35.0)
     ap.add_argument("--pot-max-deg", type=float, default=35.0)
+    ap.add_argument("--pot-bits", type=int, default=12, help="declared potentiometer ADC bits (C12)")
+    ap.add_argument("--pot-offset-deg", type=float, default=0.0, help="declared potentiometer offset (C12)")
+    ap.add_argument("--gear", type=float, default=0.01, help="fin angle per motor angle (C11)")
     ap.add_argument("--watchdog-s", type=float, default=0.05, help="the actuator's declared watchdog time")
     ap.add_argument("--response-uc", type=float, default=0.5, help="test command for C7 [V]")
     ap.add_argument("--response-s", type=float, default=0.15)
