@@ -150,6 +150,89 @@ std::string design_diff(const std::string& rebuilt, const std::string& recorded)
   }
 }
 
+/// Compares one replayed frame with the recorded one (nullptr: none recorded); keeps the first difference.
+bool compare_frame(std::optional<AmpDiff>& first, std::uint64_t tick, const CanFrame* recorded,
+                   const CanFrame& replayed) {
+  if (recorded != nullptr && *recorded == replayed) return true;
+  if (!first) {
+    AmpDiff d;
+    d.tick = tick;
+    d.recorded_present = recorded != nullptr;
+    if (recorded != nullptr) d.recorded = *recorded;
+    d.replayed = replayed;
+    first = d;
+  }
+  return false;
+}
+
+/// The controller node's lockstep loop (rt::PeriodicLoop + SyncTickSource) on recorded frames: the node's
+/// acceptance filters, a tick is SYNC(k), older ticks are stale, the run ends after tick N − 1 or N cycles; the
+/// answer of tick k is compared with the next AMP_CMD recorded, the closing frames with those after the last.
+class LockstepReplay {
+ public:
+  LockstepReplay(cn::ControllerSetup& s, cn::SafetyGate& gate, const NodeArgs& args, ControllerReplayResult& res)
+      : s_(s), gate_(gate), res_(res), in_(s, args.pot_from_counts), filters_(input_filters(s)) {
+    in_.gate = &gate;
+    if (!args.safety_sensors_from_card) in_.declared = &gate.supervisor().config();  // as the node: declared sensors
+  }
+
+  /// One can.log frame, in the log's order.
+  void feed(const CanFrame& f) {
+    ++res_.can_log_frames;
+    if (!f.extended && !f.error && f.id == hil_io::can_id::kAmplifierCommand) {
+      if (done_ && !pending_) closing_recorded_.push_back(f);
+      settle(&f);
+      return;
+    }
+    if (done_ || !hil_io::filters_accept(filters_, f)) return;  // the node stops reading after its last tick
+    in_.on_frame(f, 0);
+    if (!in_.sync_seen) return;
+    in_.sync_seen = false;
+    const std::uint64_t k = in_.sync_tick;
+    if (started_ && k < next_tick_) return;  // stale tick
+    started_ = true;
+    next_tick_ = k + 1;
+    settle(nullptr);  // a tick before it went unanswered on the bus
+    pending_ = cn::control_cycle(in_, gate_, amp_counter_, k, static_cast<std::uint16_t>(k & 0xFFFFU)).frame;
+    pending_tick_ = k;
+    ++cycles_;
+    done_ = k + 1 >= s_.N || cycles_ >= s_.N;
+  }
+
+  /// After the last frame: the last answer, and the run's end — the node leaves the actuator Disabled with a
+  /// few Amp_Enable = 0 frames.
+  void finish() {
+    settle(nullptr);
+    if (!done_) return;
+    CaptureBus closing;
+    gate_.send_disable(closing, amp_counter_, in_.pot_tick);
+    res_.closing_compared = closing.sent.size();
+    for (std::size_t i = 0; i < closing.sent.size(); ++i)
+      if (compare_frame(res_.closing_diff, in_.pot_tick, i < closing_recorded_.size() ? &closing_recorded_[i] : nullptr,
+                        closing.sent[i]))
+        ++res_.closing_identical;
+  }
+
+ private:
+  void settle(const CanFrame* recorded) {
+    if (!pending_) return;
+    ++res_.ticks_compared;
+    if (compare_frame(res_.first_diff, pending_tick_, recorded, *pending_)) ++res_.identical;
+    pending_.reset();
+  }
+
+  cn::ControllerSetup& s_;
+  cn::SafetyGate& gate_;
+  ControllerReplayResult& res_;
+  cn::CycleInputs in_;
+  std::vector<hil_io::IdFilter> filters_;
+  hil_io::AliveCounter amp_counter_{};
+  std::optional<CanFrame> pending_;        // the replayed answer waiting for its recorded AMP_CMD
+  std::vector<CanFrame> closing_recorded_;  // AMP_CMDs after the last tick's answer
+  std::uint64_t pending_tick_ = 0, cycles_ = 0, next_tick_ = 0;
+  bool started_ = false, done_ = false;
+};
+
 }  // namespace
 
 ControllerReplayResult replay_controller(const fs::path& run_dir, const ControllerReplayOptions& options) {
@@ -188,75 +271,11 @@ ControllerReplayResult replay_controller(const fs::path& run_dir, const Controll
     res.error = (run_dir / "logs" / "controller.log").string() + ": --safety: " + e.what();
     return res;
   }
-  cn::CycleInputs in(*setup, args.pot_from_counts);
-  in.gate = gate.get();
-  if (!args.safety_sensors_from_card) in.declared = &gate->supervisor().config();  // as the node: declared sensors
-  hil_io::AliveCounter amp_counter;
-  const std::vector<hil_io::IdFilter> filters = input_filters(*setup);
-
-  // The node's lockstep loop (rt::PeriodicLoop + SyncTickSource): a tick is SYNC(k); older ticks are stale;
-  // the run ends after tick N − 1 or N cycles.
-  std::optional<CanFrame> pending;  // the replayed answer waiting for its recorded AMP_CMD
-  std::uint64_t pending_tick = 0, cycles = 0, next_tick = 0;
-  bool started = false, done = false;
-  const auto settle = [&](const CanFrame* recorded) {
-    if (!pending) return;
-    ++res.ticks_compared;
-    if (recorded != nullptr && *recorded == *pending) {
-      ++res.identical;
-    } else if (!res.first_diff) {
-      AmpDiff d;
-      d.tick = pending_tick;
-      d.recorded_present = recorded != nullptr;
-      if (recorded != nullptr) d.recorded = *recorded;
-      d.replayed = *pending;
-      res.first_diff = d;
-    }
-    pending.reset();
-  };
+  LockstepReplay replay(*setup, *gate, args, res);
   try {
     hil_io::CandumpLogReader log((run_dir / "can.log").string());
-    std::vector<CanFrame> closing_recorded;  // AMP_CMDs after the last tick's answer
-    while (auto r = log.next()) {
-      ++res.can_log_frames;
-      const CanFrame& f = r->frame;
-      if (!f.extended && !f.error && f.id == hil_io::can_id::kAmplifierCommand) {
-        if (done && !pending) closing_recorded.push_back(f);
-        settle(&f);
-        continue;
-      }
-      if (done || !hil_io::filters_accept(filters, f)) continue;
-      in.on_frame(f, 0);
-      if (!in.sync_seen) continue;
-      in.sync_seen = false;
-      const std::uint64_t k = in.sync_tick;
-      if (started && k < next_tick) continue;  // stale tick
-      started = true;
-      next_tick = k + 1;
-      settle(nullptr);  // a tick before it went unanswered on the bus
-      pending = cn::control_cycle(in, *gate, amp_counter, k, static_cast<std::uint16_t>(k & 0xFFFFU)).frame;
-      pending_tick = k;
-      ++cycles;
-      done = k + 1 >= setup->N || cycles >= setup->N;
-    }
-    settle(nullptr);
-    if (done) {  // the run's end: the node leaves the actuator Disabled with a few Amp_Enable = 0 frames
-      CaptureBus closing;
-      gate->send_disable(closing, amp_counter, in.pot_tick);
-      res.closing_compared = closing.sent.size();
-      for (std::size_t i = 0; i < closing.sent.size(); ++i) {
-        if (i < closing_recorded.size() && closing_recorded[i] == closing.sent[i]) {
-          ++res.closing_identical;
-        } else if (!res.closing_diff) {
-          AmpDiff d;
-          d.tick = in.pot_tick;
-          d.recorded_present = i < closing_recorded.size();
-          if (d.recorded_present) d.recorded = closing_recorded[i];
-          d.replayed = closing.sent[i];
-          res.closing_diff = d;
-        }
-      }
-    }
+    while (auto r = log.next()) replay.feed(r->frame);
+    replay.finish();
     if (log.malformed_lines() > 0) {
       res.error = (run_dir / "can.log").string() + ": " + std::to_string(log.malformed_lines()) + " malformed line(s)";
       return res;
