@@ -276,6 +276,35 @@ TEST(Score, CriteriaFailureGivesPerCriterionMargin) {
   EXPECT_NE(u.reasons.front().find("rms_fin_eror_deg_max"), std::string::npos);
 }
 
+TEST(Score, E2eTimeoutsAreJudgedApartFromE2eErrors) {
+  Synth S = decay_run(0.5, 0.1, 0.05);
+  S.design["certificate"]["assumptions"]["no_can_loss"] = false;
+  S.status["nodes"][0]["e2e_errors"] = 0;
+  S.status["nodes"][1]["e2e_errors"] = 0;
+  S.status["nodes"][0]["e2e_timeouts"] = 3;  // stale episodes: counted, not errors
+  S.status["nodes"][1]["e2e_timeouts"] = 4;
+  S.plan["criteria"] = {{"e2e_errors_max", 0}, {"e2e_timeouts_max", 5}};
+  const fs::path d = tmpdir("e2e_timeouts");
+  S.write_to(d);
+  const ScoredRun r = score_run(d);
+  EXPECT_EQ(r.metrics.e2e_errors, 0);
+  EXPECT_EQ(r.metrics.e2e_timeouts, 7);
+  bool saw_errors = false, saw_timeouts = false;
+  for (const auto& c : r.criteria) {
+    if (c.name == "e2e_errors_max") {
+      saw_errors = true;
+      EXPECT_TRUE(c.passed) << "timeouts do not count against e2e_errors_max";
+    } else if (c.name == "e2e_timeouts_max") {
+      saw_timeouts = true;
+      EXPECT_FALSE(c.passed);
+      EXPECT_EQ(c.value, 7);
+      EXPECT_EQ(c.margin, -2);
+    }
+  }
+  EXPECT_TRUE(saw_errors && saw_timeouts);
+  EXPECT_EQ(r.verdict, Verdict::fail);
+}
+
 TEST(Score, OutsideCertificateIsNotAControllerFailure) {
   Synth S = decay_run(0.5, 0.1, 0.05);
   for (auto& row : S.rows)
