@@ -233,15 +233,15 @@ add_subdirectory(falsify)
 
 # ---------------------------------------------------------------------------------------------------------
 # libFuzzer on the three loaders (scenario suites, plant cards, actuator profiles): built by clang++ inside the
-# test from the loader sources (coverage there) + this build's static libraries, 30 s each, seeded from
+# test from the loader sources (coverage there) + this build's static libraries, 15 s each, seeded from
 # scenarios/, config/ and tests/bad_inputs/ (bench/fuzz/run_loader_fuzz.sh → hil_io/fuzz/run_fuzz.sh); skip (77)
 # without clang++/libFuzzer.
 if(FINHIL_BUILD_TESTS)
   foreach(loader scenario plant_card actuator_profile)
     add_test(NAME finhil_fuzz_${loader}
-      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_loader_fuzz.sh ${loader} 30 ${CMAKE_BINARY_DIR}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_loader_fuzz.sh ${loader} 15 ${CMAKE_BINARY_DIR}
       WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-    set_tests_properties(finhil_fuzz_${loader} PROPERTIES LABELS "bench;fuzz;bad_inputs" TIMEOUT 400
+    set_tests_properties(finhil_fuzz_${loader} PROPERTIES LABELS "bench;fuzz;bad_inputs" TIMEOUT 240
                          SKIP_RETURN_CODE 77 ENVIRONMENT "FINHIL_FUZZ_DIR=${CMAKE_BINARY_DIR}/fuzz")
   endforeach()
 endif()

@@ -16,6 +16,8 @@ done
 inc="-I$root/bench/include -I$root/bench/src -I$root/plant_emulator/include -I$root/controller/include"
 inc+=" -I$root/idl/include -I$root/reports/include -I$root/hil_io/mcap/include -isystem /usr/include/eigen3"
 inc+=" -isystem $build/idl/generated/include -DFINHIL_BENCH_CHECKS_PLUGINS=1 -DFOONATHAN_MEMORY=1"
+# -O0 after run_fuzz.sh's -O1 (CTest): the build stays within the test's budget on a shared 2-core machine
+[ "${FINHIL_FUZZ_FULL:-0}" = 1 ] || inc+=" -O0"
 export FINHIL_FUZZ_CXXFLAGS="$inc ${FINHIL_FUZZ_CXXFLAGS:-}"
 export FINHIL_SOURCE_DIR=$root
 # static libraries in link order, then the system libraries they need (given as files: run_fuzz.sh checks them)
@@ -28,8 +30,11 @@ corpus_dir=${FINHIL_FUZZ_DIR:-${TMPDIR:-/tmp}/finhil-fuzz}
 case "$which" in
   scenario)
     src=$root/bench/fuzz/fuzz_scenario.cpp
-    extra=("$root"/bench/src/scenario.cpp "$root"/bench/src/scenario_entry.cpp "$root"/bench/src/scenario_fields.cpp
-           "$root"/bench/src/scenario_parts.cpp "$root"/bench/src/scenario_sweep.cpp "$root"/bench/src/scenario_search.cpp)
+    # CTest: files, includes, names and the document checks instrumented, the rest from libfinhil_bench.a (the
+    # build fits the test's budget); FINHIL_FUZZ_FULL=1: every loader source instrumented (the campaign runs)
+    extra=("$root"/bench/src/scenario.cpp "$root"/bench/src/scenario_fields.cpp)
+    [ "${FINHIL_FUZZ_FULL:-0}" = 1 ] && extra+=("$root"/bench/src/scenario_entry.cpp "$root"/bench/src/scenario_parts.cpp
+                                               "$root"/bench/src/scenario_sweep.cpp "$root"/bench/src/scenario_search.cpp)
     seeds=("$root"/scenarios/*.yaml "$root"/tests/bad_inputs/suites/*.yaml)
     name=fuzz_scenario ;;
   plant_card)
