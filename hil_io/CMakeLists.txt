@@ -34,7 +34,7 @@ finhil_library(NAME finhil_rt ALIAS finhil::rt
 target_link_libraries(finhil_rt PUBLIC Threads::Threads)
 
 finhil_library(NAME finhil_safety ALIAS finhil::safety
-  SOURCES src/interlocks.cpp)
+  SOURCES src/interlocks.cpp src/safety_config.cpp)
 target_link_libraries(finhil_safety PUBLIC finhil::can)
 
 finhil_library(NAME finhil_hil_io ALIAS finhil::hil_io
