@@ -212,6 +212,31 @@ TEST_F(Replay, OneTamperedRecordedCommandIsTheFirstDifferenceAndOnlyOne) {
   fb::print(r, d, text);
   EXPECT_NE(text.str().find("first differing tick: 321"), std::string::npos) << text.str();
   EXPECT_NE(text.str().find(" V, enable 1"), std::string::npos) << text.str();  // decoded to volts
+  // --full's can.log comparison names the same frame: the 322nd AMP_CMD (tick 0 is the first).
+  std::uint64_t frames = 0;
+  const auto cd = fb::compare_can_logs(run_of("robust_output") / "can.log", d / "can.log", frames);
+  ASSERT_TRUE(cd.has_value());
+  EXPECT_NE(cd->what.find("id 0x101 frame 322 "), std::string::npos) << cd->what;
+}
+
+TEST(ReplayCompare, TimeseriesToleranceAndWallClockColumns) {
+  const fs::path d = fs::temp_directory_path() / ("finhil_replay_csv_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  std::ofstream(d / "a.csv") << "t_s,u_c_V,compute_ns\n0,1.0,100\n0.001,2.5,200\n";
+  std::ofstream(d / "b.csv") << "t_s,u_c_V,compute_ns\n0,1.0,999\n0.001,2.5000000001,7\n";
+  std::uint64_t rows = 0, cols = 0;
+  const auto exact = fb::compare_timeseries(d / "a.csv", d / "b.csv", 0.0, rows, cols);
+  ASSERT_TRUE(exact.has_value());
+  EXPECT_NE(exact->what.find("row 2 (t_s = 0.001) column u_c_V: 2.5 vs 2.5000000001"), std::string::npos) << exact->what;
+  EXPECT_EQ(cols, 2u);  // compute_ns (wall time) is not compared
+  EXPECT_FALSE(fb::compare_timeseries(d / "a.csv", d / "b.csv", 1e-9, rows, cols).has_value());
+  EXPECT_EQ(rows, 2u);
+  EXPECT_TRUE(fb::compare_timeseries(d / "a.csv", d / "b.csv", 1e-12, rows, cols).has_value());
+  std::ofstream(d / "c.csv") << "t_s,u_c_V,compute_ns\n0,1.0,100\n";
+  const auto shorter = fb::compare_timeseries(d / "a.csv", d / "c.csv", 0.0, rows, cols);
+  ASSERT_TRUE(shorter.has_value());
+  EXPECT_NE(shorter->what.find("ends after 1 rows"), std::string::npos) << shorter->what;
+  fs::remove_all(d);
 }
 
 TEST_F(Replay, FullReplayOfARecordedRunIsIdentical) {
