@@ -8,6 +8,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <stdexcept>
 
@@ -144,6 +145,20 @@ void Bus::set_bitrate(std::uint32_t bitrate) noexcept {
 
 void Bus::record_load(std::int64_t t_ns, const CanFrame& f) noexcept {
   meter_.record(t_ns, frame_bits_exact(f));
+}
+
+SendResult Bus::account_send(long written, int err, const CanFrame& f) noexcept {
+  if (written < 0) {
+    if (err == EAGAIN || err == EWOULDBLOCK || err == ENOBUFS) {
+      count_tx_dropped();
+      return SendResult::kWouldBlock;
+    }
+    count_error();
+    return SendResult::kError;
+  }
+  count_tx();
+  record_load(monotonic_now_ns(), f);
+  return SendResult::kOk;
 }
 
 void Bus::deliver(const CanFrame& frame) noexcept {

@@ -244,17 +244,7 @@ SendResult SocketCanBus::send(const CanFrame& frame) noexcept {
     if (!to_can_frame(frame, k)) return SendResult::kInvalidFrame;
     n = ::write(m.fd, &k, CAN_MTU);
   }
-  if (n < 0) {
-    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS) {
-      count_tx_dropped();
-      return SendResult::kWouldBlock;
-    }
-    count_error();
-    return SendResult::kError;
-  }
-  count_tx();
-  record_load(monotonic_now_ns(), frame);
-  return SendResult::kOk;
+  return account_send(static_cast<long>(n), n < 0 ? errno : 0, frame);
 }
 
 }  // namespace finhil::hil_io

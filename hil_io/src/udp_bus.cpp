@@ -326,17 +326,7 @@ SendResult UdpBus::transmit_now(const CanFrame& frame) noexcept {
   const std::size_t n = encode_msgpack_can(f, cfg_.node, buf);
   if (n == 0) return SendResult::kInvalidFrame;
   const ssize_t s = ::sendto(m.tx_fd, buf.data(), n, MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&m.dest), m.dest_len);
-  if (s < 0) {
-    if (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS) {
-      count_tx_dropped();
-      return SendResult::kWouldBlock;
-    }
-    count_error();
-    return SendResult::kError;
-  }
-  count_tx();
-  record_load(monotonic_now_ns(), f);
-  return SendResult::kOk;
+  return account_send(static_cast<long>(s), s < 0 ? errno : 0, f);
 }
 
 }  // namespace finhil::hil_io

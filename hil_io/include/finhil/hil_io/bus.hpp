@@ -164,6 +164,10 @@ class Bus {
   void count_error() noexcept { errors_.fetch_add(1, std::memory_order_relaxed); }
   void count_own_ignored() noexcept { own_ignored_.fetch_add(1, std::memory_order_relaxed); }
   void record_load(std::int64_t t_ns, const CanFrame& f) noexcept;
+  /// A backend's send accounting: `written` is what write/sendto returned and `err` its errno. A full socket
+  /// buffer (EAGAIN, EWOULDBLOCK, ENOBUFS) is a dropped frame (kWouldBlock), another failure an error, success
+  /// counts the frame and its bus load. Real-time safe.
+  SendResult account_send(long written, int err, const CanFrame& f) noexcept;
   void set_bitrate(std::uint32_t bitrate) noexcept;
   /// Starts the own event-loop thread (no-op with an external io_context).
   void start_loop();
