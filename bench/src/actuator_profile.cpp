@@ -353,6 +353,10 @@ ActuatorProfile parse_actuator_profile(const std::string& yaml_text, const std::
 }
 
 ActuatorProfile load_actuator_profile(const std::string& path) {
+  // Only a regular file of at most 64 MiB is read (a FIFO would block, a device never end).
+  std::error_code fe;
+  if (!std::filesystem::is_regular_file(path, fe) || std::filesystem::file_size(path, fe) > (64u << 20))
+    throw ProfileError(path + ": cannot open the actuator profile (not a regular file of at most 64 MiB)");
   std::ifstream in(path);
   if (!in) throw ProfileError(path + ": cannot open the actuator profile");
   std::stringstream ss;

@@ -318,6 +318,11 @@ class BenchInvocation {
     if (!o_.dry_run) {
       // The DDS profile is loaded (and refused) before OUT exists: a participant on the bench's first domain.
       try {
+        // a regular file of at most 64 MiB (a FIFO or /dev/zero would block or never end)
+        const std::string prof = dds::resolve_profile_file(o_.dds_profile);
+        std::error_code fe;
+        if (!fs::is_regular_file(prof, fe) || fs::file_size(prof, fe) > kMaxInputFileBytes)
+          throw std::runtime_error(prof + ": not a regular file of at most 64 MiB");
         dds::ParticipantOptions po;
         po.domain_id = base_domain_;
         po.profile_file = o_.dds_profile;
