@@ -191,8 +191,10 @@ TEST(controller_profile, SuiteErrorsNameTheSuiteAndTheProfile) {
   EXPECT_NE(e1.find(bad.string() + ":2:1: answer_deadline"), std::string::npos) << e1;
   const std::string e2 = load_error("{profile: " + kSrc + "/config/controllers/pid.yaml, name: pid}");
   EXPECT_NE(e2.find("either 'profile:' or 'name:'/'params:'"), std::string::npos) << e2;
-  const std::string e3 = load_error("{profile: /nonexistent/x.yaml}");
-  EXPECT_NE(e3.find("cannot open the controller profile"), std::string::npos) << e3;
+  const std::string e3 = load_error("{profile: missing_profile.yaml}");
+  EXPECT_NE(e3.find("an existing, readable controller profile"), std::string::npos) << e3;
+  const std::string e3b = load_error("{profile: /nonexistent/x.yaml}");  // outside the suite's tree
+  EXPECT_NE(e3b.find("inside the suite's directory tree"), std::string::npos) << e3b;
   const std::string e4 = load_error("{profile: " + kSrc + "/config/controllers/python_pd.yaml}",
                                     "    criteria: {entered_certificate: true}\n");
   EXPECT_NE(e4.find("declares no certificate"), std::string::npos) << e4;
