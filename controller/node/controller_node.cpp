@@ -137,8 +137,10 @@ class SyncTickSource final : public rt::TickSource {
 /// at once without a trigger (tick k's frame was lost or is late) and is kept for the cycle of its own tick.
 class FrameTrigger final : public rt::CycleTrigger {
  public:
-  explicit FrameTrigger(Inputs& in) : in_(in) {}
+  FrameTrigger(Inputs& in, std::int64_t trigger_timeout_ns) : in_(in), timeout_ns_(trigger_timeout_ns) {}
   rt::TriggerWait wait_trigger(std::uint64_t tick, std::int64_t until_ns) noexcept override {
+    // An actuator with its own tick base: a fresh sample triggers, the clock (the tick's deadline) is the timeout.
+    if (own_base_) until_ns -= timeout_ns_;
     for (;;) {
       (void)in_.r.io->poll();
       if (in_.r.io->stopped()) in_.r.io->restart();
@@ -147,6 +149,7 @@ class FrameTrigger final : public rt::CycleTrigger {
       const std::int64_t now = rt::monotonic_ns();
       if (arrived(tick)) return rt::TriggerWait::kTriggered;
       while (have_pending_ || in_.r.bus->poll(&f_, 1) == 1) {
+        if (!have_pending_ && align(f_, tick)) until_ns -= timeout_ns_;
         if (later_tick(f_, tick)) {
           have_pending_ = true;
           return rt::TriggerWait::kTimeout;
@@ -156,27 +159,64 @@ class FrameTrigger final : public rt::CycleTrigger {
         if (arrived(tick)) return rt::TriggerWait::kTriggered;
       }
       if (now >= until_ns) return rt::TriggerWait::kTimeout;
+      if (own_base_) {
+        // Its own clock: short sleeps to the deadline, the frames drained on every wake.
+        const timespec ts{0, static_cast<long>(std::min<std::int64_t>(until_ns - now, 100'000))};
+        ::nanosleep(&ts, nullptr);
+        continue;
+      }
       in_.r.io->run_one_for(std::chrono::nanoseconds(until_ns - now));
       if (in_.r.io->stopped()) in_.r.io->restart();
     }
   }
 
+  /// A sensor or SYNC tick of the actuator in the controller's tick base, unwrapped near k. The emulator stamps
+  /// the bench's ticks (offset 0); an external actuator counts from its own start: the first sensor frame more
+  /// than kAlignWindow ticks away from the tick waited for fixes the offset and switches to its own base.
+  [[nodiscard]] std::uint64_t local_tick(std::uint64_t k, std::uint16_t t16) const noexcept {
+    return rt::unwrap_tick16(k, static_cast<std::uint16_t>(t16 - offset_));
+  }
+  /// The actuator counts its own ticks (an external one): its frames are matched by freshness, not by tick,
+  /// and its ticks can drift against the controller's clock.
+  [[nodiscard]] bool own_base() const noexcept { return own_base_; }
+
  private:
-  // A POT or TACH frame whose tick (Pot_Tick / Tach_Tick: bytes 2-3) is later than k.
-  [[nodiscard]] static bool later_tick(const CanFrame& f, std::uint64_t k) noexcept {
-    if (f.extended || f.dlc < 4) return false;
-    if (f.id != hil_io::can_id::kPotentiometer && f.id != hil_io::can_id::kTachometer) return false;
-    const auto t16 = static_cast<std::uint16_t>(f.data[2] | (f.data[3] << 8U));
-    return rt::unwrap_tick16(k, t16) > k;
+  static constexpr int kAlignWindow = 64;  // ticks: far more than an emulator's sample can lead or lag
+
+  [[nodiscard]] static bool sensor_frame(const CanFrame& f) noexcept {
+    return !f.extended && f.dlc >= 4 &&
+           (f.id == hil_io::can_id::kPotentiometer || f.id == hil_io::can_id::kTachometer);
+  }
+  [[nodiscard]] static std::uint16_t frame_tick(const CanFrame& f) noexcept {
+    return static_cast<std::uint16_t>(f.data[2] | (f.data[3] << 8U));  // Pot_Tick / Tach_Tick: bytes 2-3
+  }
+  // Returns true when this frame switched the trigger to the actuator's own tick base.
+  bool align(const CanFrame& f, std::uint64_t k) noexcept {
+    if (own_base_ || !sensor_frame(f)) return false;
+    const std::uint16_t t16 = frame_tick(f);
+    const auto k16 = static_cast<std::uint16_t>(k & 0xFFFFU);
+    const auto d = static_cast<std::int16_t>(static_cast<std::uint16_t>(t16 - k16));
+    if (d <= kAlignWindow && d >= -kAlignWindow) return false;
+    offset_ = static_cast<std::uint16_t>(t16 - k16);
+    own_base_ = true;
+    return true;
+  }
+  // A POT or TACH frame whose tick is later than k (the bench's tick base only).
+  [[nodiscard]] bool later_tick(const CanFrame& f, std::uint64_t k) const noexcept {
+    return !own_base_ && sensor_frame(f) && local_tick(k, frame_tick(f)) > k;
   }
   [[nodiscard]] bool arrived(std::uint64_t k) const noexcept {
-    if (in_.sync_seen && rt::unwrap_tick16(k, static_cast<std::uint16_t>(in_.sync_tick & 0xFFFFU)) >= k) return true;
-    if (!in_.pot_fresh || rt::unwrap_tick16(k, in_.rx.potentiometer().tick) != k) return false;
-    return !in_.use_tach || (in_.tach_fresh && rt::unwrap_tick16(k, in_.rx.tachometer().tick) == k);
+    if (own_base_) return in_.sync_seen || (in_.pot_fresh && (!in_.use_tach || in_.tach_fresh));
+    if (in_.sync_seen && local_tick(k, static_cast<std::uint16_t>(in_.sync_tick & 0xFFFFU)) >= k) return true;
+    if (!in_.pot_fresh || local_tick(k, in_.rx.potentiometer().tick) != k) return false;
+    return !in_.use_tach || (in_.tach_fresh && local_tick(k, in_.rx.tachometer().tick) == k);
   }
   Inputs& in_;
   CanFrame f_{};
-  bool have_pending_ = false;  // f_ is a later tick's frame, not fed yet
+  const std::int64_t timeout_ns_;
+  bool have_pending_ = false;   // f_ is a later tick's frame, not fed yet
+  bool own_base_ = false;
+  std::uint16_t offset_ = 0;    // actuator tick − controller tick (mod 2^16)
 };
 
 /// The cycles of one run in either time mode: one control step, the counters the status thread reads, the
@@ -214,13 +254,17 @@ struct RunCycles {
 
   /// Real time: a sample of an earlier tick (it came after that tick's cycle had run on the clock) is not tick
   /// k's sample: tick k has no fresh measurement (as a lost frame in lockstep), counted in stale_ticks.
-  void drop_older_samples(std::uint64_t k) noexcept {
+  void drop_older_samples(std::uint64_t k, const FrameTrigger& trigger) noexcept {
     bool stale = !in.pot_fresh;
-    if (in.pot_fresh && rt::unwrap_tick16(k, in.rx.potentiometer().tick) < k) {
+    if (trigger.own_base()) {
+      if (stale) ++stale_ticks;
+      return;
+    }
+    if (in.pot_fresh && trigger.local_tick(k, in.rx.potentiometer().tick) < k) {
       in.pot_fresh = false;
       stale = true;
     }
-    if (in.tach_fresh && rt::unwrap_tick16(k, in.rx.tachometer().tick) < k) in.tach_fresh = false;
+    if (in.tach_fresh && trigger.local_tick(k, in.rx.tachometer().tick) < k) in.tach_fresh = false;
     if (stale) ++stale_ticks;
   }
 
@@ -252,7 +296,7 @@ struct RunCycles {
     lc.trigger_timeout_ns = std::llround(opt.rt_trigger_timeout_s * 1e9);
     in.rx.monitor().reset(start_monotonic_ns > 0 ? start_monotonic_ns : rt::monotonic_ns());  // timeouts from tick 0
     rt::MonotonicClock clock;
-    FrameTrigger trigger(in);
+    FrameTrigger trigger(in, lc.trigger_timeout_ns);
     rt::PeriodicLoop loop(lc, clock, trigger);
     (void)loop.run([&](const rt::CycleInfo& ci) {
       if (ci.tick < r.N && gate.stopping_for(ctx.stop.load(std::memory_order_relaxed), rt::monotonic_ns())) {
@@ -261,7 +305,7 @@ struct RunCycles {
         return rt::CycleAction::kContinue;
       }
       if (ctx.stop.load(std::memory_order_relaxed) != 0 || ci.tick >= r.N) return rt::CycleAction::kStop;
-      drop_older_samples(ci.tick);
+      drop_older_samples(ci.tick, trigger);
       control(ci.tick, in.pot_tick, false);
       k_done = ci.tick + 1;
       if ((ci.tick & 127U) == 0) {
