@@ -137,9 +137,12 @@ class SyncTickSource final : public rt::TickSource {
 /// at once without a trigger (tick k's frame was lost or is late) and is kept for the cycle of its own tick.
 class FrameTrigger final : public rt::CycleTrigger {
  public:
-  FrameTrigger(Inputs& in, std::int64_t trigger_timeout_ns) : in_(in), timeout_ns_(trigger_timeout_ns) {}
+  FrameTrigger(Inputs& in, std::int64_t trigger_timeout_ns, std::int64_t period_ns)
+      : in_(in), timeout_ns_(trigger_timeout_ns), period_ns_(period_ns) {}
   rt::TriggerWait wait_trigger(std::uint64_t tick, std::int64_t until_ns) noexcept override {
-    // An actuator with its own tick base: a fresh sample triggers, the clock (the tick's deadline) is the timeout.
+    // An actuator with its own tick base: a fresh sample from half a period before the tick's deadline on
+    // triggers (never earlier: before START and ahead of the clock its frames only refresh the sample), the
+    // deadline is the timeout.
     if (own_base_) until_ns -= timeout_ns_;
     for (;;) {
       (void)in_.r.io->poll();
@@ -147,16 +150,22 @@ class FrameTrigger final : public rt::CycleTrigger {
       // Frames one at a time, and none after tick k's trigger: a cycle that runs late (the next tick's frames
       // already queued) still computes from tick k's frames, and the next cycle finds its own trigger queued.
       const std::int64_t now = rt::monotonic_ns();
-      if (arrived(tick)) return rt::TriggerWait::kTriggered;
+      const bool may_trigger = !own_base_ || now >= until_ns - period_ns_ / 2;
+      if (may_trigger && arrived(tick)) return rt::TriggerWait::kTriggered;
       while (have_pending_ || in_.r.bus->poll(&f_, 1) == 1) {
-        if (!have_pending_ && align(f_, tick)) until_ns -= timeout_ns_;
+        if (!have_pending_ && align(f_, tick)) {
+          until_ns -= timeout_ns_;  // own base from now on: this tick's deadline, and no early trigger
+          have_pending_ = false;
+          in_.on_frame(f_, now);
+          break;
+        }
         if (later_tick(f_, tick)) {
           have_pending_ = true;
           return rt::TriggerWait::kTimeout;
         }
         have_pending_ = false;
         in_.on_frame(f_, now);
-        if (arrived(tick)) return rt::TriggerWait::kTriggered;
+        if (may_trigger && arrived(tick)) return rt::TriggerWait::kTriggered;
       }
       if (now >= until_ns) return rt::TriggerWait::kTimeout;
       if (own_base_) {
@@ -213,7 +222,7 @@ class FrameTrigger final : public rt::CycleTrigger {
   }
   Inputs& in_;
   CanFrame f_{};
-  const std::int64_t timeout_ns_;
+  const std::int64_t timeout_ns_, period_ns_;
   bool have_pending_ = false;   // f_ is a later tick's frame, not fed yet
   bool own_base_ = false;
   std::uint16_t offset_ = 0;    // actuator tick − controller tick (mod 2^16)
@@ -296,7 +305,7 @@ struct RunCycles {
     lc.trigger_timeout_ns = std::llround(opt.rt_trigger_timeout_s * 1e9);
     in.rx.monitor().reset(start_monotonic_ns > 0 ? start_monotonic_ns : rt::monotonic_ns());  // timeouts from tick 0
     rt::MonotonicClock clock;
-    FrameTrigger trigger(in, lc.trigger_timeout_ns);
+    FrameTrigger trigger(in, lc.trigger_timeout_ns, lc.period_ns);
     rt::PeriodicLoop loop(lc, clock, trigger);
     (void)loop.run([&](const rt::CycleInfo& ci) {
       if (ci.tick < r.N && gate.stopping_for(ctx.stop.load(std::memory_order_relaxed), rt::monotonic_ns())) {
