@@ -91,7 +91,7 @@ finhil_gtest(NAME finhil_rt_tests
 
 # Deterministic: every test passes the time in (no clock, no sleep).
 finhil_gtest(NAME finhil_safety_tests
-  SOURCES tests/safety_interlocks_test.cpp
+  SOURCES tests/safety_interlocks_test.cpp tests/safety_config_test.cpp
   LIBS finhil::safety
   LABELS safety hil_io
   TIMEOUT 60)
