@@ -159,7 +159,7 @@ LoopResult run_closed_loop(const plant::PlantParams& pp, Controller& ctl, const 
 std::string loop_csv(const LoopResult& r) {
   std::string out =
       "t_s,theta_m_rad,omega_m_radps,theta_d_m_rad,omega_d_m_radps,alpha_d_m_radps2,u_c_V,xhat1_rad,xhat2_radps,"
-      "T_L_Nm,theta_L_rad,i_a_A,y_theta_m_rad,y_omega_m_radps,mu,p,rho,cert_value,saturated\n";
+      "T_L_Nm,theta_L_rad,i_a_A,y_theta_m_rad,y_omega_m_radps,mu_au,p_V,rho_V,cert_value_au,saturated\n";
   out.reserve(out.size() + r.samples.size() * 320);
   char buf[64];
   auto put = [&](double v, bool last = false) {
