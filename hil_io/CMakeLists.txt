@@ -84,6 +84,7 @@ finhil_gtest(NAME finhil_rt_tests
     tests/rt_watchdog_test.cpp
     tests/rt_publisher_test.cpp
     tests/rt_process_test.cpp
+    tests/rt_node_counters_test.cpp
     tests/rt_no_alloc_test.cpp
   LIBS finhil::rt finhil::test_alloc
   LABELS rt

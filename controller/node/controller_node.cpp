@@ -368,6 +368,7 @@ std::string ControllerNode::validate(const msg::Plan& plan) {
 
 void ControllerNode::arm(const msg::Plan& plan) {
   disarm();
+  counters_.reset();  // NodeStatus in ARMED shows this run's counters, not the previous run's
   auto r = build_run(plan, common_);
   // Both time modes drive the bus on the cycle thread (real time: a sensor frame wakes the cycle in epoll).
   hil_io::BusOptions bo;

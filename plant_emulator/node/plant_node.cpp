@@ -204,6 +204,7 @@ std::string PlantNode::validate(const msg::Plan& plan) {
 
 void PlantNode::arm(const msg::Plan& plan) {
   disarm();
+  counters_.reset();  // NodeStatus in ARMED shows this run's counters, not the previous run's
   auto r = build_run(plan, common_, opt_);
   // Both time modes drive the bus on the cycle thread: real time waits in epoll for the amplifier frame.
   hil_io::BusOptions bo;

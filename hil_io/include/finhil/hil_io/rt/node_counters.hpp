@@ -27,9 +27,23 @@ class NodeCounters {
 
   /// Cycle side: the loop's latest lateness summary (dropped if the status thread is behind). // real-time
   void push_summary(const CycleStatsSummary& s) noexcept { (void)summaries_.push(s); }
+  /// A new run is armed (no cycle running): every counter back to 0, so that NodeStatus in ARMED does not carry
+  /// the previous run's figures. The status thread drops the previous run's lateness summary on its next read.
+  void reset() noexcept {
+    for (auto* c : {&cycles, &deadline_misses, &can_tx, &can_rx, &can_errors, &e2e_errors, &e2e_timeouts,
+                    &watchdog_trips})
+      c->store(0, std::memory_order_relaxed);
+    reset_summary_.store(true, std::memory_order_release);
+  }
+
   /// Status thread: the counters, the newest summary received so far, and the process RSS.
   [[nodiscard]] NodeCounterValues read() noexcept {
     CycleStatsSummary cs;
+    if (reset_summary_.exchange(false, std::memory_order_acquire)) {
+      while (summaries_.pop(cs)) {
+      }
+      last_ = CycleStatsSummary{};
+    }
     while (summaries_.pop(cs)) last_ = cs;
     NodeCounterValues v;
     v.cycles = cycles.load(std::memory_order_relaxed);
@@ -50,6 +64,7 @@ class NodeCounters {
  private:
   SpscRing<CycleStatsSummary> summaries_{8};
   CycleStatsSummary last_{};
+  std::atomic<bool> reset_summary_{false};
 };
 
 }  // namespace finhil::hil_io::rt
