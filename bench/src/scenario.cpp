@@ -155,19 +155,6 @@ const std::vector<std::string>& known_controllers() { return kControllers; }
 const std::vector<std::string>& known_capabilities() { return kCapabilities; }
 const std::vector<std::string>& known_criteria() { return kCriteriaKeys; }
 
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0u : 1u);
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
-    }
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
 
 std::uint64_t fnv1a64(const std::string& s) noexcept {
   std::uint64_t h = 0xcbf29ce484222325ull;

@@ -21,6 +21,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "finhil/controller/reference.hpp"
+#include "finhil/plant/plant_card.hpp"
 
 namespace finhil::bench {
 
@@ -259,7 +260,7 @@ struct LoadOptions {
 
 /// Stable 64-bit FNV-1a (used for run ids and default seeds).
 [[nodiscard]] std::uint64_t fnv1a64(const std::string& s) noexcept;
-/// Levenshtein distance (the "did you mean" of the loader and of the CLI).
-[[nodiscard]] std::size_t edit_distance(const std::string& a, const std::string& b);
+/// Levenshtein distance (the "did you mean" of the loader and of the CLI): the plant card loader's.
+using plant::edit_distance;
 
 }  // namespace finhil::bench

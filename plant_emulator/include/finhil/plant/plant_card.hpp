@@ -1,5 +1,6 @@
 #pragma once
 // Loading and validating a plant card (YAML, SI units). Errors are exceptions naming file, key and value.
+#include <cstddef>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -23,5 +24,7 @@ void apply_overrides(PlantParams& p, const std::map<std::string, std::string>& o
 void validate(const PlantParams& p, const std::string& origin);
 /// Serialize back to YAML (round-trips through parse_plant_card).
 [[nodiscard]] std::string to_yaml(const PlantParams& p);
+/// Levenshtein distance: the "did you mean" of the card loader, the scenario loader and the CLI.
+[[nodiscard]] std::size_t edit_distance(const std::string& a, const std::string& b);
 
 }  // namespace finhil::plant
