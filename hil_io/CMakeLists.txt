@@ -49,6 +49,7 @@ finhil_gtest(NAME finhil_codec_tests
     tests/codec_crc_test.cpp
     tests/codec_signal_test.cpp
     tests/codec_messages_test.cpp
+    tests/codec_applied_test.cpp
     tests/codec_e2e_test.cpp
     tests/codec_noalloc_test.cpp
   LIBS finhil::can finhil::test_alloc

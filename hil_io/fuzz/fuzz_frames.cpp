@@ -55,6 +55,10 @@ bool eq(const ActuatorStatusFrame& a, const ActuatorStatusFrame& b) {
   return a.counter == b.counter && a.state == b.state && a.tick == b.tick && a.faults == b.faults &&
          a.e2e_error_count == b.e2e_error_count && same_bits(a.current_A, b.current_A);
 }
+bool eq(const AppliedCommandFrame& a, const AppliedCommandFrame& b) {
+  return a.counter == b.counter && a.valid == b.valid && a.enable == b.enable && a.tick == b.tick &&
+         a.cmd_tick == b.cmd_tick && a.cmd_counter == b.cmd_counter && same_bits(a.age_s, b.age_s);
+}
 bool eq(const HeartbeatFrame& a, const HeartbeatFrame& b) { return a.node == b.node && a.state == b.state; }
 
 // Bits of the payload covered by the message's signals (undefined/reserved bits are sent as 0).
@@ -174,6 +178,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check_decoder<TachometerFrame>(f, beyond);
   check_decoder<ActuatorStatusFrame>(f, beyond);
   check_decoder<HeartbeatFrame>(f, beyond);
+  check_decoder<AppliedCommandFrame>(f, beyond);
 
   // Every generic signal of the selected message decodes within the DLC or reports kOutOfFrame.
   const MessageSpec& ms = kMessages[sel % kMessageCount];

@@ -395,6 +395,35 @@ EncodeStatus encode(const FinCommandFrame& m, CanFrame& out) noexcept {
   return worst(r, finish_e2e(out, message_spec(id), m.counter));
 }
 
+EncodeStatus encode(const AppliedCommandFrame& m, CanFrame& out) noexcept {
+  constexpr MessageId id = MessageId::kAppliedCommand;
+  init_frame(out, message_spec(id));
+  EncodeStatus r = put_bool(out, sig(id, 2), m.valid);
+  r = worst(r, put_bool(out, sig(id, 3), m.enable));
+  r = worst(r, put_int(out, sig(id, 4), m.tick));
+  r = worst(r, put_int(out, sig(id, 5), m.cmd_tick));
+  const EncodeStatus ctr = m.cmd_counter > kE2eCounterMax ? EncodeStatus::kInvalidField : EncodeStatus::kOk;
+  r = worst(r, worst(ctr, put_int(out, sig(id, 6), m.cmd_counter % (kE2eCounterMax + 1U))));
+  r = worst(r, encode_signal(out, sig(id, 7), m.age_s));
+  return worst(r, finish_e2e(out, message_spec(id), m.counter));
+}
+
+DecodeStatus decode(const CanFrame& in, AppliedCommandFrame& out) noexcept {
+  constexpr MessageId id = MessageId::kAppliedCommand;
+  const DecodeStatus st = check_e2e_frame(in, message_spec(id));
+  if (st != DecodeStatus::kOk) return st;
+  const std::int64_t cmd_counter = get_int(in, sig(id, 6));
+  if (cmd_counter > kE2eCounterMax) return DecodeStatus::kInvalidValue;
+  out.counter = counter_of(in);
+  out.valid = get_int(in, sig(id, 2)) != 0;
+  out.enable = get_int(in, sig(id, 3)) != 0;
+  out.tick = static_cast<std::uint16_t>(get_int(in, sig(id, 4)));
+  out.cmd_tick = static_cast<std::uint16_t>(get_int(in, sig(id, 5)));
+  out.cmd_counter = static_cast<std::uint8_t>(cmd_counter);
+  out.age_s = get_phys(in, sig(id, 7));
+  return DecodeStatus::kOk;
+}
+
 DecodeStatus decode(const CanFrame& in, FinCommandFrame& out) noexcept {
   constexpr MessageId id = MessageId::kFinCommand;
   const DecodeStatus st = check_e2e_frame(in, message_spec(id));

@@ -189,6 +189,7 @@ FrameCheck ContractReceiver::on_frame(const CanFrame& f, std::int64_t now_ns) no
     case MessageId::kTachometer: take(tach_); break;
     case MessageId::kActuatorStatus: take(status_); break;
     case MessageId::kFinCommand: take(fin_cmd_); break;
+    case MessageId::kAppliedCommand: take(applied_); break;
     default: {
       HeartbeatFrame v;
       st = decode(f, v);

@@ -119,6 +119,12 @@ EncodeStatus encode_typed(const MessageSpec& m, const json& v, CanFrame& f) {
       return encode(FinCommandFrame{integer<std::uint8_t>(v, "Fc_Counter"), flag(v, "Fc_RateValid"),
                                     integer<std::uint16_t>(v, "Fc_Tick"), num(v, "Fc_Angle"), num(v, "Fc_Rate")},
                     f);
+    case MessageId::kAppliedCommand:
+      return encode(AppliedCommandFrame{integer<std::uint8_t>(v, "Ap_Counter"), flag(v, "Ap_Valid"),
+                                        flag(v, "Ap_Enable"), integer<std::uint16_t>(v, "Ap_Tick"),
+                                        integer<std::uint16_t>(v, "Ap_CmdTick"),
+                                        integer<std::uint8_t>(v, "Ap_CmdCounter"), num(v, "Ap_Age")},
+                    f);
     default: {
       const auto node = static_cast<NodeId>(m.id - can_id::kHeartbeatBase);
       return encode(HeartbeatFrame{node, static_cast<NmtState>(integer<std::uint8_t>(v, m.signals[0].name.data()))},
@@ -183,6 +189,14 @@ DecodeStatus decode_typed(const MessageSpec& m, const CanFrame& f, json& o) {
       if (st == DecodeStatus::kOk)
         o = {{"Fc_Counter", s.counter}, {"Fc_RateValid", s.rate_valid ? 1 : 0}, {"Fc_Tick", s.tick},
              {"Fc_Angle", s.angle_rad}, {"Fc_Rate", s.rate_radps}};
+      return st;
+    }
+    case MessageId::kAppliedCommand: {
+      AppliedCommandFrame s;
+      st = decode(f, s);
+      if (st == DecodeStatus::kOk)
+        o = {{"Ap_Counter", s.counter}, {"Ap_Valid", s.valid ? 1 : 0}, {"Ap_Enable", s.enable ? 1 : 0},
+             {"Ap_Tick", s.tick}, {"Ap_CmdTick", s.cmd_tick}, {"Ap_CmdCounter", s.cmd_counter}, {"Ap_Age", s.age_s}};
       return st;
     }
     default: {

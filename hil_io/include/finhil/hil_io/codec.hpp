@@ -87,6 +87,8 @@ void init_frame(CanFrame& f, const MessageSpec& m) noexcept;  // real-time
 [[nodiscard]] EncodeStatus encode(const ActuatorStatusFrame& m, CanFrame& out) noexcept;  // real-time
 [[nodiscard]] EncodeStatus encode(const HeartbeatFrame& m, CanFrame& out) noexcept;       // real-time
 [[nodiscard]] EncodeStatus encode(const FinCommandFrame& m, CanFrame& out) noexcept;      // real-time
+/// Ap_Age saturates at 40.95 ms (kClamped); a cmd_counter > 14 is kInvalidField (sent modulo 15).
+[[nodiscard]] EncodeStatus encode(const AppliedCommandFrame& m, CanFrame& out) noexcept;  // real-time
 
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, SyncFrame& out) noexcept;            // real-time
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, AmplifierCommand& out) noexcept;     // real-time
@@ -96,6 +98,8 @@ void init_frame(CanFrame& f, const MessageSpec& m) noexcept;  // real-time
 /// Accepts any of the four heartbeat ids; out.node is taken from the id.
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, HeartbeatFrame& out) noexcept;       // real-time
 [[nodiscard]] DecodeStatus decode(const CanFrame& in, FinCommandFrame& out) noexcept;      // real-time
+/// kInvalidValue for an Ap_CmdCounter of 15.
+[[nodiscard]] DecodeStatus decode(const CanFrame& in, AppliedCommandFrame& out) noexcept;  // real-time
 
 /// Raw signal value by DBC name (for tools and tests). kOutOfFrame if the message has no such signal.
 [[nodiscard]] DecodeStatus decode_signal_by_name(const CanFrame& f, const MessageSpec& m, std::string_view name,

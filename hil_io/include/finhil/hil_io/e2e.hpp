@@ -167,6 +167,7 @@ class ContractReceiver {
   [[nodiscard]] const TachometerFrame& tachometer() const noexcept { return tach_; }
   [[nodiscard]] const ActuatorStatusFrame& actuator_status() const noexcept { return status_; }
   [[nodiscard]] const FinCommandFrame& fin_command() const noexcept { return fin_cmd_; }
+  [[nodiscard]] const AppliedCommandFrame& applied_command() const noexcept { return applied_; }
   [[nodiscard]] const HeartbeatFrame& heartbeat(NodeId n) const noexcept {
     return hb_[static_cast<std::size_t>(n) - 1U];
   }
@@ -184,6 +185,7 @@ class ContractReceiver {
   TachometerFrame tach_{};
   ActuatorStatusFrame status_{};
   FinCommandFrame fin_cmd_{};
+  AppliedCommandFrame applied_{};
   std::array<HeartbeatFrame, 4> hb_{{{NodeId::kActuator, NmtState::kBootUp},
                                      {NodeId::kController, NmtState::kBootUp},
                                      {NodeId::kBench, NmtState::kBootUp},

@@ -34,8 +34,9 @@ enum class MessageId : std::uint8_t {
   kHeartbeatBench = 7,       ///< 0x703 CANopen heartbeat, node 3
   kHeartbeatLoadRig = 8,     ///< 0x704 CANopen heartbeat, node 4
   kFinCommand = 9,           ///< 0x102 the autopilot's fin command (reference angle + rate) → controller
+  kAppliedCommand = 10,      ///< 0x481 echo of the AMP_CMD the amplifier output follows, actuator → all
 };
-inline constexpr std::size_t kMessageCount = 10;
+inline constexpr std::size_t kMessageCount = 11;
 
 /// 11-bit identifiers. Lower id = higher priority (wins arbitration).
 namespace can_id {
@@ -45,6 +46,7 @@ inline constexpr std::uint32_t kFinCommand = 0x102;        ///< 0x100 + controll
 inline constexpr std::uint32_t kPotentiometer = 0x181;     ///< TPDO1 of node 1
 inline constexpr std::uint32_t kTachometer = 0x281;        ///< TPDO2 of node 1
 inline constexpr std::uint32_t kActuatorStatus = 0x381;    ///< TPDO3 of node 1
+inline constexpr std::uint32_t kAppliedCommand = 0x481;    ///< TPDO4 of node 1
 inline constexpr std::uint32_t kHeartbeatBase = 0x700;     ///< heartbeat = 0x700 + node id
 [[nodiscard]] constexpr std::uint32_t heartbeat(NodeId n) noexcept {
   return kHeartbeatBase + static_cast<std::uint32_t>(n);
@@ -60,6 +62,7 @@ inline constexpr std::uint16_t kFinCommand = 0xF102;
 inline constexpr std::uint16_t kPotentiometer = 0xF181;
 inline constexpr std::uint16_t kTachometer = 0xF281;
 inline constexpr std::uint16_t kActuatorStatus = 0xF381;
+inline constexpr std::uint16_t kAppliedCommand = 0xF481;
 }  // namespace data_id
 
 /// CANopen NMT states as carried by the heartbeat (CiA 301 values).
@@ -177,6 +180,16 @@ inline constexpr std::array<SignalSpec, 6> kFinCmdSignals{{
     {"Fc_Angle", 32, 16, LE, true, 2.5e-5, 0.0, -0.8192, 0.819175, "rad"},
     {"Fc_Rate", 48, 16, LE, true, 5e-4, 0.0, -16.384, 16.3835, "rad/s"},
 }};
+inline constexpr std::array<SignalSpec, 8> kAppliedSignals{{
+    {"Ap_Crc", 0, 8, LE, false, 1.0, 0.0, 0.0, 255.0, ""},
+    {"Ap_Counter", 8, 4, LE, false, 1.0, 0.0, 0.0, 14.0, ""},
+    {"Ap_Valid", 12, 1, LE, false, 1.0, 0.0, 0.0, 1.0, ""},
+    {"Ap_Enable", 13, 1, LE, false, 1.0, 0.0, 0.0, 1.0, ""},
+    {"Ap_Tick", 16, 16, LE, false, 1.0, 0.0, 0.0, 65535.0, ""},
+    {"Ap_CmdTick", 32, 16, LE, false, 1.0, 0.0, 0.0, 65535.0, ""},
+    {"Ap_CmdCounter", 48, 4, LE, false, 1.0, 0.0, 0.0, 14.0, ""},
+    {"Ap_Age", 52, 12, LE, false, 1e-5, 0.0, 0.0, 0.04095, "s"},
+}};
 inline constexpr std::array<SignalSpec, 1> kHbActSignals{{{"HbAct_State", 0, 7, LE, false, 1.0, 0.0, 0.0, 127.0, ""}}};
 inline constexpr std::array<SignalSpec, 1> kHbCtlSignals{{{"HbCtl_State", 0, 7, LE, false, 1.0, 0.0, 0.0, 127.0, ""}}};
 inline constexpr std::array<SignalSpec, 1> kHbBenchSignals{{{"HbBench_State", 0, 7, LE, false, 1.0, 0.0, 0.0, 127.0, ""}}};
@@ -208,6 +221,8 @@ inline constexpr std::array<MessageSpec, kMessageCount> kMessages{{
     // lockstep time master, sends it every control tick from the plan's reference definition).
     {MessageId::kFinCommand, "FIN_CMD", can_id::kFinCommand, 8, NodeId::kBench, true, data_id::kFinCommand, 1,
      20 * detail::kMs, detail::kFinCmdSignals},
+    {MessageId::kAppliedCommand, "ACT_APPLIED", can_id::kAppliedCommand, 8, NodeId::kActuator, true,
+     data_id::kAppliedCommand, 1, 20 * detail::kMs, detail::kAppliedSignals},
 }};
 
 [[nodiscard]] constexpr const MessageSpec& message_spec(MessageId m) noexcept {
@@ -327,6 +342,18 @@ struct FinCommandFrame {
   std::uint16_t tick = 0;     ///< tick (mod 2^16) of the reference sample
   double angle_rad = 0.0;     ///< commanded fin angle θ_L^d [rad], 2.5e-5 rad (0.0014°) steps, ±0.8192 rad
   double rate_radps = 0.0;    ///< dθ_L^d/dt [rad/s], 5e-4 rad/s steps, ±16.384 rad/s
+};
+
+/// Applied-command echo (ACT_APPLIED 0x481), sent with every POT sample: which amplifier command the output
+/// follows and since when. The bench's loop latency is AMP_CMD(k) on the bus → the application it reports here.
+struct AppliedCommandFrame {
+  std::uint8_t counter = 0;      ///< E2E alive counter 0..14
+  bool valid = false;            ///< a command has been applied since power-up (else the echo fields are 0)
+  bool enable = false;           ///< Amp_Enable of the applied command
+  std::uint16_t tick = 0;        ///< sample tick of this frame (= the Pot_Tick sent with it)
+  std::uint16_t cmd_tick = 0;    ///< Amp_Tick of the applied command
+  std::uint8_t cmd_counter = 0;  ///< Amp_Counter of the applied command (0..14)
+  double age_s = 0.0;            ///< application → this frame's sampling instant [s], 10 µs steps, ≤ 40.95 ms
 };
 
 /// CANopen heartbeat (DLC 1). The node is implied by the id (0x700 + node).
