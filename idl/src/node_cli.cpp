@@ -171,8 +171,10 @@ void finish_common_options(const CLI::App& app, NodeCommonOptions& o, msg::NodeR
     if (auto v = f.text("node_name")) o.host.node_name = *v;
   }
   if (o.host.node_name.empty()) o.host.node_name = default_name;
-  if (o.host.node_name.size() >= detail::kMaxKeyLength)
-    throw ConfigError("node_name: longer than 254 characters (DDS key limit)");
+  if (o.host.node_name.size() > detail::kMaxNodeNameLength)
+    throw ConfigError("node_name: '" + o.host.node_name + "' is " + std::to_string(o.host.node_name.size()) +
+                      " bytes, at most " + std::to_string(detail::kMaxNodeNameLength) +
+                      " allowed (the NodeStatus key is string<11> in idl/finhil.idl)");
   if (!given("--domain")) {
     if (auto v = f.integer("domain", 0, 232)) o.host.dds.domain_id = static_cast<int>(*v);
   } else if (o.host.dds.domain_id < 0 || o.host.dds.domain_id > 232) {

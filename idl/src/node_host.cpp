@@ -49,6 +49,7 @@ const char* to_string(msg::RunCommand c) noexcept {
     case msg::CMD_START: return "START";
     case msg::CMD_STOP: return "STOP";
     case msg::CMD_ABORT: return "ABORT";
+    case msg::CMD_RELEASE: return "RELEASE";
   }
   return "?";
 }
@@ -75,8 +76,9 @@ const char* to_string(msg::RunOutcome o) noexcept {
 
 NodeHost::NodeHost(NodeHostConfig config) : config_(std::move(config)) {
   if (config_.node_name.empty()) throw std::invalid_argument("node_name: must not be empty");
-  if (config_.node_name.size() >= detail::kMaxKeyLength)
-    throw std::invalid_argument("node_name: longer than 254 characters");
+  if (config_.node_name.size() > detail::kMaxNodeNameLength)
+    throw std::invalid_argument("node_name: '" + config_.node_name + "' is longer than " +
+                                std::to_string(detail::kMaxNodeNameLength) + " bytes (string<11> key in finhil.idl)");
   if (config_.dds.name.empty() || config_.dds.name == "finhil") config_.dds.name = config_.node_name;
   participant_ = std::make_unique<Participant>(config_.dds);
   WriterHooks sh;
@@ -307,6 +309,7 @@ int NodeHost::handle(const msg::RunControl& rc, const std::atomic<bool>& process
       finished_once = config_.once;
       return 1;
     }
+    case msg::CMD_RELEASE: return 0;  // taken by on_command; never queued
   }
   return 0;
 }

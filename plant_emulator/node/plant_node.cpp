@@ -43,7 +43,8 @@ long steps_per(double period, double dt, const std::string& what) {
 
 bool is_plant_tx_id(std::uint32_t id) {
   return id == hil_io::can_id::kSync || id == hil_io::can_id::kPotentiometer || id == hil_io::can_id::kTachometer ||
-         id == hil_io::can_id::kActuatorStatus || id == hil_io::can_id::heartbeat(hil_io::NodeId::kActuator);
+         id == hil_io::can_id::kActuatorStatus || id == hil_io::can_id::kAppliedCommand ||
+         id == hil_io::can_id::heartbeat(hil_io::NodeId::kActuator);
 }
 
 }  // namespace

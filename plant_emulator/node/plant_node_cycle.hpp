@@ -105,7 +105,15 @@ struct Cycle {
   plant::PlantState x;
   hil_io::ContractReceiver rx;
   rt::Watchdog watchdog;
-  hil_io::AliveCounter c_sync, c_pot, c_tach, c_status, c_fin;
+  hil_io::AliveCounter c_sync, c_pot, c_tach, c_status, c_fin, c_applied;
+  /// The amplifier command the output follows (echoed in ACT_APPLIED) and since when, on the plant's time
+  /// base (t_k = k·T; lockstep: the virtual time of its acceptance, real time: its RK4 switch instant).
+  struct AppliedEcho {
+    bool valid = false, enable = false;
+    std::uint16_t tick = 0;
+    std::uint8_t counter = 0;
+    std::int64_t t_ns = 0;
+  } applied;
   double u_c = 0.0;            // command in force (ZOH)
   bool amp_enabled = false;
   bool safe = false;           // latched safe state (watchdog / over-current)
@@ -166,7 +174,8 @@ struct Cycle {
   }
 
   /// An amplifier-side frame reached the plant's application (after rx faults). Returns true if usable.
-  bool accept(const CanFrame& f, std::int64_t now_ns) noexcept {
+  /// apply_t_ns: when the command takes effect on the plant's time base (< 0: now_ns, lockstep's virtual time).
+  bool accept(const CanFrame& f, std::int64_t now_ns, std::int64_t apply_t_ns = -1) noexcept {
     const hil_io::FrameCheck c = rx.on_frame(f, now_ns);
     if (c.message == nullptr || c.message->message != hil_io::MessageId::kAmplifierCommand) return false;
     if (!hil_io::is_usable(c.status)) {
@@ -176,13 +185,14 @@ struct Cycle {
     const hil_io::AmplifierCommand& a = rx.amplifier_command();
     amp_enabled = a.enable;
     if (!safe) u_c = a.enable ? a.u_c_V : 0.0;
+    if (!safe) applied = AppliedEcho{true, a.enable, a.tick, a.counter, apply_t_ns < 0 ? now_ns : apply_t_ns};
     watchdog.feed(now_ns);
     return true;
   }
   /// A frame arrived from the wire: lockstep applies the rx fault engine first.
-  bool on_wire(const CanFrame& f, std::int64_t now_ns) noexcept {
+  bool on_wire(const CanFrame& f, std::int64_t now_ns, std::int64_t apply_t_ns = -1) noexcept {
     ++rx_n;
-    if (!r.rx_engine) return accept(f, now_ns);
+    if (!r.rx_engine) return accept(f, now_ns, apply_t_ns);
     hil_io::FaultEngine::Decision d;
     r.rx_engine->apply(f, static_cast<double>(now_ns) * 1e-9, d);
     bool ok = false;
@@ -203,6 +213,24 @@ struct Cycle {
       std::snprintf(b, sizeof b, "%.160s at t=%.6f s", why, t);
       fault_reason = b;  // (one small allocation, once, when the fault happens)
     }
+  }
+
+  /// ACT_APPLIED of tick k (sent after tick k's sensor frames): the command the output follows and its age at
+  /// t_k. In Fault the output follows no command: Ap_Valid = 0.
+  void send_applied(std::uint32_t k, std::int64_t t_ns) noexcept {
+    hil_io::AppliedCommandFrame a;
+    a.counter = c_applied.next();
+    a.tick = static_cast<std::uint16_t>(k & 0xFFFFU);
+    if (applied.valid && !safe) {
+      a.valid = true;
+      a.enable = applied.enable;
+      a.cmd_tick = applied.tick;
+      a.cmd_counter = applied.counter;
+      a.age_s = static_cast<double>(std::max<std::int64_t>(t_ns - applied.t_ns, 0)) * 1e-9;
+    }
+    CanFrame f;
+    (void)hil_io::encode(a, f);  // an age beyond 40.95 ms saturates (kClamped); sent anyway
+    send(f, t_ns);
   }
 
   void send_status(std::uint32_t tick, std::int64_t t_ns) noexcept {
