@@ -121,8 +121,8 @@ struct RunSlot::Impl {
     dds::ReaderHooks<msg::NodeStatus> sh;
     sh.on_data = [this](const msg::NodeStatus& s, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(store.mu);
-      store.nodes[s.node_name()] = NodeSeen{s, Clock::now()};
-      if (!store.run_id.empty() && s.run_id() == store.run_id) store.run_status[s.node_name()] = s;
+      store.nodes[s.node_name().to_string()] = NodeSeen{s, Clock::now()};
+      if (!store.run_id.empty() && s.run_id() == store.run_id) store.run_status[s.node_name().to_string()] = s;
       store.cv.notify_all();
     };
     sh.on_liveliness_changed = [this](const dds::LivelinessStatus& l) {
@@ -141,7 +141,7 @@ struct RunSlot::Impl {
     rh.on_data = [this](const msg::RunResult& r, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(store.mu);
       if (r.run_id() != store.run_id || store.run_id.empty()) return;
-      store.results[r.node_name()] = r;
+      store.results[r.node_name().to_string()] = r;
       store.cv.notify_all();
     };
     result_r = std::make_unique<dds::ResultReader>(*dp, std::move(rh));
@@ -419,7 +419,9 @@ struct RunSlot::Impl {
   // again. The bench's passive CAN listener opens before ARM.
   void prepare(Attempt& a) {
     reset_run_dir(a.run_dir);
-    if (a.id().size() > dds::detail::kMaxKeyLength) a.fail("error", "run_id longer than 255 characters", true);
+    if (a.id().size() > dds::detail::kMaxRunIdLength)
+      a.fail("error", "run_id '" + a.id() + "' longer than " + std::to_string(dds::detail::kMaxRunIdLength) +
+                          " bytes (the DDS key limit)", true);
     if (!cfg.attach && last_ext_ctl && *last_ext_ctl != ext_ctl) stop_nodes();
     last_ext_ctl = ext_ctl;
     if (a.ok()) {

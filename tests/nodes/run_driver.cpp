@@ -293,8 +293,8 @@ class Driver {
     dds::ReaderHooks<msg::NodeStatus> sh;
     sh.on_data = [this](const msg::NodeStatus& s, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(mu_);
-      status_[s.node_name()] = s;
-      last_status_ns_[s.node_name()] = now_rt();
+      status_[s.node_name().to_string()] = s;
+      last_status_ns_[s.node_name().to_string()] = now_rt();
       cv_.notify_all();
     };
     sh.on_liveliness_changed = [this](const dds::LivelinessStatus& l) {
@@ -316,7 +316,7 @@ class Driver {
     dds::ReaderHooks<msg::RunResult> rh;
     rh.on_data = [this](const msg::RunResult& r, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(mu_);
-      if (r.run_id() == o_.run_id) results_[r.node_name()] = r;
+      if (r.run_id() == o_.run_id) results_[r.node_name().to_string()] = r;
       if (results_.size() == 2 && results_done_ns_ == 0) results_done_ns_ = now_rt();
       cv_.notify_all();
     };

@@ -98,15 +98,23 @@ class ReaderCore {
   std::unique_ptr<Impl> impl_;
 };
 
-// Keys are unbounded strings in the IDL, but fastddsgen's key buffer holds 255 characters.
-inline constexpr std::size_t kMaxKeyLength = 255;
+// run_id is an unbounded string (it holds a scenario name, up to 100 bytes, so it could never fit the 16-byte
+// key hash), but fastddsgen's key buffer holds 255 characters. node_name is string<11> in idl/finhil.idl: its
+// key serialises to ≤ 16 bytes, the key hash is then the key itself (readable by a second vendor's DDS).
+inline constexpr std::size_t kMaxRunIdLength = 255;
+inline constexpr std::size_t kMaxNodeNameLength = 11;
+// bench_id ("<host>:<pid>:<session hex>"), capped so that a status with an intruder's id stays small.
+inline constexpr std::size_t kMaxBenchIdLength = 64;
 template <class T>
 bool key_fits(const T& sample) {
   if constexpr (requires { sample.run_id(); }) {
-    if (sample.run_id().size() > kMaxKeyLength) return false;
+    if (sample.run_id().size() > kMaxRunIdLength) return false;
   }
   if constexpr (requires { sample.node_name(); }) {
-    if (sample.node_name().size() > kMaxKeyLength) return false;
+    if (sample.node_name().size() > kMaxNodeNameLength) return false;
+  }
+  if constexpr (requires { sample.bench_id(); }) {
+    if (sample.bench_id().size() > kMaxBenchIdLength) return false;
   }
   return true;
 }
@@ -122,7 +130,7 @@ class Writer {
   Writer(Participant& participant, std::string_view topic, WriterHooks hooks = {})
       : core_(participant, topic, &make_type, std::move(hooks)) {}
 
-  // Publishes one sample; false when DDS refused it (or a key string exceeds 255 characters).
+  // Publishes one sample; false when DDS refused it (or a bounded string exceeds its IDL bound).
   bool write(const T& sample) { return detail::key_fits(sample) && core_.write(&sample); }
   // Disposes / unregisters the instance with the key of `sample` (e.g. the bench after a run, so that
   // late joiners no longer get that run's transient-local plan).
