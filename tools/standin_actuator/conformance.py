@@ -11,7 +11,8 @@ udp_multicast for the stand-in). Independent of finhil's C++ code.
 Checks (section numbers of docs/actuator-contract.md §Conformance): C1 heartbeat, C2 status while disabled,
 C3 sensor frames and rates, C4 no SYNC/foreign ids, C5 E2E-invalid commands rejected, C6 enable, C7 sign and
 response, C8 disable, C9 watchdog → Fault, C10 Fault latched / reset, C11 POT/TACH agreement during the C7
-motion (catches a stuck pot), C12 Pot_Counts vs Pot_Angle under the declared calibration. Exit 0 all passed, 1 a check failed,
+motion (catches a stuck pot), C12 Pot_Counts vs Pot_Angle under the declared calibration, C13 ACT_APPLIED echoes the
+applied command and the application latency is within --latency-bound-s (a late drive fails). Exit 0 all passed, 1 a check failed,
 2 bad arguments, 77 python-can/numpy/canmatrix missing.
 """
 import argparse
@@ -24,8 +25,8 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 try:
     import can
-    from standin_actuator import (DEFAULT_DBC, ID_AMP, ID_HB_ACT, ID_POT, ID_STATUS, ID_SYNC, ID_TACH, E2eReceiver,
-                                  load_layouts)
+    from standin_actuator import (DEFAULT_DBC, ID_AMP, ID_APPLIED, ID_HB_ACT, ID_POT, ID_STATUS, ID_SYNC, ID_TACH,
+                                  E2eReceiver, load_layouts)
 except ImportError as e:  # pragma: no cover
     print(f"conformance: SKIP: {e}", file=sys.stderr)
     sys.exit(77)
@@ -42,8 +43,10 @@ class Tester:
             kw.update(port=a.port, hop_limit=1)
         self.bus = can.Bus(**kw)
         self.amp_ctr = 0
+        self.amp_tick = 0
+        self.sent = {}  # (Amp_Tick, Amp_Counter) -> CLOCK_REALTIME send time of the latest such command
         self.rx = {ID_POT: E2eReceiver(self.L["POT"]), ID_TACH: E2eReceiver(self.L["TACH"]),
-                   ID_STATUS: E2eReceiver(self.L["ACT_STATUS"])}
+                   ID_STATUS: E2eReceiver(self.L["ACT_STATUS"]), ID_APPLIED: E2eReceiver(self.L["ACT_APPLIED"])}
         self.results = []
         self.last_status = None
         self.last_pot = None
@@ -52,11 +55,14 @@ class Tester:
     # ---------------------------------------------------------------- bus helpers
     def amp(self, enable, u_c=0.0, reset=False, corrupt=False):
         l = self.L["AMP_CMD"]
-        data = l.pack({"Amp_Enable": float(enable), "Amp_FaultReset": float(reset), "Amp_Tick": 0.0,
+        data = l.pack({"Amp_Enable": float(enable), "Amp_FaultReset": float(reset), "Amp_Tick": float(self.amp_tick),
                        "Amp_Uc": u_c}, self.amp_ctr)
-        self.amp_ctr = (self.amp_ctr + 1) % 15
         if corrupt:
             data[0] ^= 0xA5
+        else:
+            self.sent[(self.amp_tick, self.amp_ctr)] = time.time()
+        self.amp_ctr = (self.amp_ctr + 1) % 15
+        self.amp_tick = (self.amp_tick + 1) % 65536
         self.bus.send(can.Message(arbitration_id=ID_AMP, data=bytes(data), is_extended_id=False))
 
     def pump(self, seconds, amp=None, until=None):
@@ -90,7 +96,7 @@ class Tester:
                     self.last_pot = dec
                 if cid == ID_TACH and dec is not None:
                     self.last_tach = dec
-            out.append((t, cid, len(m.data), bytes(m.data), dec))
+            out.append((t, cid, len(m.data), bytes(m.data), dec, m.timestamp))
             if until is not None and until(out):
                 break
         return out
@@ -160,7 +166,8 @@ class Tester:
                            f"{min(ang):.4f} .. {max(ang):.4f} rad (range {lo:.4f} .. {hi:.4f})")
 
         # C4 no SYNC, no foreign ids from the actuator
-        foreign = sorted({cid for cid in by_id if cid not in (ID_POT, ID_TACH, ID_STATUS, ID_HB_ACT, 0x702, 0x703, 0x704)})
+        foreign = sorted({cid for cid in by_id
+                          if cid not in (ID_POT, ID_TACH, ID_STATUS, ID_APPLIED, ID_HB_ACT, 0x702, 0x703, 0x704)})
         self.check("C4", "no SYNC 0x080 in real time and no ids outside the contract",
                    ID_SYNC not in by_id and not foreign, f"foreign ids {[hex(x) for x in foreign]}")
 
@@ -189,6 +196,7 @@ class Tester:
                    f"θ_L {th0:.4f} → {th1:.4f} → {th2:.4f} rad" + ("" if w1 is None else f", ω_m {w1:.1f} rad/s"))
 
         self.check_plausibility(moving)
+        self.check_latency(moving)
 
         # C8 disable
         t_dis = self.time_to(lambda: self.state() == 1, amp=(False, 0.0), limit=0.2)
@@ -224,8 +232,8 @@ class Tester:
         POT's change: a stuck pot or a wrong tachometer fails). C12: Pot_Counts under the declared calibration
         (--pot-bits, --pot-min/max-deg, --pot-offset-deg) gives Pot_Angle within 2 LSB + 0.05°."""
         a = self.a
-        pots = [d for (_t, cid, _n, _b, d) in frames if cid == ID_POT and d is not None]
-        tachs = [d for (_t, cid, _n, _b, d) in frames if cid == ID_TACH and d is not None]
+        pots = [f[4] for f in frames if f[1] == ID_POT and f[4] is not None]
+        tachs = [f[4] for f in frames if f[1] == ID_TACH and f[4] is not None]
         lsb = math.radians(a.pot_max_deg - a.pot_min_deg) / ((1 << a.pot_bits) - 1)
         if a.tach and len(pots) >= 2 and len(tachs) >= 2:
             integral, last = 0.0, None
@@ -257,6 +265,35 @@ class Tester:
                    "gives Pot_Angle", bool(pots) and worst <= bound,
                    f"worst difference {math.degrees(worst):.3f}° (bound {math.degrees(bound):.3f}°), {len(pots)} frames")
 
+    def check_latency(self, frames):
+        """C13: during C7's +u_c motion (a command every 1 ms, Amp_Tick +1 each) ACT_APPLIED comes with every POT
+        (valid E2E, Ap_Valid and Ap_Enable set while Enabled) and echoes the commands sent; the application
+        latency of command X is (receive time of the first ACT_APPLIED echoing X − its Ap_Age) − X's send time,
+        both kernel CLOCK_REALTIME stamps. Its median and 99th percentile must be within --latency-bound-s."""
+        a = self.a
+        ap = [f for f in frames if f[1] == ID_APPLIED]
+        pots = sum(1 for f in frames if f[1] == ID_POT)
+        good = [f for f in ap if f[4] is not None]
+        enabled = sum(1 for f in good if f[4]["Ap_Valid"] >= 0.5 and f[4]["Ap_Enable"] >= 0.5)
+        lat, seen = [], set()
+        for f in good:
+            d = f[4]
+            key = (int(d["Ap_CmdTick"]), int(d["Ap_CmdCounter"]))
+            if d["Ap_Valid"] < 0.5 or key in seen or key not in self.sent:
+                continue
+            seen.add(key)
+            lat.append(f[5] - d["Ap_Age"] - self.sent[key])
+        lat.sort()
+        pct = (lambda q: lat[min(len(lat) - 1, int(q * len(lat)))]) if lat else (lambda q: float("nan"))
+        p50, p99 = pct(0.5), pct(0.99)
+        ok = (len(ap) > 0 and len(good) == len(ap) and len(ap) >= 0.8 * pots and enabled >= 0.9 * len(good)
+              and len(lat) >= 0.5 * len(good) and p50 <= a.latency_bound_s and p99 <= a.latency_bound_s + a.slack_s)
+        self.check("C13", f"ACT_APPLIED 0x481 with every POT echoes the applied AMP_CMD; application latency p50 <= "
+                   f"{a.latency_bound_s * 1e3:g} ms, p99 <= {(a.latency_bound_s + a.slack_s) * 1e3:g} ms", ok,
+                   f"{len(ap)} frames for {pots} POT, {len(ap) - len(good)} E2E errors, {enabled} enabled; {len(lat)} "
+                   f"commands echoed, loop latency p50 {p50 * 1e3:.2f} ms, p99 {p99 * 1e3:.2f} ms, max "
+                   f"{(lat[-1] if lat else float('nan')) * 1e3:.2f} ms")
+
     def time_to(self, cond, amp, limit):
         t0 = time.monotonic()
         if cond():
@@ -284,6 +321,8 @@ def main():
     ap.add_argument("--response-uc", type=float, default=0.5, help="test command for C7 [V]")
     ap.add_argument("--response-s", type=float, default=0.15)
     ap.add_argument("--slack-s", type=float, default=0.01, help="scheduling slack added to every time bound")
+    ap.add_argument("--latency-bound-s", type=float, default=0.001,
+                    help="C13: AMP_CMD on the bus → applied (the contract: within 1 ms of reception)")
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args()
     return Tester(a).run()

@@ -24,6 +24,10 @@ Misbehaviour switches for the safety tests (T = seconds after the first AMP_CMD 
   clipped-tach@T          set Tach_ClipHigh on every TACH frame (a tach at its rail)
   latched-fault           boot into Fault with St_WatchdogTripped (a fault left over from an earlier run);
                           Amp_Enable = 0 + Amp_FaultReset = 1 leaves it, as the contract says
+  late-apply@T[=S]        apply every AMP_CMD received from T on S seconds (default 0.005) after its reception
+                          (ACT_APPLIED reports the late application truthfully, as a real late drive would)
+Commands are applied when they arrive (the loop waits on the socket between its ticks), not at the next tick;
+ACT_APPLIED (0x481) echoes the applied command's Amp_Tick/Amp_Counter and its age after every POT.
 Sensor calibration parameters (--param): pot_bits (ADC bits, default 12), pot_mount_offset_deg (the pot is
 mounted this far off: Pot_Counts read theta_L + offset, Pot_Angle is corrected by the ECU's calibration).
 The summary JSON (--summary) records when each misbehaviour started and when the amplifier was disabled
@@ -50,7 +54,7 @@ REPO = os.path.dirname(os.path.dirname(HERE))
 DEFAULT_DBC = os.path.join(REPO, "hil_io", "fin_actuator.dbc")
 
 # ------------------------------------------------------------------------------------------------ contract
-ID_SYNC, ID_AMP, ID_POT, ID_TACH, ID_STATUS = 0x080, 0x101, 0x181, 0x281, 0x381
+ID_SYNC, ID_AMP, ID_POT, ID_TACH, ID_STATUS, ID_APPLIED = 0x080, 0x101, 0x181, 0x281, 0x381, 0x481
 ID_HB_ACT = 0x701
 NMT_BOOTUP, NMT_STOPPED, NMT_OPERATIONAL = 0x00, 0x04, 0x05
 ST_BOOT, ST_DISABLED, ST_ENABLED, ST_FAULT = 0, 1, 2, 3
@@ -192,7 +196,7 @@ def parse_misbehave(items):
             kind, _, rest = part.partition("@")
             when, _, value = rest.partition("=")
             if kind not in ("stop-sending", "out-of-range-angle", "bad-crc", "no-heartbeat", "enabled-at-start",
-                            "stuck-pot", "clipped-tach", "latched-fault"):
+                            "stuck-pot", "clipped-tach", "latched-fault", "late-apply"):
                 raise SystemExit(f"standin: unknown misbehaviour '{kind}'")
             absolute = when.startswith("+") or when == "start"
             t = 0.0 if when in ("", "start") else float(when.lstrip("+"))
@@ -210,7 +214,7 @@ class Actuator:
         self.plant = Plant(params, self.rng)
         self.bus = can.Bus(interface="udp_multicast", channel=a.group, port=a.port, hop_limit=1)
         self.amp_rx = E2eReceiver(layouts["AMP_CMD"])
-        self.ctr = {ID_POT: 0, ID_TACH: 0, ID_STATUS: 0}
+        self.ctr = {ID_POT: 0, ID_TACH: 0, ID_STATUS: 0, ID_APPLIED: 0}
         self.state = ST_BOOT
         self.enable_cmd, self.u_c, self.amp_tick = False, 0.0, 0
         self.last_amp_t = None
@@ -227,6 +231,9 @@ class Actuator:
         self.last_enable1_t = None
         self.first_disable_after_mis = None
         self.last_status = None
+        self.t_plant = 0.0      # the plant is integrated up to this time (s after start)
+        self.pending = []       # late-apply: (due_s, t_rx, command) in arrival order
+        self.applied = None     # the command the output follows: dict(tick, counter, enable, t_s)
         self.noise_pot = self.rng.normal(0.0, params["pot_noise"], 65536) if params["pot_noise"] > 0 else None
         self.noise_tach = self.rng.normal(0.0, params["tach_noise_v"], 65536) if params["tach_noise_v"] > 0 else None
 
@@ -270,13 +277,19 @@ class Actuator:
             data[0] ^= 0x5A
         self.send(l.id, data)
 
-    def receive(self, t):
+    def receive(self, timeout=0.0):
+        """Every queued AMP_CMD (waiting up to timeout for the first), each applied at its arrival (late-apply:
+        S later, see apply_due). Returns whether a frame arrived."""
+        got = False
         while True:
-            m = self.bus.recv(timeout=0.0)
+            m = self.bus.recv(timeout=timeout)
+            timeout = 0.0
             if m is None:
-                return
+                return got
+            got = True
             if m.is_extended_id or m.is_remote_frame or m.arbitration_id != ID_AMP:
                 continue  # own frames come back over multicast loopback; heartbeats of others are not needed
+            t = time.monotonic() - self.t0
             v = self.amp_rx.check(bytes(m.data))
             if v is None:
                 self.e2e_error_count = min(255, self.e2e_error_count + 1)
@@ -284,7 +297,50 @@ class Actuator:
                 continue
             self.summary["amp_frames"] += 1
             self.last_amp_t = t
-            self.on_amp(t, v["Amp_Enable"] >= 0.5, v["Amp_FaultReset"] >= 0.5, v["Amp_Uc"], int(v["Amp_Tick"]))
+            cmd = (v["Amp_Enable"] >= 0.5, v["Amp_FaultReset"] >= 0.5, v["Amp_Uc"], int(v["Amp_Tick"]),
+                   int(v["Amp_Counter"]))
+            late = next((m_ for m_ in self.mis if m_["active"] and m_["kind"] == "late-apply"), None)
+            if late is not None:
+                self.pending.append((t + (late["value"] if late["value"] is not None else 0.005), cmd))
+            else:
+                self.apply(t, cmd)
+
+    def apply_due(self, t):
+        """late-apply: the commands whose time has come, in arrival order, each at its due time."""
+        while self.pending and self.pending[0][0] <= t:
+            due, cmd = self.pending.pop(0)
+            self.apply(due, cmd)
+
+    def next_due(self):
+        return self.pending[0][0] if self.pending else None
+
+    def apply(self, t, cmd):
+        """The command takes effect at t: the plant runs up to t on the previous command first."""
+        self.advance(t)
+        enable, reset, u_c, tick, counter = cmd
+        self.on_amp(t, enable, reset, u_c, tick)
+        if self.state in (ST_DISABLED, ST_ENABLED):
+            self.applied = dict(tick=tick, counter=counter, enable=enable, t_s=t)
+
+    def advance(self, t):
+        """Integrate the plant from t_plant to t with the command in force (at most 10 ms at once)."""
+        dt = t - self.t_plant
+        if dt <= 0.0:
+            return
+        enabled = self.state == ST_ENABLED
+        self.plant.step(self.u_c, enabled, min(dt, 0.01))
+        if enabled:
+            self.summary["enabled_time_s"] += dt
+        self.t_plant = t
+
+    def applied_values(self, tick, t):
+        """ACT_APPLIED: the command the output follows (none in Boot and Fault) and its age at t."""
+        a = self.applied if self.state in (ST_DISABLED, ST_ENABLED) else None
+        if a is None:
+            return {"Ap_Valid": 0.0, "Ap_Enable": 0.0, "Ap_Tick": float(tick & 0xFFFF), "Ap_CmdTick": 0.0,
+                    "Ap_CmdCounter": 0.0, "Ap_Age": 0.0}
+        return {"Ap_Valid": 1.0, "Ap_Enable": float(a["enable"]), "Ap_Tick": float(tick & 0xFFFF),
+                "Ap_CmdTick": float(a["tick"]), "Ap_CmdCounter": float(a["counter"]), "Ap_Age": max(0.0, t - a["t_s"])}
 
     def on_amp(self, t, enable, reset, u_c, tick):
         self.amp_tick = tick
@@ -339,7 +395,6 @@ class Actuator:
         T = 1.0 / a.rate_hz
         boot_s = 0.2
         next_t = self.t0
-        k_last = -1
         hb_next = 0.0
         st_next = 0.0
         stop = {"flag": False}
@@ -355,14 +410,18 @@ class Actuator:
             if a.duration > 0 and t >= a.duration:
                 break
             if now < next_t:
-                time.sleep(min(next_t - now, 0.002))
+                # between ticks: wait on the socket (an AMP_CMD is applied when it arrives) or a late command's time
+                due = self.next_due()
+                until = next_t if due is None else min(next_t, self.t0 + due)
+                if until > now:
+                    self.receive(timeout=min(until - now, 0.002))
+                self.apply_due(time.monotonic() - self.t0)
                 continue
             k = int((now - self.t0) / T)  # sample tick: index of the nominal sampling instant
-            dt = (k - k_last) * T if k_last >= 0 else T
-            k_last = k
             next_t = self.t0 + (k + 1) * T
             self.update_misbehaviour(t)
-            self.receive(t)
+            self.receive()
+            self.apply_due(t)
             if self.state == ST_BOOT and t >= boot_s:
                 if self.active("latched-fault"):
                     self.set_state(t, ST_FAULT, "latched fault from an earlier run")
@@ -380,9 +439,8 @@ class Actuator:
                 self.summary["watchdog_trips"] += 1
                 self.note_disable(t, "watchdog")
             enabled = self.state == ST_ENABLED
-            self.plant.step(self.u_c, enabled, min(dt, 0.01))
+            self.advance(t)
             if enabled:
-                self.summary["enabled_time_s"] += dt
                 thL_true = p["gear"] * self.plant.th
                 self.true_angle_sum += thL_true
                 self.true_angle_sq += thL_true * thL_true
@@ -408,6 +466,7 @@ class Actuator:
                     self.send_e2e("TACH", {"Tach_Fault": 0.0, "Tach_ClipLow": float(tlo), "Tach_ClipHigh": float(thi),
                                            "Tach_Emulated": 0.0, "Tach_Tick": float(kk), "Tach_Counts": float(tc),
                                            "Tach_Speed": sp})
+                self.send_e2e("ACT_APPLIED", self.applied_values(kk, t))
                 sv = self.status_values(k)
                 key = tuple(v for n, v in sv.items() if n not in ("St_Tick", "St_Current"))
                 if t >= st_next or key != self.last_status:

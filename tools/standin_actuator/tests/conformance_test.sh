@@ -34,7 +34,7 @@ conform() {  # conform WANT_RC GREP STANDIN_ARGS -- CONFORMANCE_ARGS
     echo "ok:   stand-in ${sargs[*]:-healthy} / conformance ${cargs[*]:-}: exit $rc, '$pattern'"
   fi
 }
-conform 0 "14/14 checks passed" --
+conform 0 "15/15 checks passed" --
 conform 1 "FAIL +C11 .*POT stuck within 1 LSB" --misbehave stuck-pot@0 --
 conform 1 "FAIL +C12" --param pot_bits=14 --param pot_mount_offset_deg=2 --
 conform 0 "PASS +C12" --param pot_bits=14 --param pot_mount_offset_deg=2 -- --pot-bits 14 --pot-offset-deg -2
