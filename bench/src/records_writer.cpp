@@ -193,11 +193,8 @@ void reset_run_dir(const fs::path& dir) {
   fs::create_directories(dir);
 }
 
-namespace {
-
-// The records written from memory (everything but run.json, run.mcap and can.log, which the CanRecorder put).
-void write_data_records(const fs::path& dir, const RunSpec& spec, const RunData& d,
-                        const std::map<std::string, std::string>& logs) {
+void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& d, const RunOutcome& o,
+                       const std::map<std::string, std::string>& logs, bool mcap) {
   using reports::write_file_atomic;
   write_file_atomic(dir / "plan.json", to_json(spec).dump(2) + "\n");
   if (d.design_json) {
@@ -213,53 +210,10 @@ void write_data_records(const fs::path& dir, const RunSpec& spec, const RunData&
     fs::create_directories(dir / "logs");
     for (const auto& [node, text] : logs) write_file_atomic(dir / "logs" / (node + ".log"), text);
   }
-}
-
-// run.json of a run whose records are incomplete, written if at all possible: when the disk is full, the bulk
-// records go first to make room (the run is not scored anyway). "" when written, else why not.
-std::string write_incomplete_marker(const fs::path& dir, const json& run) {
-  try {
-    reports::write_file_atomic(dir / "run.json", run.dump(2) + "\n");
-    return {};
-  } catch (const std::exception&) {
-  }
-  std::error_code ec;
-  for (const char* bulk : {"timeseries.csv", "run.mcap", "can.wall.log", "can.log"}) fs::remove(dir / bulk, ec);
-  try {
-    reports::write_file_atomic(dir / "run.json", run.dump(2) + "\n");
-    return {};
-  } catch (const std::exception& e) {
-    fs::remove(dir / "run.json", ec);  // no run.json: the run is incomplete by its absence
-    return e.what();
-  }
-}
-
-}  // namespace
-
-void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& d, const RunOutcome& o,
-                       const std::map<std::string, std::string>& logs, bool mcap) {
-  // The first record that could not be written (can.log from the recorder, then ours): path, bytes, cause.
-  std::string error = d.bus ? d.bus->record_error : std::string();
-  if (error.empty()) {
-    try {
-      write_data_records(dir, spec, d, logs);
-    } catch (const std::exception& e) {
-      error = e.what();
-    }
-  }
   json run{{"run_id", spec.plan.run_id},     {"suite", spec.plan.suite}, {"scenario", spec.plan.scenario},
            {"outcome", o.outcome},          {"reason", o.reason},       {"wall_s", o.wall_s},
-           {"actuator", o.actuator},        {"truth", o.truth},         {"controller_kind", o.controller_kind},
-           {"complete", error.empty()}};
+           {"actuator", o.actuator},        {"truth", o.truth},         {"controller_kind", o.controller_kind}};
   if (!o.controller_profile.empty()) run["controller_profile"] = o.controller_profile;
-  if (!error.empty()) {
-    run["outcome"] = "error";
-    run["reason"] = "records incomplete: " + error;
-    run["error"] = error;
-    if (const std::string lost = write_incomplete_marker(dir, run); !lost.empty())
-      error += "; the incomplete-run marker run.json was not written either: " + lost;
-    throw std::runtime_error("records incomplete: " + error);
-  }
   if (mcap) {  // after the other records: it is made from them (timeseries.csv, can.log)
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
@@ -272,18 +226,7 @@ void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& 
       run["mcap"] = json{{"error", e.what()}};
     }
   }
-  try {
-    reports::write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
-  } catch (const std::exception& e) {
-    run["complete"] = false;
-    run["outcome"] = "error";
-    run["reason"] = std::string("records incomplete: ") + e.what();
-    run["error"] = e.what();
-    std::string why = e.what();
-    if (const std::string lost = write_incomplete_marker(dir, run); !lost.empty())
-      why += "; the incomplete-run marker was not written either: " + lost;
-    throw std::runtime_error("records incomplete: " + why);
-  }
+  write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
 }
 
 }  // namespace finhil::bench

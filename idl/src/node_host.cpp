@@ -1,15 +1,7 @@
 #include "finhil/dds/node_host.hpp"
 
-#include <sys/prctl.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <climits>
 #include <cmath>
-#include <csignal>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <stdexcept>
 
 namespace finhil::dds {
@@ -49,37 +41,6 @@ std::map<std::string, std::string> to_map(const std::vector<msg::KeyValue>& kv) 
   std::map<std::string, std::string> m;
   for (const auto& e : kv) m[e.key()] = e.value();
   return m;
-}
-
-std::string stop_reason(int stop) {
-  switch (static_cast<StopRequest>(stop)) {
-    case StopRequest::kNone: return {};
-    case StopRequest::kStop: return "STOP received";
-    case StopRequest::kAbort: return "ABORT received";
-    case StopRequest::kShutdown: return "node shutting down (signal)";
-    case StopRequest::kBenchLost:
-      return "bench lost: its RunControl writer lost its liveliness during the run (run incomplete)";
-  }
-  return "stop request " + std::to_string(stop);
-}
-
-std::string watch_parent_process() {
-  (void)std::signal(SIGPIPE, SIG_IGN);
-  const char* e = std::getenv("FINHIL_PARENT_PID");
-  if (e == nullptr || *e == '\0') return {};
-  char* end = nullptr;
-  errno = 0;
-  const long pid = std::strtol(e, &end, 10);
-  if (errno != 0 || *end != '\0' || pid <= 1 || pid > INT_MAX)
-    throw std::invalid_argument(std::string("environment FINHIL_PARENT_PID: '") + e + "': not a process id");
-  if (::prctl(PR_SET_PDEATHSIG, SIGTERM) != 0)
-    throw std::runtime_error(std::string("prctl(PR_SET_PDEATHSIG): ") + std::strerror(errno));
-  // The bench may have died between spawning this process and the prctl: then this process was re-parented.
-  if (::getppid() != static_cast<pid_t>(pid)) {
-    (void)::raise(SIGTERM);
-    return "bench (pid " + std::to_string(pid) + ") already gone: stopping";
-  }
-  return "SIGTERM when the bench (pid " + std::to_string(pid) + ") dies";
 }
 
 const char* to_string(msg::RunCommand c) noexcept {
@@ -131,7 +92,6 @@ NodeHost::NodeHost(NodeHostConfig config) : config_(std::move(config)) {
   plan_reader_ = std::make_unique<PlanReader>(*participant_, std::move(ph));
   ReaderHooks<msg::RunControl> ch;
   ch.on_data = [this](const msg::RunControl& rc, const SampleMeta&) { on_command(rc); };
-  ch.on_liveliness_changed = [this](const LivelinessStatus& st) { on_control_liveliness(st); };
   control_reader_ = std::make_unique<RunControlReader>(*participant_, std::move(ch));
 }
 
@@ -169,20 +129,6 @@ void NodeHost::on_command(const msg::RunControl& rc) {
     commands_.push_back(rc);
   }
   cv_.notify_all();
-}
-
-void NodeHost::on_control_liveliness(const LivelinessStatus& st) {
-  // The bench's RunControl writer (AUTOMATIC liveliness, 500 ms lease: docs/dds-qos.md) is the run's
-  // supervisor. None alive during a run: the bench died or hangs — end the run the safe way, as on ABORT.
-  bool lost = false;
-  {
-    std::lock_guard<std::mutex> lk(mutex_);
-    lost = st.alive_count == 0 && !running_run_.empty() && run_stop_.load() == 0;
-    if (lost) run_stop_.store(static_cast<int>(StopRequest::kBenchLost));
-  }
-  if (lost)
-    log_line(config_, "bench lost: RunControl writers alive 0 (" + std::to_string(st.not_alive_count) +
-                          " not alive): ending the run");
 }
 
 void NodeHost::set_state(msg::NodeState s, const std::string& run_id, const std::string& detail) {
