@@ -106,8 +106,8 @@ struct Cycle {
   hil_io::ContractReceiver rx;
   rt::Watchdog watchdog;
   hil_io::AliveCounter c_sync, c_pot, c_tach, c_status, c_fin, c_applied;
-  /// The amplifier command the output follows (echoed in ACT_APPLIED) and since when, on the plant's time
-  /// base (t_k = k·T; lockstep: the virtual time of its acceptance, real time: its RK4 switch instant).
+  /// The amplifier command the output follows (echoed in ACT_APPLIED) and since when (lockstep: the virtual
+  /// time of its acceptance; real time: the monotonic clock at its RK4 switch instant).
   struct AppliedEcho {
     bool valid = false, enable = false;
     std::uint16_t tick = 0;
@@ -174,7 +174,7 @@ struct Cycle {
   }
 
   /// An amplifier-side frame reached the plant's application (after rx faults). Returns true if usable.
-  /// apply_t_ns: when the command takes effect on the plant's time base (< 0: now_ns, lockstep's virtual time).
+  /// apply_t_ns: when the command takes effect (< 0: now_ns).
   bool accept(const CanFrame& f, std::int64_t now_ns, std::int64_t apply_t_ns = -1) noexcept {
     const hil_io::FrameCheck c = rx.on_frame(f, now_ns);
     if (c.message == nullptr || c.message->message != hil_io::MessageId::kAmplifierCommand) return false;
@@ -216,8 +216,9 @@ struct Cycle {
   }
 
   /// ACT_APPLIED of tick k (sent after tick k's sensor frames): the command the output follows and its age at
-  /// t_k. In Fault the output follows no command: Ap_Valid = 0.
-  void send_applied(std::uint32_t k, std::int64_t t_ns) noexcept {
+  /// now_ns (the clock of AppliedEcho::t_ns: lockstep t_k, real time the monotonic clock at sending). In Fault
+  /// the output follows no command: Ap_Valid = 0.
+  void send_applied(std::uint32_t k, std::int64_t t_ns, std::int64_t now_ns) noexcept {
     hil_io::AppliedCommandFrame a;
     a.counter = c_applied.next();
     a.tick = static_cast<std::uint16_t>(k & 0xFFFFU);
@@ -226,7 +227,7 @@ struct Cycle {
       a.enable = applied.enable;
       a.cmd_tick = applied.tick;
       a.cmd_counter = applied.counter;
-      a.age_s = static_cast<double>(std::max<std::int64_t>(t_ns - applied.t_ns, 0)) * 1e-9;
+      a.age_s = static_cast<double>(std::max<std::int64_t>(now_ns - applied.t_ns, 0)) * 1e-9;
     }
     CanFrame f;
     (void)hil_io::encode(a, f);  // an age beyond 40.95 ms saturates (kClamped); sent anyway

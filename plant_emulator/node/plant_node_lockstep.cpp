@@ -32,7 +32,7 @@ class LockstepCycle {
     // once per frame (each wake-up used to preempt this node inside sendto).
     if (r.udp != nullptr) r.udp->cork();
     cy.sample_and_send(s0, static_cast<std::uint32_t>(k), t_ns);
-    cy.send_applied(static_cast<std::uint32_t>(k), t_ns);
+    cy.send_applied(static_cast<std::uint32_t>(k), t_ns, t_ns);
     l_.periodic_frames(k, t_ns);
     cy.send_fin_cmd(static_cast<std::uint32_t>(k));  // the autopilot's command of tick k (before SYNC(k))
     if (r.udp != nullptr && r.udp->flush() != hil_io::SendResult::kOk) ++cy.tx_fail;

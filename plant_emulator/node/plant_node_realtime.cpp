@@ -34,14 +34,14 @@ class RealtimeCycle {
       cy.rx.monitor().reset(ci.wake_ns);  // E2E timeouts count from the first tick, not from ARM
       armed_ = true;
     }
-    drain(ci.wake_ns, t_ns);  // answers that came after the previous wait: in force from t_k
+    drain(ci.wake_ns);  // answers that came after the previous wait: in force from t_k
     if (cy.watchdog.update(ci.wake_ns) == rt::WatchdogEvent::kTripped) {
       cy.enter_safe(cy.watchdog_reason(), static_cast<double>(t_ns) * 1e-9);
       cy.send_status(static_cast<std::uint32_t>(k), t_ns);  // the fault frame, at once
     }
     if (r.udp != nullptr) r.udp->cork();  // POT + TACH (+ status, FIN_CMD) in one sendmmsg: one wake-up
     cy.sample_and_send(static_cast<long>(k) * r.n_ctrl, static_cast<std::uint32_t>(k), t_ns);
-    cy.send_applied(static_cast<std::uint32_t>(k), t_ns);
+    cy.send_applied(static_cast<std::uint32_t>(k), t_ns, rt::monotonic_ns());
     cy.send_fin_cmd(static_cast<std::uint32_t>(k));
     l_.periodic_frames(k, t_ns);
     if (r.udp != nullptr && r.udp->flush() != hil_io::SendResult::kOk) ++cy.tx_fail;
@@ -59,13 +59,13 @@ class RealtimeCycle {
 
  private:
   // Every frame queued now, applied at once (time now_ns).
-  void drain(std::int64_t now_ns, std::int64_t t_ns) noexcept {
+  void drain(std::int64_t now_ns) noexcept {
     PlantNode::Run& r = l_.r;
     (void)r.io->poll();
     if (r.io->stopped()) r.io->restart();
     for (;;) {
       const std::size_t n = r.bus->poll(l_.cy.buf.data(), l_.cy.buf.size());
-      for (std::size_t i = 0; i < n; ++i) (void)l_.cy.on_wire(l_.cy.buf[i], now_ns, t_ns);
+      for (std::size_t i = 0; i < n; ++i) (void)l_.cy.on_wire(l_.cy.buf[i], now_ns);
       if (n < l_.cy.buf.size()) return;
     }
   }
@@ -77,7 +77,6 @@ class RealtimeCycle {
     Cycle& cy = l_.cy;
     const double u_at_tk = cy.u_c;
     const auto tick16 = static_cast<std::uint16_t>(k & 0xFFFFU);
-    const std::int64_t t_ns = static_cast<std::int64_t>(k) * l_.T_ns;  // t_k on the plant's time base
     bool answered = false;
     while (!answered) {
       (void)r.io->poll();
@@ -87,7 +86,8 @@ class RealtimeCycle {
       for (std::size_t i = 0; i < n; ++i) {
         const CanFrame& f = cy.buf[i];
         const long step = std::clamp<long>(static_cast<long>((now - sample_ns + dt_ns_ - 1) / dt_ns_), 0, r.n_ctrl);
-        if (!cy.on_wire(f, now, t_ns + step * dt_ns_)) continue;  // not usable: counted, never applied
+        // applied (monotonic clock) at the RK4 step of its arrival, the instant the integration switches to it
+        if (!cy.on_wire(f, now, sample_ns + step * dt_ns_)) continue;  // not usable: counted, never applied
         const std::size_t slot = std::min(n_switches_, kMaxSwitches - 1);
         switches_[slot] = CommandSwitch{step, cy.u_c};
         n_switches_ = slot + 1;
