@@ -56,6 +56,7 @@ add_subdirectory(tools)            # test helpers, stand-in actuator
 include(cmake/FinhilPackage.cmake)  # find_package(finhil): the plugin SDK (docs/controller-plugins.md)
 if(FINHIL_BUILD_TESTS)
   add_subdirectory(examples)       # tests of examples/ (out-of-tree build of the plugin example)
+  add_subdirectory(tests/faults)   # the fault campaign (label faults) and the spawn-descriptor test
 endif()
 
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/finhil/config)

@@ -11,6 +11,8 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 extern char** environ;
 
@@ -28,6 +30,15 @@ NodeProcess::NodeProcess(SpawnSpec spec) : spec_(std::move(spec)) {
   posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
   posix_spawn_file_actions_adddup2(&fa, fds[1], 2);
+  // Only 0, 1 and 2 reach the node: every other descriptor (the bench's DDS sockets and /dev/shm segments, which
+  // Fast DDS opens without O_CLOEXEC, the CAN listener, records being written) is closed in the child before
+  // exec (close_range(3, ~0U, 0) in glibc's posix_spawn; a fallback loop on kernels without it).
+  if (const int e = posix_spawn_file_actions_addclosefrom_np(&fa, 3); e != 0) {
+    posix_spawn_file_actions_destroy(&fa);
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw std::runtime_error(spec_.name + " node: posix_spawn closefrom: " + std::strerror(e));
+  }
   std::vector<char*> argv;
   argv.push_back(spec_.exe.data());
   for (auto& a : spec_.args) argv.push_back(a.data());
@@ -43,7 +54,15 @@ NodeProcess::NodeProcess(SpawnSpec spec) : spec_(std::move(spec)) {
   posix_spawnattr_setsigdefault(&attr, &all);
   posix_spawnattr_setsigmask(&attr, &none);
   posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETSIGMASK);
-  const int rc = ::posix_spawn(&pid_, spec_.exe.c_str(), &fa, &attr, argv.data(), environ);
+  // FINHIL_PARENT_PID: the node sets PR_SET_PDEATHSIG (SIGTERM) on itself, so that it stops its run the safe way
+  // when this bench dies (docs/nodes.md "Losing the bench"); posix_spawn cannot set it in the child.
+  std::vector<std::string> env_store{"FINHIL_PARENT_PID=" + std::to_string(::getpid())};
+  for (char** e = environ; e != nullptr && *e != nullptr; ++e)
+    if (std::strncmp(*e, "FINHIL_PARENT_PID=", 18) != 0) env_store.emplace_back(*e);
+  std::vector<char*> envp;
+  for (auto& e : env_store) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  const int rc = ::posix_spawn(&pid_, spec_.exe.c_str(), &fa, &attr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   posix_spawnattr_destroy(&attr);
   ::close(fds[1]);
