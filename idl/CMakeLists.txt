@@ -33,10 +33,14 @@ finhil_library(NAME finhil_dds ALIAS finhil::dds SOURCES
   src/profile.cpp
   src/node_host.cpp
   src/node_cli.cpp
+  src/security.cpp
   ${FINHIL_IDL_GENERATED})
 target_include_directories(finhil_dds SYSTEM PUBLIC
   $<BUILD_INTERFACE:${FINHIL_IDL_GEN_DIR}/include>)
 target_link_libraries(finhil_dds PUBLIC fastrtps fastcdr Threads::Threads)
+# DDS-Security files: CA, identities, S/MIME-signed governance/permissions (src/security.cpp)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+target_link_libraries(finhil_dds PRIVATE OpenSSL::Crypto)
 target_link_libraries(finhil_dds PUBLIC CLI11::CLI11 PRIVATE yaml-cpp)  # node_host/node_cli: finhil nodes
 set_source_files_properties(src/profile.cpp PROPERTIES COMPILE_DEFINITIONS
   "FINHIL_DDS_SOURCE_PROFILE=\"${FINHIL_DDS_SOURCE_PROFILE}\";FINHIL_DDS_INSTALL_PROFILE=\"${FINHIL_DDS_INSTALL_PROFILE}\"")

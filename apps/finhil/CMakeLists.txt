@@ -26,6 +26,7 @@ finhil_subcommand(cmd_falsify.cpp finhil::bench finhil::dds finhil::hil_io finhi
 finhil_subcommand(cmd_actuator.cpp finhil::bench finhil::hil_io)
 finhil_subcommand(cmd_controller.cpp finhil::bench finhil::hil_io)
 finhil_subcommand(cmd_replay.cpp finhil::bench)
+finhil_subcommand(cmd_security.cpp finhil::dds)
 
 if(FINHIL_BUILD_TESTS)
   add_test(NAME finhil_cli_typos COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_typos_test.sh $<TARGET_FILE:finhil>

@@ -58,6 +58,12 @@ const finhil::cli::Registrar reg_bench{
       run->add_option("--partition", o->b.partition,
                       "DDS partition (default env FINHIL_DDS_PARTITION or 'finhil'; local nodes get '<partition>-<pid>')");
       run->add_option("--dds-profile", o->b.dds_profile, "DDS XML profile file for the bench and the nodes it starts");
+      run->add_option("--security", o->b.security_dir,
+                      "DDS-Security directory (finhil security init DIR): config/dds/secure.xml for the bench and "
+                      "the nodes it starts");
+      run->add_option("--security-role", o->b.security_role,
+                      "The bench's identity in the --security directory (bench; observer cannot publish plans)")
+          ->capture_default_str();
       run->add_option("--timeout", o->b.timeout_s, "Per-run timeout after START [s] (default 20 + 3 x duration)");
       run->add_option("--startup-timeout", o->b.startup_timeout_s, "Nodes must be up within this [s]")->capture_default_str();
       run->add_option("--can-port", o->b.can_port, "UDP port of slot 0's CAN bus (slot i: +i)")->capture_default_str();

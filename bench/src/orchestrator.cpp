@@ -319,18 +319,22 @@ class BenchInvocation {
       // The DDS profile is loaded (and refused) before OUT exists: a participant on the bench's first domain.
       try {
         // a regular file of at most 64 MiB (a FIFO or /dev/zero would block or never end)
-        const std::string prof = dds::resolve_profile_file(o_.dds_profile);
+        const std::string prof = o_.security_dir.empty() ? dds::resolve_profile_file(o_.dds_profile)
+                                                         : dds::resolve_secure_profile_file(o_.dds_profile);
         std::error_code fe;
         if (!fs::is_regular_file(prof, fe) || fs::file_size(prof, fe) > kMaxInputFileBytes)
           throw std::runtime_error(prof + ": not a regular file of at most 64 MiB");
         dds::ParticipantOptions po;
         po.domain_id = base_domain_;
         po.profile_file = o_.dds_profile;
+        po.security_dir = o_.security_dir;
+        po.security_role = o_.security_role;
         po.name = "finhil-bench-probe";
         po.partition = base_partition_ + "-probe-" + std::to_string(::getpid());
         (void)dds::Participant(po);
       } catch (const std::exception& e) {
-        err_ << "finhil bench: --dds-profile: " << e.what() << " (nothing run)\n";
+        err_ << "finhil bench: " << (o_.security_dir.empty() ? "--dds-profile" : "--security") << ": " << e.what()
+             << " (nothing run)\n";
         return 2;
       }
     }
@@ -482,7 +486,8 @@ class BenchInvocation {
                         {"dds_partition", c.partition}});
       if (progress_->mode() == ProgressMode::kTty || progress_->mode() == ProgressMode::kPlain)
         err_ << "finhil bench: slot " << s << ": CAN " << c.can_uri << " (watch: finhil can dump '" << c.can_uri
-             << "'), DDS domain " << c.domain_id << " partition '" << c.partition << "'\n";
+             << "'), DDS domain " << c.domain_id << " partition '" << c.partition << "'"
+             << (c.security_dir.empty() ? "" : ", DDS-Security " + c.security_dir + " as " + c.security_role) << "\n";
     }
     std::vector<std::thread> threads;
     for (int s = 0; s < slots_; ++s) threads.emplace_back([this, s] { slot_main(s); });
@@ -498,6 +503,8 @@ class BenchInvocation {
     c.domain_id = base_domain_ + slot;
     c.partition = attach_ ? base_partition_ : base_partition_ + "-" + std::to_string(::getpid());
     c.dds_profile = o_.dds_profile;
+    c.security_dir = o_.security_dir;
+    c.security_role = o_.security_role;
     c.can_uri = "udp://239.74.163.2:" + std::to_string(o_.can_port + slot) + "?iface=127.0.0.1";
     c.attach = attach_;
     c.external_actuator = o_.external_actuator;
@@ -606,7 +613,9 @@ class BenchInvocation {
     reports::SuiteReport report = reports::build_report(std::move(done));
     report.meta.dds = {{"domains", json::array()}, {"partition", attach_ ? base_partition_ : base_partition_ + "-<pid>"},
                        {"profile", o_.dds_profile.empty() ? std::string("default (loopback)") : o_.dds_profile},
-                       {"attached_nodes", attach_}};
+                       {"attached_nodes", attach_},
+                       {"security", o_.security_dir.empty() ? json(false)
+                                                            : json{{"dir", o_.security_dir}, {"role", o_.security_role}}}};
     for (int slot = 0; slot < slots_; ++slot) {
       const SlotConfig c = slot_config(slot);
       report.meta.dds["domains"].push_back(c.domain_id);

@@ -73,6 +73,10 @@ WriterCore::WriterCore(Participant& participant, std::string_view topic, fdds::T
   }
   impl_->writer = impl_->publisher->create_datawriter(t, qos, impl_.get(), fdds::StatusMask::all());
   if (impl_->writer == nullptr) {
+    if (participant.secure())
+      throw std::runtime_error("finhil::dds: cannot create a writer on " + topic_ + ": not permitted to publish it " +
+                               "by the permissions of security role '" + participant.security_role() +
+                               "' (or inconsistent QoS in " + participant.profile_file() + ")");
     throw std::runtime_error("finhil::dds: cannot create a writer on " + topic_ +
                              " (inconsistent QoS in data_writer profile \"" + topic_ + "\" of " +
                              participant.profile_file() + "?)");
@@ -169,6 +173,10 @@ ReaderCore::ReaderCore(Participant& participant, std::string_view topic, fdds::T
   // Created without listener, attached once impl_->reader is set (a callback may take() at once).
   impl_->reader = impl_->subscriber->create_datareader(t, qos, nullptr, fdds::StatusMask::none());
   if (impl_->reader == nullptr) {
+    if (participant.secure())
+      throw std::runtime_error("finhil::dds: cannot create a reader on " + topic_ + ": not permitted to subscribe " +
+                               "to it by the permissions of security role '" + participant.security_role() +
+                               "' (or inconsistent QoS in " + participant.profile_file() + ")");
     throw std::runtime_error("finhil::dds: cannot create a reader on " + topic_ +
                              " (inconsistent QoS in data_reader profile \"" + topic_ + "\" of " +
                              participant.profile_file() + "?)");

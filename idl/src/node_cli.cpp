@@ -134,7 +134,7 @@ const std::set<std::string>& common_config_keys() {
   static const std::set<std::string> keys{"node_name",   "domain",          "partition",
                                           "dds_profile", "can_uri",         "once",
                                           "status_period_s", "plan_wait_s", "realtime.fifo_priority",
-                                          "realtime.cpus", "realtime.lock_memory"};
+                                          "realtime.cpus", "realtime.lock_memory", "security_dir"};
   return keys;
 }
 
@@ -146,6 +146,8 @@ void add_common_options(CLI::App& app, NodeCommonOptions& o) {
   app.add_option("--partition", o.host.dds.partition, "DDS partition (default: env FINHIL_DDS_PARTITION, else finhil)");
   app.add_option("--dds-profile", o.host.dds.profile_file,
                  "Fast DDS XML profile (default: env FINHIL_DDS_PROFILE, else config/dds/localhost.xml)");
+  app.add_option("--security", o.host.dds.security_dir,
+                 "DDS-Security directory (finhil security init DIR): config/dds/secure.xml with this node's identity");
   app.add_option("--can", o.can_uri, "CAN bus URI overriding the plan's can_uri (udp://…, socketcan:can0, inproc://…)");
   app.add_flag("--once", o.host.once, "exit after one run (0 completed, 1 failed/aborted, 2 rejected)");
   app.add_option("--realtime-fifo", o.fifo_priority, "SCHED_FIFO priority 1..99 of the cycle thread (0 = off)");
@@ -185,6 +187,13 @@ void finish_common_options(const CLI::App& app, NodeCommonOptions& o, msg::NodeR
   }
   if (!given("--dds-profile")) {
     if (auto v = f.text("dds_profile")) o.host.dds.profile_file = *v;
+  }
+  if (!given("--security")) {
+    if (auto v = f.text("security_dir")) o.host.dds.security_dir = *v;
+  }
+  if (!o.host.dds.security_dir.empty()) {  // the identity of the node's role in the security directory
+    o.host.dds.security_role = role == msg::ROLE_PLANT ? "plant" : role == msg::ROLE_CONTROLLER ? "controller"
+                                                                                                : "load_rig";
   }
   if (!given("--can")) {
     if (auto v = f.text("can_uri")) o.can_uri = *v;
@@ -227,9 +236,11 @@ int node_main(CLI::App& app, NodeCommonOptions& o, int argc, char** argv, msg::N
     finish_common_options(app, o, role, default_name, o.host.version, node_keys);
     NodeHost host(o.host);
     std::unique_ptr<NodeBehaviour> behaviour = make(host.participant(), o);
-    std::fprintf(stderr, "%s: ready (domain %d, partition '%s', profile %s)\n", o.host.node_name.c_str(),
+    std::fprintf(stderr, "%s: ready (domain %d, partition '%s', profile %s%s%s)\n", o.host.node_name.c_str(),
                  host.participant().domain_id(), host.participant().partition().c_str(),
-                 host.participant().profile_file().c_str());
+                 host.participant().profile_file().c_str(),
+                 host.participant().secure() ? ", DDS-Security as " : "",
+                 host.participant().security_role().c_str());
     const int code = host.serve(*behaviour, stop);
     behaviour.reset();
     return code;

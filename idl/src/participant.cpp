@@ -1,7 +1,10 @@
 // finhil::dds::Participant — participant from the finhil XML profile, one publisher and one subscriber in
 // the run-group partition, topics created on demand.
 #include <finhil/dds/participant.hpp>
+#include <finhil/dds/security.hpp>
 #include <finhil/dds/topics.hpp>
+
+#include <filesystem>
 
 #include <iostream>
 #include <map>
@@ -56,17 +59,19 @@ void plain_log_when_not_a_tty() {
   });
 }
 
-// Loads `path` into Fast DDS's profile manager once per process; throws naming the file otherwise.
-void load_profile_file(const std::string& path) {
+// Loads `path` (with `vars` substituted) into Fast DDS's profile manager once per process; throws naming the
+// file otherwise. `what` says which file and security role (a second, different one is refused).
+void load_profile_file(const std::string& path, const std::map<std::string, std::string>& vars,
+                       const std::string& what) {
   static std::mutex mutex;
   static std::set<std::string> loaded;
   std::lock_guard<std::mutex> lock(mutex);
-  if (loaded.count(path) != 0) return;
+  if (loaded.count(what) != 0) return;
   if (!loaded.empty()) {
-    throw std::runtime_error("finhil::dds: DDS profile file " + path + " requested, but this process already " +
-                             "loaded " + *loaded.begin() + " (one profile file per process)");
+    throw std::runtime_error("finhil::dds: DDS profile file " + what + " requested, but this process already " +
+                             "loaded " + *loaded.begin() + " (one profile file and security role per process)");
   }
-  const std::string text = read_profile_text(path);
+  const std::string text = read_profile_text(path, vars);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // Ours FIRST: Fast DDS keeps the first profile of a name, so a DEFAULT_FASTRTPS_PROFILES.xml in the working
   // dir or $FASTRTPS_DEFAULT_PROFILES_FILE cannot shadow finhil's profiles. Then Fast DDS's own default file
@@ -76,18 +81,42 @@ void load_profile_file(const std::string& path) {
                              " (XML error, see the Fast DDS log above)");
   }
   factory->load_profiles();
-  loaded.insert(path);
+  loaded.insert(what);
+}
+
+bool has_property(const fdds::DomainParticipantQos& qos, const std::string& name) {
+  for (const auto& p : qos.properties().properties()) {
+    if (p.name() == name) return true;
+  }
+  return false;
+}
+
+// The profile variables of a secure participant, after verifying its security directory for its role.
+std::map<std::string, std::string> security_vars(const ParticipantOptions& o) {
+  if (o.security_dir.empty()) return {};
+  const std::string dir = std::filesystem::absolute(o.security_dir).lexically_normal().string();
+  try {
+    security::require_valid(dir, o.security_role);
+  } catch (const security::SecurityError& e) {
+    throw std::runtime_error("finhil::dds: --security " + o.security_dir + ": " + e.what() +
+                             " (nothing started; `finhil security check " + o.security_dir + "` lists every file)");
+  }
+  return {{std::string(security::kVarDir), dir}, {std::string(security::kVarRole), o.security_role}};
 }
 }  // namespace
 
 Participant::Participant(const ParticipantOptions& options)
     : domain_id_(resolve_domain_id(options.domain_id)),
-      profile_file_(resolve_profile_file(options.profile_file)),
+      profile_file_(options.security_dir.empty() ? resolve_profile_file(options.profile_file)
+                                                 : resolve_secure_profile_file(options.profile_file)),
       partition_(resolve_partition(options.partition)),
       name_(options.name),
       topics_(std::make_unique<TopicTable>()) {
   plain_log_when_not_a_tty();
-  load_profile_file(profile_file_);
+  const std::map<std::string, std::string> vars = security_vars(options);
+  const bool secure = !vars.empty();
+  load_profile_file(profile_file_, vars,
+                    secure ? profile_file_ + " (security role " + options.security_role + ")" : profile_file_);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos qos;
   if (factory->get_participant_qos_from_profile(std::string(kParticipantProfile), qos) !=
@@ -101,11 +130,20 @@ Participant::Participant(const ParticipantOptions& options)
                              "\" must set useBuiltinTransports=false and list its own transports "
                              "(finhil never runs on Fast DDS's builtin transports)");
   }
+  if (secure && !has_property(qos, "dds.sec.auth.plugin")) {
+    throw std::runtime_error("finhil::dds: --security " + options.security_dir + " given, but DDS profile file " +
+                             profile_file_ + " configures no DDS-Security plugins (dds.sec.auth.plugin ...)");
+  }
+  secure_ = has_property(qos, "dds.sec.auth.plugin");
+  if (secure_) security_role_ = options.security_role;
   qos.name(name_);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id_), qos);
   if (participant_ == nullptr) {
     throw std::runtime_error("finhil::dds: cannot create a participant on domain " + std::to_string(domain_id_) +
-                             " with profile file " + profile_file_);
+                             " with profile file " + profile_file_ +
+                             (secure_ ? std::string(" (Fast DDS refused its DDS-Security configuration; see its log "
+                                                    "above)")
+                                      : std::string()));
   }
   fdds::PublisherQos pub_qos = participant_->get_default_publisher_qos();
   pub_qos.partition().clear();

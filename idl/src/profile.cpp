@@ -23,6 +23,25 @@ const char* env(std::string_view name) { return std::getenv(std::string(name).c_
 std::string default_source_profile() { return FINHIL_DDS_SOURCE_PROFILE; }
 std::string default_install_profile() { return FINHIL_DDS_INSTALL_PROFILE; }
 
+namespace {
+std::string beside(const std::string& profile, const char* name) {
+  return (std::filesystem::path(profile).parent_path() / name).string();
+}
+}  // namespace
+
+std::string default_secure_source_profile() { return beside(default_source_profile(), "secure.xml"); }
+std::string default_secure_install_profile() { return beside(default_install_profile(), "secure.xml"); }
+
+std::string resolve_secure_profile_file(const std::string& explicit_path) {
+  if (!explicit_path.empty()) return explicit_path;
+  std::error_code ec;
+  for (const std::string& p : {default_secure_source_profile(), default_secure_install_profile()}) {
+    if (std::filesystem::is_regular_file(p, ec)) return p;
+  }
+  throw std::runtime_error("finhil::dds: DDS-Security requested, but neither " + default_secure_source_profile() +
+                           " nor " + default_secure_install_profile() + " exists (and no profile file given)");
+}
+
 std::string resolve_profile_file(const std::string& explicit_path) {
   if (!explicit_path.empty()) return explicit_path;
   if (const char* e = env(kEnvProfile); e != nullptr && *e != '\0') return e;
@@ -60,7 +79,7 @@ std::string resolve_partition(const std::string& explicit_partition) {
   return std::string(kDefaultPartition);
 }
 
-std::string read_profile_text(const std::string& path) {
+std::string read_profile_text(const std::string& path, const std::map<std::string, std::string>& vars) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("finhil::dds: cannot read DDS profile file " + path);
   std::ostringstream ss;
@@ -75,10 +94,17 @@ std::string read_profile_text(const std::string& path) {
         throw std::runtime_error("finhil::dds: unterminated ${ in DDS profile file " + path);
       }
       const std::string name = raw.substr(i + 2, close - i - 2);
+      if (const auto v = vars.find(name); v != vars.end()) {
+        out += v->second;
+        i = close + 1;
+        continue;
+      }
       const char* value = env(name);
       if (value == nullptr || *value == '\0') {
         throw std::runtime_error("finhil::dds: DDS profile file " + path + " needs environment variable " +
-                                 name + " (unset or empty)");
+                                 name + " (unset or empty" +
+                                 (name.rfind("FINHIL_SECURITY_", 0) == 0 ? "; a secure profile: give --security DIR"
+                                                                          : "") + ")");
       }
       out += value;
       i = close + 1;

@@ -5,6 +5,7 @@ finhil_warnings(finhil_dds_tool)
 set_target_properties(finhil_dds_tool PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 
 finhil_gtest(NAME test_dds SOURCES test_dds.cpp LIBS finhil::dds LABELS "dds;unit" TIMEOUT 60)
+finhil_gtest(NAME test_security SOURCES test_security.cpp LIBS finhil::dds LABELS "dds;unit;security" TIMEOUT 60)
 
 set(_dds_script ${CMAKE_CURRENT_SOURCE_DIR}/dds_process_test.sh)
 set(_confine ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh)

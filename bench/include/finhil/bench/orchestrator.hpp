@@ -36,6 +36,8 @@ struct BenchOptions {
   int domain = -1;                ///< base DDS domain (slot i uses domain + i); < 0: env / 42
   std::string partition;          ///< "" : env / "finhil" (+ "-<pid>" for local nodes)
   std::string dds_profile;
+  std::string security_dir;           ///< --security DIR: DDS-Security (config/dds/secure.xml), passed to the nodes
+  std::string security_role = "bench";  ///< --security-role: the bench's identity in security_dir
   double timeout_s = 0.0;         ///< per-run timeout (0: automatic)
   int can_port = 43113;           ///< slot i's bus: udp://239.74.163.2:<can_port + i>?iface=127.0.0.1
   bool fresh_nodes = false;       ///< restart the nodes for every run (--once) instead of keeping them

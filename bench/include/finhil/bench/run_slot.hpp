@@ -22,6 +22,8 @@ struct SlotConfig {
   int domain_id = 42;            ///< DDS domain of this slot
   std::string partition = "finhil";
   std::string dds_profile;       ///< "" = finhil::dds resolution (env FINHIL_DDS_PROFILE, localhost.xml)
+  std::string security_dir;      ///< "" = no DDS-Security; else the bench and its nodes use DIR's identities
+  std::string security_role = "bench";  ///< the bench's identity in security_dir
   std::string can_uri;           ///< the slot's bus (used when the plan names none)
   bool attach = false;           ///< nodes run elsewhere: start nothing, wait for their status
   bool external_actuator = false;  ///< no plant emulator: no truth, no plant node expected

@@ -1,7 +1,7 @@
 #pragma once
 // finhil::dds — the command line and config file every finhil node shares (docs/nodes.md).
 //
-//   node --config FILE [--node-name N] [--domain D] [--partition P] [--dds-profile FILE] [--can URI]
+//   node --config FILE [--node-name N] [--domain D] [--partition P] [--dds-profile FILE] [--security DIR] [--can URI]
 //        [--once] [--realtime-fifo PRIO] [--cpus 1,2] [--mlock] [--status-period-s S] [node flags …]
 //
 // The config file is YAML; nested maps are flattened with dots ("realtime.fifo_priority"). A flag given on

@@ -12,8 +12,13 @@
 // Domain id: ParticipantOptions::domain_id if >= 0, else env FINHIL_DDS_DOMAIN, else 42 (range 0..232).
 // Partition (run group, isolates parallel runs on one domain): ParticipantOptions::partition if not empty,
 // else env FINHIL_DDS_PARTITION, else "finhil". Every Writer/Reader of a participant is in its partition.
-// Only one profile file per process: a second participant must use the same file.
+// Only one profile file per process: a second participant must use the same file (and security role).
+// DDS-Security: ParticipantOptions::security_dir (a `finhil security init` directory) selects
+// <source tree or install prefix>/config/dds/secure.xml unless profile_file is given, verifies the directory
+// for security_role first (security.hpp: chain, signatures; errors name the file) and fills the profile's
+// ${FINHIL_SECURITY_DIR} / ${FINHIL_SECURITY_ROLE}. The profile must then configure the dds.sec.* plugins.
 
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -39,6 +44,8 @@ struct ParticipantOptions {
   std::string profile_file;  // empty: env FINHIL_DDS_PROFILE, else the built-in default path
   std::string name = "finhil";  // participant name (shown by discovery tools)
   std::string partition;     // empty: env FINHIL_DDS_PARTITION, else "finhil"
+  std::string security_dir;  // empty: no DDS-Security; else the security directory (see above)
+  std::string security_role; // the identity in security_dir: bench, plant, controller or observer
 };
 
 // The resolution rules above, usable on their own (throw std::runtime_error naming the env var / path).
@@ -48,8 +55,14 @@ std::string resolve_partition(const std::string& explicit_partition);
 // The default profile paths embedded at build time (source tree, install tree).
 std::string default_source_profile();
 std::string default_install_profile();
-// Read a profile and substitute ${ENV} (throws naming the file / the variable).
-std::string read_profile_text(const std::string& path);
+// The DDS-Security profile paths (secure.xml beside the default profiles).
+std::string default_secure_source_profile();
+std::string default_secure_install_profile();
+// resolve_profile_file for a secure participant: the explicit path, else the first secure.xml that exists.
+std::string resolve_secure_profile_file(const std::string& explicit_path);
+// Read a profile and substitute ${NAME}: from `vars` first, else the environment (throws naming the file /
+// the variable).
+std::string read_profile_text(const std::string& path, const std::map<std::string, std::string>& vars = {});
 
 class Participant {
  public:
@@ -66,6 +79,9 @@ class Participant {
   const std::string& profile_file() const { return profile_file_; }
   const std::string& partition() const { return partition_; }
   const std::string& name() const { return name_; }
+  // True when the participant runs DDS-Security (its profile configures the dds.sec.* plugins).
+  bool secure() const { return secure_; }
+  const std::string& security_role() const { return security_role_; }
 
   // Native access for advanced use (owned by this Participant).
   eprosima::fastdds::dds::DomainParticipant* native() const { return participant_; }
@@ -82,6 +98,8 @@ class Participant {
   std::string profile_file_;
   std::string partition_;
   std::string name_;
+  bool secure_ = false;
+  std::string security_role_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
