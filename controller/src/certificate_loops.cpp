@@ -49,7 +49,7 @@ void observer_law(AugmentedLoop& L, const Design& d, const LoopUncertainty& u, c
   L.K = d.K;
   L.S = d.B.transpose() * d.P;
   L.gain = AugmentedLoop::Gain::kBoundaryLayer;
-  L.epsilon = *d.epsilon;
+  L.epsilon = d.full_state().epsilon;
   L.rho_max = u.rho_max;
   L.A_p = A_p;
   L.noise = Eigen::VectorXd::Constant(1, u.noise(0));
@@ -102,7 +102,7 @@ AugmentedLoop full_state_loop(const Design& d, const plant::PlantParams& plant, 
   L.S = d.B.transpose() * d.P;
   L.noise = u.noise;
   L.gain = AugmentedLoop::Gain::kBoundaryLayer;
-  L.epsilon = *d.epsilon;
+  L.epsilon = d.full_state().epsilon;
   L.rho_max = u.rho_max;
   const MatrixXd I = MatrixXd::Identity(p, p);
   plant_channels(L, pm, u, I, I);
@@ -118,9 +118,9 @@ AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, co
   zoh(pm, L.T, Phi, Gam);
   observer_law(L, d, u, pm.A);
   const MatrixXd I2 = MatrixXd::Identity(2, 2);
-  if (d.observer == ObserverVariant::kFullOrder) {
+  if (d.observer().variant == ObserverVariant::kFullOrder) {
     // x̂ = x̂⁻ + L(θ + n − x̂⁻₁): x − x̂ = (I − L C) ε − L n; x̂⁻⁺ = Φ x̂ + Γ u + Γ e_nom(x̂) (controllers.cpp).
-    const Eigen::Vector2d Lg = d.G_discrete;
+    const Eigen::Vector2d Lg = d.observer().G_discrete;
     Eigen::Matrix2d ILC = Eigen::Matrix2d::Identity();
     ILC.col(0) -= Lg;
     L.state_names = {"theta_m_err_rad", "omega_m_err_radps", "theta_m_pred_err_rad", "omega_m_pred_err_radps"};
@@ -146,7 +146,7 @@ AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, co
   } else {
     // x̂1 = θ + n; x̂2_k = φ22 x̂2 + Γ2 w + l (y_k − y_{k−1} − φ12 x̂2 − Γ1 w) → ω − x̂2 = ē − l n with
     // ē⁺ = (φ22 − l φ12) ē + l (1 − φ22 + l φ12) n + (d2 − l d1).
-    const double l = d.G_discrete(1), a = Phi(1, 1) - l * Phi(0, 1);
+    const double l = d.observer().G_discrete(1), a = Phi(1, 1) - l * Phi(0, 1);
     L.state_names = {"theta_m_err_rad", "omega_m_err_radps", "omega_m_est_err_rad"};
     L.A = MatrixXd::Zero(3, 3);
     L.A.topLeftCorner(2, 2) = Phi;
@@ -186,7 +186,7 @@ AugmentedLoop observer_loop_inductance(const Design& d, const plant::PlantParams
   zoh(p2, L.T, Phi, Gam);
   MatrixXd P = MatrixXd::Zero(2, 3);
   P(0, 0) = P(1, 1) = 1.0;
-  const Eigen::Vector2d Lg = d.G_discrete;
+  const Eigen::Vector2d Lg = d.observer().G_discrete;
   Eigen::Matrix2d ILC = Eigen::Matrix2d::Identity();
   ILC.col(0) -= Lg;
   // z = [x̃3, ε]: x3 = x3^d + x̃3 (x3^d = [θ^d, ω^d, θ̈^d]), ε = P x3 − x̂⁻. With x̂ = P x3 − (I − LC)ε + L n and
@@ -252,7 +252,7 @@ AugmentedLoop output_loop(const Design& d, const plant::PlantParams& plant, cons
   VectorXd Gam;
   zoh(pm, L.T, Phi, Gam);
   // v_k = α v_{k−1} + β (e1_k − e1_{k−1}), e1 = θ̃ + n (DirtyDerivative, derivative of the error).
-  const double al = std::exp(-L.T / d.deriv_tau), be = (1.0 - al) / L.T;
+  const double al = std::exp(-L.T / d.output().deriv_tau), be = (1.0 - al) / L.T;
   const auto iv = p, ip = p + 1;
   L.C_m = MatrixXd::Zero(2, n);
   L.C_m(0, 0) = 1.0;
@@ -272,18 +272,19 @@ AugmentedLoop output_loop(const Design& d, const plant::PlantParams& plant, cons
   L.G_v.head(p) = Gam;
   // u − u_ff = −W0 e1 − γ (C0 e1 + C1 v), γ = γ_lin + g (pointwise) or the fixed γ.
   L.S = d.C;
-  if (d.gamma_rule == GammaRule::kPointwise33) {
-    L.K = Eigen::RowVector2d(d.W(0) + d.gamma_lin * d.C(0), d.gamma_lin * d.C(1));
+  const OutputPart& o = d.output();
+  if (o.gamma_rule == GammaRule::kPointwise33) {
+    L.K = Eigen::RowVector2d(o.W(0) + o.gamma_lin * d.C(0), o.gamma_lin * d.C(1));
     L.gain = AugmentedLoop::Gain::kPointwise;
-    L.C2 = d.C2.value_or(1.0);
-    L.c1q1 = d.C1.value_or(0.0) * d.Q(0, 0);
+    L.C2 = o.C2;
+    L.c1q1 = o.C1 * d.Q(0, 0);
     L.e_row = Eigen::RowVectorXd::Zero(n);
     L.e_row(0) = 1.0;
     L.e_noise = Eigen::RowVectorXd::Ones(1);
   } else {
-    L.K = Eigen::RowVector2d(d.W(0), 0.0);
+    L.K = Eigen::RowVector2d(o.W(0), 0.0);
     L.gain = AugmentedLoop::Gain::kConstant;
-    L.g_const = d.gamma.value_or(0.0);
+    L.g_const = o.gamma;
   }
   L.noise = Eigen::VectorXd::Constant(1, u.noise(0));
   L.rho_max = u.rho_max;

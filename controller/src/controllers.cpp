@@ -49,10 +49,9 @@ inline double clip(double u, double umax, ControlResult& res) noexcept {
 struct RobustTerm {
   double mu, p;
 };
-inline RobustTerm robust_term(const Design& d, double e1, double e2, double rho) noexcept {
+inline RobustTerm robust_term(const Design& d, double eps, double e1, double e2, double rho) noexcept {
   const double PB1 = d.P(0, 1) * d.b1, PB2 = d.P(1, 1) * d.b1;  // P B with B = [0 b1]ᵀ
   const double mu = (e1 * PB1 + e2 * PB2) * rho;
-  const double eps = *d.epsilon;
   const double p = std::abs(mu) > eps ? -(mu / std::abs(mu)) * rho : -mu * rho / eps;
   return {mu, p};
 }
@@ -60,8 +59,8 @@ inline RobustTerm robust_term(const Design& d, double e1, double e2, double rho)
 // ---------------------------------------------------------------------------------------------------------
 class PidController final : public Controller {
  public:
-  explicit PidController(Design d) : Controller(std::move(d)) {
-    deriv_.configure(design_.deriv_tau, design_.control_period);
+  explicit PidController(Design d) : Controller(std::move(d)), pid_(design_.pid()) {
+    deriv_.configure(pid_.deriv_tau, design_.control_period);
     reset(0.0, 0.0);
   }
   void reset(double theta_m0, double omega_m0) noexcept override {
@@ -81,7 +80,7 @@ class PidController final : public Controller {
       first_ = false;
     }
     double edot = 0.0;
-    if (design_.pid_use_tach) {
+    if (pid_.use_tach) {
       if (m.omega_m_valid) {
         omega_ = m.omega_m;
       } else if (c.result == ControlResult::kOk) {
@@ -92,23 +91,24 @@ class PidController final : public Controller {
     } else {
       edot = m.theta_m_valid ? deriv_.step(e) : deriv_.v;
     }
-    const double u_p = design_.kp * e + design_.kd * edot;
+    const double u_p = pid_.kp * e + pid_.kd * edot;
     // Anti-windup by conditional integration: integrate unless that drives a saturated output further out.
     const double integ_try = integ_ + e * T;
-    const double u_try = u_p + design_.ki * integ_try;
+    const double u_try = u_p + pid_.ki * integ_try;
     if (!(std::abs(u_try) > design_.u_c_max && e * u_try > 0.0)) integ_ = integ_try;
-    const double u = u_p + design_.ki * integ_;
+    const double u = u_p + pid_.ki * integ_;
     c.u_unsat = u;
     c.u_c = clip(u, design_.u_c_max, c.result);
     c.xhat1 = theta_;
     c.xhat2 = r.x2 - edot;
     c.mu = e;
-    c.p = design_.ki * integ_;
+    c.p = pid_.ki * integ_;
     last_u_ = c.u_c;
     return c;
   }
 
  private:
+  PidPart pid_;  // a copy: update() reads gains without the part's checked accessor
   DirtyDerivative deriv_;
   double integ_ = 0.0, theta_ = 0.0, omega_ = 0.0, last_u_ = 0.0;
   bool first_ = true;
@@ -117,9 +117,10 @@ class PidController final : public Controller {
 // ---------------------------------------------------------------------------------------------------------
 class RobustFullStateController final : public Controller {
  public:
-  explicit RobustFullStateController(Design d) : Controller(std::move(d)) {
-    const double tau = design_.deriv_tau > 0.0 ? design_.deriv_tau : 2.0 * design_.control_period;
-    fallback_.configure(tau, design_.control_period);
+  explicit RobustFullStateController(Design d)
+      : Controller(std::move(d)), eps_(design_.full_state().epsilon) {
+    // Velocity fallback while the tachometer is missing: the angle's filtered derivative, τ = 2T.
+    fallback_.configure(2.0 * design_.control_period, design_.control_period);
   }
   void reset(double theta_m0, double omega_m0) noexcept override {
     x1_ = theta_m0;
@@ -143,7 +144,7 @@ class RobustFullStateController final : public Controller {
     }
     const double e1 = x1_ - r.x1, e2 = x2_ - r.x2;
     const double rho = design_.rho_fn(x1_, x2_, r);
-    const RobustTerm rt = robust_term(design_, e1, e2, rho);
+    const RobustTerm rt = robust_term(design_, eps_, e1, e2, rho);
     const double u = -(design_.K(0) * e1 + design_.K(1) * e2) + design_.rho_fn.feedforward(r) + rt.p;
     c.u_unsat = u;
     c.u_c = clip(u, design_.u_c_max, c.result);
@@ -156,6 +157,7 @@ class RobustFullStateController final : public Controller {
   }
 
  private:
+  double eps_ = 0.0;
   DirtyDerivative fallback_;
   double x1_ = 0.0, x2_ = 0.0;
 };
@@ -163,13 +165,13 @@ class RobustFullStateController final : public Controller {
 // ---------------------------------------------------------------------------------------------------------
 class RobustOutputController final : public Controller {
  public:
-  explicit RobustOutputController(Design d) : Controller(std::move(d)) {
-    deriv_.configure(design_.deriv_tau, design_.control_period);
-    pointwise_ = design_.gamma_rule == GammaRule::kPointwise33;
-    gamma_fixed_ = design_.gamma.value_or(0.0);
+  explicit RobustOutputController(Design d) : Controller(std::move(d)), out_(design_.output()) {
+    deriv_.configure(out_.deriv_tau, design_.control_period);
+    pointwise_ = out_.gamma_rule == GammaRule::kPointwise33;
+    gamma_fixed_ = out_.gamma;
     half_over_ = 0.5;
-    c2_ = design_.C2.value_or(1.0);
-    c1q1_ = design_.C1.value_or(0.0) * design_.Q(0, 0);
+    c2_ = out_.C2;
+    c1q1_ = out_.C1 * design_.Q(0, 0);
   }
   void reset(double theta_m0, double omega_m0) noexcept override {
     theta_ = theta_m0;
@@ -182,7 +184,7 @@ class RobustOutputController final : public Controller {
     if (m.theta_m_valid) theta_ = m.theta_m; else c.result = ControlResult::kStaleAngle;
     const double e1 = theta_ - r.x1;
     double e2 = 0.0;
-    if (design_.deriv_of_error) {
+    if (out_.deriv_of_error) {
       // x̃2 = filtered derivative of the angle error θ − θ^d: no lag-induced bias when tracking (no tachometer)
       if (first_) deriv_.reset(e1, omega0_ - r.x2);
       e2 = m.theta_m_valid && !first_ ? deriv_.step(e1) : deriv_.v;
@@ -196,9 +198,9 @@ class RobustOutputController final : public Controller {
     const double rho = design_.rho_fn(theta_, r.x2 + e2, r);
     // pointwise (33): γ ≥ ρ²/(2(C2 + C1 x̃ᵀQᵀQx̃)) at this state; q1 x̃1² ≤ x̃ᵀQᵀQx̃ (QᵀQ diagonal)
     const double gamma =
-        pointwise_ ? design_.gamma_lin + half_over_ * rho * rho / (c2_ + c1q1_ * e1 * e1) : gamma_fixed_;
+        pointwise_ ? out_.gamma_lin + half_over_ * rho * rho / (c2_ + c1q1_ * e1 * e1) : gamma_fixed_;
     const double p2 = -gamma * y;
-    const double u = -design_.W(0) * e1 + p2 + design_.rho_fn.feedforward(r);
+    const double u = -out_.W(0) * e1 + p2 + design_.rho_fn.feedforward(r);
     c.u_unsat = u;
     c.u_c = clip(u, design_.u_c_max, c.result);
     c.xhat1 = theta_;
@@ -210,6 +212,7 @@ class RobustOutputController final : public Controller {
   }
 
  private:
+  OutputPart out_;  // a copy: update() reads it without the part's checked accessor
   DirtyDerivative deriv_;
   double theta_ = 0.0, omega0_ = 0.0, gamma_fixed_ = 0.0, half_over_ = 0.5, c2_ = 1.0, c1q1_ = 0.0;
   bool first_ = true, pointwise_ = false;
@@ -228,7 +231,9 @@ struct NominalLoad {
 
 class RobustObserverController final : public Controller {
  public:
-  RobustObserverController(Design d, const NominalLoad& load) : Controller(std::move(d)), load_(load) {
+  RobustObserverController(Design d, const NominalLoad& load)
+      : Controller(std::move(d)), load_(load), eps_(design_.full_state().epsilon),
+        full_order_(design_.observer().variant == ObserverVariant::kFullOrder) {
     // Plant model ẋ = A x + B u + e2 g2, u and g2 held over T → exact ZOH: x⁺ = Φ x + Γu u + Γg g2.
     Eigen::Matrix<double, 2, 2> E;
     E.col(0) = design_.B;
@@ -236,7 +241,7 @@ class RobustObserverController final : public Controller {
     const Discrete dz = discretize_zoh(design_.A, E, design_.control_period);
     Phi_ = dz.Phi;
     Gam_ = dz.Gamma;
-    L_ = design_.G_discrete;
+    L_ = design_.observer().G_discrete;
   }
   void reset(double theta_m0, double omega_m0) noexcept override {
     xpred_ = Eigen::Vector2d(theta_m0, omega_m0);
@@ -248,7 +253,7 @@ class RobustObserverController final : public Controller {
   Command update(const Measurement& m, const RefSample& r) noexcept override {
     Command c;
     double x1 = 0.0, x2 = 0.0;
-    if (design_.observer == ObserverVariant::kFullOrder) {
+    if (full_order_) {
       // current estimator: correct the prediction with y_k
       Eigen::Vector2d xh = xpred_;
       if (m.theta_m_valid) {
@@ -275,7 +280,7 @@ class RobustObserverController final : public Controller {
     first_ = false;
     const double e1 = x1 - r.x1, e2 = x2 - r.x2;
     const double rho = design_.rho_fn(x1, x2, r);
-    const RobustTerm rt = robust_term(design_, e1, e2, rho);
+    const RobustTerm rt = robust_term(design_, eps_, e1, e2, rho);
     const double u = -(design_.K(0) * e1 + design_.K(1) * e2) + design_.rho_fn.feedforward(r) + rt.p;
     c.u_unsat = u;
     c.u_c = clip(u, design_.u_c_max, c.result);
@@ -293,6 +298,8 @@ class RobustObserverController final : public Controller {
 
  private:
   NominalLoad load_;
+  double eps_ = 0.0;
+  bool full_order_ = true;
   Eigen::Matrix2d Phi_ = Eigen::Matrix2d::Identity();
   Eigen::Matrix2d Gam_ = Eigen::Matrix2d::Zero();
   Eigen::Vector2d L_ = Eigen::Vector2d::Zero();
@@ -310,12 +317,13 @@ std::unique_ptr<Controller> make_controller(const Design& design) {
     case ControllerKind::kRobustFullState: return std::unique_ptr<Controller>(new RobustFullStateController(design));
     case ControllerKind::kRobustOutput: return std::unique_ptr<Controller>(new RobustOutputController(design));
     case ControllerKind::kRobustObserver: {
+      const plant::LoadParams& ln = design.observer().load_nominal;
       NominalLoad nl;
-      nl.model = design.load_nominal.model;
-      nl.d = design.load_nominal.d;
-      nl.rho_f = design.load_nominal.rho_f;
-      nl.A_R = design.load_nominal.A_R;
-      nl.U = design.load_nominal.U;
+      nl.model = ln.model;
+      nl.d = ln.d;
+      nl.rho_f = ln.rho_f;
+      nl.A_R = ln.A_R;
+      nl.U = ln.U;
       nl.c1 = design.c1;
       nl.gear = design.gear;
       return std::unique_ptr<Controller>(new RobustObserverController(design, nl));

@@ -9,6 +9,12 @@
 
 namespace finhil::controller {
 
+void Design::throw_missing_part(const char* name) const {
+  throw DesignError("design of '" + controller + "' (" + to_string(kind) + ") has no " + name +
+                    " part (pid: pid; robust_full_state: full_state; robust_output: output; robust_observer: "
+                    "full_state and observer)");
+}
+
 Design make_design(const std::string& controller, const plant::PlantParams& plant, const ParamMap& params,
                    double control_period, const std::optional<Reference>& reference) {
   using detail::num;
@@ -24,7 +30,6 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
   d.c1 = plant.c1();
   d.gear = plant.gear();
   d.u_c_max = plant.u_c_max;
-  d.load_nominal = plant.load;
   if (!(d.b1 > 0.0) || !(d.a1 < 0.0))
     throw DesignError(controller + ": plant gives a1 = " + num(d.a1) + ", b1 = " + num(d.b1) +
                       " (need a1 < 0 < b1: check K_t, K_e, K_a, R_c, inertias)");

@@ -89,7 +89,7 @@ class AugmentedCertificateBuilder {
   }
 
   bool preconditions() {
-    if (d_.kind == ControllerKind::kRobustOutput && !d_.deriv_of_error) {
+    if (d_.kind == ControllerKind::kRobustOutput && !d_.output().deriv_of_error) {
       d_.certificate = CertificateKind::kNone;
       d_.certificate_note = "no sampled-data certificate for derivative_of=angle (its velocity estimate lags the "
                             "reference's own velocity: a reference-dependent bias the construction does not cover); "
@@ -114,7 +114,7 @@ class AugmentedCertificateBuilder {
     al_max_ = ex.alpha;
     g_est_ << 4.0 * noise_(0) + 1e-4 * angle_limit_, 20.0;
     g_err_ << 2.0 * noise_(0), 20.0;
-    eps_design_ = d_.epsilon;
+    if (d_.full_state_part) eps_design_ = d_.full_state_part->epsilon;
     return true;
   }
 
@@ -157,8 +157,8 @@ class AugmentedCertificateBuilder {
       // set equals κ/(b1 T) (the full state's rule with the loop's ρ range, not only the reference's).
       if (d_.kind == ControllerKind::kRobustObserver && !P_.has("epsilon")) {
         const double kappa = std::stod(d_.params.at("kappa"));
-        d_.epsilon = std::max(1e-12, u_.rho_max * u_.rho_max * d_.b1 * d_.b1 * d_.P(1, 1) * T_ / kappa);
-        P_.record("epsilon", *d_.epsilon);
+        d_.full_state().epsilon = std::max(1e-12, u_.rho_max * u_.rho_max * d_.b1 * d_.b1 * d_.P(1, 1) * T_ / kappa);
+        P_.record("epsilon", d_.full_state().epsilon);
       }
       L_ = build(u_, false);
       // The previous round's set competes with the shape search's own start (the loop changed only through the
@@ -182,7 +182,7 @@ class AugmentedCertificateBuilder {
     sc_.loop.T = T_;
     sc_.loop.K = d_.K;
     sc_.loop.S = d_.kind == ControllerKind::kRobustOutput ? d_.C : Eigen::RowVector2d(d_.B.transpose() * d_.P);
-    sc_.loop.epsilon = d_.epsilon.value_or(0.0);
+    sc_.loop.epsilon = d_.full_state_part ? d_.full_state_part->epsilon : 0.0;
     sc_.loop.rho_max = u_.rho_max;
     sc_.loop.delta = u_.delta_load + u_.delta_input;
     sc_.loop.noise = noise_;
@@ -194,9 +194,9 @@ class AugmentedCertificateBuilder {
   void no_set() {
     if (d_.kind == ControllerKind::kRobustObserver && !P_.has("epsilon") && eps_design_) {
       // No set: keep the design's own ε (the certificate's default only applies to a proved set).
-      d_.epsilon = eps_design_;
-      P_.record("epsilon", *d_.epsilon);
-      sc_.loop.epsilon = *d_.epsilon;
+      d_.full_state().epsilon = *eps_design_;
+      P_.record("epsilon", *eps_design_);
+      sc_.loop.epsilon = *eps_design_;
     }
     std::string why = "no sampled-data certificate: " + C_.reason;
     if (d_.kind == ControllerKind::kRobustOutput && plant_.L > 0.0) {
@@ -274,7 +274,7 @@ class AugmentedCertificateBuilder {
     sc_.inductance_exists = false;
     if (!(plant_.L > 0.0)) {
       sc_.inductance_note = "L = 0 on the card: the 2-state model is exact (no third state)";
-    } else if (d_.kind == ControllerKind::kRobustObserver && d_.observer != ObserverVariant::kFullOrder) {
+    } else if (d_.kind == ControllerKind::kRobustObserver && d_.observer().variant != ObserverVariant::kFullOrder) {
       sc_.inductance_note = "not built for the reduced-order observer (its velocity estimate's recursion with the "
                             "3-state plant is not derived); the full-order observer has it (inductance_bound=1)";
     } else if (d_.kind == ControllerKind::kRobustObserver && P_.number("inductance_bound", 0.0) == 0.0) {

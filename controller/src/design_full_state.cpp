@@ -87,10 +87,10 @@ void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, 
     // Default ε: the boundary layer's velocity gain at the largest ρ the law can evaluate inside the set,
     // (ρ_max²/ε) b1 P22, equals κ/(b1 T) (state_feedback_part used the reference's ρ range only).
     if (!eps_given) {
-      d.epsilon = std::max(1e-12, L.rho_max * L.rho_max * d.b1 * d.b1 * d.P(1, 1) * T / kappa);
-      P.record("epsilon", *d.epsilon);
+      d.full_state().epsilon = std::max(1e-12, L.rho_max * L.rho_max * d.b1 * d.b1 * d.P(1, 1) * T / kappa);
+      P.record("epsilon", d.full_state().epsilon);
     }
-    L.epsilon = *d.epsilon;
+    L.epsilon = d.full_state().epsilon;
     L.delta = sc.delta_feedforward + sc.delta_rho;
     L.noise = noise;
     sc.ellipse = certify_full_state(L, angle_limit);
@@ -113,7 +113,7 @@ void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, 
     return;
   }
   if (!E.exists)
-    P.fail(eps_key, eps_val, "no sampled-data certificate: " + E.reason + " (epsilon = " + num(*d.epsilon) +
+    P.fail(eps_key, eps_val, "no sampled-data certificate: " + E.reason + " (epsilon = " + num(d.full_state().epsilon) +
                                  ", k1 = " + num(d.K(0)) + ", k2 = " + num(d.K(1)) + ")");
   // Saturation: the largest command inside E (|K x~ + K n| + |u_ff| + ρ).
   const double Kx = std::sqrt(E.c * (d.K * E.M.inverse() * d.K.transpose())(0));
@@ -170,7 +170,7 @@ void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, 
       std::max(1e-12, d.rho_max * d.rho_max * d.b1 * d.b1 * d.P(1, 1) * d.control_period / kappa);
   const double eps = P.number("epsilon", eps_default);
   if (!(eps > 0.0)) P.fail("epsilon", num(eps), "must be > 0 (boundary-layer width of eq. 27)");
-  d.epsilon = eps;
+  d.full_state_part.emplace().epsilon = eps;
   spr_check(d, Abar, d.B.transpose() * d.P);
   d.C = d.B.transpose() * d.P;
 }

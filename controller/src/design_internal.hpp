@@ -61,8 +61,6 @@ Eigen::Matrix2d parse_Q(Params& P, double wn2);
 /// Numerical SPR check of H(s) = C (sI − Ā)⁻¹ B (Ā Hurwitz, Re H(jω) > 0 ∀ω, lim ω² Re H(jω) > 0).
 void spr_check(Design& d, const Eigen::Matrix2d& Abar, const Eigen::RowVector2d& C);
 
-/// Eqs. (16)–(29): K, Q, P of the Lyapunov equation, ρ, ε, the Lyapunov-ball certificate and C = BᵀP; shared by
-/// robust_full_state and robust_observer.
 /// Feed-forward ZOH error within a step (δ_ff of the sampled-data certificates): max over the reference of
 /// |u_ff(t_k + τ) − u_ff(t_k)|, τ ∈ [0, T], with its sub-step closure, plus half the command's wire quantum.
 double feedforward_zoh_error(const Design& d, const ReferenceGenerator& ref);
@@ -71,6 +69,8 @@ struct ReferenceExtremes {
   double theta = 0.0, omega = 0.0, alpha = 0.0;
 };
 ReferenceExtremes reference_extremes(const Design& d, const ReferenceGenerator& ref);
+/// Eqs. (16)–(29): K, Q, P of the Lyapunov equation, ρ, ε (the FullStatePart) and C = BᵀP; shared by
+/// robust_full_state and robust_observer.
 void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
 
 // One design per controller; each reads its parameters through P and fills d (plant coefficients already set).

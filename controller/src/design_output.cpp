@@ -39,13 +39,13 @@ void gamma_rule(Params& P, Design& d, OutputDesign& o) {
   o.rule = P.choice("gamma_rule", gamma_given ? "cone" : "pointwise",
                     {"pointwise", "cone", "cone_isotropic", "lipschitz", "general"});
   const std::string& rule = o.rule;
-  d.gamma_rule = rule == "pointwise" ? GammaRule::kPointwise33
+  d.output().gamma_rule = rule == "pointwise" ? GammaRule::kPointwise33
                  : rule == "cone" ? GammaRule::kCone44
                  : rule == "cone_isotropic" ? GammaRule::kConeIsotropic44
                  : rule == "lipschitz" ? GammaRule::kLipschitz46
                                        : GammaRule::kGeneral33;
-  o.pointwise = d.gamma_rule == GammaRule::kPointwise33;
-  o.iso = d.gamma_rule == GammaRule::kConeIsotropic44;
+  o.pointwise = d.output().gamma_rule == GammaRule::kPointwise33;
+  o.iso = d.output().gamma_rule == GammaRule::kConeIsotropic44;
   if (o.pointwise && gamma_given)
     P.fail("gamma", P.raw("gamma"), "gamma_rule=pointwise computes gamma in every cycle; give C2 or kappa "
                                     "(or choose a fixed rule: cone|cone_isotropic|lipschitz|general)");
@@ -79,15 +79,15 @@ void zero_and_filter(Params& P, Design& d, const plant::PlantParams& plant, Outp
     P.fail("lambda", num(o.lam), "SPR needs 0 < lambda < |a1| = " + num(o.abs_a1) + " (zero of H(s) at -lambda)");
   o.C1 = P.number("C1", o.pointwise ? 0.2 : 0.5);
   if (!(o.C1 > 0.0 && o.C1 < 1.0)) P.fail("C1", num(o.C1), "must be in (0, 1) (eq. 33)");
-  d.C1 = o.C1;
+  d.output().C1 = o.C1;
   const double tau_def = std::max(d.control_period, 1.0 / (5.0 * std::sqrt(o.cp.c0)));
-  d.deriv_tau = P.number("deriv_tau", tau_def);
-  if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
-  d.deriv_of_error = P.choice("derivative_of", "error", {"error", "angle"}) == "error";
+  d.output().deriv_tau = P.number("deriv_tau", tau_def);
+  if (!(d.output().deriv_tau > 0.0)) P.fail("deriv_tau", num(d.output().deriv_tau), "must be > 0");
+  d.output().deriv_of_error = P.choice("derivative_of", "error", {"error", "angle"}) == "error";
   // Angle resolution δ (motor side): one pot LSB plus 2σ of its noise.
   const double per_motor = plant::pot_to_motor(plant);
-  d.angle_resolution = (plant::pot_lsb(plant.pot) + 2.0 * plant.pot.noise_sigma) * per_motor;
-  d.output_step = d.angle_resolution * (o.lam + (1.0 - std::exp(-o.T / d.deriv_tau)) / o.T);
+  d.output().angle_resolution = (plant::pot_lsb(plant.pot) + 2.0 * plant.pot.noise_sigma) * per_motor;
+  d.output().output_step = d.output().angle_resolution * (o.lam + (1.0 - std::exp(-o.T / d.output().deriv_tau)) / o.T);
 }
 
 /// Cone bound of e over the physical region |θ_L| ≤ θ_L,max, |ω_m| ≤ b1 u_c,max/|a1| (no-load speed).
@@ -99,10 +99,10 @@ void cone_bound(Params& P, Design& d, const plant::PlantParams& plant, OutputDes
   const double m2 = P.number("m2", std::hypot(ma, mb));
   for (auto [k, v] : {std::pair{"m1", m1}, {"m2_theta", ma}, {"m2_omega", mb}, {"m2", m2}})
     if (!(v >= 0.0)) P.fail(k, num(v), "must be >= 0");
-  d.m1 = o.m1 = m1;
-  d.m2 = o.m2 = m2;
-  d.m2_theta = o.ma = ma;
-  d.m2_omega = o.mb = mb;
+  d.output().m1 = o.m1 = m1;
+  d.output().m2 = o.m2 = m2;
+  d.output().m2_theta = o.ma = ma;
+  d.output().m2_omega = o.mb = mb;
 }
 
 /// W = [w1 0], the KYP solution P (C = BᵀP = [λ 1]), Q and the SPR check.
@@ -120,14 +120,14 @@ void spr_realisation(Params& P, Design& d, OutputDesign& o) {
   if (P.has("w1")) w1 = P.required_after_default("w1"); else P.record("w1", w1);
   if (!(w1 > 0.0)) P.fail("w1", num(w1), "must be > 0 (A - BW Hurwitz); lower lambda or gamma");
   o.w1 = w1;
-  d.W << w1, 0.0;
-  d.spr_lambda = lam;
+  d.output().W << w1, 0.0;
+  d.output().lambda = lam;
   // KYP: P = p22 [[b1 w1 + |a1| λ, λ],[λ, 1]], p22 = 1/b1 → C = BᵀP = [λ 1]; ĀᵀP + PĀ = −QᵀQ with
   // QᵀQ = diag(2 b1 w1 λ, 2(|a1| − λ))/b1 (Ā = A − BW).
   const double beta = d.b1 * w1, p22 = 1.0 / d.b1;
   d.P << p22 * (beta + o.abs_a1 * lam), p22 * lam, p22 * lam, p22;
   d.Q << 2.0 * beta * lam * p22, 0.0, 0.0, 2.0 * (o.abs_a1 - lam) * p22;
-  const Eigen::Matrix2d Abar = d.A - d.B * d.W;
+  const Eigen::Matrix2d Abar = d.A - d.B * d.output().W;
   d.lyapunov_residual = lyapunov_residual(Abar, d.P, d.Q);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(d.P);
   d.P_eig = es.eigenvalues();
@@ -156,18 +156,18 @@ void c2_rule(Params& P, Design& d, OutputDesign& o) {
       // and (b) the resolution limit: one resolution step δ of the angle must not move the robust term by
       // more than ν ρ_max (Δγ Δy ≤ ν ρ_max) — below that the certificate would claim what the sensor cannot see.
       double dgamma = o.kappa / (d.b1 * o.T);
-      if (d.output_step > 0.0) dgamma = std::min(dgamma, nu * d.rho_max / d.output_step);
+      if (d.output().output_step > 0.0) dgamma = std::min(dgamma, nu * d.rho_max / d.output().output_step);
       C2 = std::max(d.rho_max * d.rho_max / (2.0 * dgamma), 1e-12);
       P.record("C2", C2);
     }
-    d.gamma_lin = o.gamma_lin;
+    d.output().gamma_lin = o.gamma_lin;
     o.gamma = o.gamma_lin + d.rho_max * d.rho_max / (2.0 * C2);
-    d.gamma_min = d.rho_max * d.rho_max / (2.0 * C2);
-    d.K = d.W + o.gamma_lin * d.C;  // the linear part (= the shared target poles)
+    d.output().gamma_min = d.rho_max * d.rho_max / (2.0 * C2);
+    d.K = d.output().W + o.gamma_lin * d.C;  // the linear part (= the shared target poles)
   } else {
     // S = the x̃-dependent part of 2γ_min: γ_min = ½ (m1²/C2 + S)
     const double S = o.iso ? m2 * m2 / (C1 * lq) : ma * ma / (C1 * q1) + mb * mb / (C1 * q2);
-    if (d.gamma_rule == GammaRule::kLipschitz46 && m1 > 0.0)
+    if (d.output().gamma_rule == GammaRule::kLipschitz46 && m1 > 0.0)
       P.fail("gamma_rule", rule,
              "Lipschitz bound (45) needs e(0,t) = 0 but m1 = " + num(m1) + " V along the reference");
     if (P.has("C2")) {
@@ -182,16 +182,16 @@ void c2_rule(Params& P, Design& d, OutputDesign& o) {
       P.record("C2", C2);
     }
     const double gmin = 0.5 * (m1 * m1 / C2 + S);
-    d.gamma_min = gmin;
+    d.output().gamma_min = gmin;
     if (o.gamma < gmin * (1.0 - 1e-9))
       P.fail("gamma", num(o.gamma), "below the bound gamma_min = " + num(gmin) + " (" + rule + " rule, C1 = " +
                                         num(C1) + ", C2 = " + num(C2) + ", m1 = " + num(m1) + ", m2_theta = " +
                                         num(ma) + ", m2_omega = " + num(mb) + ")");
-    d.K = d.W + o.gamma * d.C;
+    d.K = d.output().W + o.gamma * d.C;
   }
   o.C2 = C2;
-  d.C2 = C2;
-  d.gamma = o.gamma;
+  d.output().C2 = C2;
+  d.output().gamma = o.gamma;
   d.poles = eig2(d.A - d.B * d.K);
 }
 
@@ -233,7 +233,7 @@ void sampled_loop_radius(Params& P, Design& d, const OutputDesign& o) {
   // v_k = α v_{k−1} + β(θ̃_k − θ̃_{k−1}), u_k = −(w1 + γλ) θ̃_k − γ v_k, x̃_{k+1} = Φ x̃_k + Γ u_k.
   {
     const Discrete dz = discretize_zoh(d.A, Eigen::MatrixXd(d.B), T);
-    const double al = std::exp(-T / d.deriv_tau), be = (1.0 - al) / T;
+    const double al = std::exp(-T / d.output().deriv_tau), be = (1.0 - al) / T;
     const double k1 = o.w1 + gamma * o.lam, k2 = gamma;
     Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
     // u = −(k1 + k2 β) θ̃_k − k2 α v_{k−1} + k2 β θ̃_{k−1}
@@ -245,18 +245,19 @@ void sampled_loop_radius(Params& P, Design& d, const OutputDesign& o) {
     }
     M.row(2) << be, 0.0, al, -be;
     M(3, 0) = 1.0;
-    d.discrete_radius = Eigen::EigenSolver<Eigen::Matrix4d>(M).eigenvalues().cwiseAbs().maxCoeff();
+    d.output().discrete_radius = Eigen::EigenSolver<Eigen::Matrix4d>(M).eigenvalues().cwiseAbs().maxCoeff();
   }
-  if (o.pointwise && !(d.discrete_radius < 1.0))
+  if (o.pointwise && !(d.output().discrete_radius < 1.0))
     P.fail(P.has("C2") ? "C2" : "kappa", P.has("C2") ? num(C2) : num(o.kappa),
            "too small a C2 (too large a kappa): at rho_max the pointwise gain gamma = " + num(gamma) +
-               " makes the sampled loop unstable (spectral radius " + num(d.discrete_radius) + " >= 1 at T = " +
+               " makes the sampled loop unstable (spectral radius " + num(d.output().discrete_radius) + " >= 1 at T = " +
                num(T) + " s)");
 }
 
 }  // namespace
 
 void design_output(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
+  d.output_part.emplace();
   OutputDesign o;
   gamma_rule(P, d, o);
   zero_and_filter(P, d, plant, o);

@@ -17,24 +17,25 @@ void design_pid(Params& P, Design& d, const plant::PlantParams& plant, const Ref
   const std::complex<double> c2 = -(pair[0] + pair[1] + p3);
   const std::complex<double> c1 = pair[0] * pair[1] + pair[0] * p3 + pair[1] * p3;
   const std::complex<double> c0 = -(pair[0] * pair[1] * p3);
-  d.kp = P.number("kp", c1.real() / d.b1);
-  d.ki = P.number("ki", c0.real() / d.b1);
-  d.kd = P.number("kd", (c2.real() + d.a1) / d.b1);
+  PidPart& g = d.pid_part.emplace();
+  g.kp = P.number("kp", c1.real() / d.b1);
+  g.ki = P.number("ki", c0.real() / d.b1);
+  g.kd = P.number("kd", (c2.real() + d.a1) / d.b1);
   const double wn = std::sqrt(std::abs((pair[0] * pair[1]).real()));
-  d.deriv_tau = P.number("deriv_tau", std::max(d.control_period, 1.0 / (5.0 * wn)));
-  d.pid_use_tach = P.number("use_tach", 0.0) != 0.0;
-  if (!(d.deriv_tau > 0.0)) P.fail("deriv_tau", num(d.deriv_tau), "must be > 0");
-  if (!(d.kp >= 0.0 && d.ki >= 0.0 && d.kd >= 0.0))
-    P.fail("kp/ki/kd", num(d.kp) + "/" + num(d.ki) + "/" + num(d.kd),
+  g.deriv_tau = P.number("deriv_tau", std::max(d.control_period, 1.0 / (5.0 * wn)));
+  g.use_tach = P.number("use_tach", 0.0) != 0.0;
+  if (!(g.deriv_tau > 0.0)) P.fail("deriv_tau", num(g.deriv_tau), "must be > 0");
+  if (!(g.kp >= 0.0 && g.ki >= 0.0 && g.kd >= 0.0))
+    P.fail("kp/ki/kd", num(g.kp) + "/" + num(g.ki) + "/" + num(g.kd),
            "gains must be >= 0 (poles too slow for the motor's own damping?)");
   // Closed loop (ideal derivative) must be stable: Routh for s³ + α2 s² + α1 s + α0.
-  const double a2 = d.b1 * d.kd - d.a1, al1 = d.b1 * d.kp, a0 = d.b1 * d.ki;
+  const double a2 = d.b1 * g.kd - d.a1, al1 = d.b1 * g.kp, a0 = d.b1 * g.ki;
   if (!(a2 > 0 && al1 > 0 && a0 >= 0 && a2 * al1 > a0))
-    P.fail("kp/ki/kd", num(d.kp) + "/" + num(d.ki) + "/" + num(d.kd), "closed loop is not Hurwitz (Routh)");
-  d.pid_poles = {pair[0], pair[1], p3};
+    P.fail("kp/ki/kd", num(g.kp) + "/" + num(g.ki) + "/" + num(g.kd), "closed loop is not Hurwitz (Routh)");
+  g.poles = {pair[0], pair[1], p3};
   d.poles = pair;
-  d.K << d.kp, d.kd;
-  d.uses_tachometer = d.pid_use_tach;
+  d.K << g.kp, g.kd;
+  d.uses_tachometer = g.use_tach;
   make_bounding(P, d, plant);  // only reported (the PID does not use ρ)
   reference_ranges(d, ref);
   d.certificate = CertificateKind::kNone;

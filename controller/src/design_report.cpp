@@ -16,7 +16,12 @@ json cplx_list(const std::vector<std::complex<double>>& v) {
   for (const auto& z : v) a.push_back({z.real(), z.imag()});
   return a;
 }
-json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+/// A quantity of one controller's part: its value, or null when the design has no such part.
+template <class Part, class F>
+json opt(const std::optional<Part>& part, F&& get) {
+  return part ? json(get(*part)) : json(nullptr);
+}
+json vec2(const Eigen::RowVector2d& v) { return {v(0), v(1)}; }
 std::string hex64(std::uint64_t v) {
   std::ostringstream os;
   os << std::hex << std::setw(16) << std::setfill('0') << v;
@@ -128,13 +133,15 @@ std::string design_to_json(const Design& d, int indent) {
   j["P"] = mat(d.P);
   j["P_eig"] = {d.P_eig(0), d.P_eig(1)};
   j["lyapunov_residual"] = d.lyapunov_residual;
-  j["epsilon"] = opt(d.epsilon);
-  j["gamma"] = opt(d.gamma);
-  j["C1"] = opt(d.C1);
-  j["C2"] = opt(d.C2);
-  j["W"] = {d.W(0), d.W(1)};
-  j["G"] = {d.G(0), d.G(1)};
-  j["observer_poles"] = cplx_list(d.observer_poles);
+  const auto& out = d.output_part;
+  const auto& obs = d.observer_part;
+  j["epsilon"] = opt(d.full_state_part, [](const FullStatePart& f) { return f.epsilon; });
+  j["gamma"] = opt(out, [](const OutputPart& o) { return o.gamma; });
+  j["C1"] = opt(out, [](const OutputPart& o) { return o.C1; });
+  j["C2"] = opt(out, [](const OutputPart& o) { return o.C2; });
+  j["W"] = vec2(out ? out->W : Eigen::RowVector2d::Zero());
+  j["G"] = obs ? json{obs->G(0), obs->G(1)} : json{0.0, 0.0};
+  j["observer_poles"] = cplx_list(obs ? obs->poles : std::vector<std::complex<double>>{});
   j["rho"] = {{"min", d.rho_min},
               {"max", d.rho_max},
               {"lumping", to_string(d.lumping)},
@@ -149,19 +156,21 @@ std::string design_to_json(const Design& d, int indent) {
   // Additions beyond docs/records.md:
   j["params"] = d.params;
   j["C"] = {d.C(0), d.C(1)};
-  if (d.kind == ControllerKind::kRobustOutput)
-    j["output"] = {{"lambda", d.spr_lambda}, {"gamma_min", opt(d.gamma_min)}, {"gamma_rule", to_string(d.gamma_rule)},
-                   {"m1", opt(d.m1)},         {"m2", opt(d.m2)},               {"deriv_tau_s", d.deriv_tau},
-                   {"m2_theta", opt(d.m2_theta)}, {"m2_omega", opt(d.m2_omega)},
-                   {"gamma_lin", d.gamma_lin}, {"derivative_of", d.deriv_of_error ? "error" : "angle"},
-                   {"angle_resolution_rad", d.angle_resolution}, {"output_step", d.output_step},
-                   {"discrete_radius", d.discrete_radius}};
-  if (d.kind == ControllerKind::kRobustObserver)
-    j["observer"] = {{"variant", to_string(d.observer)}, {"placement", d.observer_placement},
-                     {"G_discrete", {d.G_discrete(0), d.G_discrete(1)}}};
-  if (d.kind == ControllerKind::kPid)
-    j["pid"] = {{"kp", d.kp}, {"ki", d.ki}, {"kd", d.kd}, {"deriv_tau_s", d.deriv_tau},
-                {"use_tach", d.pid_use_tach}, {"poles", cplx_list(d.pid_poles)}};
+  if (out)
+    j["output"] = {{"lambda", out->lambda}, {"gamma_min", out->gamma_min}, {"gamma_rule", to_string(out->gamma_rule)},
+                   {"m1", out->m1},         {"m2", out->m2},               {"deriv_tau_s", out->deriv_tau},
+                   {"m2_theta", out->m2_theta}, {"m2_omega", out->m2_omega},
+                   {"gamma_lin", out->gamma_lin}, {"derivative_of", out->deriv_of_error ? "error" : "angle"},
+                   {"angle_resolution_rad", out->angle_resolution}, {"output_step", out->output_step},
+                   {"discrete_radius", out->discrete_radius}};
+  if (obs)
+    j["observer"] = {{"variant", to_string(obs->variant)}, {"placement", obs->placement},
+                     {"G_discrete", {obs->G_discrete(0), obs->G_discrete(1)}}};
+  if (d.pid_part) {
+    const PidPart& g = *d.pid_part;
+    j["pid"] = {{"kp", g.kp}, {"ki", g.ki}, {"kd", g.kd}, {"deriv_tau_s", g.deriv_tau},
+                {"use_tach", g.use_tach}, {"poles", cplx_list(g.poles)}};
+  }
   return j.dump(indent);
 }
 
@@ -187,31 +196,33 @@ std::string design_to_text(const Design& d) {
   row("K1 K2", n(d.gear));
   row("u_c,max [V]", n(d.u_c_max));
   os << "linear part\n";
-  if (d.kind == ControllerKind::kPid) {
-    row("kp [V/rad]", n(d.kp));
-    row("ki [V/(rad s)]", n(d.ki));
-    row("kd [V s/rad]", n(d.kd));
-    row("derivative filter tau [s]", n(d.deriv_tau));
-    row("tuned poles", z(d.pid_poles[0]) + ", " + z(d.pid_poles[1]) + ", " + z(d.pid_poles[2]));
-    row("uses tachometer", d.pid_use_tach ? "yes" : "no (filtered derivative of the angle error)");
+  if (d.pid_part) {
+    const PidPart& g = *d.pid_part;
+    row("kp [V/rad]", n(g.kp));
+    row("ki [V/(rad s)]", n(g.ki));
+    row("kd [V s/rad]", n(g.kd));
+    row("derivative filter tau [s]", n(g.deriv_tau));
+    row("tuned poles", z(g.poles[0]) + ", " + z(g.poles[1]) + ", " + z(g.poles[2]));
+    row("uses tachometer", g.use_tach ? "yes" : "no (filtered derivative of the angle error)");
   } else {
-    if (d.kind == ControllerKind::kRobustOutput) {
-      row("W = [w1 0]", "[" + n(d.W(0)) + " 0]");
-      row("C = B'P (y = C x~)", "[" + n(d.C(0)) + " " + n(d.C(1)) + "]  (lambda = " + n(d.spr_lambda) + ")");
-      row("gamma", n(d.gamma.value_or(0)) + "  (>= gamma_min " + n(d.gamma_min.value_or(0)) + ", rule " + to_string(d.gamma_rule) + ")");
-      row("C1, C2", n(d.C1.value_or(0)) + ", " + n(d.C2.value_or(0)));
-      row("m1 [V], m2 [V/|x~|]", n(d.m1.value_or(0)) + ", " + n(d.m2.value_or(0)));
-      row("m2_theta, m2_omega", n(d.m2_theta.value_or(0)) + " V/rad, " + n(d.m2_omega.value_or(0)) + " V/(rad/s)");
-      row("derivative filter tau [s]", n(d.deriv_tau) + (d.deriv_of_error ? "  (of the angle error)" : "  (of the angle)"));
-      if (d.gamma_rule == GammaRule::kPointwise33) {
-        row("gamma(x,t)", "gamma_lin + rho^2/(2(C2 + C1 q1 x~1^2)), gamma_lin = " + n(d.gamma_lin) +
-                              ", max on reference " + n(d.gamma.value_or(0)));
-        row("angle resolution [rad]", n(d.angle_resolution) + "  (motor side; output step " + n(d.output_step) + ")");
+    if (d.output_part) {
+      const OutputPart& o = *d.output_part;
+      row("W = [w1 0]", "[" + n(o.W(0)) + " 0]");
+      row("C = B'P (y = C x~)", "[" + n(d.C(0)) + " " + n(d.C(1)) + "]  (lambda = " + n(o.lambda) + ")");
+      row("gamma", n(o.gamma) + "  (>= gamma_min " + n(o.gamma_min) + ", rule " + to_string(o.gamma_rule) + ")");
+      row("C1, C2", n(o.C1) + ", " + n(o.C2));
+      row("m1 [V], m2 [V/|x~|]", n(o.m1) + ", " + n(o.m2));
+      row("m2_theta, m2_omega", n(o.m2_theta) + " V/rad, " + n(o.m2_omega) + " V/(rad/s)");
+      row("derivative filter tau [s]", n(o.deriv_tau) + (o.deriv_of_error ? "  (of the angle error)" : "  (of the angle)"));
+      if (o.gamma_rule == GammaRule::kPointwise33) {
+        row("gamma(x,t)", "gamma_lin + rho^2/(2(C2 + C1 q1 x~1^2)), gamma_lin = " + n(o.gamma_lin) +
+                              ", max on reference " + n(o.gamma));
+        row("angle resolution [rad]", n(o.angle_resolution) + "  (motor side; output step " + n(o.output_step) + ")");
         row("linear part K = W + gamma_lin C", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
       } else {
         row("effective K = W + gamma C", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
       }
-      row("sampled loop radius", n(d.discrete_radius) + "  (at the largest gain; < 1 required)");
+      row("sampled loop radius", n(o.discrete_radius) + "  (at the largest gain; < 1 required)");
     } else {
       row("K = [k1 k2]", "[" + n(d.K(0)) + " " + n(d.K(1)) + "]");
     }
@@ -220,14 +231,15 @@ std::string design_to_text(const Design& d) {
     row("P", m2(d.P));
     row("eig(P)", n(d.P_eig(0)) + ", " + n(d.P_eig(1)));
     row("Lyapunov residual (rel)", n(d.lyapunov_residual));
-    if (d.epsilon) row("epsilon", n(*d.epsilon));
+    if (d.full_state_part) row("epsilon", n(d.full_state_part->epsilon));
   }
-  if (d.kind == ControllerKind::kRobustObserver) {
-    os << "observer (" << to_string(d.observer) << "-order, " << d.observer_placement << ")\n";
-    row("G", "[" + n(d.G(0)) + " " + n(d.G(1)) + "]" + (d.observer == ObserverVariant::kReducedOrder ? "  (reduced: l = G[1])" : ""));
-    row("discrete gain (runs)", "[" + n(d.G_discrete(0)) + " " + n(d.G_discrete(1)) + "]");
+  if (d.observer_part) {
+    const ObserverPart& ob = *d.observer_part;
+    os << "observer (" << to_string(ob.variant) << "-order, " << ob.placement << ")\n";
+    row("G", "[" + n(ob.G(0)) + " " + n(ob.G(1)) + "]" + (ob.variant == ObserverVariant::kReducedOrder ? "  (reduced: l = G[1])" : ""));
+    row("discrete gain (runs)", "[" + n(ob.G_discrete(0)) + " " + n(ob.G_discrete(1)) + "]");
     std::string ps;
-    for (const auto& p : d.observer_poles) ps += (ps.empty() ? "" : ", ") + z(p);
+    for (const auto& p : ob.poles) ps += (ps.empty() ? "" : ", ") + z(p);
     row("observer poles", ps);
   }
   os << "bounding function rho (Assumption 2)\n";

@@ -66,7 +66,7 @@ TEST(Certificate, DefaultFinAxisDesignCertifiesAFractionOfADegree) {
 TEST(Certificate, DetunedDesignsCertifyLessAndUnstableOnesAreRefused) {
   const Design& d = fin_design();
   const auto ref = paper_reference(RefAxis::kFin);
-  const double eps = *d.epsilon;
+  const double eps = d.full_state().epsilon;
   const Design wide = make_design("robust_full_state", card(), {{"epsilon", std::to_string(eps * 100.0)}}, 1e-3, ref);
   const Design soft = make_design("robust_full_state", card(),
                                   {{"k1", std::to_string(d.K(0) / 2)}, {"k2", std::to_string(d.K(1) / 2)}}, 1e-3, ref);

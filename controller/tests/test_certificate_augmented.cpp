@@ -237,7 +237,7 @@ TEST(CertificateAugmented, ObserverLoopIsTheObserverThatRuns) {
   for (const char* variant : {"full", "reduced"}) {
     const Design d = light("robust_observer", {{"variant", variant}});
     const AugmentedLoop& L = d.sampled.aug_loop;
-    const bool full = d.observer == ObserverVariant::kFullOrder;
+    const bool full = d.observer().variant == ObserverVariant::kFullOrder;
     ASSERT_EQ(L.A.rows(), full ? 4 : 3);
     auto ctl = make_controller(d);
     const ReferenceGenerator gen(fin_ref(), d.gear);
@@ -246,7 +246,7 @@ TEST(CertificateAugmented, ObserverLoopIsTheObserverThatRuns) {
     E.col(0) = d.B;
     E.col(1) = Eigen::Vector2d(0.0, 1.0);
     const Discrete dz = discretize_zoh(d.A, E, d.control_period);
-    const auto& ld = d.load_nominal;
+    const auto& ld = d.observer().load_nominal;
     auto g2 = [&](double x1, double x2) {
       return d.c1 * plant::load_torque(ld.model, ld.d, d.gear * x1, d.gear * x2, ld.rho_f, ld.A_R, ld.U);
     };
@@ -274,11 +274,11 @@ TEST(CertificateAugmented, ObserverLoopIsTheObserverThatRuns) {
           x_prev = x;
           n_prev = nz;
           u_prev = Eigen::Vector2d(c.u_c, g2(c.xhat1, c.xhat2));
-          ebar = x(1) - c.xhat2 + d.G_discrete(1) * nz;  // defines ē at the first step
+          ebar = x(1) - c.xhat2 + d.observer().G_discrete(1) * nz;  // defines ē at the first step
           continue;
         }
         // ē from the loop's recursion: ē⁺ = a ē + l(1 − a) n_prev + (d2 − l d1), d = x − Φ x_prev − Γ w_prev
-        const double l = d.G_discrete(1);
+        const double l = d.observer().G_discrete(1);
         const Eigen::Vector2d dd = x - dz.Phi * x_prev - dz.Gamma * u_prev;
         ebar = L.A(2, 2) * ebar + L.N(2, 0) * n_prev + (dd(1) - l * dd(0));
         z(2) = ebar;
@@ -312,7 +312,7 @@ TEST(CertificateAugmented, ObserverInductanceLoopIsTheObserverOnThe3StatePlant) 
   const PlantModel p3 = plant_model(d, pc, true);
   const Discrete z3 = discretize_zoh(p3.A, MatrixXd(p3.B_u), d.control_period);
   const Discrete z2 = discretize_zoh(d.A, MatrixXd(d.B), d.control_period);
-  const auto& ld = d.load_nominal;
+  const auto& ld = d.observer().load_nominal;
   auto e_nom = [&](double x1, double x2) {
     return d.c1 * plant::load_torque(ld.model, ld.d, d.gear * x1, d.gear * x2, ld.rho_f, ld.A_R, ld.U) / d.b1;
   };

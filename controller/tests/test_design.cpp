@@ -105,27 +105,26 @@ TEST(Design, OutputControllerKypSprAndGammaBound) {
   EXPECT_TRUE(d.spr_holds) << d.spr_detail;
   EXPECT_LT(d.lyapunov_residual, 1e-9);
   EXPECT_FALSE(d.uses_tachometer);
-  ASSERT_TRUE(d.gamma && d.gamma_min && d.C1 && d.C2 && d.m1 && d.m2);
-  EXPECT_GE(*d.gamma, *d.gamma_min * (1 - 1e-9));
+  ASSERT_TRUE(d.output_part.has_value());
+  EXPECT_GE(d.output().gamma, d.output().gamma_min * (1 - 1e-9));
   // C = BᵀP (eq. 38)
   const Eigen::RowVector2d C = d.B.transpose() * d.P;
   EXPECT_NEAR((C - d.C).norm(), 0.0, 1e-12);
   // KYP: ĀᵀP + PĀ = −QᵀQ with Ā = A − BW
-  const Eigen::Matrix2d Ab = d.A - d.B * d.W;
+  const Eigen::Matrix2d Ab = d.A - d.B * d.output().W;
   EXPECT_LT((Ab.transpose() * d.P + d.P * Ab + d.Q).norm() / d.Q.norm(), 1e-9);
   // (44), componentwise: (m1 + a r1 + b r2)²/(2γ) ≤ C1 (q1 r1² + q2 r2²) + C2 for every r1, r2 ≥ 0
   const double q1 = d.Q(0, 0), q2 = d.Q(1, 1), lq = std::min(q1, q2);
-  ASSERT_TRUE(d.m2_theta && d.m2_omega);
-  EXPECT_GT(*d.m2_theta, 0.0);
+  EXPECT_GT(d.output().m2_theta, 0.0);
   for (double r1 = 0.0; r1 < 50.0; r1 += 0.25)
     for (double r2 = 0.0; r2 < 2000.0; r2 += 20.0) {
-      const double rho = *d.m1 + *d.m2_theta * r1 + *d.m2_omega * r2;
-      EXPECT_LE(rho * rho / (2.0 * *d.gamma), (*d.C1 * (q1 * r1 * r1 + q2 * r2 * r2) + *d.C2) * (1 + 1e-9));
+      const double rho = d.output().m1 + d.output().m2_theta * r1 + d.output().m2_omega * r2;
+      EXPECT_LE(rho * rho / (2.0 * d.output().gamma), (d.output().C1 * (q1 * r1 * r1 + q2 * r2 * r2) + d.output().C2) * (1 + 1e-9));
     }
-  EXPECT_NEAR(d.R, std::sqrt(*d.C2 / ((1 - *d.C1) * lq)), 1e-12 * d.R);
+  EXPECT_NEAR(d.R, std::sqrt(d.output().C2 / ((1 - d.output().C1) * lq)), 1e-12 * d.R);
   // the certified level set contains the ellipse x̃ᵀQᵀQx̃ ≤ C2/(1−C1): check on its boundary
   for (int k = 0; k < 360; ++k) {
-    const double c = *d.C2 / (1 - *d.C1), a = k * M_PI / 180.0;
+    const double c = d.output().C2 / (1 - d.output().C1), a = k * M_PI / 180.0;
     const Eigen::Vector2d x(std::sqrt(c / q1) * std::cos(a), std::sqrt(c / q2) * std::sin(a));
     EXPECT_LE(x.dot(d.P * x), d.V_bound * (1 + 1e-9));
   }
@@ -137,40 +136,40 @@ TEST(Design, OutputControllerKypSprAndGammaBound) {
                                  paper_reference(RefAxis::kFin)),
                DesignError);
   // a fixed gamma selects the fixed (cone) rule by default
-  EXPECT_EQ(make_design("robust_output", pp, {{"gamma", "0.05"}, {"w1", "2"}}, 1e-3).gamma_rule, GammaRule::kCone44);
+  EXPECT_EQ(make_design("robust_output", pp, {{"gamma", "0.05"}, {"w1", "2"}}, 1e-3).output().gamma_rule, GammaRule::kCone44);
 }
 
 TEST(Design, OutputControllerPointwiseGammaRule) {
   const auto pp = card();
   for (RefAxis axis : {RefAxis::kFin, RefAxis::kMotor}) {
     const Design d = make_design("robust_output", pp, {}, 1e-3, paper_reference(axis));
-    EXPECT_EQ(d.gamma_rule, GammaRule::kPointwise33);
+    EXPECT_EQ(d.output().gamma_rule, GammaRule::kPointwise33);
     EXPECT_TRUE(d.spr_holds) << d.spr_detail;
     EXPECT_FALSE(d.uses_tachometer);
     // the linear part W + γ_lin C is the shared target (double pole at −150): the PID's rule uses the same
     const Eigen::Matrix2d Acl = d.A - d.B * d.K;
     EXPECT_NEAR(-Acl.trace(), 300.0, 1e-6);
     EXPECT_NEAR(Acl.determinant(), 22500.0, 1e-6);
-    EXPECT_NEAR(d.gamma_lin, d.K(1), 1e-15);
+    EXPECT_NEAR(d.output().gamma_lin, d.K(1), 1e-15);
     // KYP with Ā = A − BW, C = BᵀP
-    const Eigen::Matrix2d Ab = d.A - d.B * d.W;
+    const Eigen::Matrix2d Ab = d.A - d.B * d.output().W;
     EXPECT_LT((Ab.transpose() * d.P + d.P * Ab + d.Q).norm() / d.Q.norm(), 1e-9);
     EXPECT_NEAR((d.B.transpose() * d.P - d.C).norm(), 0.0, 1e-12);
     // C2 rule: Δγ = min(κ/(b1 T), ρ_max/Δy) with κ = 1, ν = 1; γ = γ_lin + ρ_max²/(2 C2)
-    const double dg = std::min(1.0 / (d.b1 * 1e-3), d.rho_max / d.output_step);
-    EXPECT_NEAR(*d.C2, d.rho_max * d.rho_max / (2.0 * dg), 1e-12 * *d.C2);
-    EXPECT_NEAR(*d.gamma, d.gamma_lin + dg, 1e-12);
-    EXPECT_NEAR(*d.gamma_min, dg, 1e-12);
+    const double dg = std::min(1.0 / (d.b1 * 1e-3), d.rho_max / d.output().output_step);
+    EXPECT_NEAR(d.output().C2, d.rho_max * d.rho_max / (2.0 * dg), 1e-12 * d.output().C2);
+    EXPECT_NEAR(d.output().gamma, d.output().gamma_lin + dg, 1e-12);
+    EXPECT_NEAR(d.output().gamma_min, dg, 1e-12);
     // resolution: 12-bit pot over ±35° of fin → motor side / (K1 K2)
-    EXPECT_NEAR(d.angle_resolution, (70.0 * M_PI / 180.0) / 4095.0 / 0.01, 1e-3 * d.angle_resolution);
-    EXPECT_LT(d.discrete_radius, 1.0);
-    EXPECT_GT(d.discrete_radius, 0.0);
+    EXPECT_NEAR(d.output().angle_resolution, (70.0 * M_PI / 180.0) / 4095.0 / 0.01, 1e-3 * d.output().angle_resolution);
+    EXPECT_LT(d.output().discrete_radius, 1.0);
+    EXPECT_GT(d.output().discrete_radius, 0.0);
     // (40) pointwise: γ(x,t) ≥ ρ²/(2(C2 + C1 x̃ᵀQᵀQx̃)) for the law's γ at any error (x̃1, x̃2)
-    const double C1 = *d.C1, C2 = *d.C2, q1 = d.Q(0, 0), q2 = d.Q(1, 1);
+    const double C1 = d.output().C1, C2 = d.output().C2, q1 = d.Q(0, 0), q2 = d.Q(1, 1);
     for (double rho = 0.0; rho < 5.0; rho += 0.25)
       for (double e1 = -1.0; e1 <= 1.0; e1 += 0.05)
         for (double e2 = -200.0; e2 <= 200.0; e2 += 20.0) {
-          const double g = d.gamma_lin + 0.5 * rho * rho / (C2 + C1 * q1 * e1 * e1);
+          const double g = d.output().gamma_lin + 0.5 * rho * rho / (C2 + C1 * q1 * e1 * e1);
           EXPECT_GE(g * (1 + 1e-12), rho * rho / (2.0 * (C2 + C1 * (q1 * e1 * e1 + q2 * e2 * e2))));
         }
     EXPECT_NEAR(d.R, std::sqrt(C2 / ((1 - C1) * std::min(q1, q2))), 1e-12 * d.R);
@@ -178,35 +177,59 @@ TEST(Design, OutputControllerPointwiseGammaRule) {
   // fin axis: the discrete-time limit binds (κ/(b1T)); motor axis (ρ_max 100× smaller): the resolution limit
   const Design fin = make_design("robust_output", pp, {}, 1e-3, paper_reference(RefAxis::kFin));
   const Design mot = make_design("robust_output", pp, {}, 1e-3, paper_reference(RefAxis::kMotor));
-  EXPECT_NEAR(*fin.gamma_min, 1.0 / (fin.b1 * 1e-3), 1e-12);
-  EXPECT_NEAR(*mot.gamma_min, mot.rho_max / mot.output_step, 1e-12);
+  EXPECT_NEAR(fin.output().gamma_min, 1.0 / (fin.b1 * 1e-3), 1e-12);
+  EXPECT_NEAR(mot.output().gamma_min, mot.rho_max / mot.output().output_step, 1e-12);
   EXPECT_LT(fin.theta_L_bound_deg, 1.5);  // certified fin-angle bound (paper scenario on the fin axis)
   // C2 given: it is used; too small → the sampled loop would be unstable → rejected
   const Design c = make_design("robust_output", pp, {{"C2", "50"}}, 1e-3, paper_reference(RefAxis::kFin));
-  EXPECT_DOUBLE_EQ(*c.C2, 50.0);
+  EXPECT_DOUBLE_EQ(c.output().C2, 50.0);
   EXPECT_GT(c.R, fin.R);
 }
 
 TEST(Design, ObserverPolesPlacedLeftOfController) {
   const auto pp = card();
   const Design d = make_design("robust_observer", pp, {}, 1e-3);
-  ASSERT_EQ(d.observer_poles.size(), 2u);
-  for (const auto& z : d.observer_poles) EXPECT_LT(z.real(), std::min(d.poles[0].real(), d.poles[1].real()));
+  ASSERT_EQ(d.observer().poles.size(), 2u);
+  for (const auto& z : d.observer().poles) EXPECT_LT(z.real(), std::min(d.poles[0].real(), d.poles[1].real()));
   EXPECT_FALSE(d.uses_tachometer);
   const Design r = make_design("robust_observer", pp, {{"variant", "reduced"}, {"observer_poles", "-600"}}, 1e-3);
-  EXPECT_NEAR(d.a1 - r.G(1), -600.0, 1e-9);  // eq14: no velocity term in ∂g/∂x
+  EXPECT_NEAR(d.a1 - r.observer().G(1), -600.0, 1e-9);  // eq14: no velocity term in ∂g/∂x
   const Design b = make_design("robust_observer", pp, {{"observer_placement", "butterworth"}, {"observer_radius", "500"}}, 1e-3);
-  EXPECT_NEAR(std::abs(b.observer_poles[0]), 500.0, 1e-9);
-  EXPECT_NEAR(b.observer_poles[0].real(), -500.0 / std::sqrt(2.0), 1e-9);
+  EXPECT_NEAR(std::abs(b.observer().poles[0]), 500.0, 1e-9);
+  EXPECT_NEAR(b.observer().poles[0].real(), -500.0 / std::sqrt(2.0), 1e-9);
+}
+
+TEST(Design, EachControllerHasItsOwnPartsAndNoOther) {
+  const auto pp = card();
+  const Design pid = make_design("pid", pp, {}, 1e-3);
+  const Design out = make_design("robust_output", pp, {}, 1e-3);
+  const Design obs = make_design("robust_observer", pp, {{"variant", "reduced"}}, 1e-3);
+  EXPECT_TRUE(pid.pid_part && !pid.full_state_part && !pid.output_part && !pid.observer_part);
+  EXPECT_TRUE(!out.pid_part && !out.full_state_part && out.output_part && !out.observer_part);
+  // the observer-based controller runs the full-state law on the estimate: both parts
+  EXPECT_TRUE(!obs.pid_part && obs.full_state_part && !obs.output_part && obs.observer_part);
+  EXPECT_GT(obs.full_state().epsilon, 0.0);
+  EXPECT_EQ(obs.observer().variant, ObserverVariant::kReducedOrder);
+  try {
+    (void)pid.output();
+    ADD_FAILURE() << "a PID design has no output part";
+  } catch (const DesignError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("'pid'"), std::string::npos) << m;
+    EXPECT_NE(m.find("no output part"), std::string::npos) << m;
+  }
+  EXPECT_THROW((void)out.pid(), DesignError);
+  EXPECT_THROW((void)out.full_state(), DesignError);
+  EXPECT_THROW((void)pid.observer(), DesignError);
 }
 
 TEST(Design, PidTunedToTheSameBandwidth) {
   const auto pp = card();
   const Design d = make_design("pid", pp, {}, 1e-3);
   // s³ + (b1 kd − a1) s² + b1 kp s + b1 ki = (s + 150)³
-  EXPECT_NEAR(d.b1 * d.kd - d.a1, 450.0, 1e-6);
-  EXPECT_NEAR(d.b1 * d.kp, 3 * 150.0 * 150.0, 1e-4);
-  EXPECT_NEAR(d.b1 * d.ki, 150.0 * 150.0 * 150.0, 1e-2);
+  EXPECT_NEAR(d.b1 * d.pid().kd - d.a1, 450.0, 1e-6);
+  EXPECT_NEAR(d.b1 * d.pid().kp, 3 * 150.0 * 150.0, 1e-4);
+  EXPECT_NEAR(d.b1 * d.pid().ki, 150.0 * 150.0 * 150.0, 1e-2);
   EXPECT_FALSE(d.uses_tachometer);
 }
 

@@ -237,7 +237,7 @@ TEST(SaturatedStep, PidIntegratorIsHeldWhileSaturatedOutwards) {
     SCOPED_TRACE("step " + std::to_string(amp) + " deg");
     const StepRun& s = run_step(c, amp);
     const auto& smp = s.result.samples;
-    ASSERT_GT(s.design.ki, 0.0);
+    ASSERT_GT(s.design.pid().ki, 0.0);
     long n_out = 0, n_out_moved = 0, n_moved_elsewhere = 0;
     double p_max_sat = 0.0, p_at_sat_entry = -1.0;
     for (std::size_t k = 1; k < smp.size(); ++k) {

@@ -42,6 +42,57 @@ enum class GammaRule : std::uint8_t { kGeneral33, kCone44, kConeIsotropic44, kLi
 
 using Poles2 = std::array<std::complex<double>, 2>;
 
+/// PID baseline (Fig. 2): u = kp e + ki ∫e + kd ė_f, e = θ^d − θ.
+struct PidPart {
+  double kp = 0.0, ki = 0.0, kd = 0.0;
+  double deriv_tau = 0.0;                  ///< [s] filter of the angle error's derivative
+  bool use_tach = false;                   ///< ė from the tachometer instead of the filtered derivative
+  std::vector<std::complex<double>> poles; ///< the three closed-loop poles the PID was tuned to
+};
+
+/// Robust full-state law, eq. (26)–(28) (also the law of the observer-based controller).
+struct FullStatePart {
+  double epsilon = 0.0;                    ///< boundary layer of eq. (27) [V²]
+};
+
+/// Robust output feedback, eq. (30)–(46).
+struct OutputPart {
+  double gamma = 0.0, gamma_min = 0.0, C1 = 0.0, C2 = 0.0, m1 = 0.0, m2 = 0.0;
+  double m2_theta = 0.0, m2_omega = 0.0;   ///< directional cone bound |e| ≤ m1 + m2θ|x̃1| + m2ω|x̃2|
+  GammaRule gamma_rule = GammaRule::kCone44;
+  Eigen::RowVector2d W = Eigen::RowVector2d::Zero();  ///< [w1 0]
+  double lambda = 0.0;                     ///< C ∝ [λ 1]: the output is y = λθ̃ + θ̃̇
+  double deriv_tau = 0.0;                  ///< [s] filter of the angle derivative
+  /// gamma_rule = pointwise: γ(x,t) = gamma_lin + ρ(x,t)²/(2(C2 + C1 Q(0,0) x̃1²)) in every cycle; `gamma` is
+  /// then its maximum along the reference (x̃ = 0) and gamma_min = ρ_max²/(2 C2).
+  double gamma_lin = 0.0;                  ///< [V/(rad/s)] the γ floor: W + gamma_lin C = the shared linear part
+  /// x̃2 is the filtered derivative of the angle ERROR θ − θ^d (true: unbiased, lags only on x̃2) or, false,
+  /// the filtered derivative of θ minus θ̇^d (the earlier realisation; lags on all of θ̇).
+  bool deriv_of_error = true;
+  /// Motor-side angle resolution δ the design assumes (pot LSB + 2σ noise) and the output's response to one
+  /// step δ of the measured angle, Δy = δ(λ + (1 − e^{−T/τ})/T) (derivative-of-error form).
+  double angle_resolution = 0.0, output_step = 0.0;
+  /// Spectral radius of the sampled linearised loop (ZOH plant, derivative filter, one sample of
+  /// computation-free delay) at the largest gain that runs (γ = gamma); < 1 is required.
+  double discrete_radius = 0.0;
+};
+
+/// Observer of the observer-based controller, eq. (53)–(66) (its law is the FullStatePart's).
+struct ObserverPart {
+  ObserverVariant variant = ObserverVariant::kFullOrder;
+  Eigen::Vector2d G = Eigen::Vector2d::Zero();  ///< continuous gain (full: A − GC; reduced: [0, l])
+  /// Discrete observer at the control period (what update() runs): full order = current-estimator gain L
+  /// with eig(Φ(I − L C)) = e^{p_i T}; reduced order = [0, l_d] with φ22 − l_d φ12 = e^{p T}.
+  Eigen::Vector2d G_discrete = Eigen::Vector2d::Zero();
+  std::vector<std::complex<double>> poles;
+  std::string placement;                   ///< "poles" | "butterworth"
+  plant::LoadParams load_nominal;          ///< the card's nominal load: the observer's model term g(x̂)
+};
+
+/// A design: the part every controller has (plant coefficients, linear part, Lyapunov pair, bounding function,
+/// certificate) and one part per controller law. pid: kPid; full_state: kRobustFullState and kRobustObserver;
+/// output: kRobustOutput; observer: kRobustObserver. The accessors throw DesignError for a part the design
+/// does not have.
 struct Design {
   std::string controller;                 ///< name as given to make_design
   ControllerKind kind = ControllerKind::kPid;
@@ -60,44 +111,7 @@ struct Design {
   Eigen::Matrix2d P = Eigen::Matrix2d::Zero();
   Eigen::Vector2d P_eig = Eigen::Vector2d::Zero();
   double lyapunov_residual = 0.0;          ///< ‖ĀᵀP + PĀ + Q‖/‖Q‖
-
-  // Robust full state / observer (eq. 27–28)
-  std::optional<double> epsilon;
-  // Robust output (eq. 30–46)
-  std::optional<double> gamma, gamma_min, C1, C2, m1, m2;
-  std::optional<double> m2_theta, m2_omega;  ///< directional cone bound |e| ≤ m1 + m2θ|x̃1| + m2ω|x̃2|
-  GammaRule gamma_rule = GammaRule::kCone44;
-  Eigen::RowVector2d W = Eigen::RowVector2d::Zero();  ///< [w1 0]
-  Eigen::RowVector2d C = Eigen::RowVector2d::Zero();  ///< C = BᵀP (output of eq. 31)
-  double spr_lambda = 0.0;                 ///< C ∝ [λ 1]: the output is y = λθ̃ + θ̃̇
-  double deriv_tau = 0.0;                  ///< [s] filter of the angle derivative (output control, PID)
-  /// Output control, gamma_rule = pointwise: γ(x,t) = gamma_lin + ρ(x,t)²/(2(C2 + C1 Q(0,0) x̃1²)) in every
-  /// cycle; `gamma` is then its maximum along the reference (x̃ = 0) and gamma_min = ρ_max²/(2 C2).
-  double gamma_lin = 0.0;                  ///< [V/(rad/s)] the γ floor: W + gamma_lin C = the shared linear part
-  /// Output control: x̃2 is the filtered derivative of the angle ERROR θ − θ^d (true: unbiased, lags only
-  /// on x̃2) or, false, the filtered derivative of θ minus θ̇^d (the earlier realisation; lags on all of θ̇).
-  bool deriv_of_error = true;
-  /// Output control: motor-side angle resolution δ the design assumes (pot LSB + 2σ noise) and the output's
-  /// response to one step δ of the measured angle, Δy = δ(λ + (1 − e^{−T/τ})/T) (derivative-of-error form).
-  double angle_resolution = 0.0, output_step = 0.0;
-  /// Output control: spectral radius of the sampled linearised loop (ZOH plant, derivative filter, one
-  /// sample of computation-free delay) at the largest gain that runs (γ = gamma); < 1 is required.
-  double discrete_radius = 0.0;
-
-  // Observer (eq. 53–66)
-  ObserverVariant observer = ObserverVariant::kNone;
-  Eigen::Vector2d G = Eigen::Vector2d::Zero();  ///< continuous gain (full: A − GC; reduced: [0, l])
-  /// Discrete observer at the control period (what update() runs): full order = current-estimator gain L
-  /// with eig(Φ(I − L C)) = e^{p_i T}; reduced order = [0, l_d] with φ22 − l_d φ12 = e^{p T}.
-  Eigen::Vector2d G_discrete = Eigen::Vector2d::Zero();
-  std::vector<std::complex<double>> observer_poles;
-  std::string observer_placement;          ///< "poles" | "butterworth"
-  plant::LoadParams load_nominal;          ///< the card's nominal load: the observer's model term g(x̂)
-
-  // PID (Fig. 2 baseline): u = kp e + ki ∫e + kd ė_f, e = θ^d − θ
-  double kp = 0.0, ki = 0.0, kd = 0.0;
-  bool pid_use_tach = false;
-  std::vector<std::complex<double>> pid_poles;  ///< the three closed-loop poles the PID was tuned to
+  Eigen::RowVector2d C = Eigen::RowVector2d::Zero();  ///< C = BᵀP (output of eq. 31; full state: S of μ)
 
   // Bounding function (Assumption 2)
   BoundingFunction rho_fn;
@@ -149,6 +163,35 @@ struct Design {
   std::string spr_detail;
 
   bool uses_tachometer = false;
+
+  // The per-controller parts (see above for which kind has which).
+  std::optional<PidPart> pid_part;
+  std::optional<FullStatePart> full_state_part;
+  std::optional<OutputPart> output_part;
+  std::optional<ObserverPart> observer_part;
+
+  [[nodiscard]] const PidPart& pid() const { return part(pid_part, "pid"); }
+  [[nodiscard]] PidPart& pid() { return part(pid_part, "pid"); }
+  [[nodiscard]] const FullStatePart& full_state() const { return part(full_state_part, "full_state"); }
+  [[nodiscard]] FullStatePart& full_state() { return part(full_state_part, "full_state"); }
+  [[nodiscard]] const OutputPart& output() const { return part(output_part, "output"); }
+  [[nodiscard]] OutputPart& output() { return part(output_part, "output"); }
+  [[nodiscard]] const ObserverPart& observer() const { return part(observer_part, "observer"); }
+  [[nodiscard]] ObserverPart& observer() { return part(observer_part, "observer"); }
+
+ private:
+  template <class T>
+  T& part(std::optional<T>& p, const char* name) const {
+    if (!p) throw_missing_part(name);
+    return *p;
+  }
+  template <class T>
+  const T& part(const std::optional<T>& p, const char* name) const {
+    if (!p) throw_missing_part(name);
+    return *p;
+  }
+  /// DesignError "design of '<controller>' (<kind>) has no <name> part".
+  [[noreturn]] void throw_missing_part(const char* name) const;
 };
 
 /// Compute the design. `reference` sets the horizon over which ρ's range, m1 and ε's default are computed
