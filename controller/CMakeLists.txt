@@ -19,8 +19,7 @@ finhil_library(NAME finhil_controller ALIAS finhil::controller
     src/design_report.cpp
     src/controllers.cpp)
 target_link_libraries(finhil_controller
-  PUBLIC finhil::plant_model Eigen3::Eigen
-  PRIVATE nlohmann_json::nlohmann_json)
+  PUBLIC finhil::plant_model Eigen3::Eigen nlohmann_json::nlohmann_json)  # json: certificate_record.hpp
 
 add_subdirectory(sim)    # finhil::sim: the in-process closed loop (emulator + controller)
 
@@ -40,6 +39,7 @@ finhil_gtest(NAME finhil_controller_tests
 finhil_gtest(NAME finhil_certificate_augmented_tests
   SOURCES
     tests/test_certificate_augmented.cpp
+    tests/test_certificate_record.cpp
   LIBS finhil::controller nlohmann_json::nlohmann_json
   LABELS controller unit
   TIMEOUT 300)

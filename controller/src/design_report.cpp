@@ -1,9 +1,13 @@
-// design.json (docs/records.md) and the human table of `finhil design`.
+// design.json (docs/records.md) and the human table of `finhil design`; the reader of design.json's
+// `certificate` sits next to its writer (one schema).
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "finhil/controller/certificate_record.hpp"
 #include "finhil/controller/design.hpp"
 
 namespace finhil::controller {
@@ -118,6 +122,194 @@ json certificate_to_json(const Design& d) {
   c["theta_m_bound_deg"] = E.bound_motor_rad * kR2D;
   c["theta_L_bound_deg"] = E.bound_motor_rad * kR2D * d.gear;
   return c;
+}
+
+namespace {
+
+// ---- the reader: absent or null → NaN / "" / nullopt; a wrong type → CertificateFormatError naming file and key
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+bool finite(double v) { return std::isfinite(v); }
+std::string fmt(double v, int prec = 4) {
+  if (!finite(v)) return std::isnan(v) ? "n/a" : (v > 0 ? "inf" : "-inf");
+  std::ostringstream o;
+  o << std::setprecision(prec) << v;
+  return o.str();
+}
+[[noreturn]] void bad_key(const std::string& fd, const std::string& key, const std::string& why) {
+  throw CertificateFormatError(fd + ": key '" + key + "': " + why);
+}
+const json* field(const json& j, const char* key) {
+  if (!j.is_object() || !j.contains(key) || j.at(key).is_null()) return nullptr;
+  return &j.at(key);
+}
+double num_field(const json& j, const char* key, const std::string& fd, const std::string& path) {
+  const json* v = field(j, key);
+  if (!v) return kNaN;
+  if (!v->is_number()) bad_key(fd, path + key, "expected a number, got " + v->dump());
+  return v->get<double>();
+}
+std::string str_field(const json& j, const char* key, const std::string& fd, const std::string& path) {
+  const json* v = field(j, key);
+  if (!v) return {};
+  if (!v->is_string()) bad_key(fd, path + key, "expected a string, got " + v->dump());
+  return v->get<std::string>();
+}
+std::optional<bool> bool_field(const json& j, const char* key, const std::string& fd, const std::string& path) {
+  const json* v = field(j, key);
+  if (!v) return std::nullopt;
+  if (!v->is_boolean()) bad_key(fd, path + key, "expected true|false, got " + v->dump());
+  return v->get<bool>();
+}
+double nonneg_field(const json& j, const char* key, const std::string& fd, const std::string& path) {
+  const double v = num_field(j, key, fd, path);
+  if (finite(v) && v < 0) bad_key(fd, path + key, "expected a number >= 0, got " + j.at(key).dump());
+  return v;
+}
+const json* object_field(const json& j, const char* key, const std::string& fd, const std::string& path) {
+  const json* v = field(j, key);
+  if (v && !v->is_object()) bad_key(fd, path + key, "expected an object, got " + v->dump());
+  return v;
+}
+// 2x2 matrix as [[a,b],[c,d]] or [a,b,c,d]; false when absent.
+bool mat2_field(const json& j, const char* key, const std::string& fd, double out[2][2], const std::string& path) {
+  const json* m = field(j, key);
+  if (!m) return false;
+  const auto bad = [&] { bad_key(fd, path + key, "expected a 2x2 matrix, got " + m->dump()); };
+  const bool flat = m->is_array() && m->size() == 4;
+  if (!m->is_array() || (!flat && m->size() != 2)) bad();
+  for (std::size_t i = 0; i < 4; ++i) {
+    const json* e = nullptr;
+    if (flat) {
+      e = &(*m)[i];
+    } else {
+      const json& row = (*m)[i / 2];
+      if (!row.is_array() || row.size() != 2) bad();
+      e = &row[i % 2];
+    }
+    if (!e->is_number()) bad();
+    out[i / 2][i % 2] = e->get<double>();
+  }
+  return true;
+}
+
+CertificateAssumptions read_assumptions(const json& a, const std::string& fd) {
+  const std::string p = "certificate.assumptions.";
+  CertificateAssumptions A;
+  A.given = true;
+  A.T_s = num_field(a, "T_s", fd, p);
+  if (finite(A.T_s) && !(A.T_s > 0)) bad_key(fd, p + "T_s", "expected a positive number, got " + fmt(A.T_s));
+  A.rho_max = num_field(a, "rho_max", fd, p);
+  A.delta = num_field(a, "delta", fd, p);
+  A.delta_feedforward = num_field(a, "delta_feedforward", fd, p);
+  A.delta_rho = num_field(a, "delta_rho", fd, p);
+  if (const json* q = object_field(a, "quantisation", fd, p)) {
+    A.quant_theta_m_rad = nonneg_field(*q, "theta_m_rad", fd, p + "quantisation.");
+    A.quant_omega_m_radps = nonneg_field(*q, "omega_m_radps", fd, p + "quantisation.");
+  }
+  if (const json* nb = object_field(a, "noise_bound", fd, p)) {
+    A.noise_theta_m_rad = nonneg_field(*nb, "theta_m_rad", fd, p + "noise_bound.");
+    A.noise_omega_m_radps = nonneg_field(*nb, "omega_m_radps", fd, p + "noise_bound.");
+  }
+  A.u_c_max_V = num_field(a, "u_c_max_V", fd, p);
+  A.saturation_free = bool_field(a, "saturation_free", fd, p);
+  A.no_can_loss = bool_field(a, "no_can_loss", fd, p);
+  A.no_stale_samples = bool_field(a, "no_stale_samples", fd, p);
+  if (const json* box = object_field(a, "box", fd, p))
+    for (auto it = box->begin(); it != box->end(); ++it) {
+      const double v = num_field(*box, it.key().c_str(), fd, p + "box.");
+      if (finite(v)) A.box[it.key()] = v;
+    }
+  return A;
+}
+
+CertificateInductance read_inductance(const json& j, const std::string& fd) {
+  const std::string p = "certificate.inductance.";
+  CertificateInductance I;
+  I.given = true;
+  I.exists = bool_field(j, "exists", fd, p);
+  I.bound_fin_deg = num_field(j, "bound_fin_deg", fd, p);
+  I.bound_motor_deg = num_field(j, "bound_motor_deg", fd, p);
+  I.note = str_field(j, "note", fd, p);
+  return I;
+}
+
+CertificateKind read_kind(const json& c, const std::string& fd) {
+  const std::string kind = str_field(c, "kind", fd, "certificate.");
+  if (kind.empty() || kind == to_string(CertificateKind::kNone)) return CertificateKind::kNone;
+  if (kind == to_string(CertificateKind::kSampledEllipsoid)) return CertificateKind::kSampledEllipsoid;
+  if (kind == "lyapunov_ball" || kind == "output_ball")
+    bad_key(fd, "certificate.kind", "\"" + kind + "\" is a retired certificate kind (no longer scored: the "
+            "certificate is now a sampled-data invariant ellipsoid {x~' M x~ <= c}); expected sampled_ellipsoid|none");
+  bad_key(fd, "certificate.kind", "expected sampled_ellipsoid|none, got \"" + kind + "\"");
+}
+
+const char* const kStateNames[2] = {"theta_m_err_rad", "omega_m_err_radps"};
+
+void read_state_names(const json& c, const std::string& fd, CertificateRecord& cert) {
+  const json* st = field(c, "state");
+  if (!st) return;
+  const bool ok = st->is_array() && st->size() == 2 && (*st)[0].is_string() && (*st)[1].is_string();
+  if (!ok || (*st)[0] != kStateNames[0] || (*st)[1] != kStateNames[1])
+    bad_key(fd, "certificate.state", "expected [\"theta_m_err_rad\", \"omega_m_err_radps\"] (the reporter scores M "
+            "on the motor-side tracking error), got " + st->dump());
+  cert.state = {kStateNames[0], kStateNames[1]};
+}
+
+// M (symmetric positive definite), c > 0, and the projections of E on the angle errors.
+void read_ellipsoid(const json& c, const std::string& fd, double g, CertificateRecord& cert,
+                    std::vector<std::string>& notes) {
+  if (!mat2_field(c, "M", fd, cert.M, "certificate."))
+    bad_key(fd, "certificate.M", "missing, but certificate.kind is sampled_ellipsoid");
+  const double m11 = cert.M[0][0], m12 = cert.M[0][1], m21 = cert.M[1][0], m22 = cert.M[1][1];
+  const double scale = std::max({std::fabs(m11), std::fabs(m12), std::fabs(m22)});
+  if (!(std::fabs(m12 - m21) <= 1e-9 * scale))
+    bad_key(fd, "certificate.M", "not symmetric (M12 = " + fmt(m12, 17) + ", M21 = " + fmt(m21, 17) + ")");
+  const double det = m11 * m22 - m12 * m21;
+  if (!(m11 > 0 && det > 0 && finite(det)))
+    bad_key(fd, "certificate.M", "not positive definite (M11 = " + fmt(m11) + ", det = " + fmt(det) + ")");
+  cert.c = num_field(c, "c", fd, "certificate.");
+  if (!(finite(cert.c) && cert.c > 0))
+    bad_key(fd, "certificate.c", "expected a positive number for sampled_ellipsoid, got " +
+                                     (c.contains("c") ? c["c"].dump() : std::string("nothing")));
+  const double computed = std::sqrt(cert.c * m22 / det) * kR2D;  // max |x~1| over E = sqrt(c (M^-1)_11)
+  cert.bound_motor_deg = num_field(c, "bound_motor_deg", fd, "certificate.");
+  cert.bound_fin_deg = num_field(c, "bound_fin_deg", fd, "certificate.");
+  if (finite(cert.bound_motor_deg)) {
+    cert.bound_source = "design.json";
+    if (std::fabs(cert.bound_motor_deg - computed) > 1e-6 * computed)
+      notes.push_back("design.json certificate.bound_motor_deg = " + fmt(cert.bound_motor_deg, 8) +
+                      " differs from sqrt(c (M^-1)_11) = " + fmt(computed, 8) + " deg");
+  } else {
+    cert.bound_motor_deg = computed;
+    cert.bound_source = "computed sqrt(c (M^-1)_11)";
+  }
+  if (!finite(cert.bound_fin_deg) && finite(g)) cert.bound_fin_deg = cert.bound_motor_deg * g;
+  cert.intersample_peak_fin_deg = num_field(c, "intersample_peak_fin_deg", fd, "certificate.");
+  cert.entry_time_s = num_field(c, "entry_time_s", fd, "certificate.");
+}
+
+}  // namespace
+
+CertificateRecord certificate_from_json(const json& c, const std::string& fd, double g, std::vector<std::string>& notes) {
+  CertificateRecord cert;
+  if (c.is_null()) return cert;
+  if (!c.is_object()) bad_key(fd, "certificate", "expected an object, got " + c.dump());
+  cert.kind = read_kind(c, fd);
+  cert.method = str_field(c, "method", fd, "certificate.");
+  cert.origin = str_field(c, "origin", fd, "certificate.");
+  if (!cert.origin.empty() && cert.origin != "derived" && cert.origin != "declared")
+    bad_key(fd, "certificate.origin", "expected derived|declared, got \"" + cert.origin + "\"");
+  cert.note = str_field(c, "note", fd, "certificate.");
+  if (cert.kind == CertificateKind::kNone) return cert;  // PID, or a design that proved no set: nothing to score
+  read_state_names(c, fd, cert);
+  read_ellipsoid(c, fd, g, cert, notes);
+  if (const json* full = field(c, "full")) {
+    if (!full->is_object()) bad_key(fd, "certificate.full", "expected an object, got " + full->dump());
+    cert.full = *full;
+  }
+  if (const json* ind = object_field(c, "inductance", fd, "certificate.")) cert.inductance = read_inductance(*ind, fd);
+  if (const json* a = object_field(c, "assumptions", fd, "certificate.")) cert.assumptions = read_assumptions(*a, fd);
+  return cert;
 }
 
 std::string design_to_json(const Design& d, int indent) {

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "finhil/controller/certificate_kind.hpp"
+#include "finhil/controller/certificate_record.hpp"
 #include "finhil/reports/records.hpp"
 
 namespace finhil::reports {
@@ -27,48 +28,12 @@ const char* to_string(Expect e);             // "pass" "fail" "outside_certifica
 const char* to_string(StateSource s);        // "truth" "measured"
 const char* to_string(AssumptionStatus s);   // "held" "violated" "unavailable" "not_applicable"
 
-// design.json certificate.assumptions: what the proof of the certificate assumes about the run.
-struct CertificateAssumptions {
-  bool given = false;                  // the block is present
-  double T_s = kNaN;                   // sample period the proof is for [s]
-  double rho_max = kNaN, delta = kNaN, delta_feedforward = kNaN, delta_rho = kNaN;  // informative
-  double quant_theta_m_rad = kNaN;     // half-LSB of the potentiometer, motor side
-  double quant_omega_m_radps = kNaN;   // half-LSB of the tachometer
-  double noise_theta_m_rad = kNaN;     // declared noise bound beyond quantisation (0 = none)
-  double noise_omega_m_radps = kNaN;
-  double u_c_max_V = kNaN;
-  std::optional<bool> saturation_free, no_can_loss, no_stale_samples;  // absent: assumed (see docs)
-  std::map<std::string, double> box;   // d1_min … U_max, informative
-};
-
-// design.json certificate.inductance (informative: the bound of the model with armature inductance).
-struct Inductance {
-  bool given = false;
-  std::optional<bool> exists;
-  double bound_fin_deg = kNaN, bound_motor_deg = kNaN;
-  std::string note;
-};
-
-// The certified set the run is scored against, as read from design.json `certificate`:
-// E = { x~ᵀ M x~ ≤ c }, x~ = [θ_m − θ_mᵈ, ω_m − ω_mᵈ] (true tracking error, motor side).
-struct Certificate {
-  CertificateKind kind = CertificateKind::kNone;
-  std::string method;                  // e.g. "zoh_sampled_invariant_ellipsoid"
-  std::string origin;                  // "derived" | "declared" | "" (not stated)
-  std::vector<std::string> state;      // coordinates of M
-  double M[2][2] = {{kNaN, kNaN}, {kNaN, kNaN}};
-  double c = kNaN;
-  double bound_motor_deg = kNaN;       // projection of E on the motor-angle error
-  double bound_fin_deg = kNaN;         // … on the fin-angle error
-  std::string bound_source;            // "design.json" | "computed sqrt(c (M^-1)_11)"
-  double intersample_peak_fin_deg = kNaN;
-  double entry_time_s = kNaN;          // optional: the certificate's own claim "inside E after this time"
-  nlohmann::json full;                 // optional augmented-state certificate (informative), null when absent
-  Inductance inductance;
-  CertificateAssumptions assumptions;
-  std::string note;
-  bool declared() const { return origin == "declared"; }
-};
+// design.json `certificate` as read by its one reader, beside its writer in the controller library
+// (finhil/controller/certificate_record.hpp): E = { x~ᵀ M x~ ≤ c }, x~ = [θ_m − θ_mᵈ, ω_m − ω_mᵈ] (true tracking
+// error, motor side), the assumptions its proof makes about the run, and the informative 3-state bound.
+using CertificateAssumptions = controller::CertificateAssumptions;
+using Inductance = controller::CertificateInductance;
+using Certificate = controller::CertificateRecord;
 
 // Containment score against E (docs/reports.md §Score).
 struct Stability {
@@ -137,6 +102,10 @@ struct Metrics {
   double observer_peak_error_deg = kNaN;
   double observer_rms_speed_error_radps = kNaN;
   double compute_ns_max = kNaN;
+  // AMP_CMD on the bus → the application the actuator echoes in ACT_APPLIED (status.json loop_latency)
+  double loop_latency_p50_ms = kNaN;
+  double loop_latency_p99_ms = kNaN;
+  double loop_latency_max_ms = kNaN;
 };
 
 struct CriterionResult {
@@ -197,6 +166,7 @@ struct ScoredRun {
   std::string compare_key;               // runs with equal keys ran the same conditions (comparison view)
   std::string compare_title;
   nlohmann::json stop_reasons = nlohmann::json::array();
+  nlohmann::json fault_resets = nlohmann::json::array();  // status.json: Amp_FaultReset in pre-run (bus_timing.hpp)
   PlotData plot;
 };
 
@@ -208,6 +178,11 @@ struct ScoreOptions {
 // Criteria names the reporter understands (docs/reports.md); the bench's known_criteria() and
 // docs/scenario-schema.json list the same names (test: finhil_criteria_lists_test).
 const std::vector<std::string>& supported_criteria();
+
+// The loop-latency line and one line per fault reset of a run, as the HTML and Markdown reports show them
+// ("" / empty: nothing measured, no reset).
+std::string loop_latency_text(const ScoredRun& r);
+std::vector<std::string> fault_reset_texts(const ScoredRun& r);
 
 // Score one run directory. Never throws for a bad or incomplete run: the result is then an ERROR with the
 // reason (file:line:col for malformed records, bad_records = true).
