@@ -1,7 +1,10 @@
 # Robustness suite: corners of the uncertainty box, flow-speed steps, a sudden load change, tachometer loss,
 # 5 % CAN frame loss, sensor noise, a small Monte Carlo sample of the box, a run outside the certified
 # uncertainty set, and a detuned controller the criteria must catch. 23 simulated seconds in total.
-# Commands are on the FIN angle here (the command a vehicle sends), so the load torque matters.
+# Commands are on the FIN angle here (the command a vehicle sends), so the load torque matters. The time mode
+# follows the target (lockstep on the emulator, real time on an actuator profile). On an external actuator (the
+# stand-in, config/actuators/standin.yaml) only can_loss_5pct and pid_detuned_caught run: every other scenario
+# needs a load rig, injected sensor faults or the true state, and is skipped with the reason.
 suite: robustness
 description: Uncertainty-box corners, flow steps, load step, sensor and CAN faults, Monte Carlo, outside the box
 
@@ -9,7 +12,6 @@ defaults:
   plant: {card: ../config/plant/reference_fin.yaml}
   duration_s: 1.5
   settle_time_s: 0.5
-  time_mode: lockstep
   control_period_s: 0.001
   controller: {name: robust_full_state}
   reference: {kind: sine, axis: fin, amplitude_deg: 5, frequency_hz: 1}
@@ -19,6 +21,9 @@ defaults:
     saturation_fraction_max: 0.3
     deadline_misses_max: 0
     e2e_errors_max: 0
+  criteria_by_target:
+    external:
+      deadline_misses_max: 50   # real time on a shared 2-vCPU host: single wake-ups delayed
 
 scenarios:
   - name: box_corners           # 8 runs: every corner of (d1, d2, U)
@@ -67,8 +72,9 @@ scenarios:
       - {kind: tach_loss, t_start_s: 0.75}
     expect: pass
 
-  - name: can_loss_5pct         # 5 % of all frames dropped, in virtual time: deterministic, bit-identical reruns
-    description: 5 % CAN frame loss on every id (lockstep, seeded), observer-based robust control
+  - name: can_loss_5pct         # 5 % of all frames dropped; lockstep: in virtual time, bit-identical reruns; on an
+    # external actuator by the bench's bus decorators on the wall clock (stand-in: RMS 0.063, peak 0.089)
+    description: 5 % CAN frame loss on every id (seeded), observer-based robust control
     controller: {name: robust_observer, params: {observer_placement: butterworth, observer_radius: 200}}
     duration_s: 1.0
     can_faults:

@@ -356,6 +356,9 @@ class BenchInvocation {
     build_ = build_id() + " actuator=" +
              (!o_.actuator_profile.empty() ? o_.actuator_profile : (o_.external_actuator ? "external" : "emulator"));
     plan_ = shard_plan(suites_, shard_ ? shard_->count : 1, build_);
+    if (o_.external_actuator)  // the criteria the suite states for an external actuator (criteria_by_target)
+      for (auto& s : suites_)
+        for (auto& run : s.runs) apply_target_criteria(run, to_string(ActuatorKind::kExternal));
     if (o_.actuator_profile.empty() && !o_.dry_run) return kContinue;
     try {
       profile_ = resolve_actuator_profile(o_.actuator_profile.empty() ? "emulator" : o_.actuator_profile);
@@ -375,8 +378,13 @@ class BenchInvocation {
       if (n.decision == Decision::kError) contradictions += "\n  " + spec.plan.run_id + ": " + n.reason;
       else if (n.decision == Decision::kSkip) negotiated_skips_.emplace_back(spec.plan.run_id, n.reason);
       else negotiated_.push_back(r);
-      // an unpinned time mode follows the target (lockstep on the emulator, real time on an actuator)
-      if (n.decision == Decision::kRun) suites_[r.suite].runs[r.run].plan.time_mode = n.time_mode;
+      // an unpinned time mode follows the target (lockstep on the emulator, real time on an actuator), and so do
+      // the criteria the suite states per target kind (criteria_by_target)
+      if (n.decision == Decision::kRun) {
+        RunSpec& run = suites_[r.suite].runs[r.run];
+        run.plan.time_mode = n.time_mode;
+        apply_target_criteria(run, to_string(profile_->kind));
+      }
     }
     if (!contradictions.empty()) {
       err_ << "finhil bench: actuator '" << profile_->name << "' contradicts the suite (nothing run):"

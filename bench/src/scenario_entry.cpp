@@ -269,18 +269,29 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
   if (auto f = get("sensor_faults")) parse_sensor_faults(*f, t);
   if (auto f = get("can_faults")) parse_can_faults(*f, t);
   parse_criteria(all_layers(layers, "criteria"), t);
+  parse_target_criteria(all_layers(layers, "criteria_by_target"), t);
   if (auto f = get("expect")) {
     if (auto e = enumeration(*f, {"pass", "fail", "outside_certificate", "error"})) r.expect = static_cast<Expect>(*e);
   }
   parse_capabilities(layers, r);
   if (ctl.plugin_no_certificate) {  // certificate criteria need a certificate the plugin can declare
-    if (const auto crit = certificate_criteria_of(r.criteria, r.expect); !crit.empty())
+    std::set<std::string> crit;
+    for (const auto& c : certificate_criteria_of(r.criteria, r.expect)) crit.insert(c);
+    for (const auto& [target, tc] : r.criteria_by_target)
+      for (const auto& c : certificate_criteria_of(tc, r.expect)) crit.insert(c);
+    if (!crit.empty())
       error(*ctl.plugin_no_certificate, "a plugin that can declare a certificate (the scenario uses certificate criteria: " +
-                                            join(crit) + "; this library's table has no certificate function)");
+                                            join({crit.begin(), crit.end()}) + "; this library's table has no certificate function)");
   }
-  if (ctl.profile) {
-    if (const std::string why = apply_controller_profile(*ctl.profile, r); !why.empty())
-      error(*ctl.profile_field, "a profile the scenario does not contradict (" + why + ")");
+  if (ctl.profile) {  // with the criteria of every target the suite states
+    std::string why = apply_controller_profile(*ctl.profile, r);
+    for (auto it = r.criteria_by_target.begin(); why.empty() && it != r.criteria_by_target.end(); ++it) {
+      RunSpec on_target = r;
+      on_target.criteria = it->second;
+      why = apply_controller_profile(*ctl.profile, on_target);
+      if (!why.empty()) why += " (criteria_by_target." + it->first + ")";
+    }
+    if (!why.empty()) error(*ctl.profile_field, "a profile the scenario does not contradict (" + why + ")");
   }
   if (auto f = own.find("sweep"); f != own.end()) parse_sweep(f->second, t);
   if (auto f = own.find("search"); f != own.end()) {  // scenario_search.cpp

@@ -66,7 +66,7 @@ const std::vector<std::string> kScenarioKeys{
     "name",     "description", "plant",        "controller",    "reference",   "disturbance",
     "sensor_faults", "can_faults", "duration_s", "time_mode",   "control_period_s", "settle_time_s",
     "start_delay_s", "watchdog_s", "can_uri",   "seed",        "criteria",    "expect",
-    "requires", "sweep", "compare_group", "search"};
+    "requires", "sweep", "compare_group", "search", "criteria_by_target"};
 // "plugin": a controller plugin (params library=PATH + its own; docs/controller-plugins.md)
 // The controller names a scenario may give: the controller library's built-ins and `plugin`.
 const std::vector<std::string> kControllers = [] {
@@ -82,7 +82,7 @@ const std::vector<std::string> kMoreCriteria{"certified_bound_deg_max",   "entry
                                              "watchdog_trips_max",        "lateness_p99_us_max",
                                              "lateness_max_us_max",       "bus_load_percent_max",
                                              "observer_rms_error_deg_max", "observer_peak_error_deg_max",
-                                             "e2e_timeouts_max"};
+                                             "e2e_timeouts_max",          "loop_latency_ms_max"};
 const std::vector<std::string> kCriteriaKeys = [] {
   std::vector<std::string> v{"rms_fin_error_deg_max", "peak_fin_error_deg_max", "margin_min",
                              "saturation_fraction_max", "deadline_misses_max", "e2e_errors_max",
@@ -90,6 +90,8 @@ const std::vector<std::string> kCriteriaKeys = [] {
   v.insert(v.end(), kMoreCriteria.begin(), kMoreCriteria.end());
   return v;
 }();
+// The actuator profile kinds (bench::ActuatorKind) a suite may state criteria for.
+const std::vector<std::string> kCriteriaTargets{"emulator", "external"};
 const std::vector<std::string> kRefKinds{"constant", "sine", "step", "chirp", "square", "trapezoid", "piecewise"};
 const std::vector<std::string> kSweepFixedKeys{"d1", "d2", "d3", "d4", "d5", "U", "pot_noise", "tach_noise",
                                                "amplitude_deg", "offset_deg", "frequency_hz"};
@@ -256,3 +258,7 @@ void set_kv(std::vector<KeyValue>& kvs, const std::string& key, const std::strin
 }
 
 }  // namespace finhil::bench::detail
+
+namespace finhil::bench {
+const std::vector<std::string>& known_criteria_targets() { return detail::kCriteriaTargets; }
+}  // namespace finhil::bench

@@ -68,6 +68,7 @@ extern const std::vector<std::string> kControllers;
 extern const std::vector<std::string> kCapabilities;
 extern const std::vector<std::string> kMoreCriteria;
 extern const std::vector<std::string> kCriteriaKeys;
+extern const std::vector<std::string> kCriteriaTargets;  // the keys of `criteria_by_target:`
 extern const std::vector<std::string> kRefKinds;
 extern const std::vector<std::string> kSweepFixedKeys;
 
@@ -292,6 +293,8 @@ class Loader {
   void parse_sensor_faults(const Field& f, Template& t);
   void parse_can_faults(const Field& f, Template& t);
   void parse_criteria(const std::vector<Field>& layers, Template& t);
+  void parse_criteria_layer(const Field& layer, Criteria& c);
+  void parse_target_criteria(const std::vector<Field>& layers, Template& t);
   void parse_sweep(const Field& f, Template& t);
   bool valid_sweep_key(const Field& kf, const std::string& key, const Template& t);
   void parse_grid(const Field& g, Template& t);

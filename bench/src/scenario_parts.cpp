@@ -464,41 +464,71 @@ void drop_criterion(Criteria& c, const std::string& k) {
 }  // namespace
 
 void Loader::parse_criteria(const std::vector<Field>& layers, Template& t) {
-  Criteria& c = t.base.criteria;
-  for (const Field& layer : layers) {  // outermost first; later layers override key by key
+  for (const Field& layer : layers) parse_criteria_layer(layer, t.base.criteria);  // outermost first
+}
+
+// `criteria_by_target:` {emulator: CRITERIA, external: CRITERIA}: each target's criteria are every `criteria:`
+// layer, then every layer's block for that target (outermost first), key by key — a line for the target beats a
+// line for every target. The emulator's set becomes the run's `criteria` (the default target).
+void Loader::parse_target_criteria(const std::vector<Field>& layers, Template& t) {
+  if (layers.empty()) return;
+  std::map<std::string, std::vector<Field>> blocks;
+  for (const Field& layer : layers) {
     FieldMap m;
-    if (!collect(layer, kCriteriaKeys, m)) continue;
-    for (const auto& [k, f] : m) {
-      if (f.value.IsNull() && k != "margin_min") {  // `KEY: null` drops a criterion inherited from the defaults
-        drop_criterion(c, k);
-      } else if (k == "rms_fin_error_deg_max") {
-        if (auto v = positive(f)) c.rms_fin_error_deg_max = *v;
-      } else if (k == "peak_fin_error_deg_max") {
-        if (auto v = positive(f)) c.peak_fin_error_deg_max = *v;
-      } else if (k == "margin_min" && f.value.IsNull()) {
-        c.margin_min.reset();
-        c.margin_disabled = true;
-      } else if (k == "margin_min") {
-        c.margin_disabled = false;
-        if (auto v = number_in(f, -HUGE_VAL, false, 1.0, true, "a margin < 1 (margin = 1 - sup sqrt(V/c))"))
-          c.margin_min = *v;
-      } else if (k == "saturation_fraction_max") {
-        if (auto v = number_in(f, 0.0, false, 1.0, false, "a fraction in [0, 1]")) c.saturation_fraction_max = *v;
-      } else if (k == "deadline_misses_max") {
-        if (auto v = unsigned_int(f)) c.deadline_misses_max = *v;
-      } else if (k == "e2e_errors_max") {
-        if (auto v = unsigned_int(f)) c.e2e_errors_max = *v;
-      } else if (k == "entered_certificate") {
-        if (auto v = boolean(f)) c.entered_certificate = *v;
-      } else if (k == "certified_bound_deg_max") {  // the fin-angle bound the design's certificate must prove
-        if (auto v = positive(f)) c.more[k] = *v;
-      } else if (k == "can_errors_max" || k == "watchdog_trips_max" || k == "e2e_timeouts_max") {
-        if (auto v = unsigned_int(f)) c.more[k] = static_cast<double>(*v);
-      } else {
-        if (auto v = non_negative(f)) c.more[k] = *v;
-      }
+    if (!collect(layer, kCriteriaTargets, m)) continue;
+    for (auto& [target, f] : m) blocks[target].push_back(std::move(f));
+  }
+  for (const std::string& target : kCriteriaTargets) {
+    Criteria c = t.base.criteria;
+    for (const Field& f : blocks[target]) parse_criteria_layer(f, c);
+    t.base.criteria_by_target[target] = std::move(c);
+  }
+  t.base.criteria = t.base.criteria_by_target.at("emulator");
+}
+
+// One `criteria:` mapping over `c`, key by key (`KEY: null` drops an inherited criterion).
+void Loader::parse_criteria_layer(const Field& layer, Criteria& c) {
+  FieldMap m;
+  if (!collect(layer, kCriteriaKeys, m)) return;
+  for (const auto& [k, f] : m) {
+    if (f.value.IsNull() && k != "margin_min") {  // `KEY: null` drops a criterion inherited from the defaults
+      drop_criterion(c, k);
+    } else if (k == "rms_fin_error_deg_max") {
+      if (auto v = positive(f)) c.rms_fin_error_deg_max = *v;
+    } else if (k == "peak_fin_error_deg_max") {
+      if (auto v = positive(f)) c.peak_fin_error_deg_max = *v;
+    } else if (k == "margin_min" && f.value.IsNull()) {
+      c.margin_min.reset();
+      c.margin_disabled = true;
+    } else if (k == "margin_min") {
+      c.margin_disabled = false;
+      if (auto v = number_in(f, -HUGE_VAL, false, 1.0, true, "a margin < 1 (margin = 1 - sup sqrt(V/c))"))
+        c.margin_min = *v;
+    } else if (k == "saturation_fraction_max") {
+      if (auto v = number_in(f, 0.0, false, 1.0, false, "a fraction in [0, 1]")) c.saturation_fraction_max = *v;
+    } else if (k == "deadline_misses_max") {
+      if (auto v = unsigned_int(f)) c.deadline_misses_max = *v;
+    } else if (k == "e2e_errors_max") {
+      if (auto v = unsigned_int(f)) c.e2e_errors_max = *v;
+    } else if (k == "entered_certificate") {
+      if (auto v = boolean(f)) c.entered_certificate = *v;
+    } else if (k == "certified_bound_deg_max") {  // the fin-angle bound the design's certificate must prove
+      if (auto v = positive(f)) c.more[k] = *v;
+    } else if (k == "can_errors_max" || k == "watchdog_trips_max" || k == "e2e_timeouts_max") {
+      if (auto v = unsigned_int(f)) c.more[k] = static_cast<double>(*v);
+    } else {
+      if (auto v = non_negative(f)) c.more[k] = *v;
     }
   }
 }
 
 }  // namespace finhil::bench::detail
+
+namespace finhil::bench {
+bool apply_target_criteria(RunSpec& run, const std::string& target_kind) {
+  const auto it = run.criteria_by_target.find(target_kind);
+  if (it == run.criteria_by_target.end()) return false;
+  run.criteria = it->second;
+  return true;
+}
+}  // namespace finhil::bench

@@ -12,22 +12,7 @@ PY=/usr/bin/python3
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 rm -rf "$OUT"
 mkdir -p "$OUT"
-$PY - "$ROOT/scenarios/paper.yaml" "$OUT/paper_realtime.yaml" <<'PYEOF'
-import os, sys, yaml
-src, dst = sys.argv[1], sys.argv[2]
-s = yaml.safe_load(open(src))
-d = s.setdefault("defaults", {})
-d["time_mode"] = "realtime"
-d["start_delay_s"] = 0.3
-card = d["plant"]["card"]
-d["plant"]["card"] = os.path.normpath(os.path.join(os.path.dirname(src), card))
-c = d.setdefault("criteria", {})
-c["deadline_misses_max"] = 50
-c["e2e_errors_max"] = 0
-c["e2e_timeouts_max"] = 0
-s["suite"] = "paper_realtime"
-yaml.safe_dump(s, open(dst, "w"), sort_keys=False)
-PYEOF
+"$ROOT/tools/rt-repeat.sh" --write-suite "$OUT/paper_realtime.yaml"  # the real-time copy (criteria above)
 # One attempt: the suite into OUT/report-N, then the per-node checks. Returns 0 when everything held.
 attempt() {
   local n=$1 rc=0

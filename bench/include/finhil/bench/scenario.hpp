@@ -161,6 +161,10 @@ struct RunSpec {
   /// (bench::negotiate: lockstep on the emulator, real time on an external actuator; plan.time_mode = lockstep
   /// until then) and lockstep is not a required capability.
   bool time_mode_pinned = false;
+  /// The criteria of each target kind ("emulator" | "external", the actuator profile's kind), when the suite
+  /// states `criteria_by_target:` (docs/scenarios.md, "Criteria per target"): `criteria:` merged with the
+  /// target's block. Empty when it states none. `criteria` holds the emulator's until apply_target_criteria.
+  std::map<std::string, Criteria> criteria_by_target;
   std::string description;
   std::string plant_card_path;  ///< resolved path of the plant card file
   std::string source_file;      ///< suite file that defined the scenario
@@ -239,10 +243,15 @@ struct LoadOptions {
 /// Load several suites; validation errors of all files are collected into one ScenarioError.
 [[nodiscard]] std::vector<Suite> load_suites(const std::vector<std::string>& paths, const LoadOptions& options = {});
 
+/// The run's criteria on a target kind ("emulator" | "external"): its `criteria_by_target` entry replaces
+/// `criteria`. Returns false (criteria unchanged) when the suite states no criteria for targets.
+bool apply_target_criteria(RunSpec& run, const std::string& target_kind);
+
 /// The known controller names, capabilities and sweep keys (for docs, CLI help and tests).
 [[nodiscard]] const std::vector<std::string>& known_controllers();
 [[nodiscard]] const std::vector<std::string>& known_capabilities();
 [[nodiscard]] const std::vector<std::string>& known_criteria();
+[[nodiscard]] const std::vector<std::string>& known_criteria_targets();  ///< the keys of `criteria_by_target:`
 
 /// plan.json: every Plan field (IDL names), plus "criteria", "expect", "requires", "sweep", provenance.
 [[nodiscard]] nlohmann::json to_json(const RunSpec& run);
