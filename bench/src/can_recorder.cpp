@@ -3,10 +3,11 @@
 
 #include <unistd.h>
 
+#include <cinttypes>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fcntl.h>
 #include <optional>
 #include <stdexcept>
 #include <system_error>
@@ -106,24 +107,34 @@ std::optional<std::int64_t> frame_tick(const hil_io::CanFrame& f, std::int64_t l
   }
 }
 
-void fsync_file(const fs::path& p) noexcept {
-  if (const int fd = ::open(p.c_str(), O_RDONLY); fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
+// One candump line `(sec.usec) IFACE FRAME` appended to `out` (false: the frame does not format or the write
+// failed; the file keeps the error).
+bool append_line(reports::AtomicFile& out, const hil_io::CanFrame& f, const char* iface) noexcept {
+  char frame[160];
+  if (hil_io::format_can_frame(f, frame, sizeof frame) == 0) return false;
+  const std::int64_t t = f.timestamp_ns < 0 ? 0 : f.timestamp_ns;
+  char line[224];
+  const int n = std::snprintf(line, sizeof line, "(%010" PRId64 ".%06" PRId64 ") %s %s\n",
+                              static_cast<std::int64_t>(t / 1000000000), static_cast<std::int64_t>((t % 1000000000) / 1000),
+                              iface, frame);
+  if (n <= 0 || static_cast<std::size_t>(n) >= sizeof line) return false;
+  return out.write(std::string_view(line, static_cast<std::size_t>(n)));
 }
+
+constexpr const char* kIface = "vcan0";
 
 }  // namespace
 
 std::uint64_t write_simulated_time_log(const fs::path& wall_log, const fs::path& out, double period_s) {
   hil_io::CandumpLogReader in(wall_log.string());
-  std::unique_ptr<hil_io::CandumpLogWriter> w;
+  reports::AtomicFile w(out);
   std::int64_t last_tick = -1, sim_ns = 0, epoch_ns = 0;
   std::uint64_t n = 0;
+  std::string iface;
   while (auto rec = in.next()) {
     hil_io::CanFrame f = rec->frame;
-    if (!w) {
-      w = std::make_unique<hil_io::CandumpLogWriter>(out.string(), rec->interface_name);
+    if (n == 0) {
+      iface = rec->interface_name;
       constexpr std::int64_t kSecond = 1'000'000'000;
       epoch_ns = f.timestamp_ns > 0 ? f.timestamp_ns / kSecond * kSecond : 0;  // the run's start, whole seconds
     }
@@ -132,19 +143,18 @@ std::uint64_t write_simulated_time_log(const fs::path& wall_log, const fs::path&
       sim_ns = std::max(sim_ns, static_cast<std::int64_t>(std::llround(static_cast<double>(*k) * period_s * 1e9)));
     }
     f.timestamp_ns = epoch_ns + sim_ns;
-    if (!w->write(f)) throw std::runtime_error(out.string() + ": write failed");
+    if (!append_line(w, f, iface.c_str()) && w.error() == 0)
+      throw std::runtime_error(out.string() + ": frame " + std::to_string(n + 1) + " cannot be formatted");
     ++n;
   }
   if (in.malformed_lines() > 0)
     throw std::runtime_error(wall_log.string() + ": " + std::to_string(in.malformed_lines()) + " malformed line(s)");
-  if (!w) w = std::make_unique<hil_io::CandumpLogWriter>(out.string(), "vcan0");  // an empty log stays empty
-  w->flush();
+  w.commit();  // throws WriteError naming `out`, the bytes and the cause
   return n;
 }
 
 CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
-    : tmp_(dir / (".can.log.rec." + std::to_string(::getpid()))) {
-  log_ = std::make_unique<hil_io::CandumpLogWriter>(tmp_.string(), "vcan0");
+    : log_(std::make_unique<reports::AtomicFile>(dir / "can.log")) {
   stamps_.reserve(1 << 14);
   hil_io::BusOptions bo;
   bo.rx_queue_capacity = 1 << 12;
@@ -152,8 +162,6 @@ CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
     bus_ = hil_io::make_bus(uri, bo);
   } catch (const std::exception& e) {
     log_.reset();
-    std::error_code ec;
-    fs::remove(tmp_, ec);
     throw std::runtime_error(std::string("CAN listener: ") + e.what());
   }
   bus_->set_receive_callback([this](const hil_io::CanFrame& f) {
@@ -175,7 +183,7 @@ CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
         }
       }
     }
-    log_->write(f);
+    (void)append_line(*log_, f, kIface);  // a write error is kept by log_ and reported by finish()
     stamps_.push_back(st);
     count_.fetch_add(1, std::memory_order_relaxed);
   });
@@ -184,8 +192,6 @@ CanRecorder::CanRecorder(const std::string& uri, const fs::path& dir)
   } catch (const std::exception& e) {
     bus_.reset();
     log_.reset();
-    std::error_code ec;
-    fs::remove(tmp_, ec);
     throw std::runtime_error(std::string("CAN listener: ") + e.what());
   }
 }
@@ -220,25 +226,21 @@ BusStats CanRecorder::finish(const fs::path& dest, bool lockstep, double duratio
   }
   s.error_frames = errors;
   s.rx_dropped = dropped;
-  log_->flush();
-  log_.reset();  // closes the file
-  fsync_file(tmp_);
-  if (lockstep && period_s > 0.0) {
-    // Lockstep: can.log on simulated time (start second + tick × period), the wall clock in can.wall.log.
-    const fs::path sim_tmp = tmp_.parent_path() / (".can.log.rec.sim." + std::to_string(::getpid()));
-    try {
-      (void)write_simulated_time_log(tmp_, sim_tmp, period_s);
-    } catch (...) {
-      std::error_code ec;
-      fs::remove(sim_tmp, ec);
-      throw;
+  try {
+    if (lockstep && period_s > 0.0) {
+      // Lockstep: can.log on simulated time (start second + tick × period), the wall clock in can.wall.log.
+      log_->flush();  // throws the write error
+      (void)write_simulated_time_log(log_->temp_path(), dest, period_s);
+      log_->commit(dest.parent_path() / "can.wall.log");
+    } else {
+      log_->commit(dest);
     }
-    fsync_file(sim_tmp);
-    fs::rename(tmp_, dest.parent_path() / "can.wall.log");
-    fs::rename(sim_tmp, dest);
-  } else {
-    fs::rename(tmp_, dest);
+  } catch (const std::exception& e) {
+    s.record_error = e.what();
+    std::error_code ec;
+    fs::remove(dest, ec);  // a can.log whose wall-clock twin was lost is not left either
   }
+  log_.reset();
   bus_.reset();
   return s;
 }
@@ -246,9 +248,7 @@ BusStats CanRecorder::finish(const fs::path& dest, bool lockstep, double duratio
 void CanRecorder::discard() noexcept {
   stop();
   bus_.reset();
-  log_.reset();
-  std::error_code ec;
-  if (!tmp_.empty()) fs::remove(tmp_, ec);
+  log_.reset();  // removes the temporary
 }
 
 }  // namespace finhil::bench

@@ -71,6 +71,13 @@ void read_run_json(ScoredRun& r, Scoring& s) {
     const auto truth = get_bool(s.run, "truth", fr);
     r.truth = truth ? *truth : r.actuator != "external";
     if (r.outcome.empty()) throw RecordError(fr + ": key 'outcome' missing");
+    // The bench could not write every record (a full disk): the run is not scored, the error says why.
+    if (const auto c = get_bool(s.run, "complete", fr); c && !*c) {
+      const std::string why = get_str(s.run, "error", fr);
+      r.reasons.push_back("records incomplete, not scored: " + (why.empty() ? std::string("run.json says complete: false") : why));
+      s.incomplete = true;
+      return;
+    }
     if (r.outcome != "completed") {
       r.reasons.push_back("run " + r.outcome + (r.outcome_reason.empty() ? "" : ": " + r.outcome_reason));
       s.incomplete = true;

@@ -10,3 +10,5 @@ set_target_properties(finhil_fd_lister PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMA
 finhil_gtest(NAME finhil_faults_spawn_test SOURCES spawn_fds_test.cpp LIBS finhil::bench TIMEOUT 60)
 target_compile_definitions(finhil_faults_spawn_test PRIVATE FINHIL_FD_LISTER="$<TARGET_FILE:finhil_fd_lister>")
 add_dependencies(finhil_faults_spawn_test finhil_fd_lister)
+finhil_gtest(NAME finhil_faults_full_disk_test SOURCES full_disk_test.cpp LIBS finhil::bench finhil::reports TIMEOUT 60)
+target_compile_definitions(finhil_faults_full_disk_test PRIVATE FINHIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -2,6 +2,7 @@
 // finhil::bench — the bench's passive listener on a run's CAN bus: every frame it sees goes to a candump
 // log (`(sec.usec) vcan0 ID#DATA`, replayable with canplayer) in a temporary file, which finish() renames
 // into place. It never transmits.
+#include "finhil/reports/atomic_file.hpp"
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -30,6 +31,9 @@ struct BusStats {
   double load_percent_max = 0.0;     ///< max over 100 ms windows
   double frames_per_s = 0.0;
   double bitrate_bps = 1e6;
+  /// Why can.log could not be written (path, bytes written, cause: a full disk is "No space left on device
+  /// (ENOSPC)"); "" when it was. The log is then absent, never cut short under its final name.
+  std::string record_error;
 };
 
 /// Bus load of a frame list. `lockstep`: windows of `window_ticks` SYNC frames of `period_s` each; else
@@ -59,15 +63,16 @@ struct ControllerPresence {
 /// run's start epoch, is the first frame's wall-clock stamp rounded down to a whole second, so tick k's frames are
 /// stamped E + k·T and stamp − E (the fraction, for runs under a second) is the `t_s` of timeseries.csv.
 /// (A zero epoch would do for python-can but not for can-utils' log2asc, which takes second 0 as "no start
-/// time yet".) Returns the lines written; throws std::runtime_error naming the file on a malformed line or an
-/// I/O error.
+/// time yet".) `out` is written atomically (temporary + rename). Returns the lines written; throws
+/// std::runtime_error naming the file on a malformed line, reports::WriteError on a write error.
 std::uint64_t write_simulated_time_log(const std::filesystem::path& wall_log, const std::filesystem::path& out,
                                        double period_s);
 
 class CanRecorder {
  public:
-  /// Opens the bus `uri` as a listener (throws std::runtime_error naming the URI) and a temporary log file
-  /// `<dir>/.can.log.rec.<pid>` (dir must exist).
+  /// Opens the bus `uri` as a listener (throws std::runtime_error naming the URI) and the log streamed to a
+  /// temporary file `<dir>/.can.log.tmp.RANDOM` (dir must exist). A write error while recording is kept (the
+  /// first one: path, bytes, cause) and the later frames are not written.
   CanRecorder(const std::string& uri, const std::filesystem::path& dir);
   ~CanRecorder();
   CanRecorder(const CanRecorder&) = delete;
@@ -75,7 +80,9 @@ class CanRecorder {
 
   /// Stops listening, flushes and renames the log to `dest` (atomic). Returns the bus statistics. Lockstep
   /// (period_s > 0): `dest` is on simulated time (write_simulated_time_log) and the wall-clock log (the
-  /// listener's CLOCK_REALTIME receive stamps, same lines) goes to can.wall.log next to it.
+  /// listener's CLOCK_REALTIME receive stamps, same lines) goes to can.wall.log next to it. A write failure
+  /// (a full disk) does not throw: no log is left under `dest` and BusStats::record_error names it
+  /// (write_run_records then marks the run's records incomplete).
   BusStats finish(const std::filesystem::path& dest, bool lockstep, double duration_s, double period_s);
   /// Stops listening and removes the temporary log (run abandoned).
   void discard() noexcept;
@@ -84,8 +91,7 @@ class CanRecorder {
 
  private:
   void stop() noexcept;
-  std::filesystem::path tmp_;
-  std::unique_ptr<hil_io::CandumpLogWriter> log_;
+  std::unique_ptr<reports::AtomicFile> log_;
   std::unique_ptr<hil_io::Bus> bus_;
   std::mutex mu_;
   std::vector<FrameStamp> stamps_;
