@@ -12,6 +12,7 @@
 #include <finhil/msg/finhil.h>
 #include <nlohmann/json.hpp>
 
+#include "finhil/bench/bus_timing.hpp"
 #include "finhil/bench/can_recorder.hpp"
 #include "finhil/bench/scenario.hpp"
 
@@ -27,6 +28,7 @@ struct RunData {
   std::vector<msg::RunResult> results;          ///< RunResult of each node
   std::vector<std::string> stop_reasons;        ///< why the run ended (bench + nodes)
   std::optional<BusStats> bus;
+  std::optional<BusTiming> timing;              ///< loop latency and fault resets, from can.log
 };
 
 /// run.json.
@@ -57,11 +59,8 @@ struct RunOutcome {
 [[nodiscard]] const char* to_string(msg::NodeRole r) noexcept;
 
 /// Writes plan.json (to_json(spec)), design.json (when received), timeseries.csv, status.json, logs/<node>.log
-/// (from `logs`, node → text), run.mcap (unless !mcap; bench/run_mcap.hpp), then run.json (`complete: true`).
-/// `dir` must exist; can.log is put there by the CanRecorder. Every file is written atomically. When a record
-/// cannot be written (a full disk; or can.log: data.bus->record_error), run.json says `complete: false`,
-/// outcome "error" and the error (path, bytes, cause), if it can be written at all, and this throws
-/// std::runtime_error "records incomplete: ERROR".
+/// (from `logs`, node → text), run.mcap (unless !mcap; bench/run_mcap.hpp), then run.json. `dir` must exist;
+/// can.log is put there by the CanRecorder.
 void write_run_records(const std::filesystem::path& dir, const RunSpec& spec, const RunData& data,
                        const RunOutcome& outcome, const std::map<std::string, std::string>& logs, bool mcap = true);
 
