@@ -52,6 +52,7 @@ finhil_gtest(NAME finhil_bench_scenario_test
   SOURCES
     tests/scenario_test.cpp
     tests/scenario_bad_test.cpp
+    tests/scenario_targets_test.cpp
   LIBS
     finhil::bench
   LABELS bench)
@@ -212,6 +213,24 @@ if(FINHIL_BUILD_TESTS)
       # Real time against a Python real-time stand-in: run alone, so the parallel fuzzer builds at the start of
       # a ctest -j run cannot starve it (a starved start-up is an infrastructure ERROR, not an interlock).
       LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+  endforeach()
+endif()
+# The shipped suites, unchanged, against the stand-in actuator in real time (SCHED_FIFO where permitted):
+# `actuator check` predicts `bench run` exactly and every run meets its expect under the suite's external
+# criteria (tools/standin_actuator/tests/suites_test.sh). DDS domains 134/135, udp CAN ports 46101/46102.
+if(FINHIL_BUILD_TESTS)
+  set(_suite_index 0)
+  foreach(suite paper robustness)
+    math(EXPR _domain "134 + ${_suite_index}")
+    math(EXPR _port "46101 + ${_suite_index}")
+    math(EXPR _suite_index "${_suite_index} + 1")
+    add_test(NAME finhil_standin_suite_${suite}
+      COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+              bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/suites_test.sh $<TARGET_FILE:finhil>
+                   scenarios/${suite}.yaml ${_domain} ${_port}
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_standin_suite_${suite} PROPERTIES
+      LABELS "bench;actuator;standin;e2e;realtime" SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
   endforeach()
 endif()
 # The bench's reaction to the stand-in's sensor misbehaviours (stuck pot, a clipped TACH's name, a latched fault

@@ -197,8 +197,11 @@ void reset_run_dir(const fs::path& dir) {
   fs::create_directories(dir);
 }
 
-void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& d, const RunOutcome& o,
-                       const std::map<std::string, std::string>& logs, bool mcap) {
+namespace {
+
+// The records written from memory (everything but run.json, run.mcap and can.log, which the CanRecorder put).
+void write_data_records(const fs::path& dir, const RunSpec& spec, const RunData& d,
+                        const std::map<std::string, std::string>& logs) {
   using reports::write_file_atomic;
   write_file_atomic(dir / "plan.json", to_json(spec).dump(2) + "\n");
   if (d.design_json) {
@@ -214,10 +217,53 @@ void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& 
     fs::create_directories(dir / "logs");
     for (const auto& [node, text] : logs) write_file_atomic(dir / "logs" / (node + ".log"), text);
   }
+}
+
+// Marks the run's records incomplete and throws "records incomplete: ERROR". run.json says so (complete: false,
+// outcome error, the error), written if at all possible: when the disk is full, the bulk records go first to
+// make room (an incomplete run is not scored anyway). If even that fails there is no run.json, and its
+// absence marks the run incomplete.
+[[noreturn]] void mark_incomplete(const fs::path& dir, json run, std::string error) {
+  run["complete"] = false;
+  run["outcome"] = "error";
+  run["reason"] = "records incomplete: " + error;
+  run["error"] = error;
+  run.erase("mcap");
+  const std::string text = run.dump(2) + "\n";
+  std::error_code ec;
+  try {
+    reports::write_file_atomic(dir / "run.json", text);
+  } catch (const std::exception&) {
+    for (const char* bulk : {"timeseries.csv", "run.mcap", "can.wall.log", "can.log"}) fs::remove(dir / bulk, ec);
+    try {
+      reports::write_file_atomic(dir / "run.json", text);
+    } catch (const std::exception& e) {
+      fs::remove(dir / "run.json", ec);
+      error += std::string("; run.json (the incomplete-run marker) not written either: ") + e.what();
+    }
+  }
+  throw std::runtime_error("records incomplete: " + error);
+}
+
+}  // namespace
+
+void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& d, const RunOutcome& o,
+                       const std::map<std::string, std::string>& logs, bool mcap) {
+  // The first record that could not be written (can.log from the recorder, then ours): path, bytes, cause.
+  std::string error = d.bus ? d.bus->record_error : std::string();
+  if (error.empty()) {
+    try {
+      write_data_records(dir, spec, d, logs);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+  }
   json run{{"run_id", spec.plan.run_id},     {"suite", spec.plan.suite}, {"scenario", spec.plan.scenario},
            {"outcome", o.outcome},          {"reason", o.reason},       {"wall_s", o.wall_s},
-           {"actuator", o.actuator},        {"truth", o.truth},         {"controller_kind", o.controller_kind}};
+           {"actuator", o.actuator},        {"truth", o.truth},         {"controller_kind", o.controller_kind},
+           {"complete", error.empty()}};
   if (!o.controller_profile.empty()) run["controller_profile"] = o.controller_profile;
+  if (!error.empty()) mark_incomplete(dir, run, error);
   if (mcap) {  // after the other records: it is made from them (timeseries.csv, can.log)
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
@@ -230,7 +276,11 @@ void write_run_records(const fs::path& dir, const RunSpec& spec, const RunData& 
       run["mcap"] = json{{"error", e.what()}};
     }
   }
-  write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
+  try {
+    reports::write_file_atomic(dir / "run.json", run.dump(2) + "\n");  // last: the run is complete
+  } catch (const std::exception& e) {
+    mark_incomplete(dir, run, e.what());
+  }
 }
 
 }  // namespace finhil::bench

@@ -111,6 +111,8 @@ struct RunSlot::Impl {
     o.domain_id = cfg.domain_id;
     o.partition = cfg.partition;
     o.profile_file = cfg.dds_profile;
+    o.security_dir = cfg.security_dir;
+    o.security_role = cfg.security_role;
     o.name = "finhil-bench-slot" + std::to_string(cfg.index);
     dp = std::make_unique<dds::Participant>(o);
     plan_w = std::make_unique<dds::PlanWriter>(*dp);
@@ -219,6 +221,10 @@ struct RunSlot::Impl {
     if (!cfg.dds_profile.empty()) {
       a.push_back("--dds-profile");
       a.push_back(cfg.dds_profile);
+    }
+    if (!cfg.security_dir.empty()) {
+      a.push_back("--security");
+      a.push_back(cfg.security_dir);
     }
     if (cfg.fresh_nodes) a.push_back("--once");
     const auto& extra = role == "plant" ? cfg.plant_args : cfg.controller_args;
@@ -330,6 +336,9 @@ struct RunSlot::Impl {
           << cfg.partition << "'): no " << missing << " (writer matches: truth " << store.truth_matches << " since "
           << truth_matches_at_spawn << ", telemetry " << store.telemetry_matches << " since " << telemetry_matches_at_spawn
           << ")";
+        if (!cfg.security_dir.empty())
+          m << "; with --security " << cfg.security_dir << " only nodes whose identity the CA of that directory "
+            << "signed are discovered";
         return m.str();
       }
       store.cv.wait_for(lk, std::chrono::milliseconds(10));

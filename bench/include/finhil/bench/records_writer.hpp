@@ -59,8 +59,11 @@ struct RunOutcome {
 [[nodiscard]] const char* to_string(msg::NodeRole r) noexcept;
 
 /// Writes plan.json (to_json(spec)), design.json (when received), timeseries.csv, status.json, logs/<node>.log
-/// (from `logs`, node → text), run.mcap (unless !mcap; bench/run_mcap.hpp), then run.json. `dir` must exist;
-/// can.log is put there by the CanRecorder.
+/// (from `logs`, node → text), run.mcap (unless !mcap; bench/run_mcap.hpp), then run.json (`complete: true`).
+/// `dir` must exist; can.log is put there by the CanRecorder. Every file is written atomically. When a record
+/// cannot be written (a full disk; or can.log: data.bus->record_error), run.json says `complete: false`,
+/// outcome "error" and the error (path, bytes, cause), if it can be written at all, and this throws
+/// std::runtime_error "records incomplete: ERROR".
 void write_run_records(const std::filesystem::path& dir, const RunSpec& spec, const RunData& data,
                        const RunOutcome& outcome, const std::map<std::string, std::string>& logs, bool mcap = true);
 
