@@ -488,6 +488,8 @@ void metric_rows(std::ostringstream& o, const ScoredRun& r) {
   if (std::isfinite(m.observer_rms_error_deg))
     kv(o, "observer estimation error", "rms " + f4(m.observer_rms_error_deg) + " / peak " + f4(m.observer_peak_error_deg) +
                                            " deg (motor), speed rms " + f4(m.observer_rms_speed_error_radps) + " rad/s");
+  if (const std::string l = loop_latency_text(r); !l.empty()) kv(o, "loop latency", l);
+  for (const auto& t : fault_reset_texts(r)) kv(o, "fault reset", t);
   if (!r.stop_reasons.empty()) kv(o, "stop reasons", r.stop_reasons.dump());
 }
 

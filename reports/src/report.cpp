@@ -294,6 +294,20 @@ void markdown_assumptions(std::ostringstream& o, const SuiteReport& rep) {
   }
 }
 
+// Loop latency and fault resets of the runs that have them.
+void markdown_actuator_timing(std::ostringstream& o, const SuiteReport& rep) {
+  bool any = false;
+  for (const auto& r : rep.runs) {
+    const std::string l = loop_latency_text(r);
+    const auto resets = fault_reset_texts(r);
+    if (l.empty() && resets.empty()) continue;
+    if (!any) o << "\n### Actuator loop latency and fault resets\n\n| run | loop latency | fault reset |\n|---|---|---|\n";
+    any = true;
+    o << "| " << md_cell(r.suite + "/" + r.scenario + "/" + r.run_id) << " | " << md_cell(l.empty() ? "–" : l) << " | "
+      << md_cell(resets.empty() ? "–" : join(resets, "; ")) << " |\n";
+  }
+}
+
 }  // namespace
 
 std::string render_markdown(const SuiteReport& rep) {
@@ -319,6 +333,7 @@ std::string render_markdown(const SuiteReport& rep) {
       << cell(r.reasons.empty() ? "" : join(r.reasons, "; ")) << " |\n";
   }
   markdown_assumptions(o, rep);
+  markdown_actuator_timing(o, rep);
   bool measured = std::any_of(rep.runs.begin(), rep.runs.end(), [](const ScoredRun& r) { return r.state_source == StateSource::measured && r.rows > 0; });
   if (measured)
     o << "\nRuns marked *measured, not true state* were scored from sensor data (no ground truth); their assumption check is unavailable.\n";

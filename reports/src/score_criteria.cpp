@@ -47,6 +47,8 @@ const std::vector<CriterionDef>& criterion_defs() {
       {"e2e_timeouts_max", "e2e_timeouts", "count", false, [](const ScoredRun& r) { return r.metrics.e2e_timeouts; }},
       {"watchdog_trips_max", "watchdog_trips", "count", false, [](const ScoredRun& r) { return r.metrics.watchdog_trips; }},
       {"bus_load_percent_max", "bus_load_percent", "%", false, [](const ScoredRun& r) { return r.metrics.bus_load_percent; }},
+      // The run's 99th percentile (its max is reported too); implicit at one control period when the actuator echoes.
+      {"loop_latency_ms_max", "loop_latency_p99_ms", "ms", false, [](const ScoredRun& r) { return r.metrics.loop_latency_p99_ms; }},
       {"observer_rms_error_deg_max", "observer_rms_error_deg", "deg", false, [](const ScoredRun& r) { return r.metrics.observer_rms_error_deg; }},
       {"observer_peak_error_deg_max", "observer_peak_error_deg", "deg", false, [](const ScoredRun& r) { return r.metrics.observer_peak_error_deg; }},
   };
@@ -149,7 +151,9 @@ void evaluate_criteria(ScoredRun& r, Scoring& s) {
     validate_criteria(s.criteria, s.f_plan);
     for (const auto& d : criterion_defs()) {
       const bool given = s.criteria.contains(d.name);
-      const bool implicit = !given && std::string(d.name) == "margin_min" && r.stability.applicable;
+      const bool latency = std::string(d.name) == "loop_latency_ms_max";
+      const bool implicit = !given && ((std::string(d.name) == "margin_min" && r.stability.applicable) ||
+                                       (latency && finite(r.metrics.loop_latency_p99_ms) && finite(s.control_period_s)));
       if (!given && !implicit) continue;
       if (given && s.criteria[d.name].is_null()) continue;  // explicitly disabled
       CriterionResult c;
@@ -159,7 +163,7 @@ void evaluate_criteria(ScoredRun& r, Scoring& s) {
       c.is_min = d.is_min;
       c.implicit = implicit;
       const bool is_bool = c.name == "entered_certificate";
-      c.limit = implicit ? 0.0 : (is_bool ? (s.criteria[d.name].get<bool>() ? 1.0 : 0.0) : s.criteria[d.name].get<double>());
+      c.limit = implicit ? (latency ? s.control_period_s * 1e3 : 0.0) : (is_bool ? (s.criteria[d.name].get<bool>() ? 1.0 : 0.0) : s.criteria[d.name].get<double>());
       c.value = d.value(r);
       if (is_bool) judge_bool(c, r);
       else judge_number(c, r);

@@ -175,7 +175,7 @@ Assumption assumption2_from(const json& a) {
   X(rms_fin_error_deg) X(peak_fin_error_deg) X(rms_motor_error_deg) X(peak_motor_error_deg) X(u_rms_V) X(u_peak_V)     \
   X(saturation_fraction) X(deadline_misses) X(lateness_p99_us) X(lateness_max_us) X(can_errors) X(e2e_errors)          \
   X(e2e_timeouts) X(watchdog_trips) X(bus_load_percent) X(bus_load_percent_max) X(observer_rms_error_deg) X(observer_peak_error_deg)    \
-  X(observer_rms_speed_error_radps) X(compute_ns_max)
+  X(observer_rms_speed_error_radps) X(compute_ns_max) X(loop_latency_p50_ms) X(loop_latency_p99_ms) X(loop_latency_max_ms)
 
 json metrics_json(const Metrics& m) {
   json j;
@@ -278,6 +278,7 @@ json to_json(const ScoredRun& r) {
   j["compare_key"] = r.compare_key;
   j["compare_title"] = r.compare_title;
   j["stop_reasons"] = r.stop_reasons;
+  j["fault_resets"] = r.fault_resets;
   json p;
 #define X(f) p[#f] = vec(r.plot.f);
   FINHIL_PLOT(X)
@@ -329,6 +330,7 @@ ScoredRun scored_run_from_json(const json& j) {
     r.compare_key = j.value("compare_key", "");
     r.compare_title = j.value("compare_title", "");
     r.stop_reasons = j.value("stop_reasons", json::array());
+    r.fault_resets = j.value("fault_resets", json::array());
     if (j.contains("plot")) {
       const json& p = j["plot"];
 #define X(f) r.plot.f = rdvec(p, #f);

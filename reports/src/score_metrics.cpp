@@ -153,3 +153,29 @@ void compute_plot(ScoredRun& r, const Scoring& s, const ScoreOptions& opt) {
 }
 
 }  // namespace finhil::reports::detail
+
+namespace finhil::reports {
+
+std::string loop_latency_text(const ScoredRun& r) {
+  const Metrics& m = r.metrics;
+  if (!detail::finite(m.loop_latency_p99_ms)) return "";
+  return "AMP_CMD → applied (ACT_APPLIED echo): p50 " + detail::fmt(m.loop_latency_p50_ms) + " ms, p99 " +
+         detail::fmt(m.loop_latency_p99_ms) + " ms, max " + detail::fmt(m.loop_latency_max_ms) + " ms";
+}
+
+std::vector<std::string> fault_reset_texts(const ScoredRun& r) {
+  std::vector<std::string> v;
+  for (const auto& f : r.fault_resets) {
+    if (!f.is_object()) continue;
+    const auto n = [&](const char* k) { return f.contains(k) && f[k].is_number() ? f[k].get<double>() : kNaN; };
+    const double dis = n("disabled_after_ms"), en = n("enable_after_s");
+    v.push_back("pre-run at " + f.value("at", std::string("?")) + ": the actuator reported " +
+                f.value("fault", std::string("Fault")) + "; " + detail::fmt(n("reset_frames")) +
+                " AMP_CMD with Amp_FaultReset, " +
+                (detail::finite(dis) ? "Disabled " + detail::fmt(dis) + " ms after the first" : "it never reported Disabled") +
+                (detail::finite(en) ? ", enabled " + detail::fmt(en) + " s after it" : ""));
+  }
+  return v;
+}
+
+}  // namespace finhil::reports

@@ -210,6 +210,12 @@ void read_status_json(ScoredRun& r, Scoring& s) {
       m.bus_load_percent_max = get_num(s.status["bus"], "load_percent_max", fs_, "bus.");
     }
     if (s.status.contains("stop_reasons")) r.stop_reasons = s.status["stop_reasons"];
+    if (s.status.contains("loop_latency") && s.status["loop_latency"].is_object()) {
+      m.loop_latency_p50_ms = get_num(s.status["loop_latency"], "p50_ms", fs_, "loop_latency.");
+      m.loop_latency_p99_ms = get_num(s.status["loop_latency"], "p99_ms", fs_, "loop_latency.");
+      m.loop_latency_max_ms = get_num(s.status["loop_latency"], "max_ms", fs_, "loop_latency.");
+    }
+    if (s.status.contains("fault_resets") && s.status["fault_resets"].is_array()) r.fault_resets = s.status["fault_resets"];
   } catch (const RecordError& e) {
     s.bad(r, e.what());
   }
