@@ -20,6 +20,7 @@ finhil_library(NAME finhil_bench ALIAS finhil::bench
     src/node_process.cpp
     src/run_slot.cpp
     src/bus_telemetry.cpp
+    src/bus_integrity.cpp
     src/bus_timing.cpp
     src/orchestrator.cpp
     src/out_dir.cpp
@@ -176,6 +177,29 @@ if(FINHIL_BUILD_TESTS)
   endforeach()
 endif()
 
+# Run tokens, bus integrity, the outside recorder (bench/tests/integrity_e2e.sh): real nodes, DDS domains 170-177,
+# CAN UDP ports 46500-46575; finhil_can_rogue is the second CAN sender of the rogue cases.
+if(FINHIL_BUILD_TESTS)
+  add_executable(finhil_can_rogue tests/can_rogue.cpp)   # test helper: not installed
+  target_link_libraries(finhil_can_rogue PRIVATE finhil::can)
+  finhil_warnings(finhil_can_rogue)
+  set_target_properties(finhil_can_rogue PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set(_integrity_helper_rogue_amp10 $<TARGET_FILE:finhil_can_rogue>)
+  set(_integrity_helper_rogue_offset $<TARGET_FILE:finhil_can_rogue>)
+  set(_integrity_helper_rogue_dup $<TARGET_FILE:finhil_can_rogue>)
+  if(TARGET finhil_cyclone_sub)
+    set(_integrity_helper_cyclone_record $<TARGET_FILE:finhil_cyclone_sub>)
+  endif()
+  foreach(case intrusion rogue_amp10 rogue_offset rogue_dup clean_lockstep clean_realtime e2e_off cyclone_record)
+    add_test(NAME finhil_bench_integrity_${case}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/integrity_e2e.sh ${case} $<TARGET_FILE:finhil>
+              ${CMAKE_BINARY_DIR}/integrity-e2e ${_integrity_helper_${case}}
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_bench_integrity_${case} PROPERTIES
+      LABELS "bench;integrity;e2e" SKIP_RETURN_CODE 77 TIMEOUT 60)
+  endforeach()
+endif()
+
 # ---------------------------------------------------------------------------------------------------------
 # Actuator profiles + capability negotiation (docs/actuator-contract.md): YAML → validated profile;
 # Loop latency (AMP_CMD → ACT_APPLIED echo) and fault resets from CAN frames.
@@ -183,6 +207,11 @@ finhil_gtest(NAME finhil_bench_bus_timing_test
   SOURCES tests/bus_timing_test.cpp
   LIBS finhil::bench
   LABELS bench actuator)
+# Bus integrity: one sender per contract id on its schedule; rogue senders, duplicates, foreign ids.
+finhil_gtest(NAME finhil_bench_bus_integrity_test
+  SOURCES tests/bus_integrity_test.cpp
+  LIBS finhil::bench
+  LABELS bench)
 # negotiate(profile, run) → run/skip/error.
 finhil_gtest(NAME finhil_bench_actuator_profile_test
   SOURCES tests/actuator_profile_test.cpp

@@ -9,12 +9,16 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <thread>
+
+#include <unistd.h>
 
 #include <finhil/dds/dds.hpp>
 #include <nlohmann/json.hpp>
 
+#include "finhil/bench/bus_integrity.hpp"
 #include "finhil/bench/bus_telemetry.hpp"
 #include "finhil/bench/can_recorder.hpp"
 #include "finhil/bench/controller_profile.hpp"
@@ -44,6 +48,7 @@ struct Store {
   std::mutex mu;
   std::condition_variable cv;
   std::string run_id;  // the run being collected ("" between runs)
+  std::uint64_t run_token = 0;  // its plan's token: statuses and results of another token are not this run's
   std::vector<msg::TruthSample> truth;
   std::vector<msg::TelemetrySample> telemetry;
   std::optional<std::string> design_json;
@@ -74,6 +79,30 @@ struct Store {
   }
 };
 
+// This bench process's identity in its plans and commands: host, pid and a random session number, so that a node
+// tells two benches apart (also two with one pid in different namespaces). Every slot of the process shares it.
+const std::string& bench_identity() {
+  static const std::string id = [] {
+    char host[65] = {};
+    if (::gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
+    std::random_device rd;
+    const std::uint64_t session = (static_cast<std::uint64_t>(rd()) << 32) ^ rd();
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.24s:%d:%016llx", host, static_cast<int>(::getpid()),
+                  static_cast<unsigned long long>(session));
+    return std::string(buf);
+  }();
+  return id;
+}
+
+// A run's token: random, never 0 (0 is "none" to the nodes).
+std::uint64_t new_run_token() {
+  static std::mt19937_64 gen{std::random_device{}()};
+  std::uint64_t t = 0;
+  while (t == 0) t = gen();
+  return t;
+}
+
 bool is_terminal(msg::NodeState s) {
   return s == msg::NS_DONE || s == msg::NS_FAULT || s == msg::NS_REJECTED;
 }
@@ -102,6 +131,7 @@ struct RunSlot::Impl {
   std::map<std::string, Clock::time_point> spawned_at;
   std::map<std::string, std::string> pending_log;  // output of a node not yet attributed to a run
   std::uint32_t control_seq = 0;
+  std::uint64_t run_token = 0;  // the current run's token (in its plan and every command)
   std::optional<bool> last_ext_ctl;  // the previous run's ext_ctl
   bool ext_ctl = false;  // this run's controller is external (a profile of kind external): no controller node
   int truth_matches_at_spawn = 0, telemetry_matches_at_spawn = 0;
@@ -124,7 +154,8 @@ struct RunSlot::Impl {
     sh.on_data = [this](const msg::NodeStatus& s, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(store.mu);
       store.nodes[s.node_name().to_string()] = NodeSeen{s, Clock::now()};
-      if (!store.run_id.empty() && s.run_id() == store.run_id) store.run_status[s.node_name().to_string()] = s;
+      if (!store.run_id.empty() && s.run_id() == store.run_id && s.run_token() == store.run_token)
+        store.run_status[s.node_name().to_string()] = s;
       store.cv.notify_all();
     };
     sh.on_liveliness_changed = [this](const dds::LivelinessStatus& l) {
@@ -142,7 +173,7 @@ struct RunSlot::Impl {
     dds::ReaderHooks<msg::RunResult> rh;
     rh.on_data = [this](const msg::RunResult& r, const dds::SampleMeta&) {
       std::lock_guard<std::mutex> lk(store.mu);
-      if (r.run_id() != store.run_id || store.run_id.empty()) return;
+      if (r.run_id() != store.run_id || store.run_id.empty() || r.run_token() != store.run_token) return;
       store.results[r.node_name().to_string()] = r;
       store.cv.notify_all();
     };
@@ -202,7 +233,23 @@ struct RunSlot::Impl {
 
   }
 
-  ~Impl() { stop_nodes(); }
+  ~Impl() {
+    release_nodes();
+    stop_nodes();
+  }
+
+  // Tells the nodes this bench is done with them (they serve any bench again; docs/run-protocol.md).
+  void release_nodes() noexcept {
+    try {
+      msg::RunControl c;
+      c.command(msg::CMD_RELEASE);
+      c.sequence_number(++control_seq);
+      c.bench_id(bench_identity());
+      c.run_token(run_token);
+      if (control_w->write(c)) control_w->wait_for_acknowledgments(std::chrono::milliseconds(300));
+    } catch (...) {
+    }
+  }
 
   // ---------------------------------------------------------------- nodes
   std::vector<std::string> roles() const {
@@ -367,6 +414,8 @@ struct RunSlot::Impl {
     c.start_time_ns(start_ns);
     c.sequence_number(++control_seq);
     c.reason(why);
+    c.run_token(run_token);
+    c.bench_id(bench_identity());
     control_w->write(c);
   }
 
@@ -479,11 +528,16 @@ struct RunSlot::Impl {
   // 2. the plan, ARM → every node ARMED (+ the Design) or rejected
   void arm(Attempt& a) {
     store.begin(a.id());
+    run_token = new_run_token();
     {
       std::lock_guard<std::mutex> lk(store.mu);
       a.lost_before = static_cast<std::size_t>(store.liveliness_lost);
+      store.run_token = run_token;
     }
-    if (!publish_plan(to_msg(a.plan()))) {
+    msg::Plan plan_msg = to_msg(a.plan());
+    plan_msg.run_token(run_token);
+    plan_msg.bench_id(bench_identity());
+    if (!publish_plan(plan_msg)) {
       a.fail("error", "DDS refused the plan", true);
       return;
     }
@@ -665,6 +719,54 @@ struct RunSlot::Impl {
     }
   }
 
+  // A node that ignored plans or commands of another bench since the previous run's records: this run's stop
+  // reasons say so (status.json, the report), naming the intruder. The runs were not disturbed (the node ignored
+  // them). Counted from the node's cumulative foreign_plans, so an intrusion between two runs is reported too.
+  std::map<std::string, std::uint32_t> foreign_reported;  // node name → foreign_plans already reported
+  void note_intrusion(Attempt& a, const std::string& name, const msg::NodeStatus& s) {
+    std::uint32_t& reported = foreign_reported[name];
+    if (s.foreign_plans() < reported) reported = 0;  // a new node process: its count restarted
+    if (s.foreign_plans() == reported) return;
+    const std::uint32_t n = s.foreign_plans() - reported;
+    reported = s.foreign_plans();
+    char tok[24];
+    std::snprintf(tok, sizeof tok, "%016llx", static_cast<unsigned long long>(s.foreign_run_token()));
+    a.data.stop_reasons.push_back("bench: intrusion: node '" + name + "' ignored " +
+                                  std::to_string(n) +
+                                  " plan(s)/command(s) of another bench '" + s.foreign_bench() + "' (run token " + tok +
+                                  "); it serves bench '" + s.bench_id() + "'");
+  }
+
+  // The bus integrity check over what the listener recorded, on its receive stamps (bus_integrity.hpp): a contract
+  // id with a second sender or off its schedule makes the run an ERROR "bus integrity" naming the first offending
+  // frame — whatever else the run ended with (a rogue command explains a fault). Foreign ids are only reported.
+  static void check_integrity(Attempt& a) {
+    const fs::path log = a.run_dir / (a.lockstep ? "can.wall.log" : "can.log");
+    std::error_code ec;
+    if (!fs::exists(log, ec)) return;
+    BusIntegrityReport r;
+    try {
+      r = check_bus_integrity(log, schedule_of(a.plan()));
+    } catch (const std::exception& e) {
+      a.data.stop_reasons.push_back(std::string("bench: bus integrity not checked: ") + e.what());
+      return;
+    }
+    if (r.foreign_frames > 0)
+      a.data.stop_reasons.push_back("bench: bus: " + std::to_string(r.foreign_frames) + " frame(s) of " +
+                                    std::to_string(r.foreign_ids.size()) + " id(s) outside the contract, first " +
+                                    r.first_foreign->text() + " (reported, not an error)");
+    if (r.exempt_violations > 0)
+      a.data.stop_reasons.push_back("bench: bus integrity: " + std::to_string(r.exempt_violations) +
+                                    " finding(s) on ids the plan's can_faults act on (injected, not an error)");
+    if (r.ok()) return;
+    const std::string why = "bus integrity: " + std::to_string(r.violations) +
+                            " contract frame(s) broke their sender's sequence or schedule; first " + r.first->text();
+    a.data.stop_reasons.push_back("bench: " + why);
+    a.res.reason = a.res.outcome.empty() || a.res.reason.empty() ? why : why + " (and: " + a.res.reason + ")";
+    a.res.outcome = "error";
+    a.res.infrastructure_error = false;
+  }
+
   // 4. collect the run's samples and statuses, clean up its DDS state, close can.log; an external controller's
   // telemetry is what the bus carried, its design.json the profile's claim.
   void collect(Attempt& a) {
@@ -681,6 +783,7 @@ struct RunSlot::Impl {
         const bool mine = cfg.attach ? (it != store.run_status.end()) : std::find(rs.begin(), rs.end(), name) != rs.end();
         if (!mine) continue;
         a.data.status[name] = it != store.run_status.end() && is_terminal(it->second.state()) ? it->second : seen.status;
+        note_intrusion(a, name, seen.status);
       }
     }
     store.end();
@@ -694,6 +797,7 @@ struct RunSlot::Impl {
       } catch (const std::exception& e) {
         a.fail("error", std::string("can.log: ") + e.what(), true);
       }
+      check_integrity(a);
     }
     if (std::error_code tec; a.rec && fs::exists(a.run_dir / "can.log", tec)) {
       try {

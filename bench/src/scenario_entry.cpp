@@ -270,6 +270,21 @@ void Loader::scenario(const Field& entry, const std::vector<FieldMap>& defaults,
   if (auto f = get("can_faults")) parse_can_faults(*f, t);
   parse_criteria(all_layers(layers, "criteria"), t);
   parse_target_criteria(all_layers(layers, "criteria_by_target"), t);
+  // The E2E check of contract frames stays on (e2e_errors_max, default 0) unless the scenario injects CAN faults
+  // itself: a suite that drops it (`e2e_errors_max: null`) without can_faults is rejected.
+  if (t.base.plan.can_faults.empty()) {
+    for (const Field& layer : all_layers(layers, "criteria")) {
+      if (!layer.value.IsMap()) continue;
+      for (auto it = layer.value.begin(); it != layer.value.end(); ++it)
+        if (it->first.IsScalar() && it->first.Scalar() == "e2e_errors_max" && it->second.IsNull())
+          error(Field{it->first, it->second, layer.file, layer.path + ".e2e_errors_max"},
+                "a count (the E2E check of contract frames can be relaxed, not switched off, unless the scenario "
+                "injects CAN faults itself with can_faults)");
+    }
+    if (!t.base.criteria.e2e_errors_max) t.base.criteria.e2e_errors_max = 0;
+    for (auto& [target, tc] : t.base.criteria_by_target)
+      if (!tc.e2e_errors_max) tc.e2e_errors_max = 0;
+  }
   if (auto f = get("expect")) {
     if (auto e = enumeration(*f, {"pass", "fail", "outside_certificate", "error"})) r.expect = static_cast<Expect>(*e);
   }

@@ -47,6 +47,8 @@ if(CycloneDDS_FOUND AND CYCLONEDDS_IDLC)
   set_target_properties(finhil_cyclone_sub PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   finhil_dds_process_test(dds_cyclone_interop 154
     ${_confine} --capture -- ${_dds_script} cyclone $<TARGET_FILE:finhil_dds_tool> $<TARGET_FILE:finhil_cyclone_sub>)
+  finhil_dds_process_test(dds_cyclone_unregister 178
+    ${_confine} --capture -- ${_dds_script} cyclone-unregister $<TARGET_FILE:finhil_dds_tool> $<TARGET_FILE:finhil_cyclone_sub>)
 else()
   message(STATUS "finhil idl: Cyclone DDS (cyclonedds-dev, idlc) not found — dds_cyclone_interop test skipped")
 endif()

@@ -110,9 +110,153 @@ static int check_batch(const finhil_msg_TelemetryBatch *b, const char *run_id) {
   return errors == before;
 }
 
+static dds_entity_t make_sub(dds_entity_t pp, const char *part) {
+  dds_qos_t *q = dds_create_qos();
+  dds_qset_partition1(q, part);
+  const dds_entity_t sub = dds_create_subscriber(pp, q, NULL);
+  dds_delete_qos(q);
+  return sub;
+}
+
+static dds_entity_t make_reader(dds_entity_t sub, dds_entity_t topic, int32_t depth) {
+  dds_qos_t *q = dds_create_qos(); /* as the localhost.xml data_reader profiles of status / plan / result */
+  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, depth);
+  const dds_entity_t r = dds_create_reader(sub, topic, q, NULL);
+  dds_delete_qos(q);
+  return r;
+}
+
+static void touch(const char *path) {
+  FILE *f = fopen(path, "w");
+  if (f != NULL) fclose(f);
+}
+
+/* --status-unregister NODE TIMEOUT_MS READY_FILE: NodeStatus samples of NODE, then its instance must become
+ * NOT_ALIVE_NO_WRITERS / NOT_ALIVE_DISPOSED through the writer's unregister — Cyclone can turn Fast DDS's
+ * key-only unregister into an instance only when the key hash is the key (bounded node_name, ≤ 16 bytes). */
+static int status_unregister(dds_entity_t pp, const char *part, const char *node, long timeout_ms, const char *ready) {
+  const dds_entity_t sub = make_sub(pp, part);
+  const dds_entity_t t = dds_create_topic(pp, &finhil_msg_NodeStatus_desc, "finhil/status", NULL, NULL);
+  const dds_entity_t r = make_reader(sub, t, 1);
+  if (sub < 0 || t < 0 || r < 0) { fprintf(stderr, "cyclone_sub: cannot create the status reader\n"); return 2; }
+  unsigned samples = 0;
+  int gone = 0;
+  const dds_time_t deadline = dds_time() + DDS_MSECS(timeout_ms);
+  while (!gone && dds_time() < deadline) {
+    if (ready != NULL) {
+      dds_subscription_matched_status_t ms;
+      if (dds_get_subscription_matched_status(r, &ms) == DDS_RETCODE_OK && ms.current_count > 0) {
+        touch(ready);
+        ready = NULL;
+      }
+    }
+    void *buf[1] = {NULL};
+    dds_sample_info_t info;
+    while (dds_take(r, buf, &info, 1, 1) > 0) {
+      const finhil_msg_NodeStatus *st = (const finhil_msg_NodeStatus *)buf[0];
+      if (info.valid_data) {
+        if (strcmp(st->node_name, node) == 0) ++samples;
+      } else if (info.instance_state != DDS_IST_ALIVE && strcmp(st->node_name, node) == 0) {
+        gone = 1;
+        printf("CYCLONE unregister ok: instance '%s' %s after %u samples\n", st->node_name,
+               info.instance_state == DDS_IST_NOT_ALIVE_DISPOSED ? "disposed" : "unregistered (no writers)", samples);
+      }
+      dds_return_loan(r, buf, 1);
+      buf[0] = NULL;
+    }
+    dds_sleepfor(DDS_MSECS(5));
+  }
+  if (!gone) fprintf(stderr, "cyclone_sub: FAIL %u status samples of '%s', no unregister/dispose seen\n", samples, node);
+  return gone && samples > 0 ? 0 : 1;
+}
+
+/* --record N_RUNS TIMEOUT_MS READY_FILE: an outside recorder of a whole suite. Every run's Plan and the RunResult
+ * of plant and controller (keyed by run and node) must arrive; prints each run, exits 0 once N_RUNS runs are
+ * complete, 1 on timeout. */
+static int record_suite(dds_entity_t pp, const char *part, unsigned n_runs, long timeout_ms, const char *ready) {
+  const dds_entity_t sub = make_sub(pp, part);
+  const dds_entity_t tp = dds_create_topic(pp, &finhil_msg_Plan_desc, "finhil/plan", NULL, NULL);
+  const dds_entity_t tr = dds_create_topic(pp, &finhil_msg_RunResult_desc, "finhil/result", NULL, NULL);
+  const dds_entity_t rp = make_reader(sub, tp, 1);
+  const dds_entity_t rr = make_reader(sub, tr, 1);
+  if (sub < 0 || tp < 0 || tr < 0 || rp < 0 || rr < 0) { fprintf(stderr, "cyclone_sub: cannot create readers\n"); return 2; }
+  enum { kMax = 64 };
+  static char runs[kMax][256];
+  static int have_plan[kMax], results[kMax];
+  unsigned n = 0, complete = 0;
+  const dds_time_t deadline = dds_time() + DDS_MSECS(timeout_ms);
+  while (complete < n_runs && dds_time() < deadline) {
+    if (ready != NULL) {
+      dds_subscription_matched_status_t a, b;
+      if (dds_get_subscription_matched_status(rp, &a) == DDS_RETCODE_OK && a.current_count > 0 &&
+          dds_get_subscription_matched_status(rr, &b) == DDS_RETCODE_OK && b.current_count >= 2) {
+        touch(ready);
+        ready = NULL;
+      }
+    }
+    for (int topic = 0; topic < 2; ++topic) {
+      void *buf[1] = {NULL};
+      dds_sample_info_t info;
+      const dds_entity_t rd = topic == 0 ? rp : rr;
+      while (dds_take(rd, buf, &info, 1, 1) > 0) {
+        if (info.valid_data) {
+          const char *id = topic == 0 ? ((const finhil_msg_Plan *)buf[0])->run_id : ((const finhil_msg_RunResult *)buf[0])->run_id;
+          unsigned i = 0;
+          while (i < n && strcmp(runs[i], id) != 0) ++i;
+          if (i == n && n < kMax) snprintf(runs[n++], sizeof runs[0], "%s", id);
+          if (i < n) {
+            const int before = have_plan[i] && results[i] >= 2;
+            if (topic == 0) have_plan[i] = 1;
+            else ++results[i];
+            if (!before && have_plan[i] && results[i] >= 2) {
+              ++complete;
+              printf("CYCLONE run %s: plan and %d results\n", runs[i], results[i]);
+              fflush(stdout);
+            }
+          }
+        }
+        dds_return_loan(rd, buf, 1);
+        buf[0] = NULL;
+      }
+    }
+    dds_sleepfor(DDS_MSECS(5));
+  }
+  dds_sleepfor(DDS_MSECS(300));
+  if (complete < n_runs) {
+    fprintf(stderr, "cyclone_sub: FAIL recorded %u of %u runs completely (%u run ids seen)\n", complete, n_runs, n);
+    return 1;
+  }
+  printf("CYCLONE recorded every run: %u of %u (plan + plant and controller results)\n", complete, n_runs);
+  return 0;
+}
+
+static int other_modes(int argc, char **argv, int *handled) {
+  *handled = argc == 5 && (strcmp(argv[1], "--status-unregister") == 0 || strcmp(argv[1], "--record") == 0);
+  if (!*handled) return 0;
+  const char *dom = getenv("FINHIL_DDS_DOMAIN");
+  const char *part = getenv("FINHIL_DDS_PARTITION");
+  const dds_domainid_t domain = (dom && *dom) ? (dds_domainid_t)strtoul(dom, NULL, 10) : 42u;
+  if (!part || !*part) part = "finhil";
+  const dds_entity_t pp = dds_create_participant(domain, NULL, NULL);
+  if (pp < 0) { fprintf(stderr, "cyclone_sub: dds_create_participant: %s\n", dds_strretcode(pp)); return 2; }
+  const long timeout_ms = strtol(argv[3], NULL, 10);
+  const int rc = strcmp(argv[1], "--record") == 0
+                     ? record_suite(pp, part, (unsigned)strtoul(argv[2], NULL, 10), timeout_ms, argv[4])
+                     : status_unregister(pp, part, argv[2], timeout_ms, argv[4]);
+  dds_delete(pp);
+  return rc;
+}
+
 int main(int argc, char **argv) {
+  int handled = 0;
+  const int other = other_modes(argc, argv, &handled);
+  if (handled) return other;
   if (argc != 4 && argc != 5) {
-    fprintf(stderr, "usage: finhil_cyclone_sub RUN_ID N_BATCHES TIMEOUT_MS [READY_FILE]\n");
+    fprintf(stderr, "usage: finhil_cyclone_sub RUN_ID N_BATCHES TIMEOUT_MS [READY_FILE]\n"
+                    "       finhil_cyclone_sub --status-unregister NODE TIMEOUT_MS READY_FILE\n"
+                    "       finhil_cyclone_sub --record N_RUNS TIMEOUT_MS READY_FILE\n");
     return 2;
   }
   const char *run_id = argv[1];

@@ -5,6 +5,7 @@
 #   dds_process_test.sh liveliness    TOOL           kill -9 a status publisher; the reader must report it lost
 #   dds_process_test.sh stall         TOOL           SIGSTOP a status publisher: reported lost; SIGCONT: alive again
 #   dds_process_test.sh cyclone       TOOL CYC_SUB   Cyclone DDS C subscriber receives the Fast DDS samples
+#   dds_process_test.sh cyclone-unregister TOOL CYC_SUB  Cyclone sees a NodeStatus instance unregistered by Fast DDS
 #   dds_process_test.sh pubsub-udp    TOOL           as pubsub, with localhost.xml minus its SHM transport, so
 #                                                    that user data too goes over UDPv4 (127.0.0.1 whitelist)
 # Each run uses its own partition (FINHIL_DDS_PARTITION) so that parallel runs on one domain cannot mix.
@@ -91,6 +92,17 @@ case "$mode" in
     "$tool" pub --run-id "$run" --batches 3 --readers 1 --timeout-ms 15000 --wait-file "$tmp/cyclone.ready" \
       >"$tmp/pub.out" 2>&1 || fail "Fast DDS publisher exited $?"
     wait "$sub" || fail "Cyclone subscriber exited $?"
+    cat "$tmp/cyc.out"
+    ;;
+  cyclone-unregister)
+    # A node's clean exit (unregister of its NodeStatus instance) seen by Cyclone: the bounded node_name key
+    # (string<11>) makes Fast DDS's key hash the key itself, which Cyclone can turn back into the instance.
+    cyc="$3"
+    export CYCLONEDDS_URI='<CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces><AllowMulticast>true</AllowMulticast><MulticastTimeToLive>1</MulticastTimeToLive></General></Domain></CycloneDDS>'
+    "$cyc" --status-unregister status-pub 15000 "$tmp/cyclone.ready" >"$tmp/cyc.out" 2>&1 & sub=$!; pids+=("$sub")
+    "$tool" status-unregister --readers 1 --timeout-ms 15000 --wait-file "$tmp/cyclone.ready" --linger-ms 500 \
+      >"$tmp/pub.out" 2>&1 || fail "Fast DDS status writer exited $?"
+    wait "$sub" || fail "Cyclone did not see the unregister"
     cat "$tmp/cyc.out"
     ;;
   *) echo "unknown mode $mode" >&2; exit 2 ;;

@@ -8,6 +8,8 @@
 //         (--ready-file: created once the telemetry reader has matched a writer, for pub --wait-file)
 //         waits for the Plan and N batches and checks every value against samples.hpp; exit 0 ok, 1 wrong/missing.
 //   status-pub [--period-ms MS]     publishes NodeStatus forever (the test kill -9s it).
+//   status-unregister [--wait-file PATH] [--readers N] [--linger-ms MS]
+//         5 NodeStatus samples of node "status-pub", then unregister() (a clean node exit), exit 0.
 //   watch-liveliness [--timeout-ms MS] [--recover 1]
 //         prints ALIVE once a status writer is alive, then NOT_ALIVE <CLOCK_REALTIME ns> when its liveliness
 //         is lost; exit 0 then, 1 on timeout. --recover 1: then also wait for it to become alive again
@@ -188,6 +190,38 @@ int run_status_pub(const Args& a) {
   }
 }
 
+// A node's clean exit as NodeHost does it: status samples, then unregister() of its instance. The reader (a
+// second vendor's) must see the instance go away: with the bounded node_name key the unregister's key hash is the
+// key itself. --wait-file: start once the reader exists (its ready file).
+int run_status_unregister(const Args& a) {
+  fd::Participant participant("dds_tool_status");
+  fd::StatusWriter writer(participant);
+  if (!a.wait_file.empty()) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(a.timeout_ms);
+    while (!std::filesystem::exists(a.wait_file) && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(10ms);
+  }
+  if (!writer.wait_for_matched(a.readers, std::chrono::milliseconds(a.timeout_ms))) {
+    std::fprintf(stderr, "status-unregister: FAIL no reader matched\n");
+    return 1;
+  }
+  finhil::msg::NodeStatus s;
+  s.node_name("status-pub");
+  s.role(finhil::msg::ROLE_PLANT);
+  s.state(finhil::msg::NS_IDLE);
+  for (std::uint64_t k = 0; k < 5; ++k) {
+    s.cycles(k);
+    writer.write(s);
+    std::this_thread::sleep_for(std::chrono::milliseconds(a.period_ms));
+  }
+  const bool ok = writer.unregister(s);
+  writer.wait_for_acknowledgments(std::chrono::milliseconds(2000));
+  std::printf("STATUS-UNREGISTER %s\n", ok ? "sent" : "refused");
+  std::fflush(stdout);
+  std::this_thread::sleep_for(std::chrono::milliseconds(a.linger_ms));
+  return ok ? 0 : 1;
+}
+
 int run_watch(const Args& a) {
   std::atomic<bool> seen_alive{false};
   std::atomic<std::int64_t> lost_ns{0};
@@ -235,6 +269,7 @@ int main(int argc, char** argv) {
     if (a.mode == "sub") return run_sub(a);
     if (a.mode == "status-pub") return run_status_pub(a);
     if (a.mode == "watch-liveliness") return run_watch(a);
+    if (a.mode == "status-unregister") return run_status_unregister(a);
     std::fprintf(stderr, "unknown mode %s\n", a.mode.c_str());
     return 2;
   } catch (const std::exception& e) {

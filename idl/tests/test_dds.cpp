@@ -9,10 +9,12 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <set>
 #include <string>
 #include <thread>
 
 #include <finhil/dds/dds.hpp>
+#include <finhil/dds/node_host.hpp>
 
 #include "samples.hpp"
 
@@ -321,4 +323,50 @@ TEST(DdsEndpoints, StatusDeadlineMissedIsReportedOnBothSides) {
   for (int i = 0; i < 500 && (offered == 0 || requested == 0); ++i) std::this_thread::sleep_for(10ms);
   EXPECT_GE(offered.load(), 1u);
   EXPECT_GE(requested.load(), 1u);
+}
+
+TEST(DdsEndpoints, RunResultsOfBothNodesOfEveryRunSurviveTheDocumentedHistory) {
+  // Plant and controller each publish one RunResult per run. RunResult is keyed by (run_id, node_name), so a
+  // reader with the documented QoS (KEEP_LAST 1 per instance) holds both even when it reads only after all of
+  // them were written; keyed by run_id alone, the second result of a run would replace the first.
+  fd::Participant plant_p(opts(unique("results")));
+  fd::Participant ctl_p(opts(unique("results")));
+  fd::Participant bench_p(opts(unique("results")));
+  fd::ResultWriter plant_w(plant_p);
+  fd::ResultWriter ctl_w(ctl_p);
+  fd::ResultReader r(bench_p);
+  ASSERT_TRUE(plant_w.wait_for_matched(1, 5s));
+  ASSERT_TRUE(ctl_w.wait_for_matched(1, 5s));
+  constexpr int kRuns = 8;
+  for (int run = 0; run < kRuns; ++run) {
+    for (auto* w : {&plant_w, &ctl_w}) {
+      finhil::msg::RunResult res;
+      res.run_id("run-" + std::to_string(run));
+      res.node_name(w == &plant_w ? "plant" : "controller");
+      res.outcome(finhil::msg::OUTCOME_COMPLETED);
+      res.run_token(0x1000u + static_cast<std::uint64_t>(run));
+      ASSERT_TRUE(w->write(res));
+    }
+  }
+  ASSERT_TRUE(plant_w.wait_for_acknowledgments(5s));
+  ASSERT_TRUE(ctl_w.wait_for_acknowledgments(5s));
+  std::set<std::string> got;
+  for (const auto& res : r.take_all()) {
+    EXPECT_EQ(res.run_token(), 0x1000u + std::stoul(res.run_id().substr(4)));
+    got.insert(res.run_id() + "/" + res.node_name().to_string());
+  }
+  EXPECT_EQ(got.size(), 2u * kRuns) << "results lost: the reader's history of depth 1 is per (run_id, node_name)";
+}
+
+TEST(DdsNodeHost, NodeNameLongerThanItsIdlBoundIsRefusedAtSetup) {
+  fd::NodeHostConfig c;
+  c.node_name = "plant-rig-12";  // 12 bytes: NodeStatus::node_name is string<11>
+  c.dds = opts(unique("names"));
+  try {
+    fd::NodeHost h(c);
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("plant-rig-12"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("string<11>"), std::string::npos) << e.what();
+  }
 }

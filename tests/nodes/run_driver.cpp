@@ -19,6 +19,8 @@
 #include <sstream>
 #include <string>
 #include <thread>
+
+#include <unistd.h>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -418,6 +420,11 @@ class Driver {
     plan_.reference(finhil::dds::reference_to_def(refdef_));
     plan_.can_uri(o_.can_uri);
     plan_.watchdog_s(o_.watchdog);
+    // The nodes serve one bench: this driver is one (its identity and a run token, as the bench's).
+    plan_.run_token(0x9E3779B97F4A7C15ull ^ (static_cast<std::uint64_t>(::getpid()) << 20) ^ (o_.seed | 1u));
+    plan_.bench_id("run_driver:" + std::to_string(::getpid()));
+    rc_.run_token(plan_.run_token());
+    rc_.bench_id(plan_.bench_id());
   }
 
   void start_listener() {
