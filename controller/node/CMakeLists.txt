@@ -18,3 +18,5 @@ target_link_libraries(finhil-controller PRIVATE finhil::controller_cycle)
 target_include_directories(finhil-controller PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # The node tests (both nodes + the test driver) live in tests/nodes/.
 add_subdirectory(${PROJECT_SOURCE_DIR}/tests/nodes ${CMAKE_BINARY_DIR}/tests-nodes)
+# Node faults (kill -9 of a node or of the bench, seen from the bus): label `faults`.
+add_subdirectory(${PROJECT_SOURCE_DIR}/tests/faults_nodes ${CMAKE_BINARY_DIR}/tests-faults-nodes)

@@ -86,6 +86,13 @@ struct Inputs : CycleInputs {
   }
 };
 
+/// HB_CONTROLLER (0x702, NMT Operational): this node's life sign on the bus.
+void send_controller_heartbeat(hil_io::Bus& bus) noexcept {
+  CanFrame f;
+  (void)hil_io::encode(hil_io::HeartbeatFrame{hil_io::NodeId::kController, hil_io::NmtState::kOperational}, f);
+  (void)bus.send(f);
+}
+
 /// Lockstep: a tick is the arrival of SYNC(k) (the plant sends it after tick k's sensor frames).
 class SyncTickSource final : public rt::TickSource {
  public:
@@ -108,6 +115,12 @@ class SyncTickSource final : public rt::TickSource {
       if (stop_.load(std::memory_order_relaxed) != 0) return rt::TickEvent{rt::TickEvent::Status::kStop, 0};
       const std::int64_t now = rt::monotonic_ns();
       if (now >= deadline) return rt::TickEvent{rt::TickEvent::Status::kTimeout, 0};
+      // Waiting for SYNC longer than a heartbeat period: HB_CONTROLLER tells the plant (waiting for an answer
+      // that may be lost) that this node lives, so it keeps the lockstep timeout instead of declaring it dead.
+      if (now - last_frame_ns_ >= kHeartbeatNs && now - last_hb_ns_ >= kHeartbeatNs) {
+        send_controller_heartbeat(*in_.r.bus);
+        last_hb_ns_ = now;
+      }
       // Spin (non-blocking reactor polls) for a short while before blocking: the plant's next frames come
       // within microseconds, and a blocked receiver makes each of the plant's sendto() calls pay a wake-up
       // (and often a context switch) — the dominant lockstep cost. Bounded, so a stalled plant costs no CPU.
@@ -117,7 +130,7 @@ class SyncTickSource final : public rt::TickSource {
         rt::spin_pause();
         continue;
       }
-      in_.r.io->run_one_for(std::chrono::nanoseconds(std::min<std::int64_t>(deadline - now, 20'000'000)));
+      in_.r.io->run_one_for(std::chrono::nanoseconds(std::min<std::int64_t>(deadline - now, 5'000'000)));
       if (in_.r.io->stopped()) in_.r.io->restart();
     }
   }
@@ -127,7 +140,9 @@ class SyncTickSource final : public rt::TickSource {
   const std::atomic<int>& stop_;
   CanFrame f_{};
   const std::int64_t kSpinNs = rt::lockstep_spin_budget_ns();  // FINHIL_LOCKSTEP_SPIN_US
+  static constexpr std::int64_t kHeartbeatNs = 20'000'000;     // lockstep: HB_CONTROLLER while waiting, 50 Hz
   std::int64_t last_frame_ns_ = rt::monotonic_ns();
+  std::int64_t last_hb_ns_ = 0;
 };
 
 /// Real time: the cycle of tick k starts when tick k's sensor frames are in — POT(k), and TACH(k) for a
@@ -304,6 +319,7 @@ struct RunCycles {
     lc.start_ns = start_monotonic_ns;
     lc.trigger_timeout_ns = std::llround(opt.rt_trigger_timeout_s * 1e9);
     in.rx.monitor().reset(start_monotonic_ns > 0 ? start_monotonic_ns : rt::monotonic_ns());  // timeouts from tick 0
+    const std::uint64_t hb_every = static_cast<std::uint64_t>(std::max<long long>(1, std::llround(0.1 / r.T)));
     rt::MonotonicClock clock;
     FrameTrigger trigger(in, lc.trigger_timeout_ns, lc.period_ns);
     rt::PeriodicLoop loop(lc, clock, trigger);
@@ -316,6 +332,7 @@ struct RunCycles {
       if (ctx.stop.load(std::memory_order_relaxed) != 0 || ci.tick >= r.N) return rt::CycleAction::kStop;
       drop_older_samples(ci.tick, trigger);
       control(ci.tick, in.pot_tick, false);
+      if (ci.tick % hb_every == 0) send_controller_heartbeat(*r.bus);  // HB_CONTROLLER, 10 Hz
       k_done = ci.tick + 1;
       if ((ci.tick & 127U) == 0) {
         publish(loop);
@@ -461,9 +478,7 @@ dds::RunReport ControllerNode::run(const dds::RunContext& ctx) {
                  std::to_string(opt_.lockstep_timeout_s) + " s wall clock";
   } else if (s != 0) {
     rep.outcome = msg::OUTCOME_ABORTED;
-    rep.reason = s == static_cast<int>(dds::StopRequest::kStop) ? "STOP received"
-                 : s == static_cast<int>(dds::StopRequest::kAbort) ? "ABORT received"
-                                                                    : "node shutting down (signal)";
+    rep.reason = dds::stop_reason(s);
   }
   if (gate.tripped()) {  // the interlock's stop reason reaches RunResult → run.json / status.json
     if (rep.outcome == msg::OUTCOME_COMPLETED) rep.outcome = msg::OUTCOME_ABORTED;

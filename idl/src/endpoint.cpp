@@ -170,6 +170,10 @@ ReaderCore::ReaderCore(Participant& participant, std::string_view topic, fdds::T
     throw std::runtime_error("finhil::dds: DDS profile file " + participant.profile_file() +
                              " has no data_reader profile \"" + topic_ + "\"");
   }
+  if (impl_->hooks.liveliness_lease_s > 0.0) {
+    qos.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
+    qos.liveliness().lease_duration = eprosima::fastrtps::Duration_t(impl_->hooks.liveliness_lease_s);
+  }
   // Created without listener, attached once impl_->reader is set (a callback may take() at once).
   impl_->reader = impl_->subscriber->create_datareader(t, qos, nullptr, fdds::StatusMask::none());
   if (impl_->reader == nullptr) {

@@ -234,6 +234,8 @@ int node_main(CLI::App& app, NodeCommonOptions& o, int argc, char** argv, msg::N
   }
   try {
     finish_common_options(app, o, role, default_name, o.host.version, node_keys);
+    if (const std::string pw = watch_parent_process(); !pw.empty())
+      std::fprintf(stderr, "%s: parent watch: %s\n", o.host.node_name.c_str(), pw.c_str());
     NodeHost host(o.host);
     std::unique_ptr<NodeBehaviour> behaviour = make(host.participant(), o);
     std::fprintf(stderr, "%s: ready (domain %d, partition '%s', profile %s%s%s)\n", o.host.node_name.c_str(),

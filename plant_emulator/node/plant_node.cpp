@@ -52,7 +52,8 @@ bool is_plant_tx_id(std::uint32_t id) {
 const std::set<std::string>& plant_config_keys() {
   static const std::set<std::string> k{"safety.watchdog_s", "safety.over_current_A", "plant.lockstep_timeout_factor",
                                        "plant.truth_batch", "plant.publish_period_s", "plant.start_lead_s",
-                                       "plant.rt_answer_window_s", "realtime.defaults"};
+                                       "plant.rt_answer_window_s", "plant.stop_grace_s", "plant.peer_timeout_s",
+                                       "realtime.defaults"};
   return k;
 }
 
@@ -65,6 +66,8 @@ PlantNodeOptions plant_options_from(const dds::NodeConfigFile& f) {
   if (auto v = f.number("plant.publish_period_s", 1e-3, 0.5)) o.publish_period_s = *v;
   if (auto v = f.number("plant.start_lead_s", 0.0, 10.0)) o.start_lead_s = *v;
   if (auto v = f.number("plant.rt_answer_window_s", 0.0, 1.0)) o.rt_answer_window_s = *v;
+  if (auto v = f.number("plant.stop_grace_s", 0.0, 10.0)) o.stop_grace_s = *v;
+  if (auto v = f.number("plant.peer_timeout_s", 0.005, 60.0)) o.peer_timeout_s = *v;
   if (auto v = f.boolean("realtime.defaults")) o.realtime_defaults = *v;
   return o;
 }
@@ -212,8 +215,11 @@ void PlantNode::arm(const msg::Plan& plan) {
   r->io = std::make_unique<boost::asio::io_context>(1);
   bo.io = r->io.get();
   std::unique_ptr<hil_io::Bus> bus = hil_io::make_bus(r->can_uri, bo);
-  // The plant listens to the controller's amplifier frames only (its own frames are not looped back).
-  bus->set_filters({hil_io::IdFilter{hil_io::can_id::kAmplifierCommand, 0x7FF | CanFrame::kExtendedFlag, false}});
+  // The plant listens to the controller's amplifier frames and its heartbeat (the peer's life sign) only; its
+  // own frames are not looped back.
+  bus->set_filters({hil_io::IdFilter{hil_io::can_id::kAmplifierCommand, 0x7FF | CanFrame::kExtendedFlag, false},
+                    hil_io::IdFilter{hil_io::can_id::heartbeat(hil_io::NodeId::kController),
+                                     0x7FF | CanFrame::kExtendedFlag, false}});
   if (r->lockstep) {
     // Faults in virtual time (deterministic): the pure engine in the node's own tx/rx paths.
     if (!r->can_faults_tx.empty())
@@ -296,19 +302,22 @@ dds::RunReport PlantNode::run(const dds::RunContext& ctx) {
     const std::int64_t start_rt = ctx.start_time_ns + std::llround((r.plan.start_delay_s() + opt_.start_lead_s) * 1e9);
     run_realtime(l, opt_, start_rt > 0 ? rt::realtime_to_monotonic_ns(start_rt) : 0);
   }
+  const int s = ctx.stop.load();
+  // A stopped or faulted run's last frames (output off, Disabled/Fault, heartbeat Stopped), whatever the bench
+  // does next; real time sent them already when its output went off after the stop.
+  if (s != 0 || cy.safe)
+    cy.send_final(static_cast<std::uint32_t>(l.k_done == 0 ? 0 : l.k_done - 1), static_cast<std::int64_t>(l.k_done) * l.T_ns);
   r.pub->stop();
   truth_writer_->wait_for_acknowledgments(std::chrono::milliseconds(3000));
   rep.t_end_s = static_cast<double>(l.k_done) * r.T;
   if (rep.outcome == msg::OUTCOME_COMPLETED) {
-    const int s = ctx.stop.load();
-    if (s != 0) {
-      rep.outcome = msg::OUTCOME_ABORTED;
-      rep.reason = s == static_cast<int>(dds::StopRequest::kStop) ? "STOP received"
-                   : s == static_cast<int>(dds::StopRequest::kAbort) ? "ABORT received"
-                                                                      : "node shutting down (signal)";
-    } else if (cy.safe) {
+    const std::string stop_why = dds::stop_reason(s);
+    if (cy.safe) {  // the safe state is the run's cause, also when a stop request came before or after it
       rep.outcome = msg::OUTCOME_ERROR;
-      rep.reason = "plant safe state: " + cy.fault_reason;
+      rep.reason = "plant safe state: " + cy.fault_reason + (stop_why.empty() ? "" : "; " + stop_why);
+    } else if (s != 0) {
+      rep.outcome = msg::OUTCOME_ABORTED;
+      rep.reason = stop_why;
     }
   }
   if (r.ring->dropped() != 0)

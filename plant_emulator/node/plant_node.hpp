@@ -24,6 +24,12 @@ struct PlantNodeOptions {
   /// plant.rt_answer_window_s: real time, how long after tick k's sensor frames the cycle waits for the
   /// amplifier frame answering them (applied at its arrival); never past the next tick's deadline − 100 µs.
   double rt_answer_window_s = 8e-4;
+  /// plant.stop_grace_s: real time, after a stop request the plant keeps streaming until the controller disabled
+  /// the amplifier or the watchdog tripped; a controller that still enables it this long after is overruled.
+  double stop_grace_s = 0.2;
+  /// plant.peer_timeout_s: lockstep, no frame of the controller (AMP_CMD or HB_CONTROLLER) for this long (wall
+  /// clock) once it has answered a tick → the controller is lost: safe state at once (not the lockstep timeout).
+  double peer_timeout_s = 0.08;
   /// realtime.defaults / --no-realtime-defaults: real-time runs request SCHED_FIFO 80 + mlockall (true).
   bool realtime_defaults = true;
 };

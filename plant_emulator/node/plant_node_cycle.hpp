@@ -117,6 +117,7 @@ struct Cycle {
   double u_c = 0.0;            // command in force (ZOH)
   bool amp_enabled = false;
   bool safe = false;           // latched safe state (watchdog / over-current)
+  bool final_sent = false;     // the last frames of a stopped run (send_final) went out
   bool over_current = false;
   bool e2e_seen = false;
   bool sensor_fault = false;
@@ -258,12 +259,39 @@ struct Cycle {
     e2e_seen = false;
   }
 
-  void send_heartbeat(std::int64_t t_ns) noexcept {
+  /// HB_ACTUATOR: Operational while the plant streams (Disabled, Enabled and Fault alike), Stopped with its last
+  /// frames when it stops streaming on purpose (docs/actuator-contract.md §4).
+  void send_heartbeat(std::int64_t t_ns, bool stopped = false) noexcept {
     CanFrame f;
     (void)hil_io::encode(hil_io::HeartbeatFrame{hil_io::NodeId::kActuator,
-                                                 safe ? hil_io::NmtState::kStopped : hil_io::NmtState::kOperational},
+                                                 stopped ? hil_io::NmtState::kStopped : hil_io::NmtState::kOperational},
                          f);
     send(f, t_ns);
+  }
+
+  /// A protective stop (watchdog, controller lost, over-current …) announced at once: output off, ACT_STATUS
+  /// with St_State Fault and the heartbeat, without waiting for their periods.
+  void safe_now(const char* why, std::uint32_t tick, std::int64_t t_ns) noexcept {
+    enter_safe(why, static_cast<double>(t_ns) * 1e-9);
+    send_status(tick, t_ns);
+    send_heartbeat(t_ns);
+  }
+
+  /// The run's last frames when the plant stops streaming after a stop request or a fault: the output is off
+  /// (Disabled unless a fault latched Fault), ACT_STATUS says so, the heartbeat says Stopped.
+  void send_final(std::uint32_t tick, std::int64_t t_ns) noexcept {
+    if (final_sent) return;
+    final_sent = true;
+    u_c = 0.0;
+    amp_enabled = false;
+    send_status(tick, t_ns);
+    send_heartbeat(t_ns, true);
+  }
+
+  /// A frame from the controller (AMP_CMD or HB_CONTROLLER): a sign of life of the peer.
+  [[nodiscard]] static bool from_controller(const CanFrame& f) noexcept {
+    return !f.extended && (f.id == hil_io::can_id::kAmplifierCommand ||
+                           f.id == hil_io::can_id::heartbeat(hil_io::NodeId::kController));
   }
 
   /// Sample the sensors due at step s and send their frames (tick k).

@@ -17,7 +17,8 @@ class LockstepCycle {
       : l_(l),
         spin_ns_(rt::lockstep_spin_budget_ns()),
         wall_timeout_ns_(std::llround(std::max(l.r.watchdog_s, 1e-3) * opt.lockstep_timeout_factor * 1e9)),
-        answer_deadline_ns_(std::llround(l.r.answer_deadline_s * 1e9)) {}
+        answer_deadline_ns_(std::llround(l.r.answer_deadline_s * 1e9)),
+        peer_timeout_ns_(l.r.external_controller ? 0 : std::llround(opt.peer_timeout_s * 1e9)) {}
 
   // One tick: tick k's sensor frames, the delivery barrier, SYNC(k), the controller's answer, the integration.
   rt::CycleAction tick(const rt::CycleInfo& ci) {
@@ -40,18 +41,19 @@ class LockstepCycle {
     cy.send_sync(static_cast<std::uint32_t>(k));  // closes tick k: its sensor frames precede it
     const std::int64_t w0 = rt::monotonic_ns();
     send_ns_ += w0 - ci.wake_ns;
-    if (!wait_for_answer(k, t_ns, w0 + (r.external_controller ? answer_deadline_ns_ : wall_timeout_ns_), w0)) {
-      timed_out_ = true;
+    const Wait w = wait_for_answer(k, t_ns, w0 + (r.external_controller ? answer_deadline_ns_ : wall_timeout_ns_), w0);
+    if (w != Wait::kAnswered) {
+      ended_ = w;
       timeout_tick_ = k;
       cy.u_c = 0.0;
-      cy.enter_safe(r.external_controller ? "controller timeout" : "lockstep timeout", static_cast<double>(t_ns) * 1e-9);
-      cy.send_status(static_cast<std::uint32_t>(k), t_ns);
+      cy.safe_now(w == Wait::kPeerLost       ? "controller lost"
+                  : r.external_controller ? "controller timeout"
+                                          : "lockstep timeout",
+                  static_cast<std::uint32_t>(k), t_ns);
       return rt::CycleAction::kStop;
     }
-    if (cy.watchdog.update(t_ns) == rt::WatchdogEvent::kTripped) {
-      cy.enter_safe(cy.watchdog_reason(), static_cast<double>(t_ns) * 1e-9);
-      cy.send_status(static_cast<std::uint32_t>(k), t_ns);
-    }
+    if (cy.watchdog.update(t_ns) == rt::WatchdogEvent::kTripped)
+      cy.safe_now(cy.watchdog_reason(), static_cast<std::uint32_t>(k), t_ns);
     const std::int64_t i0 = rt::monotonic_ns();
     wait_ns_ += i0 - w0;
     l_.push_row(cy.integrate_tick(k, t_ns, true), true);
@@ -71,10 +73,13 @@ class LockstepCycle {
                  static_cast<double>(send_ns_) * 1e-3 / kd, static_cast<double>(wait_ns_) * 1e-3 / kd,
                  static_cast<double>(integrate_ns_) * 1e-3 / kd, l_.r.n_ctrl,
                  static_cast<unsigned long long>(barrier_timeouts_));
-    if (!timed_out_) return;
+    if (ended_ == Wait::kAnswered) return;
     rep.outcome = msg::OUTCOME_ERROR;
     const std::string k = std::to_string(timeout_tick_);
-    if (l_.r.external_controller)
+    if (ended_ == Wait::kPeerLost)
+      rep.reason = "controller lost at tick " + k + ": no frame of the controller (AMP_CMD, HB_CONTROLLER) for " +
+                   std::to_string(peer_timeout_ns_ / 1'000'000) + " ms wall clock after SYNC(" + k + ")";
+    else if (l_.r.external_controller)
       rep.reason = "controller timeout at tick " + k + ": no AMP_CMD(" + k + ") within " +
                    std::to_string(answer_deadline_ns_ / 1'000'000) + " ms of SYNC(" + k +
                    ") (the controller profile's lockstep answer deadline)";
@@ -107,8 +112,12 @@ class LockstepCycle {
     }
   }
 
-  // Wait (wall clock, until `deadline`) for the controller's answer to tick k; false: none came.
-  bool wait_for_answer(std::uint64_t k, std::int64_t t_ns, std::int64_t deadline, std::int64_t w0) {
+  enum class Wait : std::uint8_t { kAnswered, kTimeout, kPeerLost };
+
+  // Wait (wall clock, until `deadline`) for the controller's answer to tick k. kPeerLost: a controller that has
+  // answered before sent nothing (no AMP_CMD, no HB_CONTROLLER — it heartbeats while it waits for SYNC) for
+  // peer_timeout after both its last frame and SYNC(k): dead, not slow (the lockstep timeout is for slow).
+  Wait wait_for_answer(std::uint64_t k, std::int64_t t_ns, std::int64_t deadline, std::int64_t w0) {
     PlantNode::Run& r = l_.r;
     Cycle& cy = l_.cy;
     for (;;) {
@@ -129,12 +138,18 @@ class LockstepCycle {
         if (!for_k && r.external_controller && f.id == hil_io::can_id::kAmplifierCommand && f.dlc == 6 &&
             !f.extended && (f.data[2] | (f.data[3] << 8)) == static_cast<int>(k & 0xFFFFU))
           for_k = true;
+        if (Cycle::from_controller(f)) {
+          last_peer_ns_ = rt::monotonic_ns();
+          peer_answered_ = peer_answered_ || f.id == hil_io::can_id::kAmplifierCommand;
+        }
         cy.on_wire(f, t_ns);
         answered = answered || for_k;
       }
-      if (answered) return true;
+      if (answered) return Wait::kAnswered;
       const std::int64_t now = rt::monotonic_ns();
-      if (now >= deadline) return false;
+      if (now >= deadline) return Wait::kTimeout;
+      if (peer_timeout_ns_ > 0 && peer_answered_ && now - std::max(last_peer_ns_, w0) >= peer_timeout_ns_)
+        return Wait::kPeerLost;
       if (now - w0 < spin_ns_) {  // spin briefly (the answer takes microseconds), then block
         (void)r.io->poll();
         if (r.io->stopped()) r.io->restart();
@@ -147,10 +162,12 @@ class LockstepCycle {
   }
 
   Loop& l_;
-  const std::int64_t spin_ns_, wall_timeout_ns_, answer_deadline_ns_;
+  const std::int64_t spin_ns_, wall_timeout_ns_, answer_deadline_ns_, peer_timeout_ns_;
   std::int64_t send_ns_ = 0, wait_ns_ = 0, integrate_ns_ = 0;
   std::uint64_t barrier_timeouts_ = 0;
-  bool timed_out_ = false;
+  std::int64_t last_peer_ns_ = 0;  // monotonic time of the controller's last frame
+  bool peer_answered_ = false;     // the controller has sent an AMP_CMD in this run
+  Wait ended_ = Wait::kAnswered;   // why the run ended early (kAnswered: it did not)
   std::uint64_t timeout_tick_ = 0;
 };
 

@@ -21,24 +21,25 @@ class RealtimeCycle {
   RealtimeCycle(Loop& l, const PlantNodeOptions& opt)
       : l_(l),
         window_ns_(std::llround(opt.rt_answer_window_s * 1e9)),
-        dt_ns_(std::max<std::int64_t>(1, std::llround(l.r.dt * 1e9))) {}
+        dt_ns_(std::max<std::int64_t>(1, std::llround(l.r.dt * 1e9))),
+        grace_ns_(std::llround(opt.stop_grace_s * 1e9)) {}
 
   rt::CycleAction tick(const rt::CycleInfo& ci) {
     PlantNode::Run& r = l_.r;
     Cycle& cy = l_.cy;
     const std::uint64_t k = ci.tick;
     const std::int64_t t_ns = static_cast<std::int64_t>(k) * l_.T_ns;
-    if (l_.ctx.stop.load(std::memory_order_relaxed) != 0) return rt::CycleAction::kStop;
     if (!armed_) {
       cy.watchdog.arm(ci.wake_ns);
       cy.rx.monitor().reset(ci.wake_ns);  // E2E timeouts count from the first tick, not from ARM
       armed_ = true;
     }
     drain(ci.wake_ns);  // answers that came after the previous wait: in force from t_k
-    if (cy.watchdog.update(ci.wake_ns) == rt::WatchdogEvent::kTripped) {
-      cy.enter_safe(cy.watchdog_reason(), static_cast<double>(t_ns) * 1e-9);
-      cy.send_status(static_cast<std::uint32_t>(k), t_ns);  // the fault frame, at once
-    }
+    if (cy.watchdog.update(ci.wake_ns) == rt::WatchdogEvent::kTripped)
+      cy.safe_now(cy.watchdog_reason(), static_cast<std::uint32_t>(k), t_ns);  // the fault frames, at once
+    if (stop_ns_ < 0 && l_.ctx.stop.load(std::memory_order_relaxed) != 0) stop_ns_ = ci.wake_ns;
+    if (stop_ns_ >= 0 && output_off_after_stop(static_cast<std::uint32_t>(k), t_ns, ci.wake_ns))
+      return rt::CycleAction::kStop;
     if (r.udp != nullptr) r.udp->cork();  // POT + TACH (+ status, FIN_CMD) in one sendmmsg: one wake-up
     cy.sample_and_send(static_cast<long>(k) * r.n_ctrl, static_cast<std::uint32_t>(k), t_ns);
     cy.send_applied(static_cast<std::uint32_t>(k), t_ns, rt::monotonic_ns());
@@ -58,6 +59,18 @@ class RealtimeCycle {
   [[nodiscard]] std::uint64_t answered() const noexcept { return answered_; }
 
  private:
+  // After a stop request (STOP, ABORT, the bench lost, a signal) the plant keeps its cycle — sensors, ACT_STATUS,
+  // heartbeat, its AMP_CMD watchdog — until its output is off: the controller's Amp_Enable = 0 (the end of its
+  // ramp-down), the watchdog's Fault when the controller is gone, or, for a controller that keeps the amplifier
+  // enabled, its own protective stop stop_grace_s after the request. Then its last frames say so. True: done.
+  bool output_off_after_stop(std::uint32_t tick, std::int64_t t_ns, std::int64_t now_ns) noexcept {
+    Cycle& cy = l_.cy;
+    if (!cy.safe && cy.amp_enabled && now_ns - stop_ns_ < grace_ns_) return false;
+    if (!cy.safe && cy.amp_enabled) cy.safe_now("stop request: amplifier still enabled by the controller", tick, t_ns);
+    cy.send_final(tick, t_ns);
+    return true;
+  }
+
   // Every frame queued now, applied at once (time now_ns).
   void drain(std::int64_t now_ns) noexcept {
     PlantNode::Run& r = l_.r;
@@ -102,7 +115,8 @@ class RealtimeCycle {
   }
 
   Loop& l_;
-  const std::int64_t window_ns_, dt_ns_;
+  const std::int64_t window_ns_, dt_ns_, grace_ns_;
+  std::int64_t stop_ns_ = -1;  // when the stop request was first seen (monotonic), -1: none
   bool armed_ = false;
   std::array<CommandSwitch, kMaxSwitches> switches_{};
   std::size_t n_switches_ = 0;

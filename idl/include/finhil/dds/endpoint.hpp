@@ -79,6 +79,7 @@ class ReaderCore {
     std::function<void(const LivelinessStatus&)> on_liveliness_changed;
     std::function<void(const DeadlineStatus&)> on_requested_deadline_missed;
     std::function<void(std::int32_t total_count)> on_sample_lost;
+    double liveliness_lease_s = 0.0;  // > 0: requested liveliness lease (AUTOMATIC) instead of the profile's
   };
   ReaderCore(Participant& participant, std::string_view topic,
              eprosima::fastdds::dds::TopicDataType* (*make_type)(), Hooks hooks);
@@ -160,6 +161,9 @@ struct ReaderHooks {  // all optional; called on a DDS thread
   std::function<void(const LivelinessStatus&)> on_liveliness_changed;
   std::function<void(const DeadlineStatus&)> on_requested_deadline_missed;
   std::function<void(std::int32_t total_count)> on_sample_lost;
+  // > 0: the reader requests this AUTOMATIC liveliness lease [s] (≥ the writers' offered one, else no match), so
+  // that on_liveliness_changed reports a writer that died; 0: the profile's (often infinite: never reported).
+  double liveliness_lease_s = 0.0;
 };
 
 template <class T, class PubSubT = typename TopicTraits<T>::PubSubType>
@@ -200,6 +204,7 @@ class Reader {
     c.on_liveliness_changed = std::move(h.on_liveliness_changed);
     c.on_requested_deadline_missed = std::move(h.on_requested_deadline_missed);
     c.on_sample_lost = std::move(h.on_sample_lost);
+    c.liveliness_lease_s = h.liveliness_lease_s;
     return c;
   }
   detail::ReaderCore core_;
