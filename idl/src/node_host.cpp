@@ -1,7 +1,17 @@
 #include "finhil/dds/node_host.hpp"
 
+#include <signal.h>
+#include <sys/prctl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <climits>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 namespace finhil::dds {
@@ -41,6 +51,50 @@ std::map<std::string, std::string> to_map(const std::vector<msg::KeyValue>& kv) 
   std::map<std::string, std::string> m;
   for (const auto& e : kv) m[e.key()] = e.value();
   return m;
+}
+
+std::string stop_reason(int stop) {
+  switch (static_cast<StopRequest>(stop)) {
+    case StopRequest::kNone: return {};
+    case StopRequest::kStop: return "STOP received";
+    case StopRequest::kAbort: return "ABORT received";
+    case StopRequest::kShutdown: return "node shutting down (signal)";
+    case StopRequest::kBenchLost:
+      return "bench lost: its RunControl writer lost its liveliness during the run (run incomplete)";
+  }
+  return "stop request " + std::to_string(stop);
+}
+
+namespace {
+std::atomic<bool> g_parent_gone{false};
+// PR_SET_PDEATHSIG fires once per exiting thread of the parent that the child was re-parented to (a killed
+// multi-threaded bench sends several), and the stop handler takes a second SIGTERM as "die now": so the death
+// signal is SIGHUP, turned into one SIGTERM — the stop handler's safe shutdown — exactly once.
+extern "C" void finhil_on_parent_death(int) {
+  if (!g_parent_gone.exchange(true)) (void)::kill(::getpid(), SIGTERM);
+}
+}  // namespace
+
+std::string watch_parent_process() {
+  (void)std::signal(SIGPIPE, SIG_IGN);
+  const char* e = std::getenv("FINHIL_PARENT_PID");
+  if (e == nullptr || *e == '\0') return {};
+  char* end = nullptr;
+  errno = 0;
+  const long pid = std::strtol(e, &end, 10);
+  if (errno != 0 || *end != '\0' || pid <= 1 || pid > INT_MAX)
+    throw std::invalid_argument(std::string("environment FINHIL_PARENT_PID: '") + e + "': not a process id");
+  struct sigaction sa {};
+  sa.sa_handler = finhil_on_parent_death;
+  sigemptyset(&sa.sa_mask);
+  if (::sigaction(SIGHUP, &sa, nullptr) != 0 || ::prctl(PR_SET_PDEATHSIG, SIGHUP) != 0)
+    throw std::runtime_error(std::string("parent watch (sigaction / prctl(PR_SET_PDEATHSIG)): ") + std::strerror(errno));
+  // The bench may have died between spawning this process and the prctl: then this process was re-parented.
+  if (::getppid() != static_cast<pid_t>(pid)) {
+    finhil_on_parent_death(SIGHUP);
+    return "bench (pid " + std::to_string(pid) + ") already gone: stopping";
+  }
+  return "safe stop (SIGTERM) when the bench (pid " + std::to_string(pid) + ") dies";
 }
 
 const char* to_string(msg::RunCommand c) noexcept {
@@ -92,6 +146,8 @@ NodeHost::NodeHost(NodeHostConfig config) : config_(std::move(config)) {
   plan_reader_ = std::make_unique<PlanReader>(*participant_, std::move(ph));
   ReaderHooks<msg::RunControl> ch;
   ch.on_data = [this](const msg::RunControl& rc, const SampleMeta&) { on_command(rc); };
+  ch.on_liveliness_changed = [this](const LivelinessStatus& st) { on_control_liveliness(st); };
+  ch.liveliness_lease_s = 0.5;  // = the RunControl writer's offered lease in every shipped profile (docs/dds-qos.md)
   control_reader_ = std::make_unique<RunControlReader>(*participant_, std::move(ch));
 }
 
@@ -106,37 +162,10 @@ NodeHost::~NodeHost() {
   status_writer_->unregister(s);
 }
 
-bool NodeHost::own_bench_locked(const std::string& bench, std::uint64_t token, const char* what,
-                                const std::string& run_id) {
-  const auto now = std::chrono::steady_clock::now();
-  const bool busy = state_ == msg::NS_ARMED || state_ == msg::NS_RUNNING;
-  if (!bench.empty() && token != 0 &&
-      (bench_.empty() || bench == bench_ || (!busy && now - bench_seen_ >= config_.bench_lease))) {
-    if (bench != bench_) log_line(config_, "serving bench " + bench);
-    bench_ = bench;
-    bench_seen_ = now;
-    return true;
-  }
-  ++foreign_plans_;
-  foreign_bench_ = bench.empty() ? std::string("(no bench id)") : bench.substr(0, detail::kMaxBenchIdLength);
-  foreign_token_ = token;
-  char tok[24];
-  std::snprintf(tok, sizeof tok, "%016llx", static_cast<unsigned long long>(token));
-  log_line(config_, std::string("ignored ") + what + " run " + run_id + " of bench '" + foreign_bench_ + "' (token " +
-                        tok + "): serving bench '" + bench_ + "' (" + std::to_string(foreign_plans_) + " so far)");
-  return false;
-}
-
-std::uint64_t NodeHost::token_of_locked(const std::string& run_id) const {
-  const auto it = plans_.find(run_id);
-  return it == plans_.end() ? 0 : it->second.run_token();
-}
-
 void NodeHost::on_plan(const msg::Plan& p) {
   {
     std::lock_guard<std::mutex> lk(mutex_);
     if (p.run_id().empty()) return;
-    if (!own_bench_locked(p.bench_id(), p.run_token(), "plan", p.run_id())) return;
     plans_[p.run_id()] = p;
     plans_to_validate_.push_back(p.run_id());
   }
@@ -146,22 +175,6 @@ void NodeHost::on_plan(const msg::Plan& p) {
 void NodeHost::on_command(const msg::RunControl& rc) {
   {
     std::lock_guard<std::mutex> lk(mutex_);
-    if (rc.command() == msg::CMD_RELEASE) {
-      if (!bench_.empty() && rc.bench_id() == bench_ && state_ != msg::NS_ARMED && state_ != msg::NS_RUNNING) {
-        log_line(config_, "released by bench " + bench_);
-        bench_.clear();
-      }
-      return;
-    }
-    // A command counts only from the bench this node serves (an ARM may arrive before its plan), with the
-    // token of its run's plan (checked again at ARM when the plan came later).
-    const std::uint64_t plan_token = token_of_locked(rc.run_id());
-    if (!own_bench_locked(rc.bench_id(), rc.run_token(), to_string(rc.command()), rc.run_id())) return;
-    if (plan_token != 0 && rc.run_token() != plan_token) {
-      log_line(config_, std::string(to_string(rc.command())) + " run " + rc.run_id() +
-                            " ignored: its token is not the plan's");
-      return;
-    }
     // STOP/ABORT of the run in progress: the serving thread is inside run(); tell it directly.
     if (!running_run_.empty() && rc.run_id() == running_run_ &&
         (rc.command() == msg::CMD_STOP || rc.command() == msg::CMD_ABORT)) {
@@ -172,6 +185,20 @@ void NodeHost::on_command(const msg::RunControl& rc) {
     commands_.push_back(rc);
   }
   cv_.notify_all();
+}
+
+void NodeHost::on_control_liveliness(const LivelinessStatus& st) {
+  // The bench's RunControl writer (AUTOMATIC liveliness, 500 ms lease: docs/dds-qos.md) is the run's
+  // supervisor. None alive during a run: the bench died or hangs — end the run the safe way, as on ABORT.
+  bool lost = false;
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    lost = st.alive_count == 0 && !running_run_.empty() && run_stop_.load() == 0;
+    if (lost) run_stop_.store(static_cast<int>(StopRequest::kBenchLost));
+  }
+  if (lost)
+    log_line(config_, "bench lost: RunControl writers alive 0 (" + std::to_string(st.not_alive_count) +
+                          " not alive): ending the run");
 }
 
 void NodeHost::set_state(msg::NodeState s, const std::string& run_id, const std::string& detail) {
@@ -196,11 +223,6 @@ void NodeHost::publish_status_now() {
     s.state(state_);
     s.run_id(state_run_id_);
     s.detail(state_detail_);
-    s.run_token(token_of_locked(state_run_id_));
-    s.bench_id(bench_);
-    s.foreign_plans(foreign_plans_);
-    s.foreign_bench(foreign_bench_);
-    s.foreign_run_token(foreign_token_);
   }
   std::lock_guard<std::mutex> lk(status_mutex_);
   if (behaviour_ != nullptr) behaviour_->fill_status(s);
@@ -222,11 +244,6 @@ void NodeHost::publish_result(const std::string& run_id, msg::RunOutcome o, cons
   msg::RunResult r;
   r.run_id(run_id);
   r.node_name(config_.node_name);
-  {
-    std::lock_guard<std::mutex> lk(mutex_);
-    r.run_token(token_of_locked(run_id));
-    bench_seen_ = std::chrono::steady_clock::now();  // the lease runs from the end of a run
-  }
   r.outcome(o);
   r.reason(reason);
   r.t_end_s(t_end);
@@ -265,10 +282,6 @@ int NodeHost::handle(const msg::RunControl& rc, const std::atomic<bool>& process
       }
       if (armed_run_ == id) return 0;  // duplicate ARM
       const auto plan = wait_plan(id, process_stop);
-      if (plan && plan->run_token() != rc.run_token()) {
-        log_line(config_, "ARM run " + id + " ignored: its token is not the plan's");
-        return 0;
-      }
       if (!plan) {
         reject(id, "no plan received for run_id '" + id + "' within " +
                        std::to_string(config_.plan_wait.count()) + " ms of ARM");
