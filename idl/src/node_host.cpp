@@ -162,10 +162,37 @@ NodeHost::~NodeHost() {
   status_writer_->unregister(s);
 }
 
+bool NodeHost::own_bench_locked(const std::string& bench, std::uint64_t token, const char* what,
+                                const std::string& run_id) {
+  const auto now = std::chrono::steady_clock::now();
+  const bool busy = state_ == msg::NS_ARMED || state_ == msg::NS_RUNNING;
+  if (!bench.empty() && token != 0 &&
+      (bench_.empty() || bench == bench_ || (!busy && now - bench_seen_ >= config_.bench_lease))) {
+    if (bench != bench_) log_line(config_, "serving bench " + bench);
+    bench_ = bench;
+    bench_seen_ = now;
+    return true;
+  }
+  ++foreign_plans_;
+  foreign_bench_ = bench.empty() ? std::string("(no bench id)") : bench.substr(0, detail::kMaxBenchIdLength);
+  foreign_token_ = token;
+  char tok[24];
+  std::snprintf(tok, sizeof tok, "%016llx", static_cast<unsigned long long>(token));
+  log_line(config_, std::string("ignored ") + what + " run " + run_id + " of bench '" + foreign_bench_ + "' (token " +
+                        tok + "): serving bench '" + bench_ + "' (" + std::to_string(foreign_plans_) + " so far)");
+  return false;
+}
+
+std::uint64_t NodeHost::token_of_locked(const std::string& run_id) const {
+  const auto it = plans_.find(run_id);
+  return it == plans_.end() ? 0 : it->second.run_token();
+}
+
 void NodeHost::on_plan(const msg::Plan& p) {
   {
     std::lock_guard<std::mutex> lk(mutex_);
     if (p.run_id().empty()) return;
+    if (!own_bench_locked(p.bench_id(), p.run_token(), "plan", p.run_id())) return;
     plans_[p.run_id()] = p;
     plans_to_validate_.push_back(p.run_id());
   }
@@ -175,6 +202,22 @@ void NodeHost::on_plan(const msg::Plan& p) {
 void NodeHost::on_command(const msg::RunControl& rc) {
   {
     std::lock_guard<std::mutex> lk(mutex_);
+    if (rc.command() == msg::CMD_RELEASE) {
+      if (!bench_.empty() && rc.bench_id() == bench_ && state_ != msg::NS_ARMED && state_ != msg::NS_RUNNING) {
+        log_line(config_, "released by bench " + bench_);
+        bench_.clear();
+      }
+      return;
+    }
+    // A command counts only from the bench this node serves (an ARM may arrive before its plan), with the
+    // token of its run's plan (checked again at ARM when the plan came later).
+    const std::uint64_t plan_token = token_of_locked(rc.run_id());
+    if (!own_bench_locked(rc.bench_id(), rc.run_token(), to_string(rc.command()), rc.run_id())) return;
+    if (plan_token != 0 && rc.run_token() != plan_token) {
+      log_line(config_, std::string(to_string(rc.command())) + " run " + rc.run_id() +
+                            " ignored: its token is not the plan's");
+      return;
+    }
     // STOP/ABORT of the run in progress: the serving thread is inside run(); tell it directly.
     if (!running_run_.empty() && rc.run_id() == running_run_ &&
         (rc.command() == msg::CMD_STOP || rc.command() == msg::CMD_ABORT)) {
@@ -223,6 +266,11 @@ void NodeHost::publish_status_now() {
     s.state(state_);
     s.run_id(state_run_id_);
     s.detail(state_detail_);
+    s.run_token(token_of_locked(state_run_id_));
+    s.bench_id(bench_);
+    s.foreign_plans(foreign_plans_);
+    s.foreign_bench(foreign_bench_);
+    s.foreign_run_token(foreign_token_);
   }
   std::lock_guard<std::mutex> lk(status_mutex_);
   if (behaviour_ != nullptr) behaviour_->fill_status(s);
@@ -244,6 +292,11 @@ void NodeHost::publish_result(const std::string& run_id, msg::RunOutcome o, cons
   msg::RunResult r;
   r.run_id(run_id);
   r.node_name(config_.node_name);
+  {
+    std::lock_guard<std::mutex> lk(mutex_);
+    r.run_token(token_of_locked(run_id));
+    bench_seen_ = std::chrono::steady_clock::now();  // the lease runs from the end of a run
+  }
   r.outcome(o);
   r.reason(reason);
   r.t_end_s(t_end);
@@ -282,6 +335,10 @@ int NodeHost::handle(const msg::RunControl& rc, const std::atomic<bool>& process
       }
       if (armed_run_ == id) return 0;  // duplicate ARM
       const auto plan = wait_plan(id, process_stop);
+      if (plan && plan->run_token() != rc.run_token()) {
+        log_line(config_, "ARM run " + id + " ignored: its token is not the plan's");
+        return 0;
+      }
       if (!plan) {
         reject(id, "no plan received for run_id '" + id + "' within " +
                        std::to_string(config_.plan_wait.count()) + " ms of ARM");

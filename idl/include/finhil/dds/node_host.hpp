@@ -41,6 +41,10 @@ struct NodeHostConfig {
   std::chrono::milliseconds status_period{100};
   std::chrono::milliseconds plan_wait{5000};  ///< ARM received before its plan: wait this long for it
   std::chrono::milliseconds ack_wait{2000};   ///< before exiting: wait for readers to acknowledge results
+  /// The node serves one bench at a time (Plan::bench_id): plans and commands of any other bench are ignored and
+  /// counted in NodeStatus::foreign_plans. It is free again on that bench's CMD_RELEASE, or when it is idle
+  /// and has heard nothing from that bench for this long.
+  std::chrono::milliseconds bench_lease{10000};
 };
 
 /// A stop request seen during a run (RunControl STOP / ABORT, the process stop flag — SIGINT/SIGTERM, also the
@@ -134,6 +138,9 @@ class NodeHost {
   };
   void on_plan(const msg::Plan& p);
   void on_command(const msg::RunControl& rc);
+  // Under mutex_: is `bench` the bench this node serves (binding a free node to it)? Else counts the intrusion.
+  bool own_bench_locked(const std::string& bench, std::uint64_t token, const char* what, const std::string& run_id);
+  [[nodiscard]] std::uint64_t token_of_locked(const std::string& run_id) const;
   void on_control_liveliness(const LivelinessStatus& st);
   void status_loop();
   void set_state(msg::NodeState s, const std::string& run_id, const std::string& detail);
@@ -160,6 +167,11 @@ class NodeHost {
   msg::NodeState state_ = msg::NS_IDLE;
   std::string state_run_id_;
   std::string state_detail_;
+  std::string bench_;                               // the bench this node serves ("" none)
+  std::chrono::steady_clock::time_point bench_seen_;  // when it was last heard from
+  std::uint32_t foreign_plans_ = 0;                 // plans/commands of other benches ignored
+  std::string foreign_bench_;
+  std::uint64_t foreign_token_ = 0;
   std::atomic<int> run_stop_{0};
   std::atomic<std::uint64_t> deadline_missed_{0};
 
