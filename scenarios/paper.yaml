@@ -7,7 +7,7 @@
 # loose, the robust controllers' tighter than the PID's measured error (so a PID-level controller fails them).
 # `criteria:` are the emulator's (lockstep, scored on the true state); `criteria_by_target.external` is what an
 # external actuator must meet instead (real time, scored on its measured POT frames, its own physics): measured on
-# the stand-in actuator (config/actuators/standin.yaml), 5 suite runs; why they differ: docs/scenarios.md.
+# the stand-in actuator (config/actuators/standin.yaml), 12 suite runs; why they differ: docs/scenarios.md.
 # Thresholds from two bench runs (real processes, DDS, udp CAN, lockstep; identical both times), RMS/peak fin
 # error after 1 s: PID 0.0667/0.0986 deg, robust output 0.0308/0.0645, observer 0.0316/0.0427, full state
 # 0.0317/0.0413; no saturation. What was adapted to our plant and why: docs/scenarios.md, "The paper suite".
@@ -53,7 +53,8 @@ scenarios:
       peak_fin_error_deg_max: 0.085   # measured 0.0645; below the PID's 0.0986
       saturation_fraction_max: 0.25   # measured 0  (no sampled-data certificate: docs/certificate.md)
     criteria_by_target:
-      external:                       # stand-in: RMS 0.0364-0.0389, peak 0.068-0.101
+      external:                       # stand-in: RMS 0.0361-0.0389, peak 0.068-0.106; FAIL (RMS 0.085, a +-10 V
+        # limit cycle) when the controller acts one period late (docs/scenarios.md)
         rms_fin_error_deg_max: 0.05   # below the PID's 0.065 on the stand-in
         peak_fin_error_deg_max: 0.15
     expect: pass
@@ -69,7 +70,7 @@ scenarios:
       observer_rms_error_deg_max: 0.25  # motor deg; measured 0.163
       # no sampled-data certificate for the observer loop yet (docs/certificate.md): no certificate criteria
     criteria_by_target:
-      external:                       # stand-in: RMS 0.0543-0.0587, peak 0.096-0.189
+      external:                       # stand-in: RMS 0.0438-0.0587, peak 0.087-0.248
         rms_fin_error_deg_max: 0.064  # below the PID's 0.065 on the stand-in
         peak_fin_error_deg_max: 0.25
         observer_rms_error_deg_max: null  # needs the true motor angle: an external actuator has none
@@ -87,7 +88,7 @@ scenarios:
       certified_bound_deg_max: 0.2   # the design proves 0.195 deg
       margin_min: 0.0
     criteria_by_target:
-      external:                       # stand-in: RMS 0.0405-0.0407, peak 0.071-0.121, margin 0.56 (measured state)
+      external:                       # stand-in: RMS 0.0376-0.0466, peak 0.070-0.161, margin 0.56 (measured state)
         rms_fin_error_deg_max: 0.05   # below the PID's 0.065 on the stand-in
         peak_fin_error_deg_max: 0.15
     expect: pass

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The paper suite in real time on the emulator, repeated: how many repeats meet every expect, with no
 # over-current. Prints one JSON document (the machine's load before and after, per repeat and run: verdict,
-# outcome, RMS/peak fin error, deadline misses, E2E errors/timeouts, what real-time setting was refused).
+# outcome, RMS/peak fin error, deadline misses, E2E errors/timeouts, what real-time setting was refused, and the
+# finhil nodes of other benches running SCHED_FIFO at the start of each repeat: they compete for the same cores).
 #   tools/rt-repeat.sh [-n REPEATS] [-b BIN_DIR] [-o OUT_DIR] [--domain D] [--can-port P]
 #   tools/rt-repeat.sh --write-suite FILE     # only write the real-time copy of scenarios/paper.yaml
 # The real-time copy pins time_mode realtime, starts 0.3 s after START and allows 50 deadline misses of 2000
@@ -46,6 +47,8 @@ mkdir -p "$OUT"
 write_suite "$OUT/paper_realtime.yaml"
 uptime >"$OUT/uptime-before"
 for i in $(seq 1 "$N"); do
+  # real-time processes of others competing for the 2 cores (none of this script's nodes run between repeats)
+  ps -eo cls=,rtprio=,comm= | awk '$1 == "FF" || $1 == "RR"' >"$OUT/rt-others-$i" || true
   "$BIN/finhil" bench run "$OUT/paper_realtime.yaml" -o "$OUT/repeat-$i" --domain "$DOMAIN" --can-port "$PORT" \
     --progress quiet >"$OUT/repeat-$i.log" 2>&1 || true
   uptime >"$OUT/uptime-$i"
@@ -60,7 +63,10 @@ doc = {"suite": "scenarios/paper.yaml (real time, emulator)", "repeats": n,
 passed = overcurrent = 0
 for i in range(1, n + 1):
     d = os.path.join(out, "repeat-%d" % i)
+    others = [l.split() for l in open(os.path.join(out, "rt-others-%d" % i)) if l.strip()]
     rep = {"repeat": i, "uptime": open(os.path.join(out, "uptime-%d" % i)).read().strip().split("load average: ")[-1],
+           "rt_processes_of_others": sorted("%s %s" % (o[2] if len(o) > 2 else "?", o[1]) for o in others
+                                            if len(o) > 2 and o[2].startswith("finhil")),
            "runs": []}
     try:
         report = json.load(open(os.path.join(d, "report.json")))

@@ -10,7 +10,9 @@
 #  expect:  every run that ran met its expect (report.json), in real time (plan.json time_mode), judged by the
 #           suite's criteria for an external actuator (plan.json criteria = criteria_by_target.external).
 # A host stall of the shared VM (1.5-20 ms) can break one run's timing criteria: a missed expect gets a second
-# attempt with a fresh stand-in; a regression fails both. A prediction mismatch fails at once.
+# attempt with a fresh stand-in; a regression fails both. A prediction mismatch fails at once. A missed expect
+# prints the run's sensor->amplifier latency (tools/rt_latency.py): p50 near 1 ms means the controller acted one
+# period late, which puts robust_output into a +-10 V limit cycle on the stand-in (docs/scenarios.md).
 set -u
 . "$(dirname "$0")/wait_ready.sh"
 FINHIL=$1 SUITE=$2 DOMAIN=$3 PORT=$4
@@ -43,7 +45,7 @@ attempt() {  # attempt N → 0 when every run met its expect; exit 1 at once on 
   kill "$standin_pid" 2>/dev/null; wait "$standin_pid" 2>/dev/null; standin_pid=""
   echo "attempt $n: finhil bench exit $rc"
   $PY - "$tmp/check.out" "$out" "$SUITE" "$rc" <<'PYEOF'
-import glob, json, os, re, sys, yaml
+import glob, json, os, re, subprocess, sys, yaml
 check_out, out, suite_file, rc = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 # what actuator check predicts: "run  ID [...]" / "skip  ID: reason"
 pred_run, pred_skip = [], {}
@@ -111,7 +113,13 @@ for rid in did_run:
             bad.append("%s: plan.json criteria %s = %r, the suite's external value is %r" %
                        (rid, k, plan["criteria"].get(k), v))
     if not r["met_expect"]:
-        missed.append("%s: %s, expected %s (%s)" % (rid, r["verdict"], r["expect"], "; ".join(r.get("reasons", []))[:300]))
+        # sensor->amplifier latency on the bus: p50 near one period means the controller acted on the previous
+        # tick's sample (its cycle woke before the actuator's POT arrived), a delay the designs do not include
+        lat = subprocess.run([sys.executable, "tools/rt_latency.py", os.path.join(r["run_dir"], "can.log")],
+                             capture_output=True, text=True).stdout.strip().splitlines()
+        lat = json.loads(lat[-1]) if lat and lat[-1].startswith("{") else {}
+        missed.append("%s: %s, expected %s (%s); sensor->amplifier p50 %s us" %
+                      (rid, r["verdict"], r["expect"], "; ".join(r.get("reasons", []))[:300], lat.get("p50_us", "?")))
 for st in glob.glob(os.path.join(out, "*", "*", "*", "status.json")):
     for node in json.load(open(st)).get("nodes", []):
         if node.get("realtime"):
