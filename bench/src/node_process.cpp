@@ -1,6 +1,8 @@
 // Spawning and supervising a node process (posix_spawn, pipe → log buffer).
 #include "finhil/bench/node_process.hpp"
 
+#include "finhil/bench/out_dir.hpp"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -8,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -83,7 +86,18 @@ NodeProcess::~NodeProcess() {
 
 void NodeProcess::pump() {
   char buf[4096];
+  constexpr auto kShmEvery = std::chrono::milliseconds(200);
+  auto next_shm = std::chrono::steady_clock::now() + kShmEvery;
   for (;;) {
+    // Every 200 ms the process's Fast DDS shm locks are noted: after a kill -9 they tell which /dev/shm files
+    // were its own.
+    if (std::chrono::steady_clock::now() >= next_shm) {
+      note_shm_locks();
+      next_shm = std::chrono::steady_clock::now() + kShmEvery;
+    }
+    pollfd p{out_fd_, POLLIN, 0};
+    const int r = ::poll(&p, 1, static_cast<int>(kShmEvery.count()));
+    if (r == 0 || (r < 0 && errno == EINTR)) continue;
     const ssize_t n = ::read(out_fd_, buf, sizeof buf);
     if (n > 0) {
       std::lock_guard<std::mutex> lk(mu_);
@@ -97,10 +111,38 @@ void NodeProcess::pump() {
   eof_ = true;
 }
 
+void NodeProcess::note_shm_locks() {
+  std::vector<std::string> now = owned_shm_locks(pid_);
+  std::lock_guard<std::mutex> lk(mu_);
+  for (auto& l : now)
+    if (std::find(shm_locks_.begin(), shm_locks_.end(), l) == shm_locks_.end()) shm_locks_.push_back(std::move(l));
+}
+
+std::vector<std::string> NodeProcess::shm_removed() {
+  std::lock_guard<std::mutex> lk(mu_);
+  return shm_removed_;
+}
+
 void NodeProcess::reap(int status) {
   reaped_ = true;
   if (WIFEXITED(status)) exit_code_ = WEXITSTATUS(status);
   if (WIFSIGNALED(status)) signal_ = WTERMSIG(status);
+  // A process that ended without closing its participant (kill -9, a crash) leaves its segments and ports;
+  // only those whose lock nobody holds any more are removed (never a live process's).
+  std::vector<std::string> locks;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    locks = shm_locks_;
+  }
+  std::vector<std::string> removed;
+  for (const auto& p : remove_dead_shm(locks)) removed.push_back(p.filename().string());
+  std::lock_guard<std::mutex> lk(mu_);
+  if (!removed.empty()) {
+    buffer_ += "# finhil bench: removed the " + std::to_string(removed.size()) + " /dev/shm file(s) the node left:";
+    for (const auto& n : removed) buffer_ += " " + n;
+    buffer_ += "\n";
+  }
+  shm_removed_.insert(shm_removed_.end(), removed.begin(), removed.end());
 }
 
 bool NodeProcess::running() {

@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/random.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -14,6 +15,7 @@
 #include <iterator>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -151,6 +153,51 @@ std::string new_bench_token() {
     t += kHex[b & 15];
   }
   return t;
+}
+
+// ---------------------------------------------------------------- Fast DDS shared memory
+namespace {
+bool is_dds_shm_lock(const std::string& n) {
+  constexpr std::string_view kEl = "_el";
+  const bool fast = n.rfind("fastrtps_", 0) == 0 || n.rfind("fast_datasharing_", 0) == 0;
+  return fast && n.size() > kEl.size() && n.compare(n.size() - kEl.size(), kEl.size(), kEl) == 0;
+}
+}  // namespace
+
+std::vector<std::string> owned_shm_locks(pid_t pid, const fs::path& shm_dir) {
+  std::vector<std::string> locks;
+  std::error_code ec;
+  const fs::path fd_dir = "/proc/" + std::to_string(pid) + "/fd";
+  for (const auto& e : fs::directory_iterator(fd_dir, ec)) {
+    std::error_code lec;
+    const fs::path target = fs::read_symlink(e.path(), lec);
+    if (lec || target.parent_path() != shm_dir) continue;
+    if (const std::string n = target.filename().string(); is_dds_shm_lock(n)) locks.push_back(n);
+  }
+  return locks;
+}
+
+std::vector<fs::path> remove_dead_shm(const std::vector<std::string>& locks, const fs::path& shm_dir) {
+  std::vector<fs::path> removed;
+  for (const auto& lock : locks) {
+    if (!is_dds_shm_lock(lock) || lock.find('/') != std::string::npos) continue;
+    const fs::path lock_path = shm_dir / lock;
+    const int fd = ::open(lock_path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd < 0) continue;  // gone already
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {  // a live process holds it
+      ::close(fd);
+      continue;
+    }
+    const std::string name = lock.substr(0, lock.size() - 3);
+    std::vector<fs::path> files{shm_dir / name};
+    if (name.rfind("fastrtps_port", 0) == 0) files.push_back(shm_dir / ("sem." + name + "_mutex"));
+    files.push_back(lock_path);  // last, while we hold it: no one takes the name over in between
+    for (const auto& f : files) {
+      if (is_plain_file(f) && ::unlink(f.c_str()) == 0) removed.push_back(f);
+    }
+    ::close(fd);
+  }
+  return removed;
 }
 
 NodeRegistry::NodeRegistry(fs::path file, std::string token) : file_(std::move(file)), token_(std::move(token)) {}

@@ -42,10 +42,14 @@ class NodeProcess {
   std::string take_log();
   /// The command line, shell-quoted (for logs and reports).
   [[nodiscard]] std::string command_line() const;
+  /// The Fast DDS /dev/shm files removed after the process ended (it was killed before Fast DDS could remove
+  /// them: its segments and listening ports whose locks nobody holds any more; out_dir.hpp remove_dead_shm).
+  [[nodiscard]] std::vector<std::string> shm_removed();
 
  private:
   void pump();
   void reap(int status);
+  void note_shm_locks();
   SpawnSpec spec_;
   pid_t pid_ = -1;
   int out_fd_ = -1;
@@ -55,6 +59,8 @@ class NodeProcess {
   std::mutex mu_;
   std::string buffer_;
   bool eof_ = false;
+  std::vector<std::string> shm_locks_;    ///< every Fast DDS shm lock the process was seen to hold (union)
+  std::vector<std::string> shm_removed_;  ///< what remove_dead_shm removed after it ended
   std::thread pump_thread_;
 };
 

@@ -59,6 +59,19 @@ class NodeRegistry {
   std::map<pid_t, std::pair<std::string, unsigned long long>> nodes_;
 };
 
+/// Fast DDS's shared-memory files a live process owns: every file in `shm_dir` whose robust lock `NAME_el`
+/// (Fast DDS: an flock'ed empty file next to each segment `fastrtps_<id>` and each port `fastrtps_port<N>`;
+/// data-sharing pools `fast_datasharing_*` likewise) the process holds open (/proc/<pid>/fd). The lock files'
+/// names are returned. A process only holds the locks of its own segments and listening ports; the segments of
+/// other participants it merely maps.
+[[nodiscard]] std::vector<std::string> owned_shm_locks(pid_t pid, const std::filesystem::path& shm_dir = "/dev/shm");
+/// Removes the shared-memory files of a dead owner: for each lock `NAME_el` in `locks` that nobody holds any more
+/// (flock LOCK_EX|LOCK_NB succeeds: no live process, Fast DDS's own zombie test), NAME, NAME_el and, for a
+/// port, its semaphore `sem.NAME_mutex`. A lock some live process holds again (a new participant on the same
+/// port) is left alone. Returns the paths removed.
+std::vector<std::filesystem::path> remove_dead_shm(const std::vector<std::string>& locks,
+                                                   const std::filesystem::path& shm_dir = "/dev/shm");
+
 /// A fresh random token (32 hex digits) for a bench invocation.
 [[nodiscard]] std::string new_bench_token();
 
