@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <sstream>
 
+#include "design_internal.hpp"
 #include "finhil/controller/linalg.hpp"
 
 namespace finhil::controller {
@@ -327,6 +329,167 @@ double reference_jerk_max(const Design& d, const ReferenceGenerator& ref) {
   return worst + worst_change;
 }
 
+namespace {
+
+constexpr double kDeg = 180.0 / 3.14159265358979323846;
+
+/// e^{A u} b = Σ_m Re(β_m e^{λ_m u}) (A diagonalisable): the kernel in closed form and the Lipschitz constant of
+/// each component on [0, T] (Re λ ≤ 0 there: |d/du| ≤ Σ_m |β_m λ_m|).
+struct ModalKernel {
+  Eigen::Vector3cd lambda;
+  Eigen::Matrix3cd beta;  ///< beta(i, m)
+  [[nodiscard]] Eigen::Vector3d at(double u) const {
+    const Eigen::Vector3cd e = (lambda * u).array().exp().matrix();
+    return (beta * e).real();
+  }
+  [[nodiscard]] double lipschitz(int i) const {
+    double l = 0.0;
+    for (int m = 0; m < 3; ++m) l += std::abs(beta(i, m)) * std::abs(lambda(m));
+    return l;
+  }
+};
+
+ModalKernel modal_kernel(const Eigen::Matrix3d& A, const Eigen::Vector3d& b) {
+  const Eigen::EigenSolver<Eigen::Matrix3d> es(A);
+  const Eigen::Matrix3cd V = es.eigenvectors();
+  const Eigen::Vector3cd w = V.inverse() * b.cast<std::complex<double>>();
+  ModalKernel k;
+  k.lambda = es.eigenvalues();
+  k.beta = V * w.asDiagonal();
+  return k;
+}
+
+/// ∫₀ᵀ |f(u)| du from above: on each of n cells the larger end value plus Lipschitz × h/2.
+template <class F>
+double integral_abs_upper(F f, double T, double lipschitz, int n = 2048) {
+  const double h = T / n;
+  double sum = 0.0, prev = std::abs(f(0.0));
+  for (int j = 1; j <= n; ++j) {
+    const double cur = std::abs(f(h * j));
+    sum += h * (std::max(prev, cur) + 0.5 * lipschitz * h);
+    prev = cur;
+  }
+  return sum;
+}
+
+}  // namespace
+
+FullStateLagCertificate full_state_lag_certificate(const Design& d, const plant::PlantParams& plant,
+                                                   const ReferenceGenerator& ref) {
+  const Design::SampledCertificate& sc = d.sampled;
+  FullStateLagCertificate out;
+  // The 3-state plant (θ̃, ω̃, j̃), its exact ZOH and its kernels (docs/certificate.md, "The 3-state bound on the
+  // exact construction").
+  const PlantModel pm = plant_model(d, plant, true);
+  const double T = d.control_period, tau_e = pm.tau_e;
+  const Eigen::Matrix3d A3 = pm.A;
+  MatrixXd Phi3;
+  VectorXd Gam3;
+  zoh(pm, T, Phi3, Gam3);
+  const ModalKernel kw = modal_kernel(A3, pm.B_w), ku = modal_kernel(A3, pm.B_u);
+  const double a1 = d.a1, b1 = d.b1;
+  auto k2 = [&](double u) { return Eigen::Vector2d(b1 * std::expm1(a1 * u) / a1, b1 * std::exp(a1 * u)); };
+  const Eigen::Vector2d k2_lip(b1, b1 * std::abs(a1));
+  Eigen::Vector2d res_w, res_u;
+  for (int i = 0; i < 2; ++i) {
+    res_w(i) = integral_abs_upper([&](double u) { return kw.at(u)(i) - k2(u)(i); }, T, kw.lipschitz(i) + k2_lip(i));
+    res_u(i) = integral_abs_upper([&](double u) { return ku.at(u)(i) - k2(u)(i); }, T, ku.lipschitz(i) + k2_lip(i));
+  }
+  // Input-side error: the feed-forward's ZOH error and the L-term of the reference's jerk it leaves out.
+  const double delta_in = sc.delta_feedforward + tau_e * reference_jerk_max(d, ref) / b1;
+  const Eigen::Vector2d noise = sc.loop.noise;
+  const detail::ReferenceExtremes ex = detail::reference_extremes(d, ref);
+  const double limit = plant.theta_L_max / d.gear;
+  const EllipseCertificate& E2 = sc.ellipse;
+  double guess_th = 1.1 * E2.bound_motor_rad, guess_om = 1.1 * E2.bound_velocity_radps;
+  // The current error at the sample, split into its linear prediction from the state and a remainder:
+  // j̃_k = P_j x̃_k + r_k. Then x̃⁺ = (Φ + m P_j) x̃ + Γ v + m r_k + d (m = (e^{A3 T})_{x̃,j}) and
+  //   r⁺ = (h − P_j Φ + ε_j P_j) x̃ + (γ − P_j Γ) v + ε_j r + (d_j − P_j d_x),   ε_j = φ_jj − P_j m,
+  // with h, γ, φ_jj the current's row of the 3-state ZOH. P_j = (h − γK)(Φ − ΓK − ε_j I)⁻¹ cancels the linear
+  // part of the law in r⁺ (a fixed point in ε_j, 20 iterations); what remains is driven by the robust term, the
+  // noise and the disturbances only.
+  const Eigen::Matrix2d Phi_x = Phi3.topLeftCorner(2, 2);
+  const Eigen::Vector2d Gam_x = Gam3.head(2), mem_dir(Phi3(0, 2), Phi3(1, 2));
+  const Eigen::RowVector2d h_j(Phi3(2, 0), Phi3(2, 1));
+  const double g_j = Gam3(2);
+  Eigen::RowVector2d Pj = Eigen::RowVector2d::Zero();
+  double eps_j = Phi3(2, 2);
+  for (int it = 0; it < 20; ++it) {
+    Pj = (h_j - g_j * d.K) * (Phi_x - Gam_x * d.K - eps_j * Eigen::Matrix2d::Identity()).inverse();
+    eps_j = Phi3(2, 2) - Pj.dot(mem_dir);
+  }
+  const Eigen::RowVector2d h_r = h_j - Pj * Phi_x + eps_j * Pj;
+  const double g_r = g_j - Pj.dot(Gam_x);
+  // Kernels of r's disturbance terms: d_j − P_j d_x per unit load / input amplitude.
+  const double rw = integral_abs_upper([&](double u) { const Eigen::Vector3d k = kw.at(u); return k(2) - Pj.dot(k.head(2)); },
+                                       T, kw.lipschitz(2) + std::abs(Pj(0)) * kw.lipschitz(0) + std::abs(Pj(1)) * kw.lipschitz(1));
+  const double ru = integral_abs_upper([&](double u) { const Eigen::Vector3d k = ku.at(u); return k(2) - Pj.dot(k.head(2)); },
+                                       T, ku.lipschitz(2) + std::abs(Pj(0)) * ku.lipschitz(0) + std::abs(Pj(1)) * ku.lipschitz(1));
+  SampledLoop L3 = sc.loop;
+  L3.lag.on = true;
+  L3.lag.Phi = Phi_x + mem_dir * Pj;
+  L3.lag.Gamma = Gam_x;
+  // R̄ of a set: |r⁺| ≤ max|h_r x̃ + g_r v| + |ε_j| R̄ + (ρ + δ_ρ) ∫|…_w| + δ_in ∫|…_u| ≤ R̄ (needs |ε_j| < 1).
+  auto J_of = [&](const SampledLoop& L, const Eigen::Matrix2d& M, double c) {
+    return (detail::max_affine_of_law(L, M, c, h_r, g_r) + (L.rho_max + L.delta - delta_in) * rw + delta_in * ru) /
+           (1.0 - std::abs(eps_j));
+  };
+  double J_bar = 1.1 * J_of(L3, E2.M, E2.c);  // the start: the 2-state set's extents and ρ range
+  EllipseCertificate E3;
+  bool converged = false;
+  int rounds = 0;
+  for (int it = 0; it < 8 && !converged; ++it, ++rounds) {
+    // ρ range and δ_ρ over the guessed extents (the 2-state certificate's formulas, docs/certificate.md §δ).
+    const auto lip = d.rho_fn.lipschitz_components(d.gear * (ex.theta + guess_th + noise(0)),
+                                                   d.gear * (ex.omega + guess_om + noise(1)));
+    // |ω̇| within a step: the reference's, the load's (≤ b1 (ρ + δ_ρ)) and |j̃(s)| ≤ |j̃_k| + sup|b1 (v + w_in) + a1 ω̃|
+    // (j̃ is a unit-gain first-order lag of that): the 2-state formula plus |j̃_k| ≤ |P_j| (θ̃, ω̃) + r̄; the budget
+    // b1 u_c_max for b1 (|v| + |w_in| + δ_ρ) is checked below.
+    const double al_step = ex.alpha + std::abs(a1) * guess_om + b1 * (d.u_c_max + d.rho_max) +
+                           std::abs(Pj(0)) * guess_th + std::abs(Pj(1)) * guess_om + J_bar;
+    const double delta_rho = lip.a * (T * (ex.omega + guess_om) + noise(0)) + lip.b * (T * al_step + noise(1));
+    L3.rho_max = d.rho_max + lip.a * (guess_th + noise(0)) + lip.b * (guess_om + noise(1));
+    L3.delta = delta_rho + delta_in;
+    L3.lag.residual = (L3.rho_max + delta_rho) * res_w + delta_in * res_u;
+
+    L3.lag.memory = mem_dir * J_bar;
+    E3 = certify_full_state(L3, limit);
+    if (!E3.exists) break;
+    const double J3 = J_of(L3, E3.M, E3.c);
+    converged = J3 <= J_bar && E3.bound_motor_rad <= guess_th && E3.bound_velocity_radps <= guess_om;
+    J_bar = std::max(J_bar, 1.1 * J3);
+    guess_th = std::max(guess_th, 1.1 * E3.bound_motor_rad);
+    guess_om = std::max(guess_om, 1.1 * E3.bound_velocity_radps);
+  }
+  out.ellipse = E3;
+  out.loop = L3;
+  out.P_j = Pj;
+  out.r_bar = J_bar;
+  out.delta_rho = L3.delta - delta_in;
+  out.delta_input = delta_in;
+  out.rounds = rounds;
+  out.memory = L3.lag.memory;
+  // No saturation inside the 3-state set (the law's command, as for the 2-state set).
+  const double Kx = E3.exists ? std::sqrt(E3.c * (d.K * E3.M.inverse() * d.K.transpose())(0)) : 0.0;
+  out.u_peak = Kx + std::abs(d.K(0)) * noise(0) + std::abs(d.K(1)) * noise(1) + d.feedforward_max + L3.rho_max;
+  if (!E3.exists) {
+    out.reason = "no invariant set: " + E3.reason;
+  } else if (!converged) {
+    out.reason = "the set's extent, the rho range and the current bound it assumes did not converge in " +
+                 std::to_string(rounds) + " rounds (last: " + num(E3.bound_motor_rad * kDeg * d.gear) + " deg fin)";
+  } else if (out.u_peak > d.u_c_max || out.u_peak - d.feedforward_max + L3.delta > d.u_c_max) {
+    out.reason = "the set needs up to " + num(out.u_peak) + " V of command (the acceleration budget assumes " +
+                 "|v| + delta <= u_c_max), beyond u_c_max";
+  } else {
+    out.exists = true;
+    out.reason = "{x~'Mx~ <= c} x {|j~_k - P_j x~_k| <= " + num(J_bar) + " rad/s^2} invariant (" +
+                 std::to_string(rounds) + " rounds; current-memory generator " + num(out.memory(0)) + " rad, " +
+                 num(out.memory(1)) + " rad/s per step; rho_max " + num(L3.rho_max) + " V, delta " + num(L3.delta) +
+                 " V incl. input-side " + num(delta_in) + " V)";
+  }
+  return out;
+}
+
 void full_state_inductance(Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
   Design::SampledCertificate& sc = d.sampled;
   sc.inductance_exists = false;
@@ -334,34 +497,60 @@ void full_state_inductance(Design& d, const plant::PlantParams& plant, const Ref
     sc.inductance_note = "L = 0 on the card: the 2-state model is exact (no third state)";
     return;
   }
-  if (d.certificate != CertificateKind::kSampledEllipsoid) {
+  if (d.certificate != CertificateKind::kSampledEllipsoid || sc.augmented) {
     sc.inductance_note = "no 2-state certificate, so no 3-state one is computed";
     return;
   }
   const double tau_e = plant.L / plant.R_c;
+  // (a) The exact 2-D construction with the current's memory (full_state_lag_certificate).
+  const FullStateLagCertificate X = full_state_lag_certificate(d, plant, ref);
+  // (b) The norm/LDI construction on the 3-state loop (certificate_augmented.hpp).
   LoopUncertainty u;
   u.rho_max = sc.loop.rho_max;
   u.delta_load = sc.delta_rho;
   u.delta_input = sc.delta_feedforward + tau_e * reference_jerk_max(d, ref) / d.b1;
   u.noise = sc.loop.noise;
-  const AugmentedLoop L = full_state_loop(d, plant, u, true);
   const double limit = plant.theta_L_max / d.gear;
-  const AugmentedCertificate C = certify_augmented(L, limit);
-  // The 2-state loop by the same (LDI) construction, so that the comparison is like for like.
-  const AugmentedCertificate C2 = certify_augmented(full_state_loop(d, plant, u, false), limit);
-  sc.inductance_cert = C;
-  sc.inductance_same_method_2state_fin_deg = C2.exists ? C2.bound_motor_rad * 180.0 / 3.14159265358979323846 * d.gear : 0.0;
-  if (!C.exists) {
-    sc.inductance_note = "no invariant set with the armature inductance as a third state: " + C.reason;
+  const AugmentedCertificate C = certify_augmented(full_state_loop(d, plant, u, true), limit);
+  const double x_fin = X.exists ? X.ellipse.bound_motor_rad * kDeg * d.gear : 0.0;
+  const double c_fin = C.exists ? C.bound_motor_rad * kDeg * d.gear : 0.0;
+  const std::string both = "exact 2-D with current memory: " + (X.exists ? num(x_fin) + " deg fin" : "none (" + X.reason + ")") +
+                           "; norm/LDI on 3 states: " + (C.exists ? num(c_fin) + " deg fin" : "none (" + C.reason + ")");
+  sc.inductance_same_method_2state_fin_deg = d.theta_L_bound_deg;
+  if (!X.exists && !C.exists) {
+    sc.inductance_cert = C;
+    sc.inductance_note = "no invariant set with the armature inductance as a third state: " + both;
     return;
   }
   sc.inductance_exists = true;
-  sc.inductance_bound_motor_deg = C.bound_motor_rad * 180.0 / 3.14159265358979323846;
-  sc.inductance_bound_fin_deg = sc.inductance_bound_motor_deg * d.gear;
-  sc.inductance_note = "3-state loop (theta, omega, j = K_t i/I_eq; tau_e = L/R_c = " + num(tau_e) +
-                       " s), norm/LDI construction: " + num(sc.inductance_bound_fin_deg) + " deg fin vs " +
-                       num(sc.inductance_same_method_2state_fin_deg) + " deg for the 2-state loop by the same construction (input-side " +
-                       "error incl. the feed-forward's missing L-term tau_e |jerk|/b1 = " + num(u.delta_input) + " V)";
+  const bool exact = X.exists && (!C.exists || x_fin <= c_fin);
+  if (exact) {
+    AugmentedCertificate& A = sc.inductance_cert;
+    A = AugmentedCertificate{};
+    A.exists = true;
+    A.method = "zoh_sampled_invariant_ellipse_with_current_memory";
+    A.state_names = {"theta_m_err_rad", "omega_m_err_radps", "j_err_minus_Pj_x_radps2 (interval)"};
+    A.reason = X.reason;
+    A.M = X.ellipse.M;
+    A.c = X.ellipse.c;
+    A.c_grid = X.ellipse.c_grid;
+    A.M2 = X.ellipse.M;
+    A.bound_motor_rad = X.ellipse.bound_motor_rad;
+    A.bound_velocity_radps = X.ellipse.bound_velocity_radps;
+    A.extent = {X.ellipse.bound_motor_rad, X.ellipse.bound_velocity_radps, X.r_bar};
+    A.spectral_radius = X.ellipse.spectral_radius;
+    A.check.ratio = X.ellipse.check.ratio + X.ellipse.check.closure;
+    A.check.proved = X.ellipse.check.proved;
+    A.v_peak = X.u_peak - d.feedforward_max;
+  } else {
+    sc.inductance_cert = C;
+  }
+  sc.inductance_bound_fin_deg = exact ? x_fin : c_fin;
+  sc.inductance_bound_motor_deg = sc.inductance_bound_fin_deg / d.gear;
+  sc.inductance_note = "3-state plant (theta, omega, j = K_t i/I_eq; tau_e = L/R_c = " + num(tau_e) + " s): " +
+                       num(sc.inductance_bound_fin_deg) + " deg fin vs " + num(d.theta_L_bound_deg) +
+                       " deg with 2 states (" + num(100.0 * (sc.inductance_bound_fin_deg / d.theta_L_bound_deg - 1.0)) +
+                       " %), the tighter of two proofs: " + both;
 }
 
 }  // namespace finhil::controller

@@ -37,23 +37,26 @@ Eigen::Vector2d sampled_step(const SampledLoop& L, const Eigen::Vector2d& x, con
   return zoh_phi(L.a1, L.T) * x + GT * v + (static_cast<double>(s_w) * r) * (GT - 2.0 * zoh_gamma(L.a1, L.b1, tau));
 }
 
+double sampled_noise_effect(const SampledLoop& L, double rho) noexcept {
+  // |K n| + ρ |sat(ρ s(x+n)/ε) − sat(ρ s(x)/ε)| ≤ |K n| + min(ρ² |S n|/ε, 2ρ).
+  const double Kn = std::abs(L.K(0)) * L.noise(0) + std::abs(L.K(1)) * L.noise(1);
+  const double Sn = std::abs(L.S(0)) * L.noise(0) + std::abs(L.S(1)) * L.noise(1);
+  return Kn + std::min(rho * rho * Sn / L.epsilon, 2.0 * rho);
+}
+
 namespace {
 
 double spectral_norm(const Eigen::Matrix2d& A) { return Eigen::JacobiSVD<Eigen::Matrix2d>(A).singularValues()(0); }
 
 double spectral_radius(const Eigen::Matrix2d& A) { return Eigen::EigenSolver<Eigen::Matrix2d>(A).eigenvalues().cwiseAbs().maxCoeff(); }
 
-/// Largest effect of the measurement error on v: |K n| + ρ |sat(ρ s(x+n)/ε) − sat(ρ s(x)/ε)|.
-double noise_effect(const SampledLoop& L, double rho) {
-  const double Kn = std::abs(L.K(0)) * L.noise(0) + std::abs(L.K(1)) * L.noise(1);
-  const double Sn = std::abs(L.S(0)) * L.noise(0) + std::abs(L.S(1)) * L.noise(1);
-  return Kn + std::min(rho * rho * Sn / L.epsilon, 2.0 * rho);
-}
+double noise_effect(const SampledLoop& L, double rho) { return sampled_noise_effect(L, rho); }
 
-Eigen::Matrix2d piece(const SampledLoop& L, double gain) {
-  const Eigen::Vector2d GT = zoh_gamma(L.a1, L.b1, L.T);
-  return zoh_phi(L.a1, L.T) - GT * (L.K + gain * L.S);
-}
+/// The map without the law: Φ and the command's input vector (2-state ZOH, or the 3-state plant's projection).
+Eigen::Matrix2d loop_phi(const SampledLoop& L) { return L.lag.on ? L.lag.Phi : zoh_phi(L.a1, L.T); }
+Eigen::Vector2d loop_gamma(const SampledLoop& L) { return L.lag.on ? L.lag.Gamma : zoh_gamma(L.a1, L.b1, L.T); }
+
+Eigen::Matrix2d piece(const SampledLoop& L, double gain) { return loop_phi(L) - loop_gamma(L) * (L.K + gain * L.S); }
 
 /// Shape of M from two parameters: rotation θ and log aspect ℓ in coordinates [x1, x2/ω].
 Eigen::Matrix2d shape(double theta, double ell, double omega) {
@@ -92,8 +95,9 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
   const Eigen::Matrix2d Lc = Eigen::LLT<Eigen::Matrix2d>(M.inverse()).matrixL();  // M⁻¹ = Lc Lcᵀ
   const Eigen::Matrix2d Li = Lc.inverse();
   const double sc = std::sqrt(c);
-  const Eigen::Matrix2d Phi = zoh_phi(L.a1, L.T);
-  const Eigen::Vector2d GT = zoh_gamma(L.a1, L.b1, L.T);
+  const Eigen::Matrix2d Phi = loop_phi(L);
+  const Eigen::Vector2d GT = zoh_gamma(L.a1, L.b1, L.T);  // the disturbance's kernel (2-state, one switch)
+  const Eigen::Vector2d GV = loop_gamma(L);               // the command's input vector
   const int nt = std::max(grid.tau, 2), nr = std::max(grid.rho, 2), nb = std::max(grid.boundary, 8);
   // Disturbance extreme curve (per unit r) and Γ in normalised coordinates ξ = Lc⁻¹ x / √c.
   std::vector<Eigen::Vector2d> dcur(static_cast<std::size_t>(nt));
@@ -103,7 +107,11 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
     dcur[static_cast<std::size_t>(j)] = Li * (GT - 2.0 * zoh_gamma(L.a1, L.b1, tau)) / sc;
     dmax = std::max(dmax, dcur[static_cast<std::size_t>(j)].norm());
   }
-  const Eigen::Vector2d gn = Li * GT / sc;
+  const Eigen::Vector2d gn = Li * GV / sc;
+  // The lag (3-state plant): the current error at the sample is a held generator ±memory; the kernels'
+  // difference a componentwise box whose norm is added to every value (triangle inequality).
+  const Eigen::Vector2d mg = Li * L.lag.memory / sc;
+  const int n_mem = L.lag.on && mg.norm() > 0.0 ? 2 : 1;
   const double gmax = L.rho_max * L.rho_max / L.epsilon;
   const Eigen::Matrix2d Aout = piece(L, 0.0), Ain = piece(L, gmax);
   const int nc = std::max(nb / 2, 8);  // points per boundary-layer chord
@@ -113,6 +121,9 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
       for (double b : {y_lo, y_hi}) m = std::max(m, (Li * Eigen::Vector2d(a, b)).norm());
     return m;
   };
+  const double resid = L.lag.on ? box_max(-L.lag.residual(0), L.lag.residual(0), -L.lag.residual(1),
+                                          L.lag.residual(1)) / sc
+                                : 0.0;
   // Closure of the gaps (docs/certificate.md §Rigour).
   // x along the arcs and chords: the map is piecewise affine and continuous, Lipschitz (in ξ) with the larger
   // piece norm; arc steps are ≤ 2π/nb, chord steps ≤ 2/(nc − 1): Lipschitz constant × half the step.
@@ -172,9 +183,10 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
     double here = -1.0, here_grid = -1.0;  // this ρ: max of (cell bound)², max of grid q
     for (const Eigen::Vector2d& xi : pts) {
       const Eigen::Vector2d x = sc * (Lc * xi);
-      const Eigen::Vector2d y = Li * (Phi * x + GT * sampled_law(L, x, rho)) / sc;
-      for (int s1 = -1; s1 <= 1; s1 += 2) {
-        const Eigen::Vector2d ya = y + (s1 * nu) * gn;
+      const Eigen::Vector2d y = Li * (Phi * x + GV * sampled_law(L, x, rho)) / sc;
+      for (int corner = 0; corner < 2 * n_mem; ++corner) {
+        const int s1 = corner % 2 == 0 ? -1 : 1, s2 = corner / 2 == 0 ? 1 : -1;
+        const Eigen::Vector2d ya = y + (s1 * nu) * gn + (n_mem == 2 ? static_cast<double>(s2) : 0.0) * mg;
         // Nothing at this point can beat what is known when |ya| + r max|d| (plus its τ term) does not
         // (exact pruning: the maxima and the witness are unchanged).
         const double ub = ya.norm() + rd;
@@ -197,7 +209,7 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
         }
         here_grid = std::max(here_grid, qpt);
         here = std::max(here, qpt + t2 + t1 * ub);
-        const double now = proof ? std::sqrt(std::max(here, 0.0)) + closure_x : std::sqrt(std::max(worst, 0.0));
+        const double now = resid + (proof ? std::sqrt(std::max(here, 0.0)) + closure_x : std::sqrt(std::max(worst, 0.0)));
         if (stop != StopAt::kNever && now > 1.0) {
           stopped = true;
           break;
@@ -205,10 +217,10 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
       }
       if (stopped) break;
     }
-    if (!proof) return std::sqrt(std::max(here_grid, 0.0));
+    if (!proof) return std::sqrt(std::max(here_grid, 0.0)) + resid;
     const double F = std::sqrt(std::max(here, 0.0));
     tau_part = std::max(tau_part, F - std::sqrt(std::max(here_grid, 0.0)));
-    return F + closure_x;
+    return F + closure_x + resid;
   };
   std::vector<double> F(static_cast<std::size_t>(nr));
   for (int i = 0; i < nr && !stopped; ++i) F[static_cast<std::size_t>(i)] = eval(L.rho_max * i / (nr - 1));
@@ -233,7 +245,7 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
       todo.push_back({m, fm, k.b, k.fb, k.depth + 1});
     }
   }
-  out.ratio = std::sqrt(std::max(worst, 0.0));
+  out.ratio = std::sqrt(std::max(worst, 0.0)) + resid;  // the grid maximum of the bound (residual included)
   out.closure_terms = Eigen::Vector3d(closure_x, tau_part, std::max(bound - out.ratio - closure_x - tau_part, 0.0));
   out.closure = std::max(bound - out.ratio, 0.0);
   out.complete = !stopped;
@@ -244,6 +256,14 @@ InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix
 }  // namespace detail
 
 namespace detail {
+
+double max_affine_of_law(const SampledLoop& L, const Eigen::Matrix2d& M, double c, const Eigen::RowVector2d& h,
+                         double gamma) noexcept {
+  // h x + γ v(x + n) = (h − γK) x − γ (K n + ρ sat(…)) with |ρ sat| ≤ ρ ≤ ρ_max, the noise's part ν(ρ_max).
+  const Eigen::RowVector2d r = h - gamma * L.K;
+  return std::sqrt(std::max(c * (r * M.inverse() * r.transpose())(0), 0.0)) +
+         std::abs(gamma) * (L.rho_max + std::abs(L.K(0)) * L.noise(0) + std::abs(L.K(1)) * L.noise(1));
+}
 
 EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angle_limit_motor_rad) {
   EllipseCertificate out;
@@ -355,8 +375,9 @@ EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angl
                  " rad of motor angle, beyond the mechanical range " + num(angle_limit_motor_rad) + " rad";
     return out;
   }
-  // 4. Intersample peak: x̃1(t_k + τ) from every point of E (polar grid), every ρ, worst noise and disturbance.
-  {
+  // 4. Intersample peak: x̃1(t_k + τ) from every point of E (polar grid), every ρ, worst noise and disturbance
+  // (2-state plant; with the lag it is not computed: intersample_motor_rad = 0).
+  if (!L.lag.on) {
     const Eigen::Matrix2d Lc = Eigen::LLT<Eigen::Matrix2d>(M.inverse()).matrixL();
     const double sc = std::sqrt(c);
     double peak = 0.0;
@@ -415,6 +436,11 @@ std::uint64_t certificate_key(const SampledLoop& L, double angle_limit_motor_rad
   for (double v : {L.a1, L.b1, L.T, L.K(0), L.K(1), L.S(0), L.S(1), L.epsilon, L.rho_max, L.delta, L.noise(0),
                    L.noise(1), angle_limit_motor_rad})
     mix(v);
+  // The lag's terms only when it is on (the 2-state keys are those of the construction without it).
+  if (L.lag.on)
+    for (const Eigen::Matrix2d& m : {L.lag.Phi, Eigen::Matrix2d(L.lag.Gamma.asDiagonal()), Eigen::Matrix2d(L.lag.memory.asDiagonal()),
+                                     Eigen::Matrix2d(L.lag.residual.asDiagonal())})
+      for (int i = 0; i < 4; ++i) mix(m(i));
   return h;
 }
 

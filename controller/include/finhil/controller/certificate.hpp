@@ -13,6 +13,20 @@
 
 namespace finhil::controller {
 
+/// The armature inductance inside the 2-D construction (docs/certificate.md, "The 3-state bound on the exact
+/// construction"). With j̃ the current error (j = K_t i/I_eq) the exact 3-state ZOH projected on x̃ is
+///   x̃⁺ = Φ x̃ + Γ v + (Φ3)_{x̃,j} j̃_k + d,
+/// and j̃_k at the sample lies in an invariant interval |j̃_k| ≤ J̄: its effect is one held generator ±memory.
+/// The disturbance keeps the 2-state kernel e^{Au}B (one switch); what the 3-state kernels add is bounded
+/// componentwise by `residual` (|Δx̃_i| ≤ residual_i), added through the triangle inequality.
+struct SampledLag {
+  bool on = false;
+  Eigen::Matrix2d Phi = Eigen::Matrix2d::Identity();  ///< (e^{A3 T})_{x̃,x̃}
+  Eigen::Vector2d Gamma = Eigen::Vector2d::Zero();    ///< (Γ3)_{x̃}: the command through the current
+  Eigen::Vector2d memory = Eigen::Vector2d::Zero();   ///< (e^{A3 T})_{x̃,j} J̄ (either sign in every step)
+  Eigen::Vector2d residual = Eigen::Vector2d::Zero(); ///< componentwise bound of the kernels' difference [rad, rad/s]
+};
+
 /// The sampled loop a certificate is proved for (motor side: rad, rad/s, V).
 struct SampledLoop {
   double a1 = 0.0, b1 = 0.0;          ///< A = [[0, 1], [0, a1]], B = [0, b1]ᵀ
@@ -23,6 +37,7 @@ struct SampledLoop {
   double rho_max = 0.0;               ///< largest ρ_k the law may evaluate [V]
   double delta = 0.0;                 ///< |w(t)| ≤ ρ_k + δ [V]
   Eigen::Vector2d noise = Eigen::Vector2d::Zero();  ///< |x̃ᵐ − x̃| ≤ noise, componentwise [rad, rad/s]
+  SampledLag lag;                     ///< off: the 2-state plant of eq. 16
 };
 
 /// Grid resolution of one invariance check (the gaps are closed by Lipschitz terms, so any size is a proof;
@@ -77,7 +92,10 @@ inline constexpr int kCertificateVersion = 2;
 /// v = −K x̃ᵐ − ρ sat(ρ S x̃ᵐ / ε).
 [[nodiscard]] double sampled_law(const SampledLoop& L, const Eigen::Vector2d& x_meas, double rho) noexcept;
 
-/// One step of the sampled loop with a bang-bang disturbance: w = s_w (ρ + δ) on [0, T − τ), −s_w (ρ + δ)
+/// Largest |K n| + |ρ sat(ρ S(x + n)/ε) − ρ sat(ρ S x/ε)| over the measurement errors [V].
+[[nodiscard]] double sampled_noise_effect(const SampledLoop& L, double rho) noexcept;
+
+/// One step of the 2-state sampled loop (the lag is ignored) with a bang-bang disturbance: w = s_w (ρ + δ) on [0, T − τ), −s_w (ρ + δ)
 /// on [T − τ, T) (one switch), measurement error n. Exact (closed-form ZOH).
 [[nodiscard]] Eigen::Vector2d sampled_step(const SampledLoop& L, const Eigen::Vector2d& x, const Eigen::Vector2d& n,
                                            double rho, double tau, int s_w) noexcept;
@@ -92,6 +110,10 @@ namespace detail {
 enum class StopAt : std::uint8_t { kNever, kGridFails, kProofFails };
 [[nodiscard]] InvarianceCheck check_invariance_until(const SampledLoop& L, const Eigen::Matrix2d& M, double c,
                                                      const CertificateGrid& grid, StopAt stop);
+/// Largest |h x̃ + γ v(x̃ + n, ρ)| over E = {x̃ᵀMx̃ ≤ c}, ρ ∈ [0, ρ_max] and the noise (|ρ sat| ≤ ρ): an
+/// explicit upper bound √(c (h − γK) M⁻¹ (h − γK)ᵀ) + |γ| (ρ_max + ν(ρ_max)).
+[[nodiscard]] double max_affine_of_law(const SampledLoop& L, const Eigen::Matrix2d& M, double c, const Eigen::RowVector2d& h,
+                                       double gamma) noexcept;
 /// certify_full_state without the memo (benchmarks).
 [[nodiscard]] EllipseCertificate certify_full_state_uncached(const SampledLoop& L, double angle_limit_motor_rad);
 }  // namespace detail

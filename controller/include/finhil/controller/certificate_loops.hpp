@@ -5,6 +5,7 @@
 // the armature inductance as a third. Pure math: no I/O.
 #include <Eigen/Dense>
 
+#include "finhil/controller/certificate.hpp"
 #include "finhil/controller/certificate_augmented.hpp"
 #include "finhil/controller/design.hpp"
 #include "finhil/plant/plant_params.hpp"
@@ -52,7 +53,26 @@ struct EstimateExtents {
 };
 [[nodiscard]] EstimateExtents estimate_extents(const AugmentedLoop& L, const Eigen::MatrixXd& M, double c);
 
-/// robust_full_state with the armature inductance: the 3-state bound next to the 2-state one. Uses the
+/// robust_full_state on the 3-state plant in the exact 2-D construction (docs/certificate.md, "The 3-state bound on
+/// the exact construction"): E = {x̃ᵀMx̃ ≤ c} with |j̃_k − P_j x̃_k| ≤ r_bar at every sample is invariant for the
+/// exact 3-state ZOH with the 2-state law. Uses d.sampled (the 2-state certificate) as the start of its fixed point.
+struct FullStateLagCertificate {
+  bool exists = false;
+  std::string reason;
+  SampledLoop loop;                                  ///< the loop it was proved for (loop.lag on)
+  EllipseCertificate ellipse;
+  Eigen::RowVector2d P_j = Eigen::RowVector2d::Zero();  ///< j̃_k's linear prediction from x̃_k [rad/s² per (rad, rad/s)]
+  double r_bar = 0.0;                                ///< |j̃_k − P_j x̃_k| ≤ r_bar [rad/s²]
+  Eigen::Vector2d memory = Eigen::Vector2d::Zero();  ///< the remainder's effect per step, (e^{A3T})_{x̃,j} r_bar
+  double delta_rho = 0.0, delta_input = 0.0;         ///< |load − ρ_k| excess and |input-side error| [V]
+  double u_peak = 0.0;                               ///< the largest command inside the set [V]
+  int rounds = 0;
+};
+[[nodiscard]] FullStateLagCertificate full_state_lag_certificate(const Design& d, const plant::PlantParams& plant,
+                                                                 const ReferenceGenerator& ref);
+
+/// robust_full_state with the armature inductance: the 3-state bound next to the 2-state one, the tighter of
+/// full_state_lag_certificate and the norm/LDI construction on the 3-state loop. Uses the
 /// uncertainty terms the full-state certificate already computed (d.sampled.loop, δ's) plus the reference's
 /// jerk term; fills d.sampled.inductance_* (exists, bounds, note). Call after the 2-state certificate.
 void full_state_inductance(Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
