@@ -32,4 +32,15 @@ if(FINHIL_BUILD_TESTS)
   add_test(NAME finhil_cli_typos COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_typos_test.sh $<TARGET_FILE:finhil>
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_cli_typos PROPERTIES LABELS "cli" TIMEOUT 30)
+  # DDS-Security end to end (tests/security_e2e.sh): real bench and node processes, DDS domains 146-149, CAN udp
+  # ports 46400-46499. The paper case runs inside the loopback-confinement namespace with a packet capture
+  # (exit 3 if anything leaves loopback; skipped where namespaces cannot be made).
+  foreach(case paper foreign observer tamper)
+    set(_cmd ${CMAKE_CURRENT_SOURCE_DIR}/tests/security_e2e.sh $<TARGET_FILE:finhil> ${CMAKE_BINARY_DIR}/security-e2e-${case} ${case})
+    if(case STREQUAL "paper")
+      set(_cmd ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture -- ${_cmd})
+    endif()
+    add_test(NAME security_e2e_${case} COMMAND ${_cmd} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(security_e2e_${case} PROPERTIES LABELS "security;process" TIMEOUT 60 SKIP_RETURN_CODE 77)
+  endforeach()
 endif()
