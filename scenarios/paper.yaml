@@ -7,7 +7,7 @@
 # loose, the robust controllers' tighter than the PID's measured error (so a PID-level controller fails them).
 # `criteria:` are the emulator's (lockstep, scored on the true state); `criteria_by_target.external` is what an
 # external actuator must meet instead (real time, scored on its measured POT frames, its own physics): measured on
-# the stand-in actuator (config/actuators/standin.yaml), 12 suite runs; why they differ: docs/scenarios.md.
+# the stand-in actuator (config/actuators/standin.yaml), 15 suite runs; why they differ: docs/scenarios.md.
 # Thresholds from two bench runs (real processes, DDS, udp CAN, lockstep; identical both times), RMS/peak fin
 # error after 1 s: PID 0.0667/0.0986 deg, robust output 0.0308/0.0645, observer 0.0316/0.0427, full state
 # 0.0317/0.0413; no saturation. What was adapted to our plant and why: docs/scenarios.md, "The paper suite".
