@@ -279,6 +279,24 @@ if(FINHIL_BUILD_TESTS)
       LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
   endforeach()
 endif()
+# Loop latency against the stand-in in real time (ACT_APPLIED echo, conformance C13, a 5 ms late application is
+# a FAIL naming loop_latency_ms_max) and the report of a pre-run fault reset: DDS domains 130-133, udp CAN ports
+# 46000-46003.
+if(FINHIL_BUILD_TESTS)
+  set(_latency_case_index 0)
+  foreach(case healthy late fault_reset conformance)
+    math(EXPR _domain "130 + ${_latency_case_index}")
+    math(EXPR _port "46000 + ${_latency_case_index}")
+    math(EXPR _latency_case_index "${_latency_case_index} + 1")
+    add_test(NAME finhil_actuator_latency_${case}
+      COMMAND bash ${PROJECT_SOURCE_DIR}/tools/netns/confine.sh --capture --
+              bash ${PROJECT_SOURCE_DIR}/tools/standin_actuator/tests/latency_test.sh $<TARGET_FILE:finhil> ${case}
+                   ${_domain} ${_port}
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(finhil_actuator_latency_${case} PROPERTIES
+      LABELS "bench;actuator;standin;e2e" SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
+  endforeach()
+endif()
 # ---------------------------------------------------------------------------------------------------------
 
 # Worst-case search (`finhil bench falsify`, docs/falsify.md): search algorithms + the in-process

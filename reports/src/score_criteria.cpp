@@ -206,7 +206,12 @@ void decide_verdict(ScoredRun& r, const Scoring& s) {
     std::vector<std::string> why;
     for (const auto& c : r.criteria)
       if (!c.passed) why.push_back(c.name + ": " + c.detail);
-    if (st.applicable && r.assumptions_status == AssumptionStatus::violated) {
+    // An actuator that applies commands later than the loop latency bound is outside its contract: a FAIL of
+    // the actuator, even when that delay also broke an assumption of the controller's certificate.
+    const bool late_actuator = std::any_of(r.criteria.begin(), r.criteria.end(), [](const CriterionResult& c) {
+      return c.name == "loop_latency_ms_max" && !c.passed;
+    });
+    if (st.applicable && r.assumptions_status == AssumptionStatus::violated && !late_actuator) {
       // Outside the certificate's scope: neither a certificate PASS nor a FAIL.
       r.verdict = Verdict::outside_certificate;
       r.certificate_result = "outside_assumptions";
@@ -220,6 +225,10 @@ void decide_verdict(ScoredRun& r, const Scoring& s) {
                       fmt(r.certificate.entry_time_s) + " s (entry at " + fmt(st.entry_time_s) + " s)");
       r.verdict = why.empty() ? Verdict::pass : Verdict::fail;
       for (auto& w : why) r.reasons.push_back(w);
+      if (late_actuator && st.applicable && r.assumptions_status == AssumptionStatus::violated) {
+        r.certificate_result = "outside_assumptions";
+        r.notes.push_back("certificate assumptions violated too: " + violated_assumptions(r));
+      }
     }
     if (r.verdict == Verdict::fail && r.assumptions_status == AssumptionStatus::unavailable && st.applicable)
       r.notes.push_back("some certificate assumptions could not be checked on these records (listed as unavailable)");
