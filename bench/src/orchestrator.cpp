@@ -511,7 +511,8 @@ class BenchInvocation {
     c.domain_id = base_domain_ + slot;
     c.partition = attach_ ? base_partition_ : base_partition_ + "-" + std::to_string(::getpid());
     c.dds_profile = o_.dds_profile;
-    c.security_dir = o_.security_dir;
+    // absolute: the nodes resolve it, whatever their working directory
+    c.security_dir = o_.security_dir.empty() ? std::string() : fs::absolute(o_.security_dir).string();
     c.security_role = o_.security_role;
     c.can_uri = "udp://239.74.163.2:" + std::to_string(o_.can_port + slot) + "?iface=127.0.0.1";
     c.attach = attach_;
