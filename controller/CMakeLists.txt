@@ -12,6 +12,7 @@ finhil_library(NAME finhil_controller ALIAS finhil::controller
     src/certificate_sampled.cpp
     src/certificate_augmented.cpp
     src/certificate_loops.cpp
+    src/certificate_cache.cpp
     src/design_certificate.cpp
     src/design_full_state.cpp
     src/design_output.cpp
@@ -20,6 +21,14 @@ finhil_library(NAME finhil_controller ALIAS finhil::controller
     src/controllers.cpp)
 target_link_libraries(finhil_controller
   PUBLIC finhil::plant_model Eigen3::Eigen nlohmann_json::nlohmann_json)  # json: certificate_record.hpp
+
+# finhil::certificate_cache — the file-backed store of proved certificates (controller/cache/): I/O, so not part
+# of the pure finhil_controller; `finhil design` and the controller node use it. The build identity in every key
+# comes from the reporter's generated build info (version, git revision).
+finhil_library(NAME finhil_certificate_cache ALIAS finhil::certificate_cache
+  SOURCES cache/src/file_store.cpp)
+target_include_directories(finhil_certificate_cache PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cache/include>)
+target_link_libraries(finhil_certificate_cache PUBLIC finhil::controller PRIVATE finhil::reports)
 
 add_subdirectory(sim)    # finhil::sim: the in-process closed loop (emulator + controller)
 
@@ -40,7 +49,8 @@ finhil_gtest(NAME finhil_certificate_augmented_tests
   SOURCES
     tests/test_certificate_augmented.cpp
     tests/test_certificate_record.cpp
-  LIBS finhil::controller nlohmann_json::nlohmann_json
+    tests/test_certificate_cache.cpp
+  LIBS finhil::controller finhil::certificate_cache nlohmann_json::nlohmann_json
   LABELS controller unit
   TIMEOUT 300)
 
@@ -122,6 +132,12 @@ if(FINHIL_BUILD_TESTS)
             --param epsilon=-1
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(finhil_design_cli_bad_param PROPERTIES LABELS "controller;cli" WILL_FAIL TRUE)
+  # The certificate cache across processes (miss, hit, corrupted entry recomputed, changed parameter, off).
+  add_test(NAME finhil_design_cert_cache
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tests/cert_cache_cli_test.sh $<TARGET_FILE:finhil>
+            ${CMAKE_BINARY_DIR}/test-out/cert-cache
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(finhil_design_cert_cache PROPERTIES LABELS "controller;cli" TIMEOUT 120)
   add_test(NAME finhil_loop_paper_check
     COMMAND $<TARGET_FILE:finhil> loop paper --plant config/plant/reference_fin.yaml
             --out ${CMAKE_BINARY_DIR}/test-out/paper --check

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "finhil/certificate_cache/file_store.hpp"
 #include "finhil/controller/design.hpp"
 #include "finhil/plant/plant_card.hpp"
 #include "subcommand.hpp"
@@ -26,7 +27,7 @@ std::map<std::string, std::string> parse_kv(const std::vector<std::string>& item
 struct Opts {
   std::string plant, controller;
   std::vector<std::string> params, sets;
-  bool json = false;
+  bool json = false, no_cache = false;
   double period = 1e-3;
   std::string ref_kind = "sine", ref_axis = "fin";
   double ref_amp_deg = 5.0, ref_freq = 3.0, ref_offset_deg = 0.0;
@@ -41,6 +42,8 @@ const finhil::cli::Registrar reg{
       app.add_option("--param", o->params, "design parameter key=value (repeatable)");
       app.add_option("--set", o->sets, "plant card override key=value (repeatable)");
       app.add_flag("--json", o->json, "print design.json (docs/records.md)");
+      app.add_flag("--no-cache", o->no_cache,
+                   "prove the certificate afresh, without the certificate cache (also FINHIL_NO_CACHE=1)");
       app.add_option("--period", o->period, "control period [s]")->capture_default_str();
       app.add_option("--ref-kind", o->ref_kind, "reference kind the ranges are computed on (sine, constant, …)")
           ->capture_default_str();
@@ -63,7 +66,9 @@ const finhil::cli::Registrar reg{
           // The 3-state (armature inductance) bound is informative and costs about a second: `finhil design`
           // reports it unless told otherwise (the nodes skip it).
           if (o->controller == "robust_full_state" && !params.count("inductance_bound")) params["inductance_bound"] = "1";
-          const c::Design d = c::make_design(o->controller, pp, params, o->period, ref);
+          // Proofs from earlier processes ($FINHIL_CACHE_DIR, $XDG_CACHE_HOME/finhil or ~/.cache/finhil), re-checked.
+          const auto store = finhil::certificate_cache::open_default(o->no_cache);
+          const c::Design d = c::make_design(o->controller, pp, params, o->period, ref, store.get());
           std::cout << (o->json ? c::design_to_json(d) + "\n" : c::design_to_text(d));
           return 0;
         } catch (const std::exception& e) {

@@ -6,7 +6,7 @@ target_include_directories(finhil_controller_cycle PUBLIC ${CMAKE_CURRENT_SOURCE
 target_compile_features(finhil_controller_cycle PUBLIC cxx_std_20)
 target_link_libraries(finhil_controller_cycle
   PUBLIC finhil::controller finhil::plant_model finhil::hil_io finhil::dds
-  PRIVATE finhil::controller_plugin)
+  PRIVATE finhil::controller_plugin finhil::certificate_cache)
 finhil_warnings(finhil_controller_cycle)
 
 # finhil-controller — the controller node (docs/nodes.md). Needs the DDS data model (idl) and hil_io.

@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include <finhil/certificate_cache/file_store.hpp>
 #include <finhil/controller/plugin.hpp>  // controller name "plugin" (docs/controller-plugins.md)
 #include <finhil/dds/node_host.hpp>
 #include <finhil/dds/reference_def.hpp>
@@ -65,7 +66,9 @@ ControllerSetup build_setup(const msg::Plan& p, const std::string& default_can_u
     }
   } else {
     try {
-      r->design = ctl::make_design(p.controller().name(), r->card, params, r->T, ref);
+      // The certificate cache of earlier processes (file_store.hpp; FINHIL_NO_CACHE=1 turns it off).
+      const auto store = finhil::certificate_cache::open_default(false);
+      r->design = ctl::make_design(p.controller().name(), r->card, params, r->T, ref, store.get());
     } catch (const std::exception& e) {
       bad("controller", e.what());
     }

@@ -16,7 +16,7 @@ void Design::throw_missing_part(const char* name) const {
 }
 
 Design make_design(const std::string& controller, const plant::PlantParams& plant, const ParamMap& params,
-                   double control_period, const std::optional<Reference>& reference) {
+                   double control_period, const std::optional<Reference>& reference, CertificateStore* store) {
   using detail::num;
   Design d;
   d.controller = controller;
@@ -40,7 +40,7 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
 
   switch (d.kind) {
     case ControllerKind::kPid: detail::design_pid(P, d, plant, ref); break;
-    case ControllerKind::kRobustFullState: detail::design_full_state(P, d, plant, ref); break;
+    case ControllerKind::kRobustFullState: detail::design_full_state(P, d, plant, ref, store); break;
     case ControllerKind::kRobustOutput: detail::design_output(P, d, plant, ref); break;
     case ControllerKind::kRobustObserver: detail::design_observer(P, d, plant, ref); break;
   }

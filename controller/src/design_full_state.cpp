@@ -50,7 +50,8 @@ namespace {
 
 /// The sampled-data certificate (docs/certificate.md): the loop's uncertainty terms from the plant card, the
 /// reference and the sensors, then the smallest proved invariant ellipse; a design without one is refused.
-void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
+void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                         CertificateStore* store) {
   Design::SampledCertificate& sc = d.sampled;
   const double T = d.control_period;
   const double per_motor = plant::pot_to_motor(plant);
@@ -70,6 +71,7 @@ void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, 
   const double angle_limit = plant.theta_L_max / d.gear;
   double guess_th = 4.0 * noise(0) + 1e-4 * angle_limit, guess_om = 20.0;
   const auto start = std::chrono::steady_clock::now();
+  bool all_hit = true;
   const bool eps_given = P.has("epsilon");
   const double kappa = std::stod(d.params.at("kappa"));
   for (int it = 0; it < 8; ++it) {
@@ -93,7 +95,9 @@ void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, 
     L.epsilon = d.full_state().epsilon;
     L.delta = sc.delta_feedforward + sc.delta_rho;
     L.noise = noise;
-    sc.ellipse = certify_full_state(L, angle_limit);
+    bool hit = false;
+    sc.ellipse = certify_full_state_stored(L, angle_limit, store, hit);
+    all_hit = all_hit && hit;
     if (!sc.ellipse.exists) break;
     if (sc.ellipse.bound_motor_rad <= guess_th && sc.ellipse.bound_velocity_radps <= guess_om) break;
     guess_th = std::max(guess_th, 1.1 * sc.ellipse.bound_motor_rad);
@@ -102,6 +106,7 @@ void sampled_certificate(Params& P, Design& d, const plant::PlantParams& plant, 
     if (it == 7) sc.ellipse.reason = "the set's own extent and the rho range it assumes did not converge";
   }
   sc.compute_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  d.certificate_cache = !store ? "off" : all_hit ? "hit" : "miss";
   const EllipseCertificate& E = sc.ellipse;
   const std::string eps_key = P.has("epsilon") ? "epsilon" : "kappa";
   const std::string eps_val = P.has("epsilon") ? P.raw("epsilon") : d.params.at("kappa");
@@ -175,9 +180,10 @@ void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, 
   d.C = d.B.transpose() * d.P;
 }
 
-void design_full_state(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
+void design_full_state(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                       CertificateStore* store) {
   state_feedback_part(P, d, plant, ref);
-  sampled_certificate(P, d, plant, ref);
+  sampled_certificate(P, d, plant, ref, store);
   // The same loop with the armature inductance as a third state (norm/LDI construction, certificate_loops.cpp),
   // reported beside the 2-state bound. It costs about a second and is informative (no verdict uses it), so it is
   // computed on request: inductance_bound=1 (`finhil design` asks for it by default; the nodes do not).

@@ -73,9 +73,17 @@ ReferenceExtremes reference_extremes(const Design& d, const ReferenceGenerator& 
 /// robust_full_state and robust_observer.
 void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
 
+/// certify_full_state through the cross-process store (certificate_cache.cpp): a stored proof is used only when
+/// its key and schema match and its invariance check proves again on the stored set; `hit` says which. A null
+/// store is certify_full_state.
+EllipseCertificate certify_full_state_stored(const SampledLoop& L, double angle_limit_motor_rad,
+                                             CertificateStore* store, bool& hit);
+
 // One design per controller; each reads its parameters through P and fills d (plant coefficients already set).
 void design_pid(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
-void design_full_state(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
+/// `store` (may be null): the cross-process cache of the sampled-data proofs (certificate_store.hpp).
+void design_full_state(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                       CertificateStore* store);
 void design_output(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
 void design_observer(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
 

@@ -45,7 +45,7 @@ constexpr double kR2D = 180.0 / 3.14159265358979323846;
 }  // namespace
 
 json certificate_to_json(const Design& d) {
-  json c{{"kind", to_string(d.certificate)}, {"note", d.certificate_note}};
+  json c{{"kind", to_string(d.certificate)}, {"note", d.certificate_note}, {"cache", d.certificate_cache}};
   if (d.certificate != CertificateKind::kSampledEllipsoid) return c;
   const Design::SampledCertificate& s = d.sampled;
   const EllipseCertificate& E = s.ellipse;

@@ -13,6 +13,7 @@
 #include "finhil/controller/certificate_augmented.hpp"
 #include "finhil/controller/reference.hpp"
 #include "finhil/controller/certificate_kind.hpp"
+#include "finhil/controller/certificate_store.hpp"
 #include "finhil/controller/types.hpp"
 #include "finhil/plant/plant_params.hpp"
 
@@ -157,6 +158,10 @@ struct Design {
     AugmentedLoop aug_loop;
   };
   SampledCertificate sampled;
+  /// The cross-process certificate cache for this design (design.json certificate.cache): "off" (no store given,
+  /// or a construction the store does not cover), "hit" (every proof came from the store and was re-checked),
+  /// "miss" (at least one proof was computed, and stored).
+  std::string certificate_cache = "off";
 
   // SPR / KYP (eq. 36–38)
   bool spr_holds = false;
@@ -198,9 +203,12 @@ struct Design {
 /// (defaults to the paper's reference on the motor axis). Throws DesignError (message: controller, key,
 /// value, why) for an unknown controller or parameter key, unparsable value, non-Hurwitz K, ε ≤ 0,
 /// γ below its bound, observer poles not in the open left half plane, Q not positive definite, …
+/// `store` (optional): proved certificates from earlier processes, looked up by their inputs and re-checked;
+/// new proofs are saved to it (Design::certificate_cache says which happened).
 [[nodiscard]] Design make_design(const std::string& controller, const plant::PlantParams& plant,
                                  const ParamMap& params, double control_period,
-                                 const std::optional<Reference>& reference = std::nullopt);
+                                 const std::optional<Reference>& reference = std::nullopt,
+                                 CertificateStore* store = nullptr);
 
 /// design.json (docs/records.md). One code path for `finhil design --json` and the controller node.
 [[nodiscard]] std::string design_to_json(const Design& d, int indent = 2);
