@@ -8,10 +8,10 @@
 #            second CA attaches to the victim's partition: it gets no nodes (its error says so) and the victim's
 #            runs all PASS; so does a stock bench without an identity at the same time. Domain 147, CAN udp
 #            ports 46410 (victim) / 46411 / 46412.
-#   observer long-lived secure nodes; an attach as "observer" (no publish rights) cannot publish a plan (exit 2,
+#   observer long-lived secure nodes (the plant's directory from its config file); an attach as "observer" (no publish rights) cannot publish a plan (exit 2,
 #            the error names the topic), then an attach as "bench" with the same directory runs the suite
 #            (control: the same nodes are reachable). Domain 148, CAN udp port 46430.
-#   tamper   one byte of the bench's signed permissions changed: bench run refuses at start (exit 2, the error
+#   tamper   init refuses an existing directory (exit 2); one byte of the bench's signed permissions changed: bench run refuses at start (exit 2, the error
 #            names the file, no --out created); the same for a node's permissions and finhil-plant.
 #            Domain 149, CAN udp port 46440.
 set -uo pipefail
@@ -99,7 +99,8 @@ foreign)
 observer)
   one_scenario "$WORK/one.yaml"
   P=secnodes-$$
-  "$BIN/finhil-plant" --domain 148 --partition "$P" --node-name plant --security "$WORK/sec" >"$WORK/plant.log" 2>&1 &
+  printf 'security_dir: %s\n' "$WORK/sec" >"$WORK/plant.yaml"   # the plant by its config file, the controller by flag
+  "$BIN/finhil-plant" --config "$WORK/plant.yaml" --domain 148 --partition "$P" --node-name plant >"$WORK/plant.log" 2>&1 &
   PIDS+=($!)
   "$BIN/finhil-controller" --domain 148 --partition "$P" --node-name controller --security "$WORK/sec" \
     >"$WORK/controller.log" 2>&1 &
@@ -114,9 +115,14 @@ observer)
   "$FINHIL" bench run "$WORK/one.yaml" -o "$WORK/ok" --domain 148 --can-port 46430 --attach --partition "$P" \
     --startup-timeout 20 -q --security "$WORK/sec" >"$WORK/ok.log" 2>&1 || { cat "$WORK/ok.log"; fail "bench attach exit $?"; }
   check_report "$WORK/ok" 1 || fail "the bench identity's attach did not PASS"
+  grep -q "DDS-Security as plant" "$WORK/plant.log" || fail "the plant (config key security_dir) did not run DDS-Security"
   ;;
 tamper)
   one_scenario "$WORK/one.yaml"
+  rc=0
+  "$FINHIL" security init "$WORK/sec" >"$WORK/init.log" 2>&1 || rc=$?
+  [ "$rc" -eq 2 ] && grep -q "$WORK/sec: exists and is not empty (use --force" "$WORK/init.log" \
+    || fail "security init over an existing directory: exit $rc, $(cat "$WORK/init.log")"
   cp -a "$WORK/sec" "$WORK/sec-node"
   pf=$WORK/sec/bench.permissions.p7s
   $PY - "$pf" <<'PYEOF'
