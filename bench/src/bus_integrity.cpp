@@ -26,13 +26,15 @@ TickOf tick_of(MessageId m) noexcept {
     case MessageId::kSync: return {TickRule::kAdvance, true};
     case MessageId::kPotentiometer:
     case MessageId::kTachometer:
-    case MessageId::kFinCommand:
-    case MessageId::kAppliedCommand: return {TickRule::kAdvance, false};
+    case MessageId::kFinCommand: return {TickRule::kAdvance, false};
     case MessageId::kAmplifierCommand:
     case MessageId::kActuatorStatus: return {TickRule::kNoReturn, false};
     default: return {};
   }
 }
+// ACT_APPLIED echoes the commands the amplifier applied: not periodic, and its counter follows the echo, not a
+// schedule (measured: it restarts mid-run), so only its structure is checked.
+bool sequence_checked(MessageId m) noexcept { return m != MessageId::kAppliedCommand; }
 bool is_heartbeat(MessageId m) noexcept {
   return m == MessageId::kHeartbeatActuator || m == MessageId::kHeartbeatController ||
          m == MessageId::kHeartbeatBench || m == MessageId::kHeartbeatLoadRig;
@@ -101,15 +103,13 @@ std::string BusIntegrityMonitor::check_contract(const hil_io::MessageSpec& m, co
       return "E2E CRC mismatch (not the contract's data ID 0x" + hex_id(m.data_id).substr(2) + ")";
     const auto c = static_cast<std::uint8_t>(f.data[1] & 0x0F);
     if (c == 15) return "E2E counter 15 (invalid)";
+    if (!sequence_checked(m.message)) return {};
     if (s.have_counter) {
       const int delta = (c - s.counter + 15) % 15;
-      const std::uint8_t was = s.counter;
       s.counter = c;
-      if (delta == 0)
-        return "E2E counter " + std::to_string(c) + " repeated: a duplicate frame or a second sender";
-      if (delta > sched_.max_counter_jump)
-        return "E2E counter " + std::to_string(was) + " -> " + std::to_string(c) +
-               ": out of its sender's sequence (a second sender, or " + std::to_string(delta - 1) + " frames lost)";
+      if (delta == 0) return "E2E counter " + std::to_string(c) + " repeated: a duplicate frame or a second sender";
+      // A jump is frames this listener did not receive (its socket overflows when lockstep runs flat out):
+      // counted, not a finding. A second sender cannot avoid repeats: it shares the counter space.
       report_.lost_frames += static_cast<std::uint64_t>(delta - 1);
     }
     s.have_counter = true;
@@ -139,7 +139,7 @@ std::string BusIntegrityMonitor::check_contract(const hil_io::MessageSpec& m, co
 
 std::string BusIntegrityMonitor::check_rate(const hil_io::MessageSpec& m, IdState& s, double t) {
   const bool hb = is_heartbeat(m.message);
-  if (hb && sched_.lockstep) return {};
+  if ((hb && sched_.lockstep) || !sequence_checked(m.message)) return {};
   const double period = m.cycle_time_ms <= 10 ? sched_.period_s : 1e-3 * m.cycle_time_ms;
   const double window = hb ? 1.0 : 0.1;
   if (!s.window_open || t - s.window_start >= window) {

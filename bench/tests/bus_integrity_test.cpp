@@ -256,3 +256,15 @@ TEST(BusIntegrity, IdsThePlanInjectsFaultsOnAreExempt) {
   s.exempt_all = true;
   EXPECT_TRUE(check(frames, s).ok());
 }
+
+TEST(BusIntegrity, FramesTheListenerLostAreCountedNotFlagged) {
+  Traffic t;
+  t.run(300);
+  std::vector<hio::CanFrame> lossy;
+  int pots = 0;
+  for (const auto& f : t.frames)
+    if (f.id != hio::can_id::kPotentiometer || ++pots < 100 || pots >= 107) lossy.push_back(f);  // 7 POT lost
+  const auto r = check(lossy, schedule(true));
+  EXPECT_TRUE(r.ok()) << (r.first ? r.first->text() : "");
+  EXPECT_EQ(r.lost_frames, 7u);
+}

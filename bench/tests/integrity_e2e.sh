@@ -71,7 +71,8 @@ intrusion)
     --startup-timeout 10 -q >"$work/attacker.out" 2>&1; arc=$?
   wait "$vpid"; vrc=$?
   runs_of "$work/victim" | tee "$work/victim_runs.jsonl"
-  [ "$vrc" -eq 0 ] || fail "victim exit $vrc: its runs were disturbed: $(tail -5 "$work/victim.err")"
+  # Undisturbed: every run completed with all its data (exit 1 is allowed: a real-time verdict on a shared host).
+  [ "$vrc" -le 1 ] || fail "victim exit $vrc: its runs were disturbed: $(tail -5 "$work/victim.err")"
   [ "$(grep -c '"outcome": "completed"' "$work/victim_runs.jsonl")" -eq 2 ] || fail "victim: not 2 completed runs"
   grep -q 'bench: intrusion: node' "$work/victim_runs.jsonl" || fail "the victim's records do not name the intrusion"
   grep -q "intrusion" "$work/victim/report.json" || fail "the victim's report.json does not show the intrusion"

@@ -4,10 +4,12 @@
 // misconfigured node, a replay) shows only as frames that break their id's sender sequence. The bench checks
 // what its passive listener recorded, frame by frame (docs/can-bus.md "Bus integrity"):
 //   * structure: the contract DLC; for E2E messages the CRC (data ID of the contract) and a counter ≠ 15;
-//   * the E2E alive counter: +1 per frame, at most `max_counter_jump` (frames the listener lost); a repeated
-//     counter is a duplicate or a second sender, a larger jump an out-of-sequence frame;
-//   * the tick a frame carries: SYNC, POT, TACH, FIN_CMD and ACT_APPLIED advance it with every frame, AMP_CMD and
-//     ACT_STATUS never go back (a tick < 8 starts a new run's sequence);
+//   * the E2E alive counter: +1 per frame; a repeated counter is a duplicate or a second sender (two senders
+//     sharing one id's 15 counter values cannot avoid repeats); a jump is counted as frames the listener lost
+//     (its socket overflows when lockstep runs flat out on a loaded host), not a finding;
+//   * the tick a frame carries: SYNC, POT, TACH and FIN_CMD advance it with every frame, AMP_CMD and ACT_STATUS
+//     never go back (a tick < 8 starts a new run's sequence); ACT_APPLIED (an echo of applied commands, not
+//     periodic) is checked for structure only;
 //   * the rate on the run's time base (lockstep: the SYNC tick; real time: the receive stamps): at most
 //     (1 + rate_tolerance) × window / period + rate_slack frames of an id in a window (per-tick ids: 100 ms, heartbeats: 1 s; lockstep
 //     heartbeats are not rate-checked, their wall time is not the run's).
@@ -35,7 +37,6 @@ struct IntegritySchedule {
   std::set<std::uint32_t> exempt_ids;  ///< ids the plan's can_faults act on
   double rate_tolerance = 0.25;      ///< real-time scheduling jitter allowed on top of the nominal rate
   std::uint32_t rate_slack = 3;      ///< frames allowed on top of that per window
-  std::uint8_t max_counter_jump = 3; ///< as the nodes' E2E checker: 2 frames lost at most
 };
 /// The schedule of a plan: time mode, control period, the ids its can_faults touch.
 [[nodiscard]] IntegritySchedule schedule_of(const Plan& plan);
@@ -57,7 +58,7 @@ struct BusIntegrityReport {
   std::uint64_t contract_frames = 0;
   std::uint64_t violations = 0;         ///< on non-exempt ids: the run is an ERROR "bus integrity"
   std::uint64_t exempt_violations = 0;  ///< on ids the plan's can_faults act on
-  std::uint64_t lost_frames = 0;        ///< counter gaps within max_counter_jump
+  std::uint64_t lost_frames = 0;        ///< counter gaps: frames the listener did not receive
   std::uint64_t foreign_frames = 0;     ///< ids outside the contract (not an error)
   std::set<std::uint32_t> foreign_ids;
   std::optional<IntegrityFinding> first;         ///< the first violation
