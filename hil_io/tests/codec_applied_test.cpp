@@ -2,6 +2,8 @@
 // range and the receiver's stored value.
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include "finhil/hil_io/codec.hpp"
 #include "finhil/hil_io/e2e.hpp"
 
@@ -27,6 +29,8 @@ TEST(AppliedCommand, KnownLayoutAndRoundTrip) {
   EXPECT_EQ(f.data[6] & 0x0F, 9);                           // Ap_CmdCounter, bits 48..51
   EXPECT_EQ((f.data[6] >> 4) | (f.data[7] << 4), 43);       // Ap_Age, bits 52..63
   EXPECT_EQ(f.data[0], e2e_p01_crc(data_id::kAppliedCommand, {f.data.data(), 8}));
+  const std::array<std::uint8_t, 8> documented{0xCA, 0x33, 0x35, 0x12, 0x34, 0x12, 0xB9, 0x02};  // can-contract.md
+  for (std::size_t i = 0; i < 8; ++i) EXPECT_EQ(f.data[i], documented[i]) << "byte " << i;
   AppliedCommandFrame b;
   ASSERT_EQ(decode(f, b), DecodeStatus::kOk);
   EXPECT_EQ(b.counter, 3);
