@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <limits>
 #include <sstream>
 
 #include "design_internal.hpp"
@@ -375,7 +376,7 @@ double integral_abs_upper(F f, double T, double lipschitz, int n = 2048) {
 }  // namespace
 
 FullStateLagCertificate full_state_lag_certificate(const Design& d, const plant::PlantParams& plant,
-                                                   const ReferenceGenerator& ref) {
+                                                   const ReferenceGenerator& ref, double give_up_above_motor_rad) {
   const Design::SampledCertificate& sc = d.sampled;
   FullStateLagCertificate out;
   // The 3-state plant (θ̃, ω̃, j̃), its exact ZOH and its kernels (docs/certificate.md, "The 3-state bound on the
@@ -457,6 +458,7 @@ FullStateLagCertificate full_state_lag_certificate(const Design& d, const plant:
     if (!E3.exists) break;
     const double J3 = J_of(L3, E3.M, E3.c);
     converged = J3 <= J_bar && E3.bound_motor_rad <= guess_th && E3.bound_velocity_radps <= guess_om;
+    if (!converged && E3.bound_motor_rad > give_up_above_motor_rad) break;  // later rounds only grow
     J_bar = std::max(J_bar, 1.1 * J3);
     guess_th = std::max(guess_th, 1.1 * E3.bound_motor_rad);
     guess_om = std::max(guess_om, 1.1 * E3.bound_velocity_radps);
@@ -474,6 +476,9 @@ FullStateLagCertificate full_state_lag_certificate(const Design& d, const plant:
   out.u_peak = Kx + std::abs(d.K(0)) * noise(0) + std::abs(d.K(1)) * noise(1) + d.feedforward_max + L3.rho_max;
   if (!E3.exists) {
     out.reason = "no invariant set: " + E3.reason;
+  } else if (!converged && E3.bound_motor_rad > give_up_above_motor_rad) {
+    out.reason = "stopped after " + std::to_string(rounds + 1) + " round(s): " +
+                 num(E3.bound_motor_rad * kDeg * d.gear) + " deg fin already exceeds the other construction's bound";
   } else if (!converged) {
     out.reason = "the set's extent, the rho range and the current bound it assumes did not converge in " +
                  std::to_string(rounds) + " rounds (last: " + num(E3.bound_motor_rad * kDeg * d.gear) + " deg fin)";
@@ -502,9 +507,7 @@ void full_state_inductance(Design& d, const plant::PlantParams& plant, const Ref
     return;
   }
   const double tau_e = plant.L / plant.R_c;
-  // (a) The exact 2-D construction with the current's memory (full_state_lag_certificate).
-  const FullStateLagCertificate X = full_state_lag_certificate(d, plant, ref);
-  // (b) The norm/LDI construction on the 3-state loop (certificate_augmented.hpp).
+  // (a) The norm/LDI construction on the 3-state loop (certificate_augmented.hpp).
   LoopUncertainty u;
   u.rho_max = sc.loop.rho_max;
   u.delta_load = sc.delta_rho;
@@ -512,6 +515,10 @@ void full_state_inductance(Design& d, const plant::PlantParams& plant, const Ref
   u.noise = sc.loop.noise;
   const double limit = plant.theta_L_max / d.gear;
   const AugmentedCertificate C = certify_augmented(full_state_loop(d, plant, u, true), limit);
+  // (b) The exact 2-D construction with the current's memory (full_state_lag_certificate); its fixed point stops
+  // once a round exceeds the LDI bound (later rounds only add uncertainty: the guesses and r̄ only grow).
+  const FullStateLagCertificate X = full_state_lag_certificate(
+      d, plant, ref, C.exists ? C.bound_motor_rad : std::numeric_limits<double>::infinity());
   const double x_fin = X.exists ? X.ellipse.bound_motor_rad * kDeg * d.gear : 0.0;
   const double c_fin = C.exists ? C.bound_motor_rad * kDeg * d.gear : 0.0;
   const std::string both = "exact 2-D with current memory: " + (X.exists ? num(x_fin) + " deg fin" : "none (" + X.reason + ")") +
@@ -549,8 +556,8 @@ void full_state_inductance(Design& d, const plant::PlantParams& plant, const Ref
   sc.inductance_bound_motor_deg = sc.inductance_bound_fin_deg / d.gear;
   sc.inductance_note = "3-state plant (theta, omega, j = K_t i/I_eq; tau_e = L/R_c = " + num(tau_e) + " s): " +
                        num(sc.inductance_bound_fin_deg) + " deg fin vs " + num(d.theta_L_bound_deg) +
-                       " deg with 2 states (" + num(100.0 * (sc.inductance_bound_fin_deg / d.theta_L_bound_deg - 1.0)) +
-                       " %), the tighter of two proofs: " + both;
+                       " deg with 2 states (" + (sc.inductance_bound_fin_deg >= d.theta_L_bound_deg ? "+" : "") +
+                       num(100.0 * (sc.inductance_bound_fin_deg / d.theta_L_bound_deg - 1.0)) + " %), the tighter of two proofs: " + both;
 }
 
 }  // namespace finhil::controller

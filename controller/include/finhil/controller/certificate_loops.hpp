@@ -4,6 +4,7 @@
 // controllers.cpp, measurement errors and disturbance channels, with the plant as two states (eq. 16) or with
 // the armature inductance as a third. Pure math: no I/O.
 #include <Eigen/Dense>
+#include <limits>
 
 #include "finhil/controller/certificate.hpp"
 #include "finhil/controller/certificate_augmented.hpp"
@@ -68,8 +69,10 @@ struct FullStateLagCertificate {
   double u_peak = 0.0;                               ///< the largest command inside the set [V]
   int rounds = 0;
 };
-[[nodiscard]] FullStateLagCertificate full_state_lag_certificate(const Design& d, const plant::PlantParams& plant,
-                                                                 const ReferenceGenerator& ref);
+/// give_up_above_motor_rad: stop the fixed point (not claimed) once a round's bound exceeds it.
+[[nodiscard]] FullStateLagCertificate full_state_lag_certificate(
+    const Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+    double give_up_above_motor_rad = std::numeric_limits<double>::infinity());
 
 /// robust_full_state with the armature inductance: the 3-state bound next to the 2-state one, the tighter of
 /// full_state_lag_certificate and the norm/LDI construction on the 3-state loop. Uses the
