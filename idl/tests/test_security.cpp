@@ -254,3 +254,25 @@ TEST(Security, SecureProfileWithoutSecurityDirNamesTheFlag) {
     EXPECT_NE(std::string(e.what()).find("--security"), std::string::npos) << e.what();
   }
 }
+
+// Without finhil's own check (the profile chosen through the environment, as a user might): Fast DDS's
+// Access-Permissions plugin refuses the tampered document itself, and the participant is not created.
+TEST(Security, TamperedPermissionsAreRefusedByFastDdsToo) {
+  TempDir d;
+  init_dir(d.str());
+  const std::string pf = sec::permissions_path(d.str(), "bench");
+  std::string text = slurp(pf);
+  text[text.find("<default>DENY") + 9] = 'A';
+  spit(pf, text);
+  ::setenv("FINHIL_SECURITY_DIR", d.str().c_str(), 1);
+  ::setenv("FINHIL_SECURITY_ROLE", "bench", 1);
+  fd::ParticipantOptions o;
+  o.domain_id = kDomain;
+  o.profile_file = fd::default_secure_source_profile();
+  try {
+    fd::Participant p(o);
+    FAIL() << "Fast DDS accepted tampered permissions";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("refused its DDS-Security configuration"), std::string::npos) << e.what();
+  }
+}
