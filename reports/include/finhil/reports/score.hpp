@@ -102,6 +102,10 @@ struct Metrics {
   double observer_peak_error_deg = kNaN;
   double observer_rms_speed_error_radps = kNaN;
   double compute_ns_max = kNaN;
+  // AMP_CMD on the bus → the application the actuator echoes in ACT_APPLIED (status.json loop_latency)
+  double loop_latency_p50_ms = kNaN;
+  double loop_latency_p99_ms = kNaN;
+  double loop_latency_max_ms = kNaN;
 };
 
 struct CriterionResult {
@@ -162,6 +166,7 @@ struct ScoredRun {
   std::string compare_key;               // runs with equal keys ran the same conditions (comparison view)
   std::string compare_title;
   nlohmann::json stop_reasons = nlohmann::json::array();
+  nlohmann::json fault_resets = nlohmann::json::array();  // status.json: Amp_FaultReset in pre-run (bus_timing.hpp)
   PlotData plot;
 };
 
@@ -173,6 +178,11 @@ struct ScoreOptions {
 // Criteria names the reporter understands (docs/reports.md); the bench's known_criteria() and
 // docs/scenario-schema.json list the same names (test: finhil_criteria_lists_test).
 const std::vector<std::string>& supported_criteria();
+
+// The loop-latency line and one line per fault reset of a run, as the HTML and Markdown reports show them
+// ("" / empty: nothing measured, no reset).
+std::string loop_latency_text(const ScoredRun& r);
+std::vector<std::string> fault_reset_texts(const ScoredRun& r);
 
 // Score one run directory. Never throws for a bad or incomplete run: the result is then an ERROR with the
 // reason (file:line:col for malformed records, bad_records = true).
