@@ -4,6 +4,7 @@
 #include <finhil/dds/security.hpp>
 #include <finhil/dds/topics.hpp>
 
+#include <cstdlib>
 #include <filesystem>
 
 #include <iostream>
@@ -135,7 +136,10 @@ Participant::Participant(const ParticipantOptions& options)
                              profile_file_ + " configures no DDS-Security plugins (dds.sec.auth.plugin ...)");
   }
   secure_ = has_property(qos, "dds.sec.auth.plugin");
-  if (secure_) security_role_ = options.security_role;
+  if (secure_) {  // the role of the profile's identity: the option, else the environment the profile used
+    const char* env_role = std::getenv(std::string(security::kVarRole).c_str());
+    security_role_ = !options.security_role.empty() ? options.security_role : env_role != nullptr ? env_role : "";
+  }
   qos.name(name_);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id_), qos);
   if (participant_ == nullptr) {
