@@ -50,6 +50,7 @@ target_link_libraries(finhil_reports PUBLIC nlohmann_json::nlohmann_json finhil:
 finhil_gtest(NAME finhil_reports_tests
   SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_score.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_loop_latency.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_score_certificate.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_report_output.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_merge.cpp
