@@ -29,7 +29,7 @@ struct PlantNodeOptions {
   double stop_grace_s = 0.2;
   /// plant.peer_timeout_s: lockstep, no frame of the controller (AMP_CMD or HB_CONTROLLER) for this long (wall
   /// clock) once it has answered a tick → the controller is lost: safe state at once (not the lockstep timeout).
-  double peer_timeout_s = 0.08;
+  double peer_timeout_s = 0.06;
   /// realtime.defaults / --no-realtime-defaults: real-time runs request SCHED_FIFO 80 + mlockall (true).
   bool realtime_defaults = true;
 };

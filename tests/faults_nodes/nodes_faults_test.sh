@@ -49,22 +49,33 @@ node_pid() {  # node_pid OUT exe-suffix: the pid the bench recorded for its node
   $PY -c "import json,sys; d=json.load(open(sys.argv[1])); print(next(n['pid'] for n in d['nodes'] if n['exe'].endswith(sys.argv[2])))" \
     "$1/.finhil-bench.nodes" "$2" 2>/dev/null
 }
-wait_amp() {  # wait until the listener log holds AMP_CMD frames (the run is under way), at most 20 s
-  for _ in $(seq 400); do grep -q ' 101#' "$1" 2>/dev/null && return 0; sleep 0.05; done
+wait_amp() {  # wait_amp LOG BENCH_PID: until the listener log holds AMP_CMD frames with Amp_Enable = 1 (byte 1
+  # bit 4: the run is under way, not the pre-run frames), <= 25 s
+  for _ in $(seq 500); do
+    grep -q ' 101#..[13579BDF]' "$1" 2>/dev/null && return 0
+    alive "$2" || return 1
+    sleep 0.05
+  done
   return 1
 }
+# A run that never started (the bench's "nodes not ready" startup race) is no fault-handling result: exit code 3,
+# the repetition is repeated (at most twice).
+not_started() { echo "rep $1: the run never started: $(grep -h -o 'nodes not ready[^"]*' -r "$2" 2>/dev/null | head -1)"; return 3; }
 wait_gone() { for _ in $(seq $(($2 * 20))); do alive "$1" || return 0; sleep 0.05; done; return 1; }
 
 one_rep() {  # one_rep N → prints the rep's JSON on stdout, returns non-zero on a failed expectation
   local n=$1 W="$OUT/rep$n" kill_ns rc=0
   mkdir -p "$W"
+  # A process killed with -9 leaves Fast DDS shared-memory ports whose locks make later participants of the
+  # domain miss each other (seen: attached nodes never discovered); remove the unused ones first.
+  fastdds shm clean >/dev/null 2>&1 || true
   "$BIN/finhil" can log "$URI" "$W/listener.log" --duration 90 --quiet & local LPID=$!; PIDS+=($LPID)
   sleep 0.3
   case "$CASE" in
   rt_controller_kill9|lockstep_controller_kill9)
     "$BIN/finhil" bench run "$OUT/suite.yaml" -o "$W/out" --domain "$D" --can-port "$P" -q >"$W/bench.log" 2>&1 &
     local BPID=$!; PIDS+=($BPID)
-    wait_amp "$W/listener.log" || { echo "rep $n: no AMP_CMD on the bus"; return 1; }
+    wait_amp "$W/listener.log" "$BPID" || { wait "$BPID"; not_started "$n" "$W/out"; return; }
     sleep 0.7
     local CPID; CPID=$(node_pid "$W/out" finhil-controller)
     kill_ns=$(date +%s%N); kill -9 "$CPID"
@@ -104,11 +115,11 @@ EOF
       "$BIN/finhil-controller" --domain "$D" --partition "$part" --no-realtime-defaults >"$W/controller.log" 2>&1 & CPID=$!; PIDS+=($CPID)
       "$BIN/finhil" bench run "$OUT/suite.yaml" -o "$W/out" --domain "$D" --can-port "$P" --attach --partition "$part" -q \
         >"$W/bench.log" 2>&1 & BPID=$!; PIDS+=($BPID)
-      wait_amp "$W/listener.log" || { echo "rep $n: no AMP_CMD on the bus"; return 1; }
+      wait_amp "$W/listener.log" "$BPID" || { wait "$BPID"; kill "$PPID_" "$CPID"; wait "$PPID_" "$CPID"; not_started "$n" "$W/out"; return; }
     else
       "$BIN/finhil" bench run "$OUT/suite.yaml" -o "$W/out" --domain "$D" --can-port "$P" -q >"$W/bench.log" 2>&1 &
       BPID=$!; PIDS+=($BPID)
-      wait_amp "$W/listener.log" || { echo "rep $n: no AMP_CMD on the bus"; return 1; }
+      wait_amp "$W/listener.log" "$BPID" || { wait "$BPID"; not_started "$n" "$W/out"; return; }
       PPID_=$(node_pid "$W/out" finhil-plant); CPID=$(node_pid "$W/out" finhil-controller)
     fi
     sleep 0.7
@@ -133,8 +144,11 @@ out = {"case": case, "rep": int(sys.argv[3]), "kill_to_disable_ms": s["first_dis
        "last_hb_state": s["last_hb_state"], "nodes": gone}
 print(json.dumps(out))
 bad = []
-if s["first_disable_ms"] is None or s["first_disable_ms"] > 1000: bad.append(f"no Amp_Enable = 0 within 1 s of the kill ({s['first_disable_ms']})")
-if s["off_ms"] is None or s["off_ms"] > 1000: bad.append(f"the plant did not report its output off within 1 s ({s['off_ms']})")
+# spawned nodes: the parent-death signal, 1 s; attached nodes: the DDS detection, which Fast DDS 2.9 delivers
+# only at the bench participant's lease (2 s in the shipped profiles) + its check period (docs/nodes.md)
+bound = 1000 if case == "bench_kill9" else 2600
+if s["first_disable_ms"] is None or s["first_disable_ms"] > bound: bad.append(f"no Amp_Enable = 0 within {bound} ms of the kill ({s['first_disable_ms']})")
+if s["off_ms"] is None or s["off_ms"] > bound: bad.append(f"the plant did not report its output off within {bound} ms ({s['off_ms']})")
 if s["last_status_state"] == "Enabled": bad.append("the plant's last ACT_STATUS says Enabled")
 if s["last_hb_state"] != "Stopped": bad.append(f"last plant heartbeat {s['last_hb_state']}, not Stopped")
 if gone != "ok": bad.append(gone)
@@ -149,8 +163,15 @@ EOF
 
 fails=0
 for n in $(seq "$REPS"); do
-  one_rep "$n" | tee "$OUT/rep$n.out"
-  [ "${PIPESTATUS[0]}" = 0 ] || fails=$((fails + 1))
+  one_rep "$n" >"$OUT/rep$n.out"; rc=$?
+  cat "$OUT/rep$n.out"
+  for again in 1 2; do
+    [ "$rc" = 3 ] || break
+    echo "rep $n: repeated ($again)"; mv "$OUT/rep$n" "$OUT/rep$n-not-started-$again"
+    one_rep "$n" >"$OUT/rep$n.out"; rc=$?
+    cat "$OUT/rep$n.out"
+  done
+  [ "$rc" = 0 ] || fails=$((fails + 1))
 done
 # min / median / max of each figure over the repetitions
 cat "$OUT"/rep*.out | grep '^{' | $PY -c '
