@@ -189,9 +189,9 @@ static int record_suite(dds_entity_t pp, const char *part, unsigned n_runs, long
   const dds_time_t deadline = dds_time() + DDS_MSECS(timeout_ms);
   while (complete < n_runs && dds_time() < deadline) {
     if (ready != NULL) {
-      dds_subscription_matched_status_t a, b;
-      if (dds_get_subscription_matched_status(rp, &a) == DDS_RETCODE_OK && a.current_count > 0 &&
-          dds_get_subscription_matched_status(rr, &b) == DDS_RETCODE_OK && b.current_count >= 2) {
+      /* ready once both nodes' result writers matched (the bench's plan writer comes later: transient-local) */
+      dds_subscription_matched_status_t b;
+      if (dds_get_subscription_matched_status(rr, &b) == DDS_RETCODE_OK && b.current_count >= 2) {
         touch(ready);
         ready = NULL;
       }
