@@ -178,8 +178,76 @@ AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, co
   return L;
 }
 
+namespace {
+
+/// The reduced-order observer (x̂1 = y, the velocity recursion of update()) against the 3-state plant: z = [x̃3, ē],
+/// ē = ω − x̂2 + l n as for 2 states. With D = PΦ3 − ΦP, D_g = PΓ3 − Γ and the row ℓ = [−l, 1] (ē's combination of
+/// the step's angle and velocity errors):
+///   ē⁺ = ℓD x̃3 + a ē + l(1 − a) n + ℓD_g v + ℓP d_load − ℓΓ e_nom + m_k,   a = φ22 − l φ12,
+///   m_k = ℓD x3^d_k + ℓD_g u_ff(t_k)   (the predictor's model mismatch along the reference, a held channel).
+AugmentedLoop reduced_observer_loop_inductance(const Design& d, const plant::PlantParams& plant,
+                                               const LoopUncertainty& u, const ReferenceGenerator& ref) {
+  const PlantModel p3 = plant_model(d, plant, true), p2 = plant_model(d, plant, false);
+  AugmentedLoop L;
+  L.T = d.control_period;
+  MatrixXd Phi3, Phi;
+  VectorXd Gam3, Gam;
+  zoh(p3, L.T, Phi3, Gam3);
+  zoh(p2, L.T, Phi, Gam);
+  MatrixXd P = MatrixXd::Zero(2, 3);
+  P(0, 0) = P(1, 1) = 1.0;
+  const double l = d.observer().G_discrete(1), a = Phi(1, 1) - l * Phi(0, 1);
+  const Eigen::RowVector2d ell(-l, 1.0);
+  const Eigen::RowVectorXd Dx = ell * (P * Phi3 - Phi * P);
+  const double Dg = ell.dot(P * Gam3 - Gam);
+  L.state_names = {"theta_m_err_rad", "omega_m_err_radps", "j_err_radps2", "omega_m_est_err_rad"};
+  L.A = MatrixXd::Zero(4, 4);
+  L.A.topLeftCorner(3, 3) = Phi3;
+  L.A.block(3, 0, 1, 3) = Dx;
+  L.A(3, 3) = a;
+  L.N = MatrixXd::Zero(4, 1);
+  L.N(3, 0) = l * (1.0 - a);
+  L.G_v = VectorXd::Zero(4);
+  L.G_v.head(3) = Gam3;
+  L.G_v(3) = Dg;
+  L.C_m = MatrixXd::Zero(2, 4);
+  L.C_m(0, 0) = 1.0;
+  L.C_m(1, 1) = 1.0;
+  L.C_m(1, 3) = -1.0;
+  L.D_m = MatrixXd(2, 1);
+  L.D_m << 1.0, l;
+  observer_law(L, d, u, p3.A);
+  MatrixXd El = MatrixXd::Zero(4, 3), Ei = MatrixXd::Zero(4, 3);
+  El.topRows(3) = MatrixXd::Identity(3, 3);
+  El.row(3) = ell * P;
+  Ei.topRows(3) = MatrixXd::Identity(3, 3);
+  L.channels.push_back({"load", p3.B_w, El, u.delta_load, 1.0, false, 2});
+  L.channels.push_back({"input", p3.B_u, Ei, u.delta_input, 0.0, false, 2});
+  // Held scalars into ē through the plant's angle input (A_p's first column is zero: ∫₀ᵀ e^{A_p s} e1 ds = T e1).
+  auto held = [&](const std::string& name, double q, double r0, double r1) {
+    MatrixXd E = MatrixXd::Zero(4, 3);
+    E(3, 0) = q / L.T;
+    VectorXd B = VectorXd::Zero(3);
+    B(0) = 1.0;
+    L.channels.push_back({name, B, E, r0, r1, true, 1});
+  };
+  held("nominal_load_at_estimate", ell.dot(Gam), 0.0, 1.0);
+  double mmax = 0.0;
+  const auto nk = static_cast<long>(std::ceil(d.reference_horizon / L.T));
+  for (long k = 0; k <= nk; ++k) {
+    const RefSample r = ref.motor(static_cast<double>(k) * L.T);
+    const Eigen::Vector3d xd(r.x1, r.x2, r.x2_dot);
+    mmax = std::max(mmax, std::abs(Dx.dot(xd) + Dg * d.rho_fn.feedforward(r)));
+  }
+  held("model_mismatch_omega_est", 1.0, mmax, 0.0);
+  return L;
+}
+
+}  // namespace
+
 AugmentedLoop observer_loop_inductance(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u,
                                        const ReferenceGenerator& ref) {
+  if (d.observer().variant != ObserverVariant::kFullOrder) return reduced_observer_loop_inductance(d, plant, u, ref);
   const PlantModel p3 = plant_model(d, plant, true), p2 = plant_model(d, plant, false);
   AugmentedLoop L;
   L.T = d.control_period;

@@ -274,9 +274,6 @@ class AugmentedCertificateBuilder {
     sc_.inductance_exists = false;
     if (!(plant_.L > 0.0)) {
       sc_.inductance_note = "L = 0 on the card: the 2-state model is exact (no third state)";
-    } else if (d_.kind == ControllerKind::kRobustObserver && d_.observer().variant != ObserverVariant::kFullOrder) {
-      sc_.inductance_note = "not built for the reduced-order observer (its velocity estimate's recursion with the "
-                            "3-state plant is not derived); the full-order observer has it (inductance_bound=1)";
     } else if (d_.kind == ControllerKind::kRobustObserver && P_.number("inductance_bound", 0.0) == 0.0) {
       sc_.inductance_note = "not computed (inductance_bound=0; --param inductance_bound=1 computes it)";
     } else if (d_.kind == ControllerKind::kRobustObserver) {

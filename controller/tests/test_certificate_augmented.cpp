@@ -365,6 +365,71 @@ TEST(CertificateAugmented, ObserverInductanceLoopIsTheObserverOnThe3StatePlant) 
   EXPECT_LE(mmax(1), L.channels[4].r0 * (1.0 + 1e-9) + 1e-300);
 }
 
+TEST(CertificateAugmented, ReducedObserverInductanceLoopIsTheObserverOnThe3StatePlant) {
+  const plant::PlantParams pc = light_card();
+  const Design d = light("robust_observer", {{"variant", "reduced"}});
+  ASSERT_NE(d.observer().variant, ObserverVariant::kFullOrder);
+  const ReferenceGenerator gen(fin_ref(), d.gear);
+  LoopUncertainty u;
+  u.rho_max = 0.1;
+  u.noise << d.sampled.loop.noise(0), 0.0;
+  const AugmentedLoop L = observer_loop_inductance(d, pc, u, gen);
+  ASSERT_EQ(L.A.rows(), 4);
+  const PlantModel p3 = plant_model(d, pc, true);
+  const Discrete z3 = discretize_zoh(p3.A, MatrixXd(p3.B_u), d.control_period);
+  const Discrete z2 = discretize_zoh(d.A, MatrixXd(d.B), d.control_period);
+  const double l = d.observer().G_discrete(1);
+  const auto& ld = d.observer().load_nominal;
+  auto e_nom = [&](double x1, double x2) {
+    return d.c1 * plant::load_torque(ld.model, ld.d, d.gear * x1, d.gear * x2, ld.rho_f, ld.A_R, ld.U) / d.b1;
+  };
+  auto ref3 = [&](double t) {
+    const RefSample r = gen.motor(t);
+    return Eigen::Vector3d(r.x1, r.x2, r.x2_dot);
+  };
+  auto ctl = make_controller(d);
+  const double th0 = 0.01, om0 = 2.0;
+  ctl->reset(th0, om0);
+  Eigen::Vector3d x(th0, om0, 0.0);
+  std::mt19937_64 rng(22);
+  std::uniform_real_distribution<double> un(-1.0, 1.0);
+  const double T = d.control_period;
+  MatrixXd P = MatrixXd::Zero(2, 3);
+  P(0, 0) = P(1, 1) = 1.0;
+  const Eigen::RowVector2d ell(-l, 1.0);
+  double mmax = 0.0;
+  VectorXd z(4);
+  bool have_z = false;
+  for (int k = 0; k < 300; ++k) {
+    const RefSample r = gen.motor(T * k);
+    const double nz = un(rng) * L.noise(0);
+    const Command c = ctl->update(pot_only(x(0) + nz), r);
+    ASSERT_EQ(c.u_c, c.u_unsat) << "step " << k << ": the test assumes no saturation";
+    const VectorXd n = VectorXd::Constant(1, nz);
+    VectorXd za(4);
+    za.head(3) = x - ref3(T * k);
+    za(3) = x(1) - c.xhat2 + l * nz;  // ē
+    if (have_z) {
+      for (int i = 0; i < 4; ++i) EXPECT_NEAR(za(i), z(i), 1e-7 * std::max(1.0, std::abs(za(i)))) << "step " << k << " state " << i;
+    }
+    const VectorXd xm = L.C_m * za + L.D_m * n;
+    EXPECT_NEAR(c.xhat1 - r.x1, xm(0), 1e-9) << "step " << k;
+    EXPECT_NEAR(c.xhat2 - r.x2, xm(1), 1e-7 * std::max(1.0, std::abs(xm(1)))) << "step " << k;
+    const double v = augmented_law(L, za, n, c.rho);
+    EXPECT_NEAR(c.u_unsat - d.rho_fn.feedforward(r), v, 1e-7) << "step " << k;
+    // the loop's prediction of the next z (from the second step on: the first uses the reset's velocity)
+    const double uff = d.rho_fn.feedforward(r), en = e_nom(c.xhat1, c.xhat2);
+    z = L.A * za + L.N * n + L.G_v * v;
+    z.head(3) += z3.Phi * ref3(T * k) + z3.Gamma.col(0) * uff - ref3(T * (k + 1));
+    const double mk = ell.dot((P * z3.Phi - z2.Phi * P) * ref3(T * k) + (P * z3.Gamma.col(0) - z2.Gamma.col(0)) * uff);
+    mmax = std::max(mmax, std::abs(mk));
+    z(3) += -ell.dot(z2.Gamma.col(0)) * en + mk;
+    have_z = true;
+    x = z3.Phi * x + z3.Gamma.col(0) * c.u_c;
+  }
+  EXPECT_LE(mmax, L.channels.back().r0 * (1.0 + 1e-9) + 1e-300);
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 // (i) never leaves, (ii) a smaller set is left — on proved sets.
 
