@@ -155,23 +155,30 @@ class FrameTrigger final : public rt::CycleTrigger {
   FrameTrigger(Inputs& in, std::int64_t trigger_timeout_ns, std::int64_t period_ns)
       : in_(in), timeout_ns_(trigger_timeout_ns), period_ns_(period_ns) {}
   rt::TriggerWait wait_trigger(std::uint64_t tick, std::int64_t until_ns) noexcept override {
-    // An actuator with its own tick base: a fresh sample from half a period before the tick's deadline on
-    // triggers (never earlier: before START and ahead of the clock its frames only refresh the sample), the
-    // deadline is the timeout.
-    if (own_base_) until_ns -= timeout_ns_;
+    // An actuator with its own tick base samples at a phase of its own: the windows [d_k − 3T/4, d_k + T/4)
+    // tile the controller's clock, so every sample falls in exactly one tick's window and triggers that cycle
+    // within microseconds of arriving, whatever the two clocks' phase (a window that ends at d_k would leave
+    // samples arriving just after d_k untriggered for good, each cycle then running on a sample almost a
+    // period old). Only a sample read inside the window triggers: one that came after the previous cycle had run
+    // is that window's late sample, and a cycle that took it at its window's opening would lock one period
+    // behind the actuator for good (each cycle then running just before the next sample arrives). Before START
+    // and ahead of the clock frames only refresh the sample; d_k + T/4 is the timeout.
+    if (own_base_) until_ns += own_base_shift();
+    window_open_ns_ = until_ns - period_ns_;
     for (;;) {
       (void)in_.r.io->poll();
       if (in_.r.io->stopped()) in_.r.io->restart();
       // Frames one at a time, and none after tick k's trigger: a cycle that runs late (the next tick's frames
       // already queued) still computes from tick k's frames, and the next cycle finds its own trigger queued.
       const std::int64_t now = rt::monotonic_ns();
-      const bool may_trigger = !own_base_ || now >= until_ns - period_ns_ / 2;
+      const bool may_trigger = !own_base_ || now >= window_open_ns_;
       if (may_trigger && arrived(tick)) return rt::TriggerWait::kTriggered;
       while (have_pending_ || in_.r.bus->poll(&f_, 1) == 1) {
         if (!have_pending_ && align(f_, tick)) {
-          until_ns -= timeout_ns_;  // own base from now on: this tick's deadline, and no early trigger
+          until_ns += own_base_shift();  // own base from now on: this tick's window
+          window_open_ns_ = until_ns - period_ns_;
           have_pending_ = false;
-          in_.on_frame(f_, now);
+          feed(now);
           break;
         }
         if (later_tick(f_, tick)) {
@@ -179,7 +186,7 @@ class FrameTrigger final : public rt::CycleTrigger {
           return rt::TriggerWait::kTimeout;
         }
         have_pending_ = false;
-        in_.on_frame(f_, now);
+        feed(now);
         if (may_trigger && arrived(tick)) return rt::TriggerWait::kTriggered;
       }
       if (now >= until_ns) return rt::TriggerWait::kTimeout;
@@ -207,6 +214,14 @@ class FrameTrigger final : public rt::CycleTrigger {
  private:
   static constexpr int kAlignWindow = 64;  // ticks: far more than an emulator's sample can lead or lag
 
+  // The loop passes d_k + timeout; an own-base tick's window ends at d_k + T/4.
+  [[nodiscard]] std::int64_t own_base_shift() const noexcept { return period_ns_ / 4 - timeout_ns_; }
+  // f_ to the inputs; a POT frame's read time is its sample's arrival for the own-base window.
+  void feed(std::int64_t now) noexcept {
+    in_.on_frame(f_, now);
+    if (!f_.extended && f_.id == hil_io::can_id::kPotentiometer) pot_read_ns_ = rt::monotonic_ns();
+  }
+
   [[nodiscard]] static bool sensor_frame(const CanFrame& f) noexcept {
     return !f.extended && f.dlc >= 4 &&
            (f.id == hil_io::can_id::kPotentiometer || f.id == hil_io::can_id::kTachometer);
@@ -230,7 +245,12 @@ class FrameTrigger final : public rt::CycleTrigger {
     return !own_base_ && sensor_frame(f) && local_tick(k, frame_tick(f)) > k;
   }
   [[nodiscard]] bool arrived(std::uint64_t k) const noexcept {
-    if (own_base_) return in_.sync_seen || (in_.pot_fresh && (!in_.use_tach || in_.tach_fresh));
+    // Own base: POT and TACH of the same actuator sample (a TACH left over from the previous sample while this
+    // sample's TACH is still on its way is not this sample's speed).
+    if (own_base_)
+      return in_.sync_seen ||
+             (in_.pot_fresh && pot_read_ns_ >= window_open_ns_ &&
+              (!in_.use_tach || (in_.tach_fresh && in_.rx.tachometer().tick == in_.rx.potentiometer().tick)));
     if (in_.sync_seen && local_tick(k, static_cast<std::uint16_t>(in_.sync_tick & 0xFFFFU)) >= k) return true;
     if (!in_.pot_fresh || local_tick(k, in_.rx.potentiometer().tick) != k) return false;
     return !in_.use_tach || (in_.tach_fresh && local_tick(k, in_.rx.tachometer().tick) == k);
@@ -239,6 +259,7 @@ class FrameTrigger final : public rt::CycleTrigger {
   CanFrame f_{};
   const std::int64_t timeout_ns_, period_ns_;
   bool have_pending_ = false;   // f_ is a later tick's frame, not fed yet
+  std::int64_t window_open_ns_ = 0, pot_read_ns_ = 0;  // own base: this tick's window opens; the last POT read
   bool own_base_ = false;
   std::uint16_t offset_ = 0;    // actuator tick − controller tick (mod 2^16)
 };
