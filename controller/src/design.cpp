@@ -41,8 +41,8 @@ Design make_design(const std::string& controller, const plant::PlantParams& plan
   switch (d.kind) {
     case ControllerKind::kPid: detail::design_pid(P, d, plant, ref); break;
     case ControllerKind::kRobustFullState: detail::design_full_state(P, d, plant, ref, store); break;
-    case ControllerKind::kRobustOutput: detail::design_output(P, d, plant, ref); break;
-    case ControllerKind::kRobustObserver: detail::design_observer(P, d, plant, ref); break;
+    case ControllerKind::kRobustOutput: detail::design_output(P, d, plant, ref, store); break;
+    case ControllerKind::kRobustObserver: detail::design_observer(P, d, plant, ref, store); break;
   }
   P.check_unknown();
   return d;

@@ -20,8 +20,9 @@ namespace {
 // 3-state bound. One object per call; every stage reads and writes the design it was made for.
 class AugmentedCertificateBuilder {
  public:
-  AugmentedCertificateBuilder(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref)
-      : P_(P), d_(d), plant_(plant), ref_(ref), sc_(d.sampled), T_(d.control_period),
+  AugmentedCertificateBuilder(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                              CertificateStore* store)
+      : P_(P), d_(d), plant_(plant), ref_(ref), store_(store), sc_(d.sampled), T_(d.control_period),
         required_(P.number("require_certificate", 1.0) != 0.0), angle_limit_(plant.theta_L_max / d.gear),
         start_(std::chrono::steady_clock::now()) {}
 
@@ -50,6 +51,8 @@ class AugmentedCertificateBuilder {
   Design& d_;
   const plant::PlantParams& plant_;
   const ReferenceGenerator& ref_;
+  CertificateStore* store_;
+  bool all_hit_ = true;  // every 2-state proof of the fixed point came from the store
   Design::SampledCertificate& sc_;
   const double T_;
   const bool required_;
@@ -164,7 +167,10 @@ class AugmentedCertificateBuilder {
       // The previous round's set competes with the shape search's own start (the loop changed only through the
       // guesses): the rounds do not lose a good shape to the random search, and the search starts closer.
       const Eigen::MatrixXd warm = C_.exists ? C_.M : Eigen::MatrixXd();
-      C_ = certify_augmented(L_, angle_limit_, C_.exists ? &warm : nullptr);
+      bool hit = false;
+      C_ = certify_augmented_stored(L_, angle_limit_, C_.exists ? &warm : nullptr, store_, hit);
+      all_hit_ = all_hit_ && hit;
+      d_.certificate_cache = !store_ ? "off" : all_hit_ ? "hit" : "miss";
       // Unstable at a gain the design itself can take (the reference's ρ range plus the sensors' resolution).
       if (it == 0 && !(C_.spectral_radius < 1.0) && required_)
         P_.fail(tuning_key, tuning_value, "the sampled loop is unstable at some rho in [0, rho_max]: " + C_.reason);
@@ -355,8 +361,8 @@ class AugmentedCertificateBuilder {
 }  // namespace
 
 void augmented_certificate(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
-                           const std::string& tuning_key, const std::string& tuning_value) {
-  AugmentedCertificateBuilder(P, d, plant, ref).run(tuning_key, tuning_value);
+                           const std::string& tuning_key, const std::string& tuning_value, CertificateStore* store) {
+  AugmentedCertificateBuilder(P, d, plant, ref, store).run(tuning_key, tuning_value);
 }
 
 }  // namespace finhil::controller::detail

@@ -79,12 +79,18 @@ void state_feedback_part(Params& P, Design& d, const plant::PlantParams& plant, 
 EllipseCertificate certify_full_state_stored(const SampledLoop& L, double angle_limit_motor_rad,
                                              CertificateStore* store, bool& hit);
 
+/// certify_augmented through the store (the same re-check on a hit: check_augmented on the stored set).
+AugmentedCertificate certify_augmented_stored(const AugmentedLoop& L, double angle_limit_motor_rad,
+                                              const Eigen::MatrixXd* warm, CertificateStore* store, bool& hit);
+
 // One design per controller; each reads its parameters through P and fills d (plant coefficients already set).
 void design_pid(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
 /// `store` (may be null): the cross-process cache of the sampled-data proofs (certificate_store.hpp).
 void design_full_state(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
                        CertificateStore* store);
-void design_output(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
-void design_observer(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref);
+void design_output(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                   CertificateStore* store);
+void design_observer(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                     CertificateStore* store);
 
 }  // namespace finhil::controller::detail

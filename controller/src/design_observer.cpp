@@ -10,7 +10,8 @@
 
 namespace finhil::controller::detail {
 
-void design_observer(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
+void design_observer(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                     CertificateStore* store) {
   state_feedback_part(P, d, plant, ref);
   d.uses_tachometer = false;
   d.certificate = CertificateKind::kNone;
@@ -65,7 +66,8 @@ void design_observer(Params& P, Design& d, const plant::PlantParams& plant, cons
   // The sampled-data certificate of the loop that runs: tracking error + estimation error with the discrete
   // estimator as implemented (design_certificate.cpp, certificate_loops.cpp).
   const bool eps_given = P.has("epsilon");
-  augmented_certificate(P, d, plant, ref, eps_given ? "epsilon" : "kappa", eps_given ? P.raw("epsilon") : d.params.at("kappa"));
+  augmented_certificate(P, d, plant, ref, eps_given ? "epsilon" : "kappa", eps_given ? P.raw("epsilon") : d.params.at("kappa"),
+                        store);
 }
 
 }  // namespace finhil::controller::detail

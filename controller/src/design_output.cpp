@@ -256,7 +256,8 @@ void sampled_loop_radius(Params& P, Design& d, const OutputDesign& o) {
 
 }  // namespace
 
-void design_output(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref) {
+void design_output(Params& P, Design& d, const plant::PlantParams& plant, const ReferenceGenerator& ref,
+                   CertificateStore* store) {
   d.output_part.emplace();
   OutputDesign o;
   gamma_rule(P, d, o);
@@ -275,7 +276,7 @@ void design_output(Params& P, Design& d, const plant::PlantParams& plant, const 
   const double V_ct = d.V_bound, th_ct = d.theta_L_bound_deg;
   const std::string key = o.pointwise ? (P.has("C2") ? "C2" : "kappa") : "gamma";
   const std::string val = o.pointwise ? (P.has("C2") ? P.raw("C2") : num(o.kappa)) : num(o.gamma);
-  augmented_certificate(P, d, plant, ref, key, val);
+  augmented_certificate(P, d, plant, ref, key, val, store);
   if (d.certificate == CertificateKind::kNone) {
     d.V_bound = V_ct;
     d.theta_L_bound_deg = th_ct;

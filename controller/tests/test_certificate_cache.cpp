@@ -9,6 +9,8 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "finhil/certificate_cache/file_store.hpp"
 #include "finhil/controller/design.hpp"
@@ -97,6 +99,31 @@ TEST(CertificateCache, ATamperedEntryIsRecheckedAndRecomputed) {
   for (auto& [key, text] : store.entries) text = "{not json";
   EXPECT_EQ(full_state({}, &store).certificate_cache, "miss");
   EXPECT_EQ(full_state({}, &store).certificate_cache, "hit");  // the recomputed proofs were stored again
+}
+
+TEST(CertificateCache, AugmentedLoopsHitToo) {
+  for (const auto& [controller, params] :
+       std::vector<std::pair<std::string, ParamMap>>{{"robust_observer", {{"variant", "reduced"}}},
+                                                    {"robust_output", {{"gamma_rule", "cone"}}}}) {
+    SCOPED_TRACE(controller);
+    MemoryStore store;
+    const auto ref = paper_reference(RefAxis::kFin);
+    const Design first = make_design(controller, card(), params, 1e-3, ref, &store);
+    ASSERT_EQ(first.certificate, CertificateKind::kSampledEllipsoid);
+    EXPECT_EQ(first.certificate_cache, "miss");
+    const Design second = make_design(controller, card(), params, 1e-3, ref, &store);
+    EXPECT_EQ(second.certificate_cache, "hit");
+    EXPECT_EQ(comparable(second), comparable(first));
+    // a tampered level is re-checked and recomputed
+    for (auto& [key, text] : store.entries) {
+      nlohmann::json j = nlohmann::json::parse(text);
+      j["c"] = 0.25 * j["c"].get<double>();
+      text = j.dump();
+    }
+    const Design third = make_design(controller, card(), params, 1e-3, ref, &store);
+    EXPECT_EQ(third.certificate_cache, "miss");
+    EXPECT_EQ(comparable(third), comparable(first));
+  }
 }
 
 TEST(CertificateCache, AChangedParameterMisses) {
