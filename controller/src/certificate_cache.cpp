@@ -147,15 +147,7 @@ std::string augmented_key(const AugmentedLoop& L, double angle_limit, const Eige
   return os.str();
 }
 
-json matn(const Eigen::MatrixXd& m) {
-  json a = json::array();
-  for (Eigen::Index i = 0; i < m.rows(); ++i) {
-    json r = json::array();
-    for (Eigen::Index j = 0; j < m.cols(); ++j) r.push_back(m(i, j));
-    a.push_back(r);
-  }
-  return a;
-}
+json matn(const Eigen::MatrixXd& m) { return matrix_json(m); }
 Eigen::MatrixXd matn_from(const json& a) {
   const auto rows = static_cast<Eigen::Index>(a.size());
   const auto cols = rows ? static_cast<Eigen::Index>(a.at(0).size()) : 0;

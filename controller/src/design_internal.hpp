@@ -2,6 +2,7 @@
 // Private to finhil_controller: the parameter reader and the design steps shared by the four controller
 // designs (design_pid.cpp, design_full_state.cpp, design_output.cpp, design_observer.cpp). Not installed.
 #include <Eigen/Dense>
+#include <nlohmann/json.hpp>
 #include <complex>
 #include <numbers>
 #include <set>
@@ -14,6 +15,9 @@
 namespace finhil::controller::detail {
 
 inline constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+
+/// A matrix as design.json writes it: an array of rows.
+nlohmann::json matrix_json(const Eigen::MatrixXd& M);
 
 /// A number as printed in resolved parameters and messages (10 significant digits).
 std::string num(double v);

@@ -8,9 +8,20 @@
 #include <sstream>
 
 #include "finhil/controller/certificate_record.hpp"
+#include "design_internal.hpp"
 #include "finhil/controller/design.hpp"
 
 namespace finhil::controller {
+
+nlohmann::json detail::matrix_json(const Eigen::MatrixXd& M) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < M.rows(); ++i) {
+    nlohmann::json r = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < M.cols(); ++j) r.push_back(M(i, j));
+    a.push_back(r);
+  }
+  return a;
+}
 
 namespace {
 using nlohmann::json;
@@ -32,15 +43,7 @@ std::string hex64(std::uint64_t v) {
   return os.str();
 }
 json mat(const Eigen::Matrix2d& M) { return json{{M(0, 0), M(0, 1)}, {M(1, 0), M(1, 1)}}; }
-json matn(const Eigen::MatrixXd& M) {
-  json a = json::array();
-  for (Eigen::Index i = 0; i < M.rows(); ++i) {
-    json r = json::array();
-    for (Eigen::Index j = 0; j < M.cols(); ++j) r.push_back(M(i, j));
-    a.push_back(r);
-  }
-  return a;
-}
+json matn(const Eigen::MatrixXd& M) { return detail::matrix_json(M); }
 constexpr double kR2D = 180.0 / 3.14159265358979323846;
 }  // namespace
 
