@@ -48,7 +48,8 @@ NodeArgs node_args_from_log(const fs::path& log) {
   };
   for (std::size_t i = 1; i < w.size(); ++i) {
     const std::string& o = w[i];
-    if (o == "--domain" || o == "--partition" || o == "--node-name" || o == "--dds-profile") {
+    if (o == "--domain" || o == "--partition" || o == "--node-name" || o == "--dds-profile" || o == "--security" ||
+        o == "--security-role") {
       (void)value(i);  // the slot's own
       continue;
     }
