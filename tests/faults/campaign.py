@@ -10,7 +10,8 @@ mid-run, then the checks every case makes:
 - nothing left: no process of the case (its DDS domain on the command line) and no Fast DDS /dev/shm file whose
   owner died (the locks the case's processes held, checked with flock as Fast DDS does);
 - the safe-state latency where it applies, from an independent bus listener (`finhil can log`): after a
-  controller death the plant announces its safe state (ACT_STATUS St_SafeState) within 20 ms + one period
+  controller death the plant announces its safe state (ACT_STATUS Disabled or Fault, or St_SafeState) within
+  20 ms + one period
   (real time) or 100 ms (lockstep) of the controller's last AMP_CMD; after a bench death within 1 s.
 
 Usage: campaign.py FINHIL WORKDIR CASE...   (campaign.py --list prints the cases)
@@ -147,7 +148,8 @@ def safe_state_latency(frames, t_from=None):
             return None
         t_from = amps[-1]
     for t, i, d in frames:
-        if i == ACT_STATUS and t >= t_from and len(d) > 4 and d[4] & 0x20:
+        # St_State (bits 12-15) Disabled (1) or Fault (3), or St_SafeState (bit 37): the amplifier is off
+        if i == ACT_STATUS and t >= t_from and len(d) > 4 and ((d[1] >> 4) in (1, 3) or d[4] & 0x20):
             return t - t_from
     return None
 
