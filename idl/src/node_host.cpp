@@ -53,18 +53,6 @@ std::map<std::string, std::string> to_map(const std::vector<msg::KeyValue>& kv) 
   return m;
 }
 
-std::string stop_reason(int stop) {
-  switch (static_cast<StopRequest>(stop)) {
-    case StopRequest::kNone: return {};
-    case StopRequest::kStop: return "STOP received";
-    case StopRequest::kAbort: return "ABORT received";
-    case StopRequest::kShutdown: return "node shutting down (signal)";
-    case StopRequest::kBenchLost:
-      return "bench lost: its RunControl writer lost its liveliness during the run (run incomplete)";
-  }
-  return "stop request " + std::to_string(stop);
-}
-
 namespace {
 std::atomic<bool> g_parent_gone{false};
 // PR_SET_PDEATHSIG fires once per exiting thread of the parent that the child was re-parented to (a killed
@@ -74,6 +62,21 @@ extern "C" void finhil_on_parent_death(int) {
   if (!g_parent_gone.exchange(true)) (void)::kill(::getpid(), SIGTERM);
 }
 }  // namespace
+
+std::string stop_reason(int stop) {
+  switch (static_cast<StopRequest>(stop)) {
+    case StopRequest::kNone: return {};
+    case StopRequest::kStop: return "STOP received";
+    case StopRequest::kAbort: return "ABORT received";
+    case StopRequest::kShutdown:
+      return g_parent_gone.load() ? "bench lost: the bench process died (parent-death signal; run incomplete)"
+                                  : "node shutting down (signal)";
+    case StopRequest::kBenchLost:
+      return "bench lost: its RunControl writer lost its liveliness during the run (run incomplete)";
+  }
+  return "stop request " + std::to_string(stop);
+}
+
 
 std::string watch_parent_process() {
   (void)std::signal(SIGPIPE, SIG_IGN);
