@@ -129,7 +129,7 @@ EOF
       wait_gone "$PPID_" 5 || gone="plant still running 5 s after the bench died"
       wait_gone "$CPID" 5 || gone="$gone; controller still running 5 s after the bench died"
     else
-      sleep 2
+      sleep 3  # the detection comes at the bench participant's 2 s lease
       alive "$PPID_" && alive "$CPID" || gone="an attached node exited (it must keep serving)"
       grep -q "bench lost" "$W/controller.log" || gone="$gone; controller log does not name the bench loss"
       grep -q "bench lost" "$W/plant.log" || gone="$gone; plant log does not name the bench loss"
