@@ -17,6 +17,7 @@
 #include "finhil/hil_io/candump_log.hpp"
 #include "finhil/hil_io/codec.hpp"
 #include "finhil/hil_io/frames.hpp"
+#include "finhil/reports/atomic_file.hpp"
 
 namespace fs = std::filesystem;
 

@@ -2,7 +2,6 @@
 // finhil::bench — the bench's passive listener on a run's CAN bus: every frame it sees goes to a candump
 // log (`(sec.usec) vcan0 ID#DATA`, replayable with canplayer) in a temporary file, which finish() renames
 // into place. It never transmits.
-#include "finhil/reports/atomic_file.hpp"
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -14,8 +13,10 @@
 
 namespace finhil::hil_io {
 class Bus;
-class CandumpLogWriter;
 }  // namespace finhil::hil_io
+namespace finhil::reports {
+class AtomicFile;
+}  // namespace finhil::reports
 
 namespace finhil::bench {
 
