@@ -3,6 +3,7 @@
 
 #include "finhil/bench/out_dir.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -12,6 +13,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -21,7 +23,28 @@ extern char** environ;
 
 namespace finhil::bench {
 
+namespace {
+
+// FD_CLOEXEC on every descriptor >= 3 of the bench (Fast DDS opens its sockets, pipes and /dev/shm locks without
+// it and offers no option for it), so that no exec of this process (nodes, `fastdds shm clean`) inherits them.
+void mark_descriptors_cloexec() noexcept {
+  DIR* d = ::opendir("/proc/self/fd");
+  if (d == nullptr) return;
+  const int own = ::dirfd(d);
+  while (const dirent* e = ::readdir(d)) {
+    char* end = nullptr;
+    const long fd = std::strtol(e->d_name, &end, 10);
+    if (end == e->d_name || *end != '\0' || fd < 3 || fd == own) continue;
+    const int flags = ::fcntl(static_cast<int>(fd), F_GETFD);
+    if (flags >= 0 && (flags & FD_CLOEXEC) == 0) (void)::fcntl(static_cast<int>(fd), F_SETFD, flags | FD_CLOEXEC);
+  }
+  ::closedir(d);
+}
+
+}  // namespace
+
 NodeProcess::NodeProcess(SpawnSpec spec) : spec_(std::move(spec)) {
+  mark_descriptors_cloexec();
   if (::access(spec_.exe.c_str(), X_OK) != 0)
     throw std::runtime_error(spec_.name + " node: executable '" + spec_.exe + "' " +
                              (errno == ENOENT ? "not found" : std::string("not executable: ") + std::strerror(errno)));

@@ -1,11 +1,13 @@
 // A node spawned by the bench holds only 0, 1, 2 and what it opened itself: descriptors the bench has open
-// without O_CLOEXEC (as Fast DDS's sockets and /dev/shm segments are) do not leak into it.
+// without O_CLOEXEC (as Fast DDS's sockets and /dev/shm segments are) do not leak into it, and are marked
+// close-on-exec for any other exec of the bench.
 #include <fcntl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <set>
+#include <utility>
 #include <sstream>
 #include <thread>
 
@@ -22,7 +24,10 @@ struct Listing {
 };
 
 Listing spawn_and_list() {
-  finhil::bench::NodeProcess p(finhil::bench::SpawnSpec{"fd_lister", FINHIL_FD_LISTER, {}});
+  finhil::bench::SpawnSpec spec;
+  spec.name = "fd_lister";
+  spec.exe = FINHIL_FD_LISTER;
+  finhil::bench::NodeProcess p(std::move(spec));
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   while (p.running() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   EXPECT_FALSE(p.running()) << "the helper did not exit";
@@ -50,6 +55,9 @@ TEST(SpawnFds, NodeInheritsOnlyStdio) {
   ASSERT_GE(file, 3);
   ASSERT_GE(sock, 3);
   const Listing l = spawn_and_list();
+  // The spawn also marks the bench's own descriptors close-on-exec (for every other exec of the bench).
+  for (const int fd : {file, sock, pipe_fds[0], pipe_fds[1]})
+    EXPECT_NE(::fcntl(fd, F_GETFD) & FD_CLOEXEC, 0) << "fd " << fd << " is not FD_CLOEXEC after a spawn";
   ::close(file);
   ::close(sock);
   ::close(pipe_fds[0]);
