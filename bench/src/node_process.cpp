@@ -83,8 +83,14 @@ NodeProcess::NodeProcess(SpawnSpec spec) : spec_(std::move(spec)) {
   // FINHIL_PARENT_PID: the node sets PR_SET_PDEATHSIG (SIGTERM) on itself, so that it stops its run the safe way
   // when this bench dies (docs/nodes.md "Losing the bench"); posix_spawn cannot set it in the child.
   std::vector<std::string> env_store{"FINHIL_PARENT_PID=" + std::to_string(::getpid())};
+  env_store.insert(env_store.end(), spec_.env.begin(), spec_.env.end());
+  const auto replaced = [&](const char* e) {
+    for (const auto& s : env_store)
+      if (const auto eq = s.find('='); eq != std::string::npos && std::strncmp(e, s.c_str(), eq + 1) == 0) return true;
+    return false;
+  };
   for (char** e = environ; e != nullptr && *e != nullptr; ++e)
-    if (std::strncmp(*e, "FINHIL_PARENT_PID=", 18) != 0) env_store.emplace_back(*e);
+    if (!replaced(*e)) env_store.emplace_back(*e);
   std::vector<char*> envp;
   for (auto& e : env_store) envp.push_back(e.data());
   envp.push_back(nullptr);

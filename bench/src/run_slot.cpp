@@ -311,7 +311,9 @@ struct RunSlot::Impl {
         if (cfg.on_reap) cfg.on_reap(p->pid());
         p.reset();
       }
-      SpawnSpec s{role, role == "plant" ? cfg.plant_exe : cfg.controller_exe, node_args(role)};
+      // FINHIL_BENCH_ID: the node serves this bench from its start (not whichever bench's plan comes first).
+      SpawnSpec s{role, role == "plant" ? cfg.plant_exe : cfg.controller_exe, node_args(role),
+                  {"FINHIL_BENCH_ID=" + bench_identity()}};
       try {
         p = std::make_unique<NodeProcess>(std::move(s));
       } catch (const std::exception& e) {

@@ -132,6 +132,11 @@ const char* to_string(msg::RunOutcome o) noexcept {
 }
 
 NodeHost::NodeHost(NodeHostConfig config) : config_(std::move(config)) {
+  // A node the bench spawned serves that bench from the start (environment FINHIL_BENCH_ID, its bench_id).
+  if (const char* b = std::getenv("FINHIL_BENCH_ID"); b != nullptr && *b != '\0') {
+    bench_ = std::string(b).substr(0, detail::kMaxBenchIdLength);
+    bench_pinned_ = true;  // no lease: the node lives as long as that bench (it stops when the bench dies)
+  }
   if (config_.node_name.empty()) throw std::invalid_argument("node_name: must not be empty");
   if (config_.node_name.size() > detail::kMaxNodeNameLength)
     throw std::invalid_argument("node_name: '" + config_.node_name + "' is longer than " +
@@ -170,7 +175,7 @@ bool NodeHost::own_bench_locked(const std::string& bench, std::uint64_t token, c
   const auto now = std::chrono::steady_clock::now();
   const bool busy = state_ == msg::NS_ARMED || state_ == msg::NS_RUNNING;
   if (!bench.empty() && token != 0 &&
-      (bench_.empty() || bench == bench_ || (!busy && now - bench_seen_ >= config_.bench_lease))) {
+      (bench_.empty() || bench == bench_ || (!bench_pinned_ && !busy && now - bench_seen_ >= config_.bench_lease))) {
     if (bench != bench_) log_line(config_, "serving bench " + bench);
     bench_ = bench;
     bench_seen_ = now;
@@ -209,6 +214,7 @@ void NodeHost::on_command(const msg::RunControl& rc) {
       if (!bench_.empty() && rc.bench_id() == bench_ && state_ != msg::NS_ARMED && state_ != msg::NS_RUNNING) {
         log_line(config_, "released by bench " + bench_);
         bench_.clear();
+        bench_pinned_ = false;
       }
       return;
     }

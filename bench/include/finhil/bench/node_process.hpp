@@ -17,6 +17,7 @@ struct SpawnSpec {
   std::string name;               ///< for messages and the log file name ("plant", "controller")
   std::string exe;                ///< path of the executable
   std::vector<std::string> args;  ///< argv[1..]
+  std::vector<std::string> env;   ///< NAME=VALUE entries added to (replacing) the inherited environment
 };
 
 class NodeProcess {

@@ -41,9 +41,10 @@ struct NodeHostConfig {
   std::chrono::milliseconds status_period{100};
   std::chrono::milliseconds plan_wait{5000};  ///< ARM received before its plan: wait this long for it
   std::chrono::milliseconds ack_wait{2000};   ///< before exiting: wait for readers to acknowledge results
-  /// The node serves one bench at a time (Plan::bench_id): plans and commands of any other bench are ignored and
-  /// counted in NodeStatus::foreign_plans. It is free again on that bench's CMD_RELEASE, or when it is idle
-  /// and has heard nothing from that bench for this long.
+  /// The node serves one bench at a time (Plan::bench_id; from the start the one in environment FINHIL_BENCH_ID,
+  /// set by a bench for the nodes it spawns): plans and commands of any other bench are ignored and counted in
+  /// NodeStatus::foreign_plans. It is free again on that bench's CMD_RELEASE, or (not with FINHIL_BENCH_ID:
+  /// such a node stops with its bench) when it is idle and has heard nothing from that bench for this long.
   std::chrono::milliseconds bench_lease{10000};
 };
 
@@ -169,6 +170,7 @@ class NodeHost {
   std::string state_detail_;
   std::string bench_;                               // the bench this node serves ("" none)
   std::chrono::steady_clock::time_point bench_seen_;  // when it was last heard from
+  bool bench_pinned_ = false;                       // set by FINHIL_BENCH_ID: no lease
   std::uint32_t foreign_plans_ = 0;                 // plans/commands of other benches ignored
   std::string foreign_bench_;
   std::uint64_t foreign_token_ = 0;
