@@ -35,7 +35,10 @@ class RealtimeCycle {
       armed_ = true;
     }
     drain(ci.wake_ns);  // answers that came after the previous wait: in force from t_k
-    if (cy.watchdog.update(ci.wake_ns) == rt::WatchdogEvent::kTripped)
+    // The watchdog is checked once per tick: it trips at the last tick before the silence exceeds watchdog_s
+    // (its check one period ahead), so the safe state comes within watchdog_s (+ this wake-up's lateness) of
+    // the last valid command, never a tick later (docs/nodes.md "Faults of the nodes").
+    if (cy.watchdog.update(ci.wake_ns + l_.T_ns) == rt::WatchdogEvent::kTripped)
       cy.safe_now(cy.watchdog_reason(), static_cast<std::uint32_t>(k), t_ns);  // the fault frames, at once
     if (stop_ns_ < 0 && l_.ctx.stop.load(std::memory_order_relaxed) != 0) stop_ns_ = ci.wake_ns;
     if (stop_ns_ >= 0 && output_off_after_stop(static_cast<std::uint32_t>(k), t_ns, ci.wake_ns))

@@ -25,8 +25,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_S
 # Always run (the default suite, about 15 s together): the cases this part of the bench guarantees.
 set(faults_default kill9_plant-lockstep kill9_plant-realtime full_disk-realtime)
 # Not yet: case -> the missing behaviour.
-set(faults_disabled_kill9_controller-realtime
-  "the plant's watchdog announces Fault within 20 ms + one period of the controller's last AMP_CMD: measured 20.1, 20.5, 21.0, 21.5 and 21.6 ms against 21 ms (no margin left for the host's scheduling)")
+# (none at present)
 foreach(case IN LISTS faults_cases)
   string(REPLACE "-" "_" tname "faults_${case}")
   set(gate env FINHIL_FAULTS=1)

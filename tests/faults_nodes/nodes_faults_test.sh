@@ -96,7 +96,8 @@ bound = 20.0 + 1.0 + 9.0 if case == "rt_controller_kill9" else 100.0   # watchdo
 bad = []
 if s["amp_to_fault_ms"] is None: bad.append("no ACT_STATUS Fault after the last AMP_CMD")
 elif s["amp_to_fault_ms"] > bound: bad.append(f"Fault {s['amp_to_fault_ms']} ms after the last AMP_CMD (bound {bound})")
-if case == "rt_controller_kill9" and s["amp_to_fault_ms"] is not None and s["amp_to_fault_ms"] < 20.0:
+# The watchdog is checked once per tick, one period ahead: it trips in (watchdog - 1 period, watchdog].
+if case == "rt_controller_kill9" and s["amp_to_fault_ms"] is not None and s["amp_to_fault_ms"] < 19.0:
     bad.append("Fault before the watchdog time: not the watchdog")
 if s["last_status_state"] != "Fault": bad.append(f"last ACT_STATUS says {s['last_status_state']}, not Fault")
 if s["hb_after_fault"] < 1: bad.append("no heartbeat after the fault")
