@@ -233,8 +233,12 @@ class Driver {
     collect(started);
     wall_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_wall0).count();
     stop_listener();
-    // End of run: dispose the run's plan so that later nodes no longer get it (docs/dds-qos.md).
+    // End of run: dispose the run's plan so that later nodes no longer get it (docs/dds-qos.md), and release the
+    // nodes (they serve one bench at a time: the next driver is another one).
     plan_writer_.dispose(plan_);
+    rc_.command(msg::CMD_RELEASE);
+    rc_.sequence_number(rc_.sequence_number() + 1);
+    if (control_writer_.write(rc_)) control_writer_.wait_for_acknowledgments(std::chrono::milliseconds(500));
 
     std::lock_guard<std::mutex> lk(mu_);
     for (auto& [i, v] : truth_) tr_.insert(tr_.end(), v.begin(), v.end());
