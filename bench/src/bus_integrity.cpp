@@ -141,18 +141,22 @@ std::string BusIntegrityMonitor::check_rate(const hil_io::MessageSpec& m, IdStat
   const bool hb = is_heartbeat(m.message);
   if ((hb && sched_.lockstep) || !sequence_checked(m.message)) return {};
   const double period = m.cycle_time_ms <= 10 ? sched_.period_s : 1e-3 * m.cycle_time_ms;
-  const double window = hb ? 1.0 : 0.1;
-  if (!s.window_open || t - s.window_start >= window) {
-    s.window_open = true;
-    s.window_start = t;
-    s.in_window = 0;
+  if (!s.rate_started) {
+    s.rate_started = true;
+    s.rate_t0 = t;
+    s.rate_n = 0;
   }
-  ++s.in_window;
-  const auto limit = static_cast<std::uint32_t>(std::floor((1.0 + sched_.rate_tolerance) * window / period)) +
-                     sched_.rate_slack;
-  if (s.in_window == limit + 1)
-    return std::to_string(s.in_window) + " frames within " + std::to_string(static_cast<int>(window * 1000)) +
-           " ms (its schedule allows " + std::to_string(limit) + "): a second sender or an off-schedule sender";
+  ++s.rate_n;
+  const double slack = static_cast<double>(sched_.rate_slack) +
+                       (sched_.lockstep ? 0.0 : std::ceil(sched_.rate_catchup_s / period));
+  const auto limit =
+      static_cast<std::uint64_t>(std::floor((1.0 + sched_.rate_tolerance) * std::max(0.0, t - s.rate_t0) / period + slack));
+  if (s.rate_n == limit + 1) {
+    char span[32];
+    std::snprintf(span, sizeof span, "%.3f", t - s.rate_t0);
+    return std::to_string(s.rate_n) + " frames in " + span + " s since its first (its schedule allows " +
+           std::to_string(limit) + "): a second sender or an off-schedule sender";
+  }
   return {};
 }
 

@@ -205,6 +205,26 @@ TEST(BusIntegrity, DuplicatesAndOffScheduleFramesAreFlagged) {
   EXPECT_NE(r.first->why.find("backwards"), std::string::npos) << r.first->text();
 }
 
+// A controller stalled for 100 ms catches up: its loop runs every missed tick back to back (kCatchUp), so the
+// bus sees 100 AMP_CMD frames within half a millisecond (a tumbling 100 ms window opened at the burst counted 200).
+// More frames than ticks elapsed never happen: no finding.
+TEST(BusIntegrity, RealTimeCatchUpAfterAStallIsNotASecondSender) {
+  Traffic t;
+  t.lockstep = false;
+  t.run(3000);
+  auto frames = t.frames;
+  const std::int64_t t1 = frames.front().timestamp_ns + 1'000'000'000, gap = 100'000'000;
+  std::int64_t k = 0;
+  for (auto& f : frames)
+    if (f.id == hio::can_id::kAmplifierCommand && f.timestamp_ns >= t1 && f.timestamp_ns < t1 + gap)
+      f.timestamp_ns = t1 + gap - 600'000 + 5'000 * k++;  // all of them late, within half a millisecond
+  ASSERT_GE(k, 95);
+  std::stable_sort(frames.begin(), frames.end(),
+                   [](const hio::CanFrame& a, const hio::CanFrame& b) { return a.timestamp_ns < b.timestamp_ns; });
+  const auto r = check(frames, schedule(false));
+  EXPECT_TRUE(r.ok()) << (r.first ? r.first->text() : "");
+}
+
 TEST(BusIntegrity, ASecondHeartbeatSenderExceedsTheSchedule) {
   Traffic t;
   t.lockstep = false;

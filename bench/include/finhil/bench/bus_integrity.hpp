@@ -10,9 +10,11 @@
 //   * the tick a frame carries: SYNC, POT, TACH and FIN_CMD advance it with every frame, AMP_CMD and ACT_STATUS
 //     never go back (a tick < 8 starts a new run's sequence); ACT_APPLIED (an echo of applied commands, not
 //     periodic) is checked for structure only;
-//   * the rate on the run's time base (lockstep: the SYNC tick; real time: the receive stamps): at most
-//     (1 + rate_tolerance) × window / period + rate_slack frames of an id in a window (per-tick ids: 100 ms, heartbeats: 1 s; lockstep
-//     heartbeats are not rate-checked, their wall time is not the run's).
+//   * the rate on the run's time base (lockstep: the SYNC tick; real time: the receive stamps), cumulative from
+//     the id's first frame: at most (1 + rate_tolerance) × elapsed / period + slack frames, slack = rate_slack
+//     (+ rate_catchup_s / period in real time). Cumulative, not per window: a sender whose cycles ran late
+//     catches up with back-to-back frames (its loop runs every missed tick), and only more frames than ticks
+//     elapsed are a second sender (lockstep heartbeats are not rate-checked, their wall time is not the run's).
 // Frames of ids outside the contract are foreign: counted and reported, never an error. Ids the plan's own
 // can_faults act on are exempt (their violations are counted apart).
 #include <array>
@@ -35,8 +37,9 @@ struct IntegritySchedule {
   double period_s = 1e-3;            ///< the control period: the period of every 1 ms-cycle contract message
   bool exempt_all = false;           ///< the plan injects CAN faults on every id
   std::set<std::uint32_t> exempt_ids;  ///< ids the plan's can_faults act on
-  double rate_tolerance = 0.25;      ///< real-time scheduling jitter allowed on top of the nominal rate
-  std::uint32_t rate_slack = 3;      ///< frames allowed on top of that per window
+  double rate_tolerance = 0.02;      ///< clock drift between sender and listener allowed on top of the nominal rate
+  std::uint32_t rate_slack = 3;      ///< frames allowed on top of that (receive jitter at the ends)
+  double rate_catchup_s = 0.02;      ///< real time: a first cycle this late still catches up without a finding
 };
 /// The schedule of a plan: time mode, control period, the ids its can_faults touch.
 [[nodiscard]] IntegritySchedule schedule_of(const Plan& plan);
@@ -79,9 +82,9 @@ class BusIntegrityMonitor {
     std::uint8_t counter = 0;
     bool have_tick = false;
     std::uint32_t tick = 0;
-    double window_start = 0.0;
-    bool window_open = false;
-    std::uint32_t in_window = 0;
+    bool rate_started = false;
+    double rate_t0 = 0.0;        ///< the id's first frame on the run's time base
+    std::uint64_t rate_n = 0;    ///< its frames since
   };
   [[nodiscard]] std::string check_contract(const hil_io::MessageSpec& m, const hil_io::CanFrame& f, IdState& s);
   [[nodiscard]] std::string check_rate(const hil_io::MessageSpec& m, IdState& s, double t);
