@@ -170,13 +170,17 @@ TEST(ActuatorNegotiation, EmulatorRunsTheShippedSuites) {
 
 TEST(ActuatorNegotiation, StandinSkipsLockstepAndLoadRigRunsWithReasons) {
   const ActuatorProfile st = load_actuator_profile(profile("standin"));
-  const Suite paper = load_suite(kSrc + "/scenarios/paper.yaml");
-  for (const auto& run : paper.runs) {
+  // certificate.yaml pins lockstep (emulator-only); paper.yaml follows the target (runs, in real time).
+  const Suite cert = load_suite(kSrc + "/scenarios/certificate.yaml");
+  ASSERT_FALSE(cert.runs.empty());
+  for (const auto& run : cert.runs) {
     const Negotiation n = negotiate(st, run);
     EXPECT_EQ(n.decision, Decision::kSkip) << run.plan.run_id;
     EXPECT_NE(n.reason.find("lockstep"), std::string::npos) << n.reason;
     EXPECT_NE(n.reason.find("emulator-only"), std::string::npos) << n.reason;
   }
+  const Suite paper = load_suite(kSrc + "/scenarios/paper.yaml");
+  for (const auto& run : paper.runs) EXPECT_EQ(negotiate(st, run).decision, Decision::kRun) << run.plan.run_id;
   const Suite swap = load_suite(kSrc + "/scenarios/actuator_swap.yaml");
   int ran = 0, skipped = 0;
   for (const auto& run : swap.runs) {

@@ -219,7 +219,7 @@ lease_ms = (lost[0] - kill_ns) / 1e6
 print(f"last amplifier frame -> watchdog-trip status frame: {dt_ms:.2f} ms (watchdog 20 ms); "
       f"kill -> liveliness lost on DDS: {lease_ms:.0f} ms (lease 500 ms); plant result: "
       f"{d['results'].get('plant', {}).get('reason')}")
-assert 20.0 <= dt_ms <= 20.0 + 1.0 + 9.0, dt_ms      # watchdog + one 1 ms plant cycle + slack (loaded 2-core box)
+assert 19.0 <= dt_ms <= 20.0 + 1.0 + 9.0, dt_ms      # watchdog (checked once per tick, one period ahead: it trips in (19, 20] ms) + slack (loaded 2-core box)
 assert lease_ms <= 500 + 250, lease_ms                # the lease + announcement / listener slack
 assert d["outcome"] == "error" and "liveliness" in d["cause"], d
 assert "watchdog" in d["results"]["plant"]["reason"], d["results"]

@@ -238,7 +238,7 @@ class Driver {
     plan_writer_.dispose(plan_);
     rc_.command(msg::CMD_RELEASE);
     rc_.sequence_number(rc_.sequence_number() + 1);
-    if (control_writer_.write(rc_)) control_writer_.wait_for_acknowledgments(std::chrono::milliseconds(500));
+    if (control_writer_.write(rc_)) control_writer_.wait_for_acknowledgments(std::chrono::seconds(2));
 
     std::lock_guard<std::mutex> lk(mu_);
     for (auto& [i, v] : truth_) tr_.insert(tr_.end(), v.begin(), v.end());
