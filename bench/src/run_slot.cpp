@@ -303,6 +303,15 @@ struct RunSlot::Impl {
   std::string ensure_nodes() {
     if (cfg.attach) return "";
     bool plant_spawned = false, controller_spawned = false;
+    // The marks are taken BEFORE spawning: a node that starts and matches its writer before the marks were
+    // taken would otherwise count as already matched, and wait_ready() would wait for a match that came
+    // ("nodes not ready … no truth writer (writer matches: truth 1 since 1)").
+    int truth_mark = 0, telemetry_mark = 0;
+    {
+      std::lock_guard<std::mutex> lk(store.mu);
+      truth_mark = store.truth_matches;
+      telemetry_mark = store.telemetry_matches;
+    }
     for (const auto& role : roles()) {
       auto& p = procs[role];
       if (p && p->running()) continue;
@@ -329,8 +338,8 @@ struct RunSlot::Impl {
     // owns the writer was (re)started: a node that kept running keeps its match (a controller restarted after
     // a crash next to a living plant must not wait for a truth writer that matched long ago).
     std::lock_guard<std::mutex> lk(store.mu);
-    if (plant_spawned) truth_matches_at_spawn = store.truth_matches;
-    if (controller_spawned) telemetry_matches_at_spawn = store.telemetry_matches;
+    if (plant_spawned) truth_matches_at_spawn = truth_mark;
+    if (controller_spawned) telemetry_matches_at_spawn = telemetry_mark;
     return "";
   }
 
