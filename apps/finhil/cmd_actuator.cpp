@@ -61,8 +61,14 @@ int run_check(const CheckOpts& o) {
       const bench::Negotiation n = bench::negotiate(p, r);
       std::cout << bench::to_string(n.decision) << "  " << r.plan.run_id;
       if (!n.reason.empty()) std::cout << ": " << n.reason;
-      if (n.decision == bench::Decision::kRun)
-        std::cout << " [" << bench::to_string(n.time_mode) << (r.time_mode_pinned ? "" : ", follows the target") << "]";
+      if (n.decision == bench::Decision::kRun) {
+        // The criteria bench run will judge it by: the suite's block for this target kind, if it states one.
+        const std::string target = bench::to_string(p.kind);
+        std::cout << " [" << bench::to_string(n.time_mode) << (r.time_mode_pinned ? "" : ", follows the target")
+                  << ", criteria"
+                  << (r.criteria_by_target.count(target) != 0 ? " criteria_by_target." + target : std::string{})
+                  << "]";
+      }
       std::cout << "\n";
       if (n.decision == bench::Decision::kError) ++errors;
       if (n.decision == bench::Decision::kRun) ++runs;

@@ -41,7 +41,7 @@ stop_standin() { kill "$standin_pid" 2>/dev/null; wait "$standin_pid" 2>/dev/nul
 # paper.yaml follows the target (real time here); certificate.yaml pins lockstep (emulator-only).
 expect_rc 0 "check standin vs actuator_swap + paper + certificate" "$FINHIL" actuator check standin scenarios/actuator_swap.yaml scenarios/paper.yaml scenarios/certificate.yaml
 expect_text "skip  load_step_needs_rig" "a commanded load is skipped without a load rig"
-expect_text "run  paper_pid-000-819e42a1 [realtime, follows the target]" "an unpinned scenario follows the target"
+expect_text "run  paper_pid-000-819e42a1 [realtime, follows the target, criteria criteria_by_target.external]" "an unpinned scenario follows the target, judged by the external criteria"
 expect_text "skip  full_state_default-000-caa5319c: actuator 'standin' lacks lockstep (time_mode lockstep is emulator-only" "pinned lockstep runs are skipped with the reason"
 expect_text "6 run, 6 skipped, 0 contradictions" "counts"
 expect_rc 0 "check emulator vs actuator_swap" "$FINHIL" actuator check emulator scenarios/actuator_swap.yaml
