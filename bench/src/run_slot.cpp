@@ -34,6 +34,8 @@ using Clock = std::chrono::steady_clock;
 namespace finhil::bench {
 namespace {
 
+constexpr double kBenchLeaseS = 0.6;  // the slot participant's DDS lease [s] (docs/dds-qos.md, "Liveliness")
+
 Clock::duration seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
 }
@@ -144,6 +146,10 @@ struct RunSlot::Impl {
     o.security_dir = cfg.security_dir;
     o.security_role = cfg.security_role;
     o.name = "finhil-bench-slot" + std::to_string(cfg.index);
+    // A short lease: nodes that did not come from this bench (--attach) have no parent-death signal and
+    // see its death only when this participant's lease runs out (its RunControl writer is then unmatched and
+    // the node stops the run as "bench lost"): 0.6 s, within the 1 s a node may run unsupervised.
+    o.lease_s = kBenchLeaseS;
     dp = std::make_unique<dds::Participant>(o);
     plan_w = std::make_unique<dds::PlanWriter>(*dp);
     control_w = std::make_unique<dds::RunControlWriter>(*dp);

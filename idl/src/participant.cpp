@@ -140,6 +140,14 @@ Participant::Participant(const ParticipantOptions& options)
     const char* env_role = std::getenv(std::string(security::kVarRole).c_str());
     security_role_ = !options.security_role.empty() ? options.security_role : env_role != nullptr ? env_role : "";
   }
+  if (options.lease_s > 0.0) {
+    if (!(options.lease_s >= 0.1 && options.lease_s <= 60.0))
+      throw std::runtime_error("finhil::dds: participant lease " + std::to_string(options.lease_s) +
+                               " s: must be in [0.1, 60] s");
+    auto& d = qos.wire_protocol().builtin.discovery_config;
+    d.leaseDuration = eprosima::fastrtps::Duration_t(options.lease_s);
+    d.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(options.lease_s / 4.0);
+  }
   qos.name(name_);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(domain_id_), qos);
   if (participant_ == nullptr) {

@@ -6,10 +6,9 @@
 if(NOT FINHIL_BUILD_TESTS)
   return()
 endif()
-# attach_bench_kill9 (nodes started outside the bench) is a command, not a CTest: DDS discovery of attached nodes
-# in a domain where processes were killed is slow to settle on this machine, and its bound is the 2 s participant
-# lease: tests/faults_nodes/nodes_faults_test.sh build/bin attach_bench_kill9 5 /tmp/fn-attach
-foreach(case rt_controller_kill9 lockstep_controller_kill9 bench_kill9)
+# attach_bench_kill9: nodes started outside the bench (bench run --attach); they see a killed bench when its slot
+# participant's 0.6 s lease runs out (bound 1 s, like the parent-death signal of spawned nodes).
+foreach(case rt_controller_kill9 lockstep_controller_kill9 bench_kill9 attach_bench_kill9)
   add_test(NAME faults_nodes_${case}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/nodes_faults_test.sh $<TARGET_FILE_DIR:finhil-plant> ${case} 2
             ${CMAKE_BINARY_DIR}/faults-nodes-${case}

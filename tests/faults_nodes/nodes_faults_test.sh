@@ -130,7 +130,7 @@ EOF
       wait_gone "$PPID_" 5 || gone="plant still running 5 s after the bench died"
       wait_gone "$CPID" 5 || gone="$gone; controller still running 5 s after the bench died"
     else
-      sleep 3  # the detection comes at the bench participant's 2 s lease
+      sleep 2  # the detection comes at the bench participant's 0.6 s lease
       alive "$PPID_" && alive "$CPID" || gone="an attached node exited (it must keep serving)"
       grep -q "bench lost" "$W/controller.log" || gone="$gone; controller log does not name the bench loss"
       grep -q "bench lost" "$W/plant.log" || gone="$gone; plant log does not name the bench loss"
@@ -145,9 +145,9 @@ out = {"case": case, "rep": int(sys.argv[3]), "kill_to_disable_ms": s["first_dis
        "last_hb_state": s["last_hb_state"], "nodes": gone}
 print(json.dumps(out))
 bad = []
-# spawned nodes: the parent-death signal, 1 s; attached nodes: the DDS detection, which Fast DDS 2.9 delivers
-# only at the bench participant's lease (2 s in the shipped profiles) + its check period (docs/nodes.md)
-bound = 1000 if case == "bench_kill9" else 2600
+# spawned nodes: the parent-death signal; attached nodes: the DDS detection, which Fast DDS 2.9 delivers only
+# when the bench participant's lease runs out (the bench's slot participant: 0.6 s, docs/dds-qos.md); 1 s both
+bound = 1000
 if s["first_disable_ms"] is None or s["first_disable_ms"] > bound: bad.append(f"no Amp_Enable = 0 within {bound} ms of the kill ({s['first_disable_ms']})")
 if s["off_ms"] is None or s["off_ms"] > bound: bad.append(f"the plant did not report its output off within {bound} ms ({s['off_ms']})")
 if s["last_status_state"] == "Enabled": bad.append("the plant's last ACT_STATUS says Enabled")

@@ -46,6 +46,9 @@ struct ParticipantOptions {
   std::string partition;     // empty: env FINHIL_DDS_PARTITION, else "finhil"
   std::string security_dir;  // empty: no DDS-Security; else the security directory (see above)
   std::string security_role; // the identity in security_dir: bench, plant, controller or observer
+  /// > 0: this participant's lease [s] instead of the profile's (announced every lease / 4): the others remove
+  /// it that long after it died. The bench's slot uses 0.6 s, so attached nodes lose a killed bench within 1 s.
+  double lease_s = 0.0;
 };
 
 // The resolution rules above, usable on their own (throw std::runtime_error naming the env var / path).
