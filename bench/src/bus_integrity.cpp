@@ -121,7 +121,10 @@ std::string BusIntegrityMonitor::check_contract(const hil_io::MessageSpec& m, co
                                         (static_cast<std::uint32_t>(f.data[4]) << 16) |
                                         (static_cast<std::uint32_t>(f.data[5]) << 24))
                                      : (static_cast<std::uint32_t>(f.data[2]) | (static_cast<std::uint32_t>(f.data[3]) << 8));
-  if (m.message == MessageId::kSync) sync_tick_ = tick;
+  if (m.message == MessageId::kSync) {
+    sync_tick_ = tick;
+    sync_seen_ = true;
+  }
   std::string why;
   if (s.have_tick && tick >= 8) {
     const std::uint32_t mod = to.wide ? 0xFFFFFFFFu : 0xFFFFu;
@@ -140,6 +143,9 @@ std::string BusIntegrityMonitor::check_contract(const hil_io::MessageSpec& m, co
 std::string BusIntegrityMonitor::check_rate(const hil_io::MessageSpec& m, IdState& s, double t) {
   const bool hb = is_heartbeat(m.message);
   if ((hb && sched_.lockstep) || !sequence_checked(m.message)) return {};
+  // Lockstep time is the SYNC tick: before the first SYNC (pre-run checks, an external controller's early
+  // frames) there is no run time to count frames against; the pre-run checks judge that traffic.
+  if (sched_.lockstep && !sync_seen_) return {};
   const double period = m.cycle_time_ms <= 10 ? sched_.period_s : 1e-3 * m.cycle_time_ms;
   if (!s.rate_started) {
     s.rate_started = true;

@@ -205,6 +205,32 @@ TEST(BusIntegrity, DuplicatesAndOffScheduleFramesAreFlagged) {
   EXPECT_NE(r.first->why.find("backwards"), std::string::npos) << r.first->text();
 }
 
+// Lockstep: an external controller's frames before the first SYNC (pre-run, e.g. enabled early) are not on the
+// run's time base (SYNC tick 0 for all of them): the rate is not judged there, the pre-run checks judge them.
+TEST(BusIntegrity, LockstepFramesBeforeTheFirstSyncAreNotRateChecked) {
+  Traffic t;
+  t.run(500);
+  std::vector<hio::CanFrame> pre;
+  const auto first = std::find_if(t.frames.begin(), t.frames.end(),
+                                  [](const hio::CanFrame& f) { return f.id == hio::can_id::kAmplifierCommand; });
+  ASSERT_NE(first, t.frames.end());
+  hio::AmplifierCommand a;
+  ASSERT_EQ(hio::decode(*first, a), hio::DecodeStatus::kOk);
+  const int c0 = a.counter;
+  for (int i = 10; i >= 1; --i) {
+    a.counter = static_cast<std::uint8_t>(((c0 - i) % 15 + 15) % 15);
+    a.tick = 0;
+    hio::CanFrame f;
+    (void)hio::encode(a, f);
+    f.timestamp_ns = t.frames.front().timestamp_ns - i * 1'000'000;
+    pre.push_back(f);
+  }
+  // Only AMP_CMD frames before the run's first SYNC: the run's own traffic follows.
+  pre.insert(pre.end(), t.frames.begin(), t.frames.end());
+  const auto r = check(pre, schedule(true));
+  EXPECT_TRUE(r.ok()) << (r.first ? r.first->text() : "");
+}
+
 // A controller stalled for 100 ms catches up: its loop runs every missed tick back to back (kCatchUp), so the
 // bus sees 100 AMP_CMD frames within half a millisecond (a tumbling 100 ms window opened at the burst counted 200).
 // More frames than ticks elapsed never happen: no finding.

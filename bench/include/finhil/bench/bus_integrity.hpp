@@ -92,6 +92,7 @@ class BusIntegrityMonitor {
   IntegritySchedule sched_;
   std::array<IdState, hil_io::kMessageCount> state_{};
   std::uint32_t sync_tick_ = 0;  // lockstep time base
+  bool sync_seen_ = false;       // lockstep: frames before the first SYNC are not on the run's time base
   BusIntegrityReport report_;
 };
 
