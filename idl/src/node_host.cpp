@@ -211,10 +211,17 @@ void NodeHost::on_command(const msg::RunControl& rc) {
   {
     std::lock_guard<std::mutex> lk(mutex_);
     if (rc.command() == msg::CMD_RELEASE) {
-      if (!bench_.empty() && rc.bench_id() == bench_ && state_ != msg::NS_ARMED && state_ != msg::NS_RUNNING) {
-        log_line(config_, "released by bench " + bench_);
-        bench_.clear();
-        bench_pinned_ = false;
+      if (!bench_.empty() && rc.bench_id() == bench_) {
+        // The bench has its results, but this node may still be ending the run (results, acknowledgments):
+        // a RELEASE dropped then would keep the node with that bench until its lease ran out, and the next
+        // bench's plan would be ignored. Applied when the run ends.
+        if (state_ == msg::NS_ARMED || state_ == msg::NS_RUNNING) {
+          release_pending_ = true;
+        } else {
+          log_line(config_, "released by bench " + bench_);
+          bench_.clear();
+          bench_pinned_ = false;
+        }
       }
       return;
     }
@@ -259,6 +266,12 @@ void NodeHost::set_state(msg::NodeState s, const std::string& run_id, const std:
     state_ = s;
     state_run_id_ = run_id;
     state_detail_ = detail;
+    if (release_pending_ && s != msg::NS_ARMED && s != msg::NS_RUNNING) {
+      release_pending_ = false;
+      log_line(config_, "released by bench " + bench_ + " (at the end of its run)");
+      bench_.clear();
+      bench_pinned_ = false;
+    }
   }
   log_line(config_, std::string("state ") + to_string(s) + (run_id.empty() ? "" : " run " + run_id) +
                         (detail.empty() ? "" : ": " + detail));

@@ -171,6 +171,7 @@ class NodeHost {
   std::string bench_;                               // the bench this node serves ("" none)
   std::chrono::steady_clock::time_point bench_seen_;  // when it was last heard from
   bool bench_pinned_ = false;                       // set by FINHIL_BENCH_ID: no lease
+  bool release_pending_ = false;                    // RELEASE came while ARMED/RUNNING: applied when the run ends
   std::uint32_t foreign_plans_ = 0;                 // plans/commands of other benches ignored
   std::string foreign_bench_;
   std::uint64_t foreign_token_ = 0;
