@@ -180,6 +180,20 @@ AugmentedLoop observer_loop(const Design& d, const plant::PlantParams& plant, co
 
 namespace {
 
+/// What both observer loops with the inductance start from: the 3-state and 2-state plants at the control period
+/// (ZOH) and the projection P = [I 0] of the 3-state error on the two the observer estimates.
+struct ThreeStateZoh {
+  PlantModel p3, p2;
+  MatrixXd Phi3, Phi, P;
+  VectorXd Gam3, Gam;
+  ThreeStateZoh(const Design& d, const plant::PlantParams& plant)
+      : p3(plant_model(d, plant, true)), p2(plant_model(d, plant, false)), P(MatrixXd::Zero(2, 3)) {
+    zoh(p3, d.control_period, Phi3, Gam3);
+    zoh(p2, d.control_period, Phi, Gam);
+    P(0, 0) = P(1, 1) = 1.0;
+  }
+};
+
 /// The reduced-order observer (x̂1 = y, the velocity recursion of update()) against the 3-state plant: z = [x̃3, ē],
 /// ē = ω − x̂2 + l n as for 2 states. With D = PΦ3 − ΦP, D_g = PΓ3 − Γ and the row ℓ = [−l, 1] (ē's combination of
 /// the step's angle and velocity errors):
@@ -187,15 +201,12 @@ namespace {
 ///   m_k = ℓD x3^d_k + ℓD_g u_ff(t_k)   (the predictor's model mismatch along the reference, a held channel).
 AugmentedLoop reduced_observer_loop_inductance(const Design& d, const plant::PlantParams& plant,
                                                const LoopUncertainty& u, const ReferenceGenerator& ref) {
-  const PlantModel p3 = plant_model(d, plant, true), p2 = plant_model(d, plant, false);
+  const ThreeStateZoh z(d, plant);
+  const PlantModel& p3 = z.p3;
+  const MatrixXd &Phi3 = z.Phi3, &Phi = z.Phi, &P = z.P;
+  const VectorXd &Gam3 = z.Gam3, &Gam = z.Gam;
   AugmentedLoop L;
   L.T = d.control_period;
-  MatrixXd Phi3, Phi;
-  VectorXd Gam3, Gam;
-  zoh(p3, L.T, Phi3, Gam3);
-  zoh(p2, L.T, Phi, Gam);
-  MatrixXd P = MatrixXd::Zero(2, 3);
-  P(0, 0) = P(1, 1) = 1.0;
   const double l = d.observer().G_discrete(1), a = Phi(1, 1) - l * Phi(0, 1);
   const Eigen::RowVector2d ell(-l, 1.0);
   const Eigen::RowVectorXd Dx = ell * (P * Phi3 - Phi * P);
@@ -248,15 +259,12 @@ AugmentedLoop reduced_observer_loop_inductance(const Design& d, const plant::Pla
 AugmentedLoop observer_loop_inductance(const Design& d, const plant::PlantParams& plant, const LoopUncertainty& u,
                                        const ReferenceGenerator& ref) {
   if (d.observer().variant != ObserverVariant::kFullOrder) return reduced_observer_loop_inductance(d, plant, u, ref);
-  const PlantModel p3 = plant_model(d, plant, true), p2 = plant_model(d, plant, false);
+  const ThreeStateZoh z(d, plant);
+  const PlantModel& p3 = z.p3;
+  const MatrixXd &Phi3 = z.Phi3, &Phi = z.Phi, &P = z.P;
+  const VectorXd &Gam3 = z.Gam3, &Gam = z.Gam;
   AugmentedLoop L;
   L.T = d.control_period;
-  MatrixXd Phi3, Phi;
-  VectorXd Gam3, Gam;
-  zoh(p3, L.T, Phi3, Gam3);
-  zoh(p2, L.T, Phi, Gam);
-  MatrixXd P = MatrixXd::Zero(2, 3);
-  P(0, 0) = P(1, 1) = 1.0;
   const Eigen::Vector2d Lg = d.observer().G_discrete;
   Eigen::Matrix2d ILC = Eigen::Matrix2d::Identity();
   ILC.col(0) -= Lg;
